@@ -1,0 +1,57 @@
+"""One exception hierarchy for every stage.
+
+Every message names the file or parameter at fault and says what to do. The CLI prints
+``str(error)`` on one line of stderr and exits with code 2; it never shows a traceback.
+"""
+
+
+class BridgetwinError(Exception):
+    """Base of every error bridgetwin raises on purpose."""
+
+
+class InputFileError(BridgetwinError):
+    """A file is missing, unreadable, truncated, corrupt or of an unknown format."""
+
+
+class ParameterError(BridgetwinError):
+    """A parameter has a value that cannot work (spacing <= 0, t2 > t1, ...)."""
+
+
+class EmptyCloudError(BridgetwinError):
+    """A point cloud has no points, or an operation removed all of them."""
+
+
+class InvalidCloudError(BridgetwinError):
+    """A point cloud's arrays are inconsistent or hold NaN/inf coordinates."""
+
+
+class AxisError(BridgetwinError):
+    """No bridge axis can be found, or a given axis does not fit the cloud."""
+
+
+class TemplateError(BridgetwinError):
+    """A template or its JSON sidecar is missing, broken or cannot be matched."""
+
+
+class SegmentationError(BridgetwinError):
+    """Template matching cannot run on this cloud with these templates."""
+
+
+class MeshError(BridgetwinError):
+    """An element instance cannot be meshed (too few points, all on a plane, ...)."""
+
+
+class OntologyError(BridgetwinError):
+    """The ontology is not valid OWL/Turtle or describes an impossible structure."""
+
+
+class ModelError(BridgetwinError):
+    """The IFC model cannot be built or written."""
+
+
+class ProjectError(BridgetwinError):
+    """A project file has an unknown key, a wrong type or a missing input."""
+
+
+class DefectError(BridgetwinError):
+    """The defect database or a defect document is invalid."""

@@ -1,0 +1,1 @@
+"""Point cloud, mesh, axis and template files."""
