@@ -1,0 +1,45 @@
+"""Flatten points of a slice to an 8-bit occupancy image (the section image convention of
+DESIGN.md: columns are offset t, rows are height h, row 0 highest, one pixel = one voxel)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bridgetwin.core.types import SectionImage
+
+
+def occupancy_image(
+    t: np.ndarray,
+    h: np.ndarray,
+    pixel_size: float,
+    t0: float,
+    h0: float,
+    shape: tuple[int, int],
+) -> np.ndarray:
+    """(H, W) uint8 image, 255 where at least one point falls in the pixel, else 0.
+
+    t, h : (N,) float64, metres, in the axis frame; points outside the image are ignored.
+    """
+    rows = np.floor((h0 - np.asarray(h)) / pixel_size).astype(np.int64)
+    cols = np.floor((np.asarray(t) - t0) / pixel_size).astype(np.int64)
+    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+    image = np.zeros(shape, dtype=np.uint8)
+    image[rows[inside], cols[inside]] = 255
+    return image
+
+
+def section_image(
+    t: np.ndarray,
+    h: np.ndarray,
+    pixel_size: float,
+    station: float,
+    thickness: float,
+    margin: float = 0.0,
+) -> SectionImage:
+    """The :class:`SectionImage` spanning the points (plus ``margin`` metres each side)."""
+    t0 = np.floor((float(np.min(t)) - margin) / pixel_size) * pixel_size
+    h0 = np.ceil((float(np.max(h)) + margin) / pixel_size) * pixel_size
+    width = int(np.floor((float(np.max(t)) + margin - t0) / pixel_size)) + 1
+    height = int(np.floor((h0 - float(np.min(h)) + margin) / pixel_size)) + 1
+    image = occupancy_image(t, h, pixel_size, t0, h0, (height, width))
+    return SectionImage(image, pixel_size, t0, h0, station, thickness)
