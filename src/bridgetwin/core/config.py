@@ -1,0 +1,100 @@
+"""Build a stage's config dataclass from a table of options (a ``project.toml`` section or
+CLI ``--set key=value`` pairs), checking names and types before any data is read."""
+
+from __future__ import annotations
+
+import dataclasses
+import types
+import typing
+from typing import Any, Literal, get_args, get_origin
+
+from bridgetwin.core.errors import ParameterError
+
+
+def config_from_table(cls: type, table: dict[str, Any], where: str) -> Any:
+    """An instance of dataclass ``cls`` from ``table``; ``where`` names the section.
+
+    Unknown keys and values of the wrong type raise :class:`ParameterError` naming
+    ``where.key`` and what is expected. Missing keys keep the dataclass defaults.
+    """
+    fields = {field.name: field for field in dataclasses.fields(cls)}
+    hints = typing.get_type_hints(cls)
+    values = {}
+    for key, value in table.items():
+        if key not in fields:
+            known = ", ".join(sorted(fields))
+            raise ParameterError(f"{where}: unknown option '{key}'; known options: {known}")
+        values[key] = coerce(value, hints[key], f"{where}.{key}")
+    return cls(**values)
+
+
+def parse_assignments(pairs: list[str], where: str) -> dict[str, str]:
+    """``["radius=600", "spans=7"]`` -> ``{"radius": "600", "spans": "7"}``."""
+    table = {}
+    for pair in pairs:
+        key, sep, value = pair.partition("=")
+        if not sep or not key.strip():
+            raise ParameterError(f"{where}: '{pair}' is not of the form key=value")
+        table[key.strip()] = value.strip()
+    return table
+
+
+def coerce(value: Any, hint: Any, name: str) -> Any:
+    """``value`` converted to the type ``hint``; strings from the command line are parsed."""
+    origin = get_origin(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = get_args(hint)
+        if value is None or (isinstance(value, str) and value.lower() in ("none", "null")):
+            if type(None) in options:
+                return None
+        errors = []
+        for option in options:
+            if option is type(None):
+                continue
+            try:
+                return coerce(value, option, name)
+            except ParameterError as error:
+                errors.append(str(error))
+        raise ParameterError(errors[0] if errors else f"{name}: invalid value {value!r}")
+    if origin is Literal:
+        allowed = get_args(hint)
+        if value not in allowed:
+            raise ParameterError(f"{name}: must be one of {', '.join(map(repr, allowed))}, got {value!r}")
+        return value
+    if origin in (tuple, list):
+        items = value.split(",") if isinstance(value, str) else value
+        if not isinstance(items, (list, tuple)):
+            raise ParameterError(f"{name}: expected a list, got {value!r}")
+        args = get_args(hint)
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(items) != len(args):
+                raise ParameterError(f"{name}: expected {len(args)} values, got {len(items)}")
+            return tuple(coerce(item, arg, name) for item, arg in zip(items, args))
+        item_hint = args[0] if args else Any
+        converted = [coerce(item, item_hint, name) for item in items]
+        return tuple(converted) if origin is tuple else converted
+    if hint is bool:
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, str) and value.lower() in ("true", "yes", "1", "false", "no", "0"):
+            return value.lower() in ("true", "yes", "1")
+        raise ParameterError(f"{name}: expected true or false, got {value!r}")
+    if hint in (int, float):
+        if isinstance(value, bool):
+            raise ParameterError(f"{name}: expected a number, got {value!r}")
+        try:
+            number = hint(value) if isinstance(value, str) else value
+        except ValueError:
+            raise ParameterError(f"{name}: expected a number, got {value!r}") from None
+        if hint is int and (not isinstance(number, int) or isinstance(number, float)):
+            if isinstance(number, float) and number.is_integer():
+                return int(number)
+            raise ParameterError(f"{name}: expected an integer, got {value!r}")
+        if not isinstance(number, (int, float)):
+            raise ParameterError(f"{name}: expected a number, got {value!r}")
+        return hint(number)
+    if hint is str:
+        if not isinstance(value, str):
+            raise ParameterError(f"{name}: expected a string, got {value!r}")
+        return value
+    return value
