@@ -1,0 +1,265 @@
+"""Cross-section templates drawn from the design geometry of a synthetic bridge.
+
+A template is what a user would draw: the section outlines of every element (and the
+ground) inside a window around the target element, rasterised with the section-image
+convention of :func:`bridgetwin.segment.raster.occupancy_image`, and a mask that is the
+filled section of the target element, dilated by one pixel. Small elements get a window
+reaching well beyond them, so the girder, pier or deck around them is in the template.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from bridgetwin.axis.frame import AxisFrame
+from bridgetwin.core.errors import ParameterError
+from bridgetwin.core.types import ElementMesh, Template
+from bridgetwin.segment.raster import occupancy_image
+from bridgetwin.synth.bridge import SynthBridge
+
+
+@dataclass(frozen=True)
+class TemplateConfig:
+    """Windows and rasterisation of design templates; lengths in metres.
+
+    big_margin : window margin around large elements (box girder, pavement, abutment, pier)
+    context_margin : window margin around small elements (bearing, guardrail, road divider)
+    pipe_margin : window margin around a drain pipe (smaller: the left template also has to
+        fit the mirrored right pipe)
+    pier_window : "shaft" = a piece of the shaft ``pier_shaft_height`` high, starting
+        ``pier_top_clearance`` below the pier top: it repeats down the pier, so one
+        template fits piers of any height (several matches per section); "full" = the
+        whole (tallest) pier from above its bearings down to the ground, with the girder
+        soffit and bearings as context
+    pier_shaft_height : height of the shaft template
+    pier_top_clearance : the shaft piece starts this far below the pier top
+    abutment_above_seat : the abutment window reaches this far above the seat top
+    outline_step : outline sampling step as a share of the pixel size
+    mask_dilation : pixels by which the filled element section is grown
+    """
+
+    big_margin: float = 0.5
+    context_margin: float = 1.5
+    pipe_margin: float = 1.0
+    pier_window: str = "shaft"
+    pier_shaft_height: float = 4.0
+    pier_top_clearance: float = 0.5
+    abutment_above_seat: float = 1.0
+    outline_step: float = 0.25
+    mask_dilation: int = 1
+
+
+@dataclass(frozen=True)
+class _Section:
+    """Section outlines at one station: (t, h) segment end points per mesh."""
+
+    station: float
+    segments: dict[str, np.ndarray]  # mesh name -> (K, 2, 2) float64 (t, h)
+
+
+def _plane(frame: AxisFrame, station: float) -> tuple[np.ndarray, np.ndarray]:
+    origin = frame.position(np.array([station]))[0]
+    tangent = frame.tangent(np.array([station]))[0]
+    return origin, np.array([tangent[0], tangent[1], 0.0])
+
+
+def section_outlines(frame: AxisFrame, meshes: list[ElementMesh], station: float) -> _Section:
+    """Exact section outlines of ``meshes`` in the vertical plane normal to the axis at
+    ``station``, as (t, h) segments (metres, axis frame)."""
+    import trimesh
+
+    origin, normal = _plane(frame, station)
+    segments = {}
+    for mesh in meshes:
+        local = trimesh.Trimesh(mesh.vertices - origin, mesh.faces, process=False)
+        lines = trimesh.intersections.mesh_plane(local, normal, np.zeros(3))
+        if len(lines):
+            sth = frame.to_sth(lines.reshape(-1, 3) + origin)
+            segments[mesh.name] = sth[:, 1:].reshape(-1, 2, 2)
+    return _Section(station, segments)
+
+
+def _densify(segments: np.ndarray, step: float) -> np.ndarray:
+    """(N, 2) points every ``step`` metres along (K, 2, 2) segments."""
+    a, b = segments[:, 0], segments[:, 1]
+    length = np.linalg.norm(b - a, axis=1)
+    count = np.maximum(np.ceil(length / step).astype(np.int64), 1) + 1
+    owner = np.repeat(np.arange(len(segments)), count)
+    offsets = np.arange(count.sum()) - np.repeat(np.cumsum(count) - count, count)
+    f = offsets / np.repeat(count - 1, count)
+    return a[owner] + f[:, None] * (b[owner] - a[owner])
+
+
+@dataclass(frozen=True)
+class _Window:
+    t0: float
+    h0: float
+    shape: tuple[int, int]
+
+
+def _window(t_min, t_max, h_min, h_max, pixel: float) -> _Window:
+    eps = 1e-6  # window edges snap to whole pixels despite rounding of the margins
+    t0 = round(float(np.floor(t_min / pixel + eps)) * pixel, 9)
+    h0 = round(float(np.ceil(h_max / pixel - eps)) * pixel, 9)
+    width = int(np.ceil((t_max - t0) / pixel - eps))
+    height = int(np.ceil((h0 - h_min) / pixel - eps))
+    return _Window(t0, h0, (max(height, 1), max(width, 1)))
+
+
+def _outline_image(section: _Section, names, window: _Window, pixel: float, step: float) -> np.ndarray:
+    parts = [section.segments[n] for n in names if n in section.segments]
+    if not parts:
+        return np.zeros(window.shape, dtype=np.uint8)
+    points = _densify(np.concatenate(parts), step * pixel)
+    # design edges often lie exactly on pixel edges; a micrometre nudge makes their row and
+    # column deterministic instead of depending on rounding noise
+    nudge = 1e-6
+    return occupancy_image(
+        points[:, 0] + nudge, points[:, 1] - nudge, pixel, window.t0, window.h0, window.shape
+    )
+
+
+def _filled_mask(frame, section, element: ElementMesh, window: _Window, pixel, config) -> np.ndarray:
+    """Pixels whose centre lies inside ``element`` or on its outline, dilated."""
+    import trimesh
+
+    rows, cols = np.indices(window.shape)
+    t = window.t0 + (cols.ravel() + 0.5) * pixel
+    h = window.h0 - (rows.ravel() + 0.5) * pixel
+    xyz = frame.from_sth(np.column_stack([np.full(t.size, section.station), t, h]))
+    origin = element.vertices.mean(axis=0)
+    local = trimesh.Trimesh(element.vertices - origin, element.faces, process=False)
+    inside = local.contains(xyz - origin).reshape(window.shape)
+    outline = _outline_image(section, [element.name], window, pixel, config.outline_step) > 0
+    mask = (inside | outline).astype(np.uint8)
+    if config.mask_dilation > 0:
+        size = 2 * config.mask_dilation + 1
+        mask = cv2.dilate(mask, np.ones((size, size), np.uint8))
+    return mask > 0
+
+
+def _bounds(section: _Section, name: str) -> tuple[float, float, float, float]:
+    points = section.segments[name].reshape(-1, 2)
+    return points[:, 0].min(), points[:, 0].max(), points[:, 1].min(), points[:, 1].max()
+
+
+@dataclass(frozen=True)
+class _Spec:
+    name: str
+    element: ElementMesh
+    station: float
+    margin: float
+    expected_count: int | None
+    clip: tuple[float | None, float | None] = (None, None)  # (h_min, h_max) of the window
+
+
+def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
+    p = bridge.params
+    supports = bridge.support_stations
+    mid_span = 0.5 * (supports[0] + supports[1])
+    one = {c: bridge.of_class(c) for c in bridge.counts()}
+    specs = [
+        _Spec("box_girder", one["box_girder"][0], mid_span, config.big_margin, 1),
+        _Spec("pavement", one["pavement"][0], mid_span, config.big_margin, 1),
+        _Spec("road_divider", one["road_divider"][0], mid_span, config.context_margin, 1),
+        _Spec("guardrail_left", one["guardrail"][0], mid_span, config.context_margin, 1),
+        _Spec("guardrail_right", one["guardrail"][1], mid_span, config.context_margin, 1),
+        _Spec("drain_pipe", one["drain_pipe"][0], mid_span, config.pipe_margin, None),
+    ]
+    bearings = one["bearing"]
+    bearing = bearings[2] if len(bearings) > 4 else bearings[0]  # a pier bearing if any
+    s_bearing = float(frame.to_sth(bearing.vertices.mean(axis=0)[None])[0, 0])
+    both = 2 if p.pier_skew_deg == 0 else None  # a skewed pier's bearings are cut apart
+    specs.append(_Spec("bearing", bearing, s_bearing, config.context_margin, both))
+    abutment = one["abutment"][0]
+    seat = supports[0]
+    seat_top = -(p.girder_depth + p.bearing_height)
+    specs.append(_Spec("abutment", abutment, seat, config.big_margin, None,
+                       (None, seat_top + config.abutment_above_seat)))
+    if "pier" in one:
+        piers = one["pier"]
+        tallest = int(np.argmax([np.ptp(e.vertices[:, 2]) for e in piers]))
+        station = bridge.pier_stations[tallest]
+        head = p.pier_head_height if p.pier_shape == "circular" else 0.0
+        top = seat_top - head  # the shaft starts under the head of a circular pier
+        if config.pier_window == "full":
+            clip = (None, -p.girder_depth + config.big_margin)
+            specs.append(_Spec("pier", piers[tallest], station, config.big_margin, 1, clip))
+        else:
+            clip = (top - config.pier_top_clearance - config.pier_shaft_height,
+                    top - config.pier_top_clearance)
+            specs.append(_Spec("pier", piers[tallest], station, config.big_margin, None, clip))
+    return specs
+
+
+def _ground_level(section: _Section, t_min: float, t_max: float) -> float | None:
+    lines = section.segments.get("ground_1")
+    if lines is None:
+        return None
+    points = lines.reshape(-1, 2)
+    near = (points[:, 0] >= t_min) & (points[:, 0] <= t_max)
+    return float(points[near, 1].max()) if near.any() else None
+
+
+def design_templates(
+    bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
+) -> list[Template]:
+    """One cross-section template per element class (guardrails: left and right).
+
+    pixel_size : metres per pixel, > 0
+    Each template's image is the occupancy of all section outlines (elements and ground) in
+    its window, 255 on outlines; its mask is the filled section of the target element;
+    ``anchor`` is the (t, h) of the window's top-left corner at the template's station.
+    """
+    if config.pier_window not in ("shaft", "full"):
+        raise ParameterError(
+            f"design templates: pier_window must be 'shaft' or 'full', got {config.pier_window!r}"
+        )
+    if not pixel_size > 0:
+        raise ParameterError(f"design templates: pixel_size must be > 0 metres, got {pixel_size}")
+    frame = bridge.frame()
+    meshes = [*bridge.elements, bridge.terrain]
+    names = [m.name for m in meshes]
+    sections: dict[float, _Section] = {}
+    templates = []
+    for spec in _specs(bridge, frame, config):
+        if spec.station not in sections:
+            sections[spec.station] = section_outlines(frame, meshes, spec.station)
+        section = sections[spec.station]
+        if spec.element.name not in section.segments:
+            raise ParameterError(
+                f"design templates: {spec.element.name} is not cut at station {spec.station:.2f} m"
+            )
+        t_min, t_max, h_min, h_max = _bounds(section, spec.element.name)
+        t_min, t_max = t_min - spec.margin, t_max + spec.margin
+        h_min, h_max = h_min - spec.margin, h_max + spec.margin
+        low, high = spec.clip
+        ground = _ground_level(section, t_min, t_max)
+        if ground is not None and spec.element.class_name in ("abutment", "pier"):
+            h_min = max(h_min, ground + pixel_size)  # buried parts are never scanned
+        h_min = h_min if low is None else max(h_min, low)
+        h_max = h_max if high is None else min(h_max, high)
+        if h_max - h_min < 2 * pixel_size:
+            raise ParameterError(
+                f"design templates: the window of {spec.name} is empty above the ground; "
+                "raise the bridge (parameter 'height')"
+            )
+        window = _window(t_min, t_max, h_min, h_max, pixel_size)
+        image = _outline_image(section, names, window, pixel_size, config.outline_step)
+        mask = _filled_mask(frame, section, spec.element, window, pixel_size, config)
+        templates.append(
+            Template(
+                image=image,
+                mask=mask,
+                class_name=spec.element.class_name,
+                pixel_size=pixel_size,
+                view="cross",
+                name=spec.name,
+                expected_count=spec.expected_count,
+                anchor=(window.t0, window.h0),
+            )
+        )
+    return templates

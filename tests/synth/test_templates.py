@@ -1,0 +1,114 @@
+"""Design templates: one per class, the element's filled section as mask, context around."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.core.errors import ParameterError
+from bridgetwin.io.templates import read_templates, write_template
+from bridgetwin.mesh.sweep import signed_area
+from bridgetwin.synth.bridge import build_bridge, girder_profile
+from bridgetwin.synth.params import PRESETS
+from bridgetwin.synth.templates import TemplateConfig, design_templates
+
+
+@pytest.fixture(scope="module")
+def bridge():
+    return build_bridge(PRESETS["skewed"], np.random.default_rng(3))
+
+
+@pytest.fixture(scope="module")
+def templates(bridge):
+    return {t.name: t for t in design_templates(bridge, 0.10)}
+
+
+def test_there_is_one_template_per_class_and_two_for_the_guardrails(templates):
+    assert sorted(templates) == sorted(
+        ["box_girder", "pier", "bearing", "abutment", "guardrail_left", "guardrail_right",
+         "road_divider", "pavement", "drain_pipe"]
+    )
+    classes = {name: t.class_name for name, t in templates.items()}
+    assert classes["guardrail_left"] == classes["guardrail_right"] == "guardrail"
+    assert all(classes[n] == n for n in classes if not n.startswith("guardrail"))
+
+
+def test_masks_are_non_empty_inside_the_image_and_cover_outline_pixels(templates):
+    for t in templates.values():
+        assert t.mask.shape == t.image.shape and t.mask.any(), t.name
+        assert t.pixel_size == 0.10 and t.view == "cross"
+        assert (t.image[t.mask] == 255).sum() >= 10, t.name  # the element's outline is in its mask
+        assert set(np.unique(t.image)) <= {0, 255}
+
+
+def test_small_elements_carry_context_outside_their_mask(templates):
+    for name in ("bearing", "drain_pipe", "guardrail_left", "guardrail_right", "road_divider"):
+        t = templates[name]
+        assert (t.image[~t.mask] == 255).sum() > 20, name
+        assert t.mask.mean() < 0.5, name
+
+
+def test_anchors_put_the_left_guardrail_left_and_the_right_one_right(templates, bridge):
+    half = bridge.params.deck_width / 2
+    left, right = templates["guardrail_left"], templates["guardrail_right"]
+    assert left.anchor[0] < -half < left.anchor[0] + left.image.shape[1] * 0.1
+    assert right.anchor[0] < half < right.anchor[0] + right.image.shape[1] * 0.1
+    assert left.expected_count == right.expected_count == 1
+    assert templates["box_girder"].expected_count == 1
+
+
+def test_the_undilated_girder_mask_has_the_area_of_the_girder_section(bridge):
+    config = TemplateConfig(mask_dilation=0)
+    girder = next(t for t in design_templates(bridge, 0.05, config) if t.name == "box_girder")
+    outer, cell = girder_profile(bridge.params)
+    area = signed_area(outer) - signed_area(cell)
+    perimeter = sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1).sum() for r in (outer, cell))
+    measured = girder.mask.sum() * 0.05**2
+    assert abs(measured - area) < perimeter * 0.05  # at most one pixel band along the outline
+
+
+def test_the_girder_template_shows_the_hollow_cell(templates, bridge):
+    t = templates["box_girder"]
+    t0, h0 = t.anchor
+    col = int((0.0 - t0) / t.pixel_size)
+    row = int((h0 - (-bridge.params.girder_depth / 2)) / t.pixel_size)
+    assert not t.mask[row, col]  # the middle of the cell is not concrete
+    assert t.mask[int((h0 + 0.15) / t.pixel_size), col]  # the top slab is
+
+
+def test_the_pier_template_is_a_piece_of_shaft_above_the_ground(templates, bridge):
+    t = templates["pier"]
+    columns = np.flatnonzero(t.image.any(axis=0))
+    width = (columns[-1] - columns[0]) * t.pixel_size
+    skew = np.radians(bridge.params.pier_skew_deg)
+    assert width == pytest.approx(bridge.params.pier_width / np.cos(skew), abs=0.25)
+    assert t.mask[:, columns[0] + 2 : columns[-1] - 2].all()
+
+
+def test_templates_survive_a_write_and_read(templates, tmp_path):
+    for t in templates.values():
+        write_template(t, tmp_path)
+    back = {t.name: t for t in read_templates(tmp_path)}
+    for name, t in templates.items():
+        assert np.array_equal(back[name].image, t.image)
+        assert np.array_equal(back[name].mask, t.mask)
+        assert back[name].anchor == pytest.approx(t.anchor)
+        assert back[name].class_name == t.class_name
+
+
+def test_a_non_positive_pixel_size_raises_a_parameter_error(bridge):
+    with pytest.raises(ParameterError, match="pixel_size"):
+        design_templates(bridge, 0.0)
+
+
+def test_a_full_pier_template_reaches_from_the_girder_soffit_to_the_ground(bridge):
+    config = TemplateConfig(pier_window="full")
+    pier = next(t for t in design_templates(bridge, 0.10, config) if t.name == "pier")
+    tallest = max(bridge.of_class("pier"), key=lambda e: np.ptp(e.vertices[:, 2]))
+    frame = bridge.frame()
+    top_h = frame.to_sth(tallest.vertices)[:, 2].max()
+    rows = np.flatnonzero(pier.mask.any(axis=1))
+    assert pier.expected_count == 1
+    assert pier.anchor[1] > top_h  # the bearings and soffit above the pier are context
+    visible = pier.anchor[1] - rows[-1] * pier.pixel_size - top_h
+    assert visible < -(np.ptp(tallest.vertices[:, 2]) - 2 * bridge.params.pier_embedment - 1.0)
+    with pytest.raises(ParameterError, match="pier_window"):
+        design_templates(bridge, 0.10, TemplateConfig(pier_window="half"))
