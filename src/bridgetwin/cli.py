@@ -28,19 +28,436 @@ console = Console(stderr=True)
 # --- info (io) -------------------------------------------------------------------------
 
 
+@app.command("info")
+def info_command(
+    path: Path = typer.Argument(..., help="Point cloud file (.las .laz .e57 .ply .xyz .pts .txt)."),
+    as_json: bool = typer.Option(False, "--json", help="Print the summary as JSON."),
+) -> None:
+    """Count, bounds, attributes, spacing and points per class of a point cloud file."""
+    import json
+
+    from bridgetwin.io.info import cloud_info, info_tables
+
+    info = cloud_info(path)
+    if as_json:
+        print(json.dumps(info.to_json(), indent=2))
+        return
+    out = Console()
+    for table in info_tables(info):
+        out.print(table)
+
+
 # --- prepare -----------------------------------------------------------------------------
+
+
+def _parse_crop_box(text: str | None) -> tuple[float, ...] | None:
+    from bridgetwin.core.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 6:
+        raise ParameterError(
+            f"--crop-box: expected 6 comma-separated numbers xmin,ymin,zmin,xmax,ymax,zmax, got {text!r}"
+        )
+    return values
+
+
+@app.command("prepare")
+def prepare_command(
+    input_path: Path = typer.Argument(..., metavar="IN", help="Point cloud file (.las .laz .e57 .ply .xyz .pts .txt)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Prepared point cloud to write (.laz recommended)."),
+    spacing: float = typer.Option(0.05, "--spacing", help="Voxel edge of the subsampling, metres."),
+    crop_box: str | None = typer.Option(None, "--crop-box", help="Keep points in xmin,ymin,zmin,xmax,ymax,zmax (metres)."),
+    crop_polygon: Path | None = typer.Option(
+        None, "--crop-polygon", help="Keep points inside a plan polygon: CSV of x,y rows or GeoJSON."
+    ),
+    sor_k: int | None = typer.Option(None, "--sor-k", help="Neighbours of the statistical outlier test (0 = off)."),
+    sor_std: float | None = typer.Option(None, "--sor-std", help="Statistical test cut: mean + S x std."),
+    radius: float | None = typer.Option(None, "--radius", help="Radius of the radius outlier test, metres (default 4 x spacing)."),
+    min_neighbours: int | None = typer.Option(
+        None, "--min-neighbours", help="Radius test: fewer neighbours than this = outlier (0 = off)."
+    ),
+    stream: bool | None = typer.Option(
+        None, "--stream/--no-stream", help="Process a LAS/LAZ file tile by tile (default: when it is too large for memory)."
+    ),
+    chunk_size: int | None = typer.Option(None, "--chunk-size", help="Points read per chunk when streaming."),
+    tile_points: int | None = typer.Option(None, "--tile-points", help="Target points per tile when streaming."),
+) -> None:
+    """Crop, remove outliers and voxel-subsample a point cloud (streams large LAS/LAZ)."""
+    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
+
+    from bridgetwin.prepare import PrepareConfig, prepare_file, read_polygon
+
+    options = {
+        "spacing": spacing,
+        "crop_box": _parse_crop_box(crop_box),
+        "crop_polygon": read_polygon(crop_polygon) if crop_polygon is not None else None,
+        "sor_k": sor_k,
+        "sor_std_ratio": sor_std,
+        "ror_radius": radius,
+        "ror_min_neighbours": min_neighbours,
+        "chunk_size": chunk_size,
+        "tile_points": tile_points,
+    }
+    config = PrepareConfig(**{k: v for k, v in options.items() if v is not None or k in ("crop_box", "crop_polygon")})
+    labels = {"read": "reading", "score": "scoring", "write": "writing"}
+    with Progress(
+        TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(), TimeElapsedColumn(),
+        console=console, transient=True, disable=not console.is_terminal,
+    ) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(step: str, done: int, total: int) -> None:
+            if step not in tasks:
+                tasks[step] = bar.add_task(labels.get(step, step), total=total)
+            bar.update(tasks[step], completed=done, total=total)
+
+        report = prepare_file(input_path, output, config, progress=progress, stream=stream)
+    how = f"streamed in {report.tiles} tiles" if report.streamed else "in memory"
+    console.print(
+        f"wrote {report.out_path}: {report.points_out:,} points of {report.points_in:,} "
+        f"({how}; {report.points_cropped:,} after crop, {report.points_subsampled:,} after "
+        f"{config.spacing:g} m voxels, {report.points_subsampled - report.points_out:,} outliers removed)"
+    )
 
 
 # --- synth -------------------------------------------------------------------------------
 
 
+@app.command("synth")
+def synth_command(
+    preset_name: str = typer.Argument(..., metavar="PRESET", help="Bridge preset: demo, curved-350, skewed."),
+    output: Path = typer.Option(..., "-o", "--output", help="Folder to write scan, truth and templates to."),
+    overrides: list[str] = typer.Option([], "--set", help="Override a bridge parameter, key=value (repeatable)."),
+    seed: int = typer.Option(0, "--seed", help="Seed of terrain, vegetation and scan noise."),
+    spacing: float | None = typer.Option(None, "--spacing", help="Scan point spacing, metres (default 0.05)."),
+    incomplete: float | None = typer.Option(None, "--incomplete", help="Share of chosen elements' points removed, 0..1."),
+    incomplete_classes: str | None = typer.Option(
+        None, "--incomplete-classes", help="Comma-separated classes that lose parts, e.g. pier,bearing."
+    ),
+    pixel_size: float = typer.Option(0.10, "--pixel-size", help="Template pixel size, metres."),
+    no_scan: bool = typer.Option(False, "--no-scan", help="Write truth and templates only."),
+) -> None:
+    """Make a synthetic bridge: simulated scan with ground truth, truth meshes, templates."""
+    from dataclasses import replace
+
+    import numpy as np
+
+    from bridgetwin.synth.bridge import build_bridge
+    from bridgetwin.synth.output import write_synth
+    from bridgetwin.synth.params import apply_overrides, preset
+    from bridgetwin.synth.templates import design_templates
+
+    from bridgetwin.core.classes import DEFAULT_CLASSES
+    from bridgetwin.core.errors import ParameterError
+    from bridgetwin.synth.scan import ScanConfig, simulate_scan
+
+    params = apply_overrides(preset(preset_name), overrides)
+    changes: dict = {"seed": seed}
+    if spacing is not None:
+        changes["spacing"] = spacing
+    if incomplete is not None:
+        changes["incomplete"] = incomplete
+    if incomplete_classes is not None:
+        chosen = tuple(c.strip() for c in incomplete_classes.split(",") if c.strip())
+        unknown = [c for c in chosen if c not in DEFAULT_CLASSES.values()]
+        if unknown or not chosen:
+            raise ParameterError(
+                f"--incomplete-classes: unknown class {', '.join(unknown) or '(none given)'}; "
+                f"use names such as {', '.join(list(DEFAULT_CLASSES.values())[1:9])}"
+            )
+        changes["incomplete_classes"] = chosen
+    scan_config = replace(ScanConfig(), **changes)
+    bridge = build_bridge(params, np.random.default_rng(seed))
+    templates = design_templates(bridge, pixel_size)
+    cloud = None if no_scan else simulate_scan(bridge, scan_config)
+    written = write_synth(bridge, output, cloud, templates)
+    parts = ", ".join(f"{n} {name}" for name, n in written.counts.items())
+    console.print(
+        f"{params.name}: {params.length:.1f} m, {params.spans} spans, "
+        f"radius {params.radius:g} m, {params.crs}"
+    )
+    if written.scan is not None:
+        console.print(f"wrote {written.scan}: {written.points:,} points")
+    console.print(f"wrote {output / 'truth'}: {written.meshes} element meshes ({parts}), ground, axis.csv, truth.json")
+    console.print(f"wrote {output / 'templates'}: {written.templates} templates")
+
+
 # --- segment, review, template, evaluate segmentation -----------------------------------
+
+
+def _review_prompt(item: dict) -> str:
+    from rich.prompt import Prompt
+
+    console.print(
+        f"[bold]{item['template']}[/] ({item['class']}) in {item['view']} section {item['section']} "
+        f"at station {item['station']:.2f} m, score {item['score']:.3f}, bbox {item['bbox']}; "
+        f"thumbnail {item['thumbnail']}"
+    )
+    return Prompt.ask("accept, reject or quit", choices=["a", "r", "q"], console=console)
+
+
+def _review_and_relabel(out: Path) -> None:
+    from bridgetwin.segment.review import run_review
+    from bridgetwin.segment.workflow import relabel
+
+    decided, left = run_review(out, _review_prompt)
+    console.print(f"{decided} decision(s) recorded in {out / 'review.json'}, {left} still pending")
+    if decided:
+        relabel(out)
+        console.print(f"re-labeled {out / 'labeled.laz'} with the decisions")
+
+
+@app.command("segment")
+def segment_command(
+    cloud: Path = typer.Argument(..., help="Point cloud (.las/.laz/.e57/.ply/.xyz/.pts)."),
+    templates: Path = typer.Option(..., "--templates", help="Folder of templates (PNG + JSON sidecar)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Output folder."),
+    axis: Path | None = typer.Option(None, "--axis", help="Axis as CSV (x,y,z) or IFC (IfcAlignment); default: estimated."),
+    uncertain: str = typer.Option("accept", "--uncertain", help="Uncertain matches: accept, reject or ask."),
+    t1: float = typer.Option(0.75, "--t1", help="Scores above t1 are accepted."),
+    t2: float = typer.Option(0.50, "--t2", help="Scores below t2 are rejected; between t2 and t1 uncertain."),
+    thickness: float | None = typer.Option(None, "--thickness", help="Section thickness, metres (default: automatic)."),
+    pixel_size: float = typer.Option(0.10, "--pixel-size", help="Section pixel size, metres."),
+    search: bool = typer.Option(False, "--search/--no-search", help="Rotation (+-15 deg) / scale (+-20 %) search."),
+) -> None:
+    """Label a point cloud by template matching in its cross-sections."""
+    from bridgetwin.segment.config import SegmentConfig
+    from bridgetwin.segment.workflow import segment_files
+
+    config = SegmentConfig(
+        pixel_size=pixel_size, thickness=thickness, t1=t1, t2=t2, search=search,
+        uncertain=uncertain,  # type: ignore[arg-type]
+    )
+    result = segment_files(cloud, templates, output, axis, config)
+    kept = int(result.kept.sum())
+    console.print(
+        f"{len(result.slicings['cross'].images) if 'cross' in result.slicings else 0} sections, "
+        f"{result.operations} matching operations, {kept} matches kept, "
+        f"{len(result.uncertain())} uncertain; wrote {output}"
+    )
+    if uncertain == "ask" and result.uncertain():
+        _review_and_relabel(output)
+
+
+@app.command("review")
+def review_command(
+    output: Path = typer.Argument(..., metavar="OUT", help="Output folder of `bridgetwin segment`."),
+) -> None:
+    """Accept or reject uncertain matches; decisions are saved one by one, then re-labels."""
+    _review_and_relabel(output)
+
+
+@template_app.command("cut")
+def template_cut_command(
+    image: Path = typer.Argument(..., help="Section image (PNG), e.g. OUT/sections/cross_0012.png."),
+    rect: str = typer.Option(..., "--rect", help="Window col,row,width,height in pixels."),
+    class_name: str = typer.Option(..., "--class", help="Element class of the template."),
+    output: Path = typer.Option(..., "-o", "--output", help="Templates folder."),
+    mask: Path | None = typer.Option(None, "--mask", help="Image whose non-zero pixels are the element."),
+    colour: str | None = typer.Option(None, "--colour", help="R,G,B of the element painted into IMAGE."),
+    name: str | None = typer.Option(None, "--name", help="Template name (default: the class)."),
+    pixel_size: float | None = typer.Option(None, "--pixel-size", help="Metres per pixel (default: from sections/index.json, else 0.10)."),
+    expected_count: int | None = typer.Option(None, "--expected-count", help="Times it appears per section."),
+) -> None:
+    """Cut a template from a section image and a rectangle."""
+    import json
+
+    import cv2
+
+    from bridgetwin.core.errors import ParameterError, TemplateError
+    from bridgetwin.io.templates import write_template
+    from bridgetwin.segment.templates import cut_template
+
+    def load(path: Path):
+        picture = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if picture is None:
+            raise TemplateError(f"{path}: not a readable image")
+        return picture
+
+    try:
+        box = tuple(int(v) for v in rect.split(","))
+        rgb = None if colour is None else tuple(int(v) for v in colour.split(","))
+    except ValueError:
+        raise ParameterError("template cut: --rect needs col,row,width,height and --colour R,G,B integers") from None
+    if len(box) != 4 or (rgb is not None and len(rgb) != 3):
+        raise ParameterError("template cut: --rect needs 4 integers, --colour 3")
+    origin, size = None, pixel_size
+    index = image.parent / "index.json"
+    if index.is_file():
+        for entry in json.loads(index.read_text()):
+            if entry.get("file") == image.name:
+                origin, size = (entry["t0"], entry["h0"]), size or entry["pixel_size"]
+    template = cut_template(
+        load(image), box, class_name, size or 0.10, name or class_name,
+        mask_image=None if mask is None else load(mask), colour=rgb, origin=origin,
+        expected_count=expected_count,
+    )
+    console.print(f"wrote {write_template(template, output)}")
+
+
+@template_app.command("derive")
+def template_derive_command(
+    labeled: Path = typer.Argument(..., help="Labeled point cloud."),
+    station: float = typer.Option(..., "--station", help="Station of the labeled cross-section, metres."),
+    output: Path = typer.Option(..., "-o", "--output", help="Templates folder."),
+    axis: Path | None = typer.Option(None, "--axis", help="Axis CSV/IFC (default: axis.csv beside the cloud, else estimated)."),
+    thickness: float = typer.Option(1.0, "--thickness", help="Slice thickness, metres."),
+) -> None:
+    """Make a template for every class present at one station of a labeled cloud."""
+    from bridgetwin.axis.estimate import estimate_axis
+    from bridgetwin.axis.read import read_alignment
+    from bridgetwin.io import read_cloud
+    from bridgetwin.io.templates import write_template
+    from bridgetwin.segment.templates import DeriveConfig, derive_templates
+
+    cloud = read_cloud(labeled)
+    beside = labeled.parent / "axis.csv"
+    if axis is not None:
+        alignment = read_alignment(axis)
+    elif beside.is_file():
+        alignment = read_alignment(beside)
+    else:
+        alignment = estimate_axis(cloud)
+    templates = derive_templates(cloud, alignment, station, DeriveConfig(thickness=thickness))
+    for template in templates:
+        write_template(template, output)
+    console.print(f"wrote {len(templates)} templates to {output}: {', '.join(t.name for t in templates)}")
+
+
+@evaluate_app.command("segmentation")
+def evaluate_segmentation_command(
+    labeled: Path = typer.Argument(..., help="labeled.laz written by `bridgetwin segment`."),
+    truth: Path = typer.Option(..., "--truth", help="The same cloud with true class and instance."),
+    as_json: bool = typer.Option(False, "--json", help="Print JSON instead of the table."),
+) -> None:
+    """Table 1 (matching success), per-class IoU, mIoU and instances against the truth."""
+    import json
+
+    from bridgetwin.evaluate.segmentation import evaluate_files, format_report
+
+    report = evaluate_files(labeled, truth)
+    if as_json:
+        print(json.dumps(report.to_dict(), indent=1))
+    else:
+        print(format_report(report))
 
 
 # --- mesh, evaluate mesh ----------------------------------------------------------------
 
 
+@app.command("mesh")
+def mesh_command(
+    labeled: Path = typer.Argument(..., help="Labeled point cloud (LAS/LAZ with class and instance)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Folder for one PLY per instance and meshes.json."),
+    method: str = typer.Option("auto", "--method", help="partition | sweep | auto | alpha | bpa | poisson"),
+    axis: Path = typer.Option(None, "--axis", help="Axis CSV (x,y,z); needed by the sweep and curved elements."),
+    templates: Path = typer.Option(None, "--templates", help="Template folder; masks give the sweep profiles."),
+    cells: str = typer.Option(None, "--cells", help="Override the partition: cells along,cross,cross (e.g. 20,2,1)."),
+    overlap: float = typer.Option(None, "--overlap", help="Override the partition overlap, metres."),
+    no_simplify: bool = typer.Option(False, "--no-simplify", help="Keep the meshes unsimplified."),
+) -> None:
+    """One closed mesh per labeled element instance (partition-based or profile sweep)."""
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.core.errors import ParameterError
+    from bridgetwin.io.axis import read_axis_csv
+    from bridgetwin.io.registry import read_cloud
+    from bridgetwin.io.templates import read_templates
+    from bridgetwin.mesh.folder import write_results
+    from bridgetwin.mesh.stage import hints_from_templates, mesh_cloud, resolve_method
+
+    resolve_method(method, "", None)
+    cell_counts = None
+    if cells is not None:
+        try:
+            cell_counts = tuple(int(c) for c in cells.split(","))
+        except ValueError:
+            raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
+        if len(cell_counts) != 3 or min(cell_counts) < 1:
+            raise ParameterError(f"--cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
+    if overlap is not None and overlap < 0:
+        raise ParameterError(f"--overlap: must be >= 0 metres, got {overlap}")
+    cloud = read_cloud(labeled)
+    frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
+    hints = {}
+    if templates is not None:
+        if frame is None:
+            raise ParameterError("--templates: the sweep needs the axis as well; pass --axis AXIS.csv")
+        hints = hints_from_templates(cloud, read_templates(templates), frame)
+    results = mesh_cloud(cloud, method, frame, hints, cells=cell_counts, overlap=overlap,
+                         simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"))
+    write_results(results, output)
+    failed = [r for r in results if not r.ok]
+    console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
+    for result in failed:
+        console.print(f"  {result.name}: failed: {result.error}")
+
+
+@evaluate_app.command("mesh")
+def evaluate_mesh_command(
+    meshes: Path = typer.Argument(..., help="Folder written by `bridgetwin mesh`."),
+    points: Path = typer.Option(..., "--points", help="The labeled point cloud the meshes were made from."),
+    truth: Path = typer.Option(None, "--truth", help="Folder of true meshes <class>_<instance>.ply."),
+    as_json: bool = typer.Option(False, "--json", help="Print a JSON list instead of a table."),
+) -> None:
+    """Deviation of the points from their meshes, closure, volumes, triangles and time."""
+    import json
+
+    from rich.table import Table
+
+    from bridgetwin.core.errors import InputFileError
+    from bridgetwin.evaluate.mesh import evaluate_folder
+    from bridgetwin.io.registry import read_cloud
+
+    if truth is not None and not truth.is_dir():
+        raise InputFileError(f"{truth}: truth folder not found")
+    rows = evaluate_folder(meshes, read_cloud(points), truth)
+    if as_json:
+        print(json.dumps([row.to_dict() for row in rows], indent=2))
+        return
+    table = Table(title=f"meshes in {meshes}")
+    for column in ("instance", "method", "watertight", "mean dev cm", "p95 dev cm", "to truth cm",
+                   "volume m3", "true m3", "triangles", "seconds", "error"):
+        table.add_column(column)
+
+    def cm(value):
+        return "" if value is None else f"{100 * value:.2f}"
+
+    def num(value, digits=3):
+        return "" if value is None else f"{value:.{digits}f}"
+
+    for row in rows:
+        table.add_row(f"{row.class_name}_{row.instance}", row.method, "yes" if row.watertight else "no",
+                      cm(row.mean_deviation), cm(row.p95_deviation), cm(row.truth_mean), num(row.volume),
+                      num(row.true_volume), str(row.triangles), num(row.seconds, 2), row.error or "")
+    Console(width=220).print(table)
+
+
 # --- build, run ---------------------------------------------------------------------------
+
+
+@app.command("build")
+def build_command(
+    labeled: Path = typer.Argument(..., help="Labeled point cloud (its CRS; linked as the source)."),
+    meshes: Path = typer.Argument(..., help="Folder of element meshes (<class>_<instance>.ply)."),
+    output: Path = typer.Option(Path("bridge.ifc"), "-o", "--output", help="IFC file to write."),
+    ontology: Path | None = typer.Option(None, "--ontology", help="Turtle ontology (default: built-in)."),
+    epsg: str | None = typer.Option(None, "--epsg", help="Project CRS, e.g. 2056 (default: the cloud's)."),
+    name: str = typer.Option("bridgetwin", "--name", help="Project name; seeds the stable GlobalIds."),
+    report: str | None = typer.Option(None, "--report", help="Report file to link as a document."),
+) -> None:
+    """Build the IFC 4.3 bridge model from element meshes and the ontology."""
+    from bridgetwin.model import ModelSettings, build_ifc_file
+
+    settings = ModelSettings(project_name=name, report=report)
+    result = build_ifc_file(labeled, meshes, output, ontology, settings, epsg=epsg)
+    total = sum(result.counts.values())
+    parts = ", ".join(f"{count} {key}" for key, count in sorted(result.counts.items()))
+    console.print(f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
 
 
 # --- demo ---------------------------------------------------------------------------------
@@ -58,17 +475,15 @@ def main() -> None:
         sys.exit(130)
     except SystemExit:
         raise
-    except Exception as error:  # click usage errors arrive here with standalone_mode=False
-        import click
-
-        if isinstance(error, click.exceptions.Abort):
+    except Exception as error:
+        # Usage errors come from the click that typer bundles, so test by behaviour.
+        if type(error).__name__ == "Abort":
             print("bridgetwin: aborted", file=sys.stderr)
             sys.exit(130)
-        if isinstance(error, click.ClickException):
+        if hasattr(error, "format_message"):
             print(f"bridgetwin: error: {error.format_message()}", file=sys.stderr)
-            sys.exit(2)
+            sys.exit(getattr(error, "exit_code", 2) or 2)
         raise
-
 
 if __name__ == "__main__":
     main()

@@ -5,9 +5,21 @@ from __future__ import annotations
 
 import contextlib
 import os
-import tempfile
+import secrets
 from collections.abc import Iterator
 from pathlib import Path
+
+
+def _create_unique(folder: Path, stem: str, suffix: str) -> Path:
+    """Create an empty, new file ``.<stem>.<random><suffix>`` in ``folder``; unlike
+    ``tempfile.mkstemp`` (always 0600) it gets the usual permissions of the umask."""
+    while True:
+        path = folder / f".{stem}.{secrets.token_hex(6)}{suffix}"
+        try:
+            os.close(os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:
+            continue
+        return path
 
 
 @contextlib.contextmanager
@@ -19,11 +31,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    handle, name = tempfile.mkstemp(
-        prefix=f".{target.stem}.", suffix=target.suffix or ".tmp", dir=target.parent
-    )
-    os.close(handle)
-    tmp = Path(name)
+    tmp = _create_unique(target.parent, target.stem, target.suffix or ".tmp")
     try:
         yield tmp
         tmp.replace(target)
