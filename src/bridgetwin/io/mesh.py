@@ -12,16 +12,24 @@ from bridgetwin.io.atomic import atomic_path
 
 
 def write_mesh(mesh: ElementMesh, path: str | Path) -> Path:
-    """Write ``mesh`` as a binary PLY; returns the path."""
-    import trimesh
+    """Write ``mesh`` as a binary PLY with float64 vertices; returns the path.
 
+    Doubles matter: project coordinates of about 2.6e6 m lose up to 0.25 m in float32,
+    enough to merge vertices and open a closed shell.
+    """
     path = Path(path)
-    tm = trimesh.Trimesh(mesh.vertices, mesh.faces, process=False)
-    data = trimesh.exchange.ply.export_ply(tm, encoding="binary")
-    header_end = data.index(b"element vertex")
-    comment = f"comment bridgetwin class={mesh.class_name} instance={mesh.instance}\n".encode()
+    header = (
+        "ply\nformat binary_little_endian 1.0\n"
+        f"comment bridgetwin class={mesh.class_name} instance={mesh.instance}\n"
+        f"element vertex {len(mesh.vertices)}\n"
+        "property double x\nproperty double y\nproperty double z\n"
+        f"element face {len(mesh.faces)}\nproperty list uchar int vertex_indices\nend_header\n"
+    ).encode()
+    faces = np.empty(len(mesh.faces), dtype=[("count", "u1"), ("index", "<i4", (3,))])
+    faces["count"] = 3
+    faces["index"] = mesh.faces
     with atomic_path(path) as tmp:
-        tmp.write_bytes(data[:header_end] + comment + data[header_end:])
+        tmp.write_bytes(header + mesh.vertices.astype("<f8").tobytes() + faces.tobytes())
     return path
 
 

@@ -1,1 +1,20 @@
-"""model stage."""
+"""Model stage: the bridge ontology (OWL 2) and the IFC 4.3 writer."""
+
+from bridgetwin.model.build import BuildResult, build_ifc_file
+from bridgetwin.model.config import ModelSettings
+from bridgetwin.model.ifc import MeshRecord, build_model, stable_guid, write_ifc
+from bridgetwin.model.ontology import ElementClass, Ontology, SpatialNode, load_ontology
+
+__all__ = [
+    "BuildResult",
+    "ElementClass",
+    "MeshRecord",
+    "ModelSettings",
+    "Ontology",
+    "SpatialNode",
+    "build_ifc_file",
+    "build_model",
+    "load_ontology",
+    "stable_guid",
+    "write_ifc",
+]

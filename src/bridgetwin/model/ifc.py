@@ -1,0 +1,406 @@
+"""The IFC 4.3 (IFC4X3_ADD2) writer, composed from IfcOpenShell's api.
+
+``build_model`` turns element meshes into a georeferenced bridge model whose spatial
+structure, names, materials, colours and property sets come from the ontology:
+
+    IfcProject
+      IfcSite                       IfcMapConversion + IfcProjectedCRS (EPSG code)
+        IfcBridge
+          IfcBridgePart ...         (the ontology's tree)
+            elements                contained in their part; body = closed
+                                    IfcTriangulatedFaceSet relative to the local origin
+
+GlobalIds are derived from (project name, what the entity is), so rerunning the same
+input gives the same GlobalIds.
+
+Example::
+
+    from bridgetwin.model import build_model, load_ontology, write_ifc, ModelSettings
+    model = build_model(meshes, load_ontology(), ModelSettings(epsg=2056))
+    write_ifc(model, "bridge.ifc")
+"""
+
+from __future__ import annotations
+
+import uuid
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from bridgetwin.core.errors import ModelError
+from bridgetwin.core.types import ElementMesh
+from bridgetwin.io.atomic import atomic_path
+from bridgetwin.model.config import ModelSettings
+from bridgetwin.model.crs import ProjectedCRS, projected_crs, to_wgs84
+from bridgetwin.model.geometry import PreparedMesh, local_origin, prepare_mesh
+from bridgetwin.model.ontology import ElementClass, Ontology, standard_property_types
+
+GUID_NAMESPACE = uuid.UUID("5b3c1a9e-7d2f-4c61-9a0e-2f6d8b1c4e70")
+PROVENANCE_PSET = "BridgeTwin_Provenance"
+BODY_QTO = "Qto_BodyGeometryValidation"
+
+
+@dataclass(frozen=True)
+class MeshRecord:
+    """What the mesh stage says about one element mesh (``meshes.json``).
+
+    class_name, instance : the element
+    method : reconstruction method, e.g. "partition" or "sweep", or None
+    watertight : as reported by the mesh stage, or None
+    mean_deviation : mean distance of the element's points to its mesh, metres, or None
+    file : mesh file name, or None
+    """
+
+    class_name: str
+    instance: int
+    method: str | None = None
+    watertight: bool | None = None
+    mean_deviation: float | None = None
+    file: str | None = None
+
+
+def stable_guid(project_name: str, *parts: object) -> str:
+    """A 22-character IFC GlobalId derived from ``project_name`` and ``parts``
+    (uuid5, compressed with ``ifcopenshell.guid.compress``); the same input gives the same id."""
+    import ifcopenshell.guid
+
+    key = "/".join([project_name, *(str(part) for part in parts)])
+    return ifcopenshell.guid.compress(uuid.uuid5(GUID_NAMESPACE, key).hex)
+
+
+def check_inputs(settings: ModelSettings) -> ProjectedCRS:
+    """What can be checked before any mesh is read (the ontology is checked when it is
+    loaded): the EPSG code exists and is a projected CRS in metres.
+
+    Returns the CRS; raises ParameterError with one clear line.
+    """
+    return projected_crs(settings.epsg)
+
+
+def build_model(
+    meshes: list[ElementMesh],
+    ontology: Ontology,
+    settings: ModelSettings,
+    records: Mapping[tuple[str, int], MeshRecord] | None = None,
+):
+    """An ``ifcopenshell.file`` (IFC4X3_ADD2) of the bridge made of ``meshes``.
+
+    meshes : element meshes, vertices (V, 3) float64 in the project CRS (``settings.epsg``)
+    ontology : structure and semantics; every mesh's class must be one of its keys
+    records : optional mesh-stage records keyed by (class, instance), for provenance
+    Raises ModelError naming the mesh when a class is unknown or a mesh is unusable.
+    """
+    crs = check_inputs(settings)
+    if not meshes:
+        raise ModelError("build: no element meshes given; run the mesh stage first")
+    ordered = sorted(meshes, key=lambda m: (m.class_name, m.instance))
+    _check_meshes(ordered, ontology)
+    origin = local_origin(ordered, settings)
+    writer = _Writer(ontology, settings, crs, origin)
+    writer.spatial_structure()
+    for mesh in ordered:
+        record = (records or {}).get((mesh.class_name, mesh.instance))
+        writer.element(mesh, prepare_mesh(mesh, origin, settings), record)
+    writer.finish()
+    return writer.file
+
+
+def write_ifc(model, path: str | Path) -> Path:
+    """Write ``model`` to ``path`` atomically (a failure leaves no file); returns the path."""
+    path = Path(path)
+    if path.suffix.lower() != ".ifc":
+        raise ModelError(f"{path}: the output must be an .ifc file; name it e.g. bridge.ifc")
+    try:
+        with atomic_path(path) as tmp:
+            model.header.file_name.name = path.name
+            model.write(str(tmp))
+    except OSError as error:
+        raise ModelError(f"{path}: cannot write the IFC file ({error.strerror}); check the folder") from None
+    return path
+
+
+def _check_meshes(meshes: list[ElementMesh], ontology: Ontology) -> None:
+    seen: set[tuple[str, int]] = set()
+    for mesh in meshes:
+        if not ontology.has_element(mesh.class_name):
+            known = ", ".join(e.key for e in ontology.elements)
+            raise ModelError(
+                f"mesh {mesh.name}: class '{mesh.class_name}' is not in the ontology "
+                f"{ontology.source} (known: {known}); add it there or remove the mesh"
+            )
+        key = (mesh.class_name, mesh.instance)
+        if key in seen:
+            raise ModelError(f"mesh {mesh.name}: given twice; each instance needs one mesh")
+        seen.add(key)
+
+
+class _Writer:
+    """Builds one model; each method is one step of ``build_model``."""
+
+    def __init__(self, ontology: Ontology, settings: ModelSettings, crs: ProjectedCRS, origin):
+        import ifcopenshell.api
+        import ifcopenshell.api.aggregate
+        import ifcopenshell.api.context
+        import ifcopenshell.api.document
+        import ifcopenshell.api.geometry
+        import ifcopenshell.api.georeference
+        import ifcopenshell.api.material
+        import ifcopenshell.api.project
+        import ifcopenshell.api.pset
+        import ifcopenshell.api.root
+        import ifcopenshell.api.spatial
+        import ifcopenshell.api.style
+        import ifcopenshell.api.unit
+
+        self.api = ifcopenshell.api
+        self.ontology = ontology
+        self.settings = settings
+        self.crs = crs
+        self.origin = np.asarray(origin, dtype=np.float64)
+        self.file = ifcopenshell.api.project.create_file(version="IFC4X3")
+        if self.file.schema_identifier != "IFC4X3_ADD2":
+            raise ModelError(f"ifcopenshell writes {self.file.schema_identifier}, expected IFC4X3_ADD2")
+        self.file.header.file_name.originating_system = settings.application
+        self.nodes: dict[str, object] = {}
+        self.styles: dict[str, object] = {}
+        self.materials: dict[str, object] = {}
+        self.by_class: dict[str, list] = {}
+        self.contained: dict[str, list] = {}
+        self.guid_keys: dict[int, str] = {}
+        self._project()
+
+    # --- project, units, contexts, georeferencing -------------------------------------------
+
+    def _project(self) -> None:
+        api, f = self.api, self.file
+        project = api.root.create_entity(f, ifc_class="IfcProject", name=self.settings.project_name)
+        self.guid_keys[project.id()] = "project"
+        self.project = project
+        units = [
+            api.unit.add_si_unit(f, unit_type="LENGTHUNIT"),
+            api.unit.add_si_unit(f, unit_type="AREAUNIT"),
+            api.unit.add_si_unit(f, unit_type="VOLUMEUNIT"),
+            api.unit.add_si_unit(f, unit_type="PLANEANGLEUNIT"),
+            api.unit.add_si_unit(f, unit_type="MASSUNIT", prefix="KILO"),
+        ]
+        api.unit.assign_unit(f, units=units)
+        self.length_unit = units[0]
+        model = api.context.add_context(f, context_type="Model")
+        self.body = api.context.add_context(
+            f, context_type="Model", context_identifier="Body", target_view="MODEL_VIEW", parent=model
+        )
+        api.georeference.add_georeferencing(f, ifc_class="IfcMapConversion", name=self.crs.name)
+        api.georeference.edit_georeferencing(
+            f,
+            coordinate_operation={
+                "Eastings": float(self.origin[0]),
+                "Northings": float(self.origin[1]),
+                "OrthogonalHeight": float(self.origin[2]),
+                "XAxisAbscissa": 1.0,
+                "XAxisOrdinate": 0.0,
+                "Scale": 1.0,
+            },
+            projected_crs={
+                "Name": self.crs.name,
+                "Description": self.crs.description,
+                "GeodeticDatum": self.crs.geodetic_datum,
+                "MapProjection": self.crs.projection,
+                "MapUnit": self.length_unit,
+            },
+        )
+
+    # --- spatial structure ------------------------------------------------------------------
+
+    def spatial_structure(self) -> None:
+        for node in self.ontology.nodes:
+            entity = self._create(node.ifc_class, node.predefined_type, node.object_type, node.name)
+            if node.usage_type is not None:
+                entity.UsageType = node.usage_type
+            self.guid_keys[entity.id()] = f"spatial/{node.key}"
+            parent = self.project if node.parent is None else self.nodes[node.parent]
+            self.api.aggregate.assign_object(self.file, products=[entity], relating_object=parent)
+            self.api.geometry.edit_object_placement(self.file, product=entity, matrix=np.eye(4))
+            if entity.is_a("IfcSite"):
+                self._site_reference(entity)
+            self.nodes[node.key] = entity
+
+    def _site_reference(self, site) -> None:
+        """IfcSite RefLatitude / RefLongitude / RefElevation of the local origin."""
+        import ifcopenshell.util.geolocation as geolocation
+
+        latitude, longitude = to_wgs84(self.crs.code, self.origin[0], self.origin[1])
+        site.RefLatitude = geolocation.dd2dms(latitude, use_us=True)
+        site.RefLongitude = geolocation.dd2dms(longitude, use_us=True)
+        site.RefElevation = float(self.origin[2])
+
+    def _create(self, ifc_class: str, predefined: str | None, object_type: str | None, name: str):
+        entity = self.api.root.create_entity(
+            self.file, ifc_class=ifc_class, predefined_type=predefined, name=name
+        )
+        if object_type is not None:
+            entity.ObjectType = object_type
+        return entity
+
+    # --- elements ---------------------------------------------------------------------------
+
+    def element(self, mesh: ElementMesh, prepared: PreparedMesh, record: MeshRecord | None) -> None:
+        spec = self.ontology.element(mesh.class_name)
+        entity = self._create(
+            spec.ifc_class, spec.predefined_type, spec.object_type, spec.element_name(mesh.instance)
+        )
+        entity.Tag = mesh.name
+        self.guid_keys[entity.id()] = f"element/{mesh.class_name}/{mesh.instance}"
+        part = self.nodes[spec.container]
+        self.api.spatial.assign_container(self.file, products=[entity], relating_structure=part)
+        self.api.geometry.edit_object_placement(self.file, product=entity, matrix=np.eye(4))
+        representation = self._body(prepared)
+        self.api.geometry.assign_representation(self.file, product=entity, representation=representation)
+        self.api.style.assign_representation_styles(
+            self.file, shape_representation=representation, styles=[self._style(spec)]
+        )
+        for pset in spec.property_sets:
+            self._pset(entity, pset.name, pset.as_dict())
+        self._pset(entity, PROVENANCE_PSET, self._provenance(mesh, prepared, record))
+        self._quantities(entity, spec, prepared)
+        self.by_class.setdefault(spec.key, []).append(entity)
+
+    def _body(self, prepared: PreparedMesh):
+        """A 'Body' IfcShapeRepresentation holding one IfcTriangulatedFaceSet (1-based
+        CoordIndex; Closed when the mesh is watertight)."""
+        f = self.file
+        points = f.createIfcCartesianPointList3D(prepared.vertices.tolist())
+        indices = (prepared.faces + 1).tolist()
+        face_set = f.createIfcTriangulatedFaceSet(
+            Coordinates=points, Closed=prepared.closed, CoordIndex=indices
+        )
+        return f.createIfcShapeRepresentation(
+            ContextOfItems=self.body,
+            RepresentationIdentifier="Body",
+            RepresentationType="Tessellation",
+            Items=[face_set],
+        )
+
+    def _style(self, spec: ElementClass):
+        if spec.key not in self.styles:
+            style = self.api.style.add_style(self.file, name=spec.key)
+            red, green, blue = spec.colour
+            self.api.style.add_surface_style(
+                self.file,
+                style=style,
+                ifc_class="IfcSurfaceStyleShading",
+                attributes={
+                    "SurfaceColour": {"Name": None, "Red": red, "Green": green, "Blue": blue},
+                    "Transparency": 0.0,
+                },
+            )
+            self.styles[spec.key] = style
+        return self.styles[spec.key]
+
+    def _pset(self, entity, name: str, properties: dict) -> None:
+        kinds = standard_property_types(name)
+        properties = {
+            key: [value] if kinds.get(key) == "P_ENUMERATEDVALUE" else value
+            for key, value in properties.items()
+        }
+        pset = self.api.pset.add_pset(self.file, product=entity, name=name)
+        self.api.pset.edit_pset(self.file, pset=pset, properties=properties)
+
+    def _provenance(self, mesh: ElementMesh, prepared: PreparedMesh, record: MeshRecord | None) -> dict:
+        f = self.file
+        values: dict = {
+            "ElementClass": mesh.class_name,
+            "Instance": int(mesh.instance),
+            "Closed": bool(prepared.closed),
+        }
+        if self.settings.point_cloud:
+            values["Source"] = f.createIfcLabel(Path(self.settings.point_cloud).name)
+        if record is not None and record.method:
+            values["Method"] = f.createIfcLabel(record.method)
+        if record is not None and record.mean_deviation is not None:
+            values["MeanDeviation"] = f.createIfcLengthMeasure(float(record.mean_deviation))
+        return values
+
+    def _quantities(self, entity, spec: ElementClass, prepared: PreparedMesh) -> None:
+        """Qto sets that apply to the IFC class, filled with what the mesh gives."""
+        import ifcopenshell.util.pset
+
+        measured: dict[str, float] = {
+            "GrossSurfaceArea": prepared.area,
+            "NetSurfaceArea": prepared.area,
+            "OuterSurfaceArea": prepared.area,
+            "Length": prepared.length,
+        }
+        if prepared.volume is not None:
+            measured["GrossVolume"] = prepared.volume
+            measured["NetVolume"] = prepared.volume
+        templates = ifcopenshell.util.pset.get_template("IFC4X3")
+        names = templates.get_applicable_names(
+            spec.ifc_class, predefined_type=spec.predefined_type or "", qto_only=True
+        )
+        for name in sorted(names):
+            template = templates.get_by_name(name)
+            known = {prop.Name for prop in template.HasPropertyTemplates}
+            values = {key: value for key, value in measured.items() if key in known}
+            if not values:
+                continue
+            qto = self.api.pset.add_qto(self.file, product=entity, name=name)
+            self.api.pset.edit_qto(self.file, qto=qto, properties=values)
+            qto.MethodOfMeasurement = "BaseQuantities"
+
+    # --- materials, documents, GlobalIds ----------------------------------------------------
+
+    def finish(self) -> None:
+        for key in sorted(self.by_class):
+            spec = self.ontology.element(key)
+            if spec.material is None:
+                continue
+            material = self._material(spec)
+            self.api.material.assign_material(
+                self.file, products=self.by_class[key], type="IfcMaterial", material=material
+            )
+        bridge = self._bridge()
+        if self.settings.point_cloud:
+            self._document(bridge, "point-cloud", "Source point cloud", self.settings.point_cloud)
+        if self.settings.report:
+            self._document(bridge, "report", "Reconstruction report", self.settings.report)
+        self._stable_guids()
+
+    def _material(self, spec: ElementClass):
+        if spec.material not in self.materials:
+            self.materials[spec.material] = self.api.material.add_material(
+                self.file, name=spec.material, category=spec.material_category
+            )
+        return self.materials[spec.material]
+
+    def _bridge(self):
+        bridges = [e for e in self.nodes.values() if e.is_a("IfcBridge")]
+        return bridges[0] if bridges else self.nodes[self.ontology.root.key]
+
+    def _document(self, product, identification: str, name: str, location: str) -> None:
+        api, f = self.api, self.file
+        information = api.document.add_information(f)
+        api.document.edit_information(
+            f, information=information,
+            attributes={"Identification": identification, "Name": name, "Location": location},
+        )
+        reference = api.document.add_reference(f, information=information)
+        # IfcDocumentReference.WR1: the name lives on the information, not on the reference
+        api.document.edit_reference(
+            f, reference=reference, attributes={"Identification": identification, "Location": location}
+        )
+        api.document.assign_document(f, products=[product], document=reference)
+
+    def _stable_guids(self) -> None:
+        """Replace every random GlobalId: named entities by what they are, the rest by
+        their type and their order of creation (deterministic for the same input)."""
+        counters: dict[str, int] = {}
+        project = self.settings.project_name
+        for entity in sorted(self.file.by_type("IfcRoot"), key=lambda e: e.id()):
+            key = self.guid_keys.get(entity.id())
+            if key is None:
+                kind = entity.is_a()
+                counters[kind] = counters.get(kind, 0) + 1
+                key = f"{kind}/{counters[kind]}"
+            entity.GlobalId = stable_guid(project, key)

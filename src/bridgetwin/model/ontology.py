@@ -1,0 +1,597 @@
+"""The bridge ontology: OWL 2 (Turtle) read with rdflib into frozen dataclasses.
+
+The ontology says how a bridge model is organised (site -> bridge -> bridge parts), which
+IFC class, predefined type, KUBA name, material, colour and property sets every element
+class gets, and which spatial element contains it. The default is
+``bridgetwin/data/ontology/bridge.ttl``; see that file for the vocabulary.
+
+Loading checks the ontology against the IFC4X3_ADD2 schema and the IFC property set
+templates; every :class:`OntologyError` names the file and the offending triple
+(subject predicate object) and says what to change.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cache
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from bridgetwin.core.errors import OntologyError
+
+NAMESPACE = "https://bridgetwin.org/ontology#"
+SCHEMA = "IFC4X3_ADD2"
+USERDEFINED = "USERDEFINED"
+NOTDEFINED = "NOTDEFINED"
+
+
+# Which spatial element may aggregate which (after the IFC 4.3 spatial composition table
+# that buildingSMART's rule SPS002 checks); entities not listed are not checked.
+SPATIAL_PARENTS: dict[str, frozenset[str]] = {
+    "IfcSite": frozenset({"IfcSite"}),
+    "IfcBridge": frozenset({"IfcSite", "IfcBridge"}),
+    "IfcBridgePart": frozenset({"IfcBridge", "IfcBridgePart"}),
+    "IfcRoad": frozenset({"IfcSite", "IfcRoad"}),
+    "IfcRoadPart": frozenset({"IfcRoad", "IfcRoadPart"}),
+    "IfcRailway": frozenset({"IfcSite", "IfcRailway"}),
+    "IfcRailwayPart": frozenset({"IfcRailway", "IfcRailwayPart"}),
+    "IfcFacility": frozenset({"IfcSite", "IfcFacility"}),
+    "IfcFacilityPart": frozenset({"IfcFacility", "IfcFacilityPart"}),
+    "IfcBuilding": frozenset({"IfcSite", "IfcBuilding"}),
+    "IfcBuildingStorey": frozenset({"IfcBuilding", "IfcBuildingStorey"}),
+}
+
+
+def default_ontology_path() -> Path:
+    """Path of the ontology shipped with bridgetwin (``data/ontology/bridge.ttl``)."""
+    return Path(str(resources.files("bridgetwin") / "data" / "ontology" / "bridge.ttl"))
+
+
+@dataclass(frozen=True)
+class PropertySetSpec:
+    """A property set written on every element of a class.
+
+    name : property set name, e.g. "Pset_ColumnCommon"
+    properties : (property name, value) pairs; values are bool, int, float or str
+    """
+
+    name: str
+    properties: tuple[tuple[str, Any], ...]
+
+    def as_dict(self) -> dict[str, Any]:
+        """The properties as a name -> value dict."""
+        return dict(self.properties)
+
+
+@dataclass(frozen=True)
+class SpatialNode:
+    """One node of the spatial structure.
+
+    key : local name in the ontology, e.g. "Substructure"
+    ifc_class : e.g. "IfcBridgePart"
+    predefined_type : enumeration value, or None when the entity has none / it is unset
+    object_type : type name the enumeration lacks (predefined_type is then USERDEFINED)
+    name : KUBA name, e.g. "Unterbau"
+    parent : key of the node it is part of; None for the root (the site)
+    usage_type : IfcFacilityPart UsageType (e.g. "VERTICAL"), None for other entities
+    """
+
+    key: str
+    ifc_class: str
+    predefined_type: str | None
+    object_type: str | None
+    name: str
+    parent: str | None
+    usage_type: str | None = None
+
+
+@dataclass(frozen=True)
+class ElementClass:
+    """How every element of one class is written.
+
+    key : class name used in labels and mesh files, e.g. "pier"
+    concept : local name in the ontology, e.g. "Pier"
+    ifc_class : e.g. "IfcColumn"
+    predefined_type : enumeration value, e.g. "PIERSTEM" (USERDEFINED with object_type)
+    object_type : type name the enumeration lacks, e.g. "ROADDIVIDER", else None
+    name_pattern : KUBA name, "{n}" replaced by the instance number, e.g. "Pfeiler {n}"
+    container : key of the containing :class:`SpatialNode`
+    material : material name, or None
+    material_category : IfcMaterial category, e.g. "concrete", or None
+    colour : (3,) float RGB in [0, 1]
+    property_sets : property sets written on each element
+    """
+
+    key: str
+    concept: str
+    ifc_class: str
+    predefined_type: str | None
+    object_type: str | None
+    name_pattern: str
+    container: str
+    material: str | None
+    material_category: str | None
+    colour: tuple[float, float, float]
+    property_sets: tuple[PropertySetSpec, ...]
+
+    def element_name(self, instance: int) -> str:
+        """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
+        if "{n}" in self.name_pattern:
+            return self.name_pattern.replace("{n}", str(int(instance)))
+        return f"{self.name_pattern} {int(instance)}"
+
+
+@dataclass(frozen=True)
+class Ontology:
+    """A checked bridge ontology.
+
+    nodes : spatial nodes, parents before children
+    elements : element classes, sorted by key
+    source : the file it was read from, for messages
+    """
+
+    nodes: tuple[SpatialNode, ...]
+    elements: tuple[ElementClass, ...]
+    source: str
+
+    @property
+    def root(self) -> SpatialNode:
+        """The root node (the site)."""
+        return self.nodes[0]
+
+    def node(self, key: str) -> SpatialNode:
+        """The spatial node ``key``."""
+        for node in self.nodes:
+            if node.key == key:
+                return node
+        raise OntologyError(f"{self.source}: no spatial element '{key}'")
+
+    def children(self, key: str) -> tuple[SpatialNode, ...]:
+        """The nodes directly part of node ``key``, in ontology order."""
+        return tuple(node for node in self.nodes if node.parent == key)
+
+    def element(self, key: str) -> ElementClass:
+        """The element class ``key`` (e.g. "pier"); OntologyError if unknown."""
+        for element in self.elements:
+            if element.key == key:
+                return element
+        known = ", ".join(e.key for e in self.elements)
+        raise OntologyError(
+            f"{self.source}: element class '{key}' is not in the ontology (known: {known}); "
+            "add it as a bt:Element subclass with a bt:key"
+        )
+
+    def has_element(self, key: str) -> bool:
+        """Whether element class ``key`` is described."""
+        return any(element.key == key for element in self.elements)
+
+
+def load_ontology(path: str | Path | None = None) -> Ontology:
+    """Read and check an ontology; ``None`` loads the default one.
+
+    Raises :class:`OntologyError` (naming the file and the offending triple) when the
+    file is missing, is not Turtle, or describes an impossible structure.
+    """
+    path = default_ontology_path() if path is None else Path(path)
+    if not path.is_file():
+        raise OntologyError(f"{path}: ontology file not found; give an existing Turtle file")
+    graph = _parse(path)
+    reader = _Reader(graph, str(path))
+    nodes = _read_nodes(reader)
+    elements = _read_elements(reader, {node.key for node in nodes})
+    return Ontology(nodes=nodes, elements=elements, source=str(path))
+
+
+# --- parsing ------------------------------------------------------------------------------
+
+
+def _parse(path: Path):
+    import rdflib
+
+    graph = rdflib.Graph()
+    try:
+        graph.parse(path, format="turtle")
+    except Exception as error:  # rdflib raises several parser error types
+        message = str(error).splitlines()[0] if str(error) else type(error).__name__
+        raise OntologyError(f"{path}: not valid Turtle ({message}); fix the syntax") from None
+    return graph
+
+
+class _Reader:
+    """Typed access to the ontology graph, with messages that name the triple."""
+
+    def __init__(self, graph, source: str) -> None:
+        import rdflib
+
+        self.graph = graph
+        self.source = source
+        self.ns = rdflib.Namespace(NAMESPACE)
+        self.rdf = rdflib.RDF
+        self.rdfs = rdflib.RDFS
+
+    def short(self, term) -> str:
+        text = str(term)
+        if text.startswith(NAMESPACE):
+            return "bt:" + text[len(NAMESPACE):]
+        if hasattr(term, "n3") and not text.startswith("http"):
+            return term.n3()
+        return f"<{text}>"
+
+    def triple(self, subject, predicate: str, obj) -> str:
+        obj_text = obj if type(obj) is str else self.short(obj)  # rdflib terms subclass str
+        return f"'{self.short(subject)} bt:{predicate} {obj_text}'"
+
+    def fail(self, subject, predicate: str, obj, what: str) -> OntologyError:
+        return OntologyError(f"{self.source}: triple {self.triple(subject, predicate, obj)}: {what}")
+
+    def values(self, subject, predicate: str) -> list:
+        return sorted(self.graph.objects(subject, self.ns[predicate]), key=str)
+
+    def one(self, subject, predicate: str, required: bool):
+        values = self.values(subject, predicate)
+        if len(values) > 1:
+            raise self.fail(
+                subject, predicate, values[1],
+                f"{self.short(subject)} has {len(values)} values for bt:{predicate}; keep one",
+            )
+        if not values:
+            if required:
+                raise OntologyError(
+                    f"{self.source}: {self.short(subject)} has no bt:{predicate}; add a triple "
+                    f"'{self.short(subject)} bt:{predicate} ...'"
+                )
+            return None
+        return values[0]
+
+    def text(self, subject, predicate: str, required: bool = False) -> str | None:
+        import rdflib
+
+        value = self.one(subject, predicate, required)
+        if value is None:
+            return None
+        if not isinstance(value, rdflib.Literal):
+            raise self.fail(subject, predicate, value, "expected a string literal")
+        return str(value)
+
+    def subclasses(self, base: str) -> list:
+        found = set(self.graph.subjects(self.rdfs.subClassOf, self.ns[base]))
+        return sorted(found, key=str)
+
+    def local(self, term) -> str:
+        text = str(term)
+        for separator in ("#", "/"):
+            if separator in text:
+                text = text.rsplit(separator, 1)[1]
+        return text
+
+
+def _read_nodes(reader: _Reader) -> tuple[SpatialNode, ...]:
+    subjects = reader.subclasses("SpatialElement")
+    if not subjects:
+        raise OntologyError(
+            f"{reader.source}: no spatial element; declare e.g. "
+            "'bt:Site rdfs:subClassOf bt:SpatialElement'"
+        )
+    keys = {subject: reader.local(subject) for subject in subjects}
+    raw = []
+    for subject in subjects:
+        ifc_class = reader.text(subject, "ifcClass", required=True)
+        _check_entity(reader, subject, ifc_class, "IfcSpatialElement")
+        predefined, object_type = _check_type(reader, subject, ifc_class)
+        parent_term = reader.one(subject, "partOf", required=False)
+        if parent_term is not None and parent_term not in keys:
+            raise reader.fail(
+                subject, "partOf", parent_term,
+                "the object is not a spatial element; declare it 'rdfs:subClassOf bt:SpatialElement'",
+            )
+        raw.append(
+            SpatialNode(
+                key=keys[subject],
+                ifc_class=ifc_class,
+                predefined_type=predefined,
+                object_type=object_type,
+                name=reader.text(subject, "kubaName") or keys[subject],
+                parent=None if parent_term is None else keys[parent_term],
+                usage_type=_check_usage(reader, subject, ifc_class),
+            )
+        )
+    return _order_tree(reader, raw, {keys[s]: s for s in subjects})
+
+
+def _order_tree(reader: _Reader, raw: list[SpatialNode], terms: dict) -> tuple[SpatialNode, ...]:
+    """Nodes parents-first; rejects cycles and more or less than one root."""
+    by_key = {node.key: node for node in raw}
+    for node in raw:
+        seen = [node.key]
+        current = node
+        while current.parent is not None:
+            if current.parent in seen:
+                raise reader.fail(
+                    terms[current.key], "partOf", terms[current.parent],
+                    "closes a cycle in the spatial structure ("
+                    + " -> ".join(seen + [current.parent]) + "); remove one bt:partOf",
+                )
+            seen.append(current.parent)
+            current = by_key[current.parent]
+    roots = [node for node in raw if node.parent is None]
+    if len(roots) != 1:
+        names = ", ".join(f"bt:{node.key}" for node in roots)
+        raise OntologyError(
+            f"{reader.source}: the spatial structure needs exactly one root (a spatial element "
+            f"without bt:partOf), found {len(roots)}: {names}; add the missing bt:partOf triples"
+        )
+    if roots[0].ifc_class != "IfcSite":
+        raise reader.fail(
+            terms[roots[0].key], "ifcClass", f'"{roots[0].ifc_class}"',
+            "the root of the spatial structure (the node without bt:partOf) must be an IfcSite",
+        )
+    for node in raw:
+        allowed = SPATIAL_PARENTS.get(node.ifc_class)
+        parent = by_key[node.parent].ifc_class if node.parent is not None else None
+        if parent is not None and allowed is not None and parent not in allowed:
+            raise reader.fail(
+                terms[node.key], "partOf", terms[node.parent],
+                f"an {node.ifc_class} cannot be part of an {parent} (IFC spatial composition "
+                f"table); make it part of an {' or '.join(sorted(allowed))}",
+            )
+    ordered: list[SpatialNode] = []
+    frontier = [roots[0]]
+    while frontier:
+        node = frontier.pop(0)
+        ordered.append(node)
+        frontier.extend(child for child in raw if child.parent == node.key)
+    return tuple(ordered)
+
+
+def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, ...]:
+    elements = []
+    keys_seen: dict[str, str] = {}
+    for subject in reader.subclasses("Element"):
+        concept = reader.local(subject)
+        key = reader.text(subject, "key", required=True)
+        if key in keys_seen:
+            raise reader.fail(
+                subject, "key", f'"{key}"',
+                f"bt:{keys_seen[key]} already uses this key; element class keys must be unique",
+            )
+        keys_seen[key] = concept
+        ifc_class = reader.text(subject, "ifcClass", required=True)
+        _check_entity(reader, subject, ifc_class, "IfcElement")
+        predefined, object_type = _check_type(reader, subject, ifc_class)
+        container_term = reader.one(subject, "containedIn", required=False)
+        if container_term is None:
+            raise OntologyError(
+                f"{reader.source}: element class {reader.short(subject)} has no place in the "
+                f"spatial structure; add a triple '{reader.short(subject)} bt:containedIn "
+                "bt:<spatial element>'"
+            )
+        container = reader.local(container_term)
+        if container not in node_keys or not str(container_term).startswith(NAMESPACE):
+            raise reader.fail(
+                subject, "containedIn", container_term,
+                "the object is not a spatial element of this ontology; "
+                "name one declared 'rdfs:subClassOf bt:SpatialElement'",
+            )
+        elements.append(
+            ElementClass(
+                key=key,
+                concept=concept,
+                ifc_class=ifc_class,
+                predefined_type=predefined,
+                object_type=object_type,
+                name_pattern=reader.text(subject, "kubaName") or concept,
+                container=container,
+                material=reader.text(subject, "material"),
+                material_category=reader.text(subject, "materialCategory"),
+                colour=_colour(reader, subject),
+                property_sets=_property_sets(reader, subject, ifc_class, predefined),
+            )
+        )
+    if not elements:
+        raise OntologyError(
+            f"{reader.source}: no element class; declare e.g. "
+            "'bt:Pier rdfs:subClassOf bt:Element'"
+        )
+    return tuple(sorted(elements, key=lambda e: e.key))
+
+
+def _colour(reader: _Reader, subject) -> tuple[float, float, float]:
+    text = reader.text(subject, "colour")
+    if text is None:
+        return (0.7, 0.7, 0.7)
+    try:
+        values = tuple(float(part) for part in text.split())
+    except ValueError:
+        values = ()
+    if len(values) != 3 or not all(0.0 <= v <= 1.0 for v in values):
+        raise reader.fail(
+            subject, "colour", f'"{text}"', "expected three numbers in [0, 1], e.g. \"0.7 0.7 0.7\""
+        )
+    return values  # type: ignore[return-value]
+
+
+def _property_sets(reader: _Reader, subject, ifc_class: str, predefined: str | None):
+    import rdflib
+
+    specs = []
+    for pset in reader.values(subject, "propertySet"):
+        name = reader.text(pset, "name", required=True)
+        properties = []
+        for prop in reader.values(pset, "property"):
+            prop_name = reader.text(prop, "name", required=True)
+            value = reader.one(prop, "value", required=True)
+            if not isinstance(value, rdflib.Literal):
+                raise reader.fail(prop, "value", value, "expected a literal value")
+            properties.append((prop_name, value.toPython()))
+        if name.startswith("Pset_"):
+            _check_standard_pset(reader, subject, name, properties, ifc_class, predefined)
+        specs.append(PropertySetSpec(name=name, properties=tuple(sorted(properties))))
+    return tuple(sorted(specs, key=lambda s: s.name))
+
+
+# --- schema checks ------------------------------------------------------------------------
+
+
+@cache
+def _schema():
+    import ifcopenshell.ifcopenshell_wrapper as wrapper
+
+    return wrapper.schema_by_name(SCHEMA)
+
+
+@cache
+def _pset_templates():
+    import ifcopenshell.util.pset
+
+    return ifcopenshell.util.pset.get_template("IFC4X3")
+
+
+def _is_subtype(declaration, base: str) -> bool:
+    while declaration is not None:
+        if declaration.name() == base:
+            return True
+        declaration = declaration.supertype()
+    return False
+
+
+def _declaration(name: str):
+    try:
+        declaration = _schema().declaration_by_name(name)
+    except (RuntimeError, KeyError, IndexError):
+        return None
+    if not hasattr(declaration, "all_attributes"):
+        return None
+    return declaration
+
+
+def _check_entity(reader: _Reader, subject, ifc_class: str, base: str) -> None:
+    declaration = _declaration(ifc_class)
+    if declaration is None:
+        raise reader.fail(
+            subject, "ifcClass", f'"{ifc_class}"',
+            f"{ifc_class} is not an entity of {SCHEMA}; use an IFC class name such as "
+            f"{'IfcColumn' if base == 'IfcElement' else 'IfcBridgePart'}",
+        )
+    if not _is_subtype(declaration, base):
+        raise reader.fail(
+            subject, "ifcClass", f'"{ifc_class}"',
+            f"{ifc_class} is not a subtype of {base}; choose an {base} subtype",
+        )
+    if declaration.is_abstract():
+        raise reader.fail(
+            subject, "ifcClass", f'"{ifc_class}"', f"{ifc_class} is abstract; choose a concrete subtype"
+        )
+
+
+def predefined_values(ifc_class: str, attribute_name: str = "PredefinedType") -> tuple[str, ...]:
+    """The enumeration of attribute ``attribute_name`` (PredefinedType by default) of
+    ``ifc_class`` in IFC4X3_ADD2; () if the entity has no such attribute."""
+    declaration = _declaration(ifc_class)
+    if declaration is None:
+        return ()
+    for attribute in declaration.all_attributes():
+        if attribute.name() == attribute_name:
+            kind = attribute.type_of_attribute()
+            while hasattr(kind, "declared_type"):
+                kind = kind.declared_type()
+            return tuple(kind.enumeration_items())
+    return ()
+
+
+def _check_type(reader: _Reader, subject, ifc_class: str) -> tuple[str | None, str | None]:
+    """(predefined type, object type) of ``subject``, checked against the schema."""
+    predefined = reader.text(subject, "predefinedType")
+    object_type = reader.text(subject, "objectType")
+    allowed = predefined_values(ifc_class)
+    if predefined is not None:
+        if not allowed:
+            raise reader.fail(
+                subject, "predefinedType", f'"{predefined}"',
+                f"{ifc_class} has no PredefinedType; remove the triple",
+            )
+        if predefined not in allowed:
+            raise reader.fail(
+                subject, "predefinedType", f'"{predefined}"',
+                f"not a value of {ifc_class}.PredefinedType ({', '.join(allowed)}); use one "
+                f"of them, or '{USERDEFINED}' with 'bt:objectType \"{predefined}\"'",
+            )
+    if object_type is not None:
+        if predefined is None and allowed:
+            predefined = USERDEFINED
+        if allowed and predefined != USERDEFINED:
+            raise reader.fail(
+                subject, "objectType", f'"{object_type}"',
+                f"bt:objectType needs bt:predefinedType \"{USERDEFINED}\", not \"{predefined}\"",
+            )
+    elif predefined == USERDEFINED:
+        raise OntologyError(
+            f"{reader.source}: {reader.short(subject)} has bt:predefinedType \"{USERDEFINED}\" "
+            f"but no bt:objectType; add '{reader.short(subject)} bt:objectType \"<TYPE NAME>\"'"
+        )
+    return predefined, object_type
+
+
+def _check_usage(reader: _Reader, subject, ifc_class: str) -> str | None:
+    """The UsageType of a facility part (a required attribute of IfcFacilityPart)."""
+    usage = reader.text(subject, "usageType")
+    allowed = predefined_values(ifc_class, "UsageType")
+    if not allowed:
+        if usage is not None:
+            raise reader.fail(subject, "usageType", f'"{usage}"', f"{ifc_class} has no UsageType; remove the triple")
+        return None
+    if usage is None:
+        raise OntologyError(
+            f"{reader.source}: {reader.short(subject)} ({ifc_class}) has no bt:usageType; add "
+            f"'{reader.short(subject)} bt:usageType \"VERTICAL\"' (one of {', '.join(allowed)})"
+        )
+    if usage not in allowed:
+        raise reader.fail(
+            subject, "usageType", f'"{usage}"',
+            f"not a value of {ifc_class}.UsageType ({', '.join(allowed)}); use one of them",
+        )
+    return usage
+
+
+def _check_standard_pset(
+    reader: _Reader, subject, name: str, properties: list[str], ifc_class: str, predefined
+) -> None:
+    templates = _pset_templates()
+    applicable = templates.get_applicable_names(ifc_class, predefined_type=predefined or "")
+    if name not in applicable:
+        raise reader.fail(
+            subject, "propertySet", f'[ bt:name "{name}" ]',
+            f"{name} is not a standard property set of {ifc_class}; rename it (names starting "
+            "'Pset_' are reserved for the IFC standard ones)",
+        )
+    template = templates.get_by_name(name)
+    known = {prop.Name: prop for prop in template.HasPropertyTemplates}
+    for prop, value in properties:
+        where = f'[ bt:name "{name}" ; bt:property [ bt:name "{prop}" ] ]'
+        if prop not in known:
+            raise reader.fail(
+                subject, "propertySet", where,
+                f"{name} has no property {prop} (it has {', '.join(sorted(known))})",
+            )
+        allowed = enumerators(known[prop])
+        if allowed and str(value) not in allowed:
+            raise reader.fail(
+                subject, "propertySet", where,
+                f"{name}.{prop} must be one of {', '.join(allowed)}, not {value!r}",
+            )
+
+
+def enumerators(property_template) -> tuple[str, ...]:
+    """The allowed values of an enumerated property template; () for other properties."""
+    if property_template.TemplateType != "P_ENUMERATEDVALUE" or property_template.Enumerators is None:
+        return ()
+    return tuple(str(v.wrappedValue) for v in property_template.Enumerators.EnumerationValues)
+
+
+def standard_property_types(pset_name: str) -> dict[str, str]:
+    """Property name -> TemplateType (e.g. "P_ENUMERATEDVALUE") of a standard property
+    set; {} when ``pset_name`` is not a standard one."""
+    template = _pset_templates().get_by_name(pset_name) if pset_name.startswith("Pset_") else None
+    if template is None:
+        return {}
+    return {prop.Name: prop.TemplateType for prop in template.HasPropertyTemplates}

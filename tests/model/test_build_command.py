@@ -1,0 +1,114 @@
+"""`bridgetwin build LABELED MESHES -o bridge.ifc`: the last stage alone, from files."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+import pytest
+
+from bridgetwin.mesh.folder import write_mesh_double as write_mesh
+
+
+@pytest.fixture(scope="module")
+def inputs(meshes, tmp_path_factory):
+    """(folder, labeled cloud path, mesh folder) with the small bridge's meshes as PLY."""
+    folder = tmp_path_factory.mktemp("build")
+    mesh_dir = folder / "meshes"
+    for mesh in meshes:
+        write_mesh(mesh, mesh_dir / f"{mesh.name}.ply")
+    records = [
+        {"class": m.class_name, "instance": m.instance, "method": "partition", "watertight": True,
+         "file": f"{m.name}.ply", "mean_deviation": 0.012}
+        for m in meshes
+    ]
+    (mesh_dir / "meshes.json").write_text(json.dumps(records), encoding="utf-8")
+    cloud = folder / "labeled.xyz"
+    cloud.write_text("2600123.4 1200456.7 451.2\n", encoding="utf-8")
+    return folder, cloud, mesh_dir
+
+
+class _Result:
+    def __init__(self, returncode: int, stderr: str):
+        self.returncode = returncode
+        self.stderr = stderr
+
+
+@pytest.fixture
+def run(monkeypatch, capsys):
+    """Run the console entry point in-process; returns (exit code, stderr)."""
+    from bridgetwin.cli import main
+
+    def invoke(*args, cwd):
+        monkeypatch.chdir(cwd)
+        monkeypatch.setattr(sys, "argv", ["bridgetwin", *map(str, args)])
+        capsys.readouterr()
+        try:
+            main()
+            code = 0
+        except SystemExit as stop:
+            code = stop.code
+        return _Result(code, capsys.readouterr().err)
+
+    return invoke
+
+
+def test_build_writes_a_model_with_every_mesh_and_its_provenance(inputs, run):
+    import ifcopenshell
+    import ifcopenshell.util.element as element_util
+
+    folder, cloud, mesh_dir = inputs
+    result = run("build", cloud, mesh_dir, "-o", folder / "bridge.ifc", "--epsg", "2056", cwd=folder)
+    assert result.returncode == 0, result.stderr
+    model = ifcopenshell.open(str(folder / "bridge.ifc"))
+    elements = model.by_type("IfcElement")
+    assert len(elements) == len(list(mesh_dir.glob("*.ply")))
+    provenance = element_util.get_psets(elements[0])["BridgeTwin_Provenance"]
+    assert provenance["Method"] == "partition"
+    assert provenance["MeanDeviation"] == pytest.approx(0.012)
+    assert provenance["Source"] == "labeled.xyz"
+
+
+@pytest.mark.parametrize(
+    ("extra", "expected"),
+    [
+        (["--epsg", "99999"], "EPSG:99999 does not exist"),
+        (["--epsg", "4326"], "not a projected CRS"),
+        ([], "carries no EPSG CRS"),
+    ],
+)
+def test_a_bad_epsg_code_is_one_line_and_exit_code_2(inputs, run, extra, expected):
+    folder, cloud, mesh_dir = inputs
+    target = folder / "bad.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, *extra, cwd=folder)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and expected in lines[0]
+    assert not target.exists()
+
+
+def test_a_broken_ontology_is_one_line_and_exit_code_2(inputs, run, tmp_path):
+    from bridgetwin.model.ontology import default_ontology_path
+
+    folder, cloud, mesh_dir = inputs
+    broken = tmp_path / "broken.ttl"
+    text = default_ontology_path().read_text(encoding="utf-8")
+    broken.write_text(text.replace('"IfcBearing"', '"IfcBearingDevice"'), encoding="utf-8")
+    target = folder / "broken.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "2056", "--ontology", broken, cwd=folder)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1
+    assert "bt:Bearing bt:ifcClass \"IfcBearingDevice\"" in lines[0]
+    assert not target.exists()
+
+
+def test_build_keeps_every_mesh_closed_as_the_mesh_stage_wrote_it(inputs, run):
+    import ifcopenshell
+
+    folder, cloud, mesh_dir = inputs
+    target = folder / "closed.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "EPSG:2056", cwd=folder)
+    assert result.returncode == 0, result.stderr
+    model = ifcopenshell.open(str(target))
+    assert all(item.Closed for item in model.by_type("IfcTriangulatedFaceSet"))
