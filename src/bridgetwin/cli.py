@@ -121,7 +121,8 @@ def prepare_command(
     console.print(
         f"wrote {report.out_path}: {report.points_out:,} points of {report.points_in:,} "
         f"({how}; {report.points_cropped:,} after crop, {report.points_subsampled:,} after "
-        f"{config.spacing:g} m voxels, {report.points_subsampled - report.points_out:,} outliers removed)"
+        f"{config.spacing:g} m voxels, {report.points_subsampled - report.points_out:,} outliers removed)",
+        soft_wrap=True,
     )
 
 
@@ -134,7 +135,7 @@ def synth_command(
     output: Path = typer.Option(..., "-o", "--output", help="Folder to write scan, truth and templates to."),
     overrides: list[str] = typer.Option([], "--set", help="Override a bridge parameter, key=value (repeatable)."),
     seed: int = typer.Option(0, "--seed", help="Seed of terrain, vegetation and scan noise."),
-    spacing: float | None = typer.Option(None, "--spacing", help="Scan point spacing, metres (default 0.05)."),
+    spacing: float | None = typer.Option(None, "--spacing", help="Scan point spacing, metres (default 0.05; 0.10 for demo and skewed)."),
     incomplete: float | None = typer.Option(None, "--incomplete", help="Share of chosen elements' points removed, 0..1."),
     incomplete_classes: str | None = typer.Option(
         None, "--incomplete-classes", help="Comma-separated classes that lose parts, e.g. pier,bearing."
@@ -143,38 +144,18 @@ def synth_command(
     no_scan: bool = typer.Option(False, "--no-scan", help="Write truth and templates only."),
 ) -> None:
     """Make a synthetic bridge: simulated scan with ground truth, truth meshes, templates."""
-    from dataclasses import replace
-
-    import numpy as np
-
-    from bridgetwin.synth.bridge import build_bridge
     from bridgetwin.synth.output import write_synth
-    from bridgetwin.synth.params import apply_overrides, preset
-    from bridgetwin.synth.templates import design_templates
+    from bridgetwin.synth.run import synthesize
 
-    from bridgetwin.core.classes import DEFAULT_CLASSES
-    from bridgetwin.core.errors import ParameterError
-    from bridgetwin.synth.scan import ScanConfig, simulate_scan
-
-    params = apply_overrides(preset(preset_name), overrides)
-    changes: dict = {"seed": seed}
+    scan_options: dict = {}
     if spacing is not None:
-        changes["spacing"] = spacing
+        scan_options["spacing"] = spacing
     if incomplete is not None:
-        changes["incomplete"] = incomplete
+        scan_options["incomplete"] = incomplete
     if incomplete_classes is not None:
-        chosen = tuple(c.strip() for c in incomplete_classes.split(",") if c.strip())
-        unknown = [c for c in chosen if c not in DEFAULT_CLASSES.values()]
-        if unknown or not chosen:
-            raise ParameterError(
-                f"--incomplete-classes: unknown class {', '.join(unknown) or '(none given)'}; "
-                f"use names such as {', '.join(list(DEFAULT_CLASSES.values())[1:9])}"
-            )
-        changes["incomplete_classes"] = chosen
-    scan_config = replace(ScanConfig(), **changes)
-    bridge = build_bridge(params, np.random.default_rng(seed))
-    templates = design_templates(bridge, pixel_size)
-    cloud = None if no_scan else simulate_scan(bridge, scan_config)
+        scan_options["incomplete_classes"] = incomplete_classes
+    made = synthesize(preset_name, overrides, scan_options, seed, pixel_size, scan=not no_scan)
+    bridge, cloud, templates, params = made.bridge, made.cloud, made.templates, made.bridge.params
     written = write_synth(bridge, output, cloud, templates)
     parts = ", ".join(f"{n} {name}" for name, n in written.counts.items())
     console.print(

@@ -178,7 +178,7 @@ def test_overrides_are_parsed_with_the_field_types():
 def test_an_unknown_or_unreadable_override_raises_a_parameter_error_naming_it():
     with pytest.raises(ParameterError, match="'colour'"):
         apply_overrides(PRESETS["demo"], ["colour=red"])
-    with pytest.raises(ParameterError, match="'spans'"):
+    with pytest.raises(ParameterError, match=r"spans: expected an integer"):
         apply_overrides(PRESETS["demo"], ["spans=2.5"])
     with pytest.raises(ParameterError, match="key=value"):
         apply_overrides(PRESETS["demo"], ["radius"])

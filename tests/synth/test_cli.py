@@ -69,5 +69,5 @@ def test_synth_writes_a_labelled_scan_with_every_visible_class(tmp_path):
 def test_an_unknown_incomplete_class_exits_with_code_2_before_anything_is_written(tmp_path):
     result = _run("demo", "-o", str(tmp_path / "out"), "--incomplete", "0.4",
                   "--incomplete-classes", "pier,bridge")
-    assert result.returncode == 2 and "--incomplete-classes" in result.stderr and "bridge" in result.stderr
+    assert result.returncode == 2 and "incomplete_classes" in result.stderr and "bridge" in result.stderr
     assert not (tmp_path / "out").exists()

@@ -17,7 +17,18 @@ def config_from_table(cls: type, table: dict[str, Any], where: str) -> Any:
     Unknown keys and values of the wrong type raise :class:`ParameterError` naming
     ``where.key`` and what is expected. Missing keys keep the dataclass defaults.
     """
-    fields = {field.name: field for field in dataclasses.fields(cls)}
+    return cls(**_checked_values(cls, table, where))
+
+
+def override_config(config: Any, table: dict[str, Any], where: str) -> Any:
+    """``config`` (a dataclass instance) with the options of ``table`` replaced, checked
+    as in :func:`config_from_table`; ``-`` in keys is read as ``_``."""
+    table = {key.replace("-", "_"): value for key, value in table.items()}
+    return dataclasses.replace(config, **_checked_values(type(config), table, where))
+
+
+def _checked_values(cls: type, table: dict[str, Any], where: str) -> dict[str, Any]:
+    fields = {field.name for field in dataclasses.fields(cls)}
     hints = typing.get_type_hints(cls)
     values = {}
     for key, value in table.items():
@@ -25,7 +36,7 @@ def config_from_table(cls: type, table: dict[str, Any], where: str) -> Any:
             known = ", ".join(sorted(fields))
             raise ParameterError(f"{where}: unknown option '{key}'; known options: {known}")
         values[key] = coerce(value, hints[key], f"{where}.{key}")
-    return cls(**values)
+    return values
 
 
 def parse_assignments(pairs: list[str], where: str) -> dict[str, str]:
@@ -83,16 +94,16 @@ def coerce(value: Any, hint: Any, name: str) -> Any:
         if isinstance(value, bool):
             raise ParameterError(f"{name}: expected a number, got {value!r}")
         try:
-            number = hint(value) if isinstance(value, str) else value
+            number = float(value) if isinstance(value, str) else value
         except ValueError:
             raise ParameterError(f"{name}: expected a number, got {value!r}") from None
-        if hint is int and (not isinstance(number, int) or isinstance(number, float)):
-            if isinstance(number, float) and number.is_integer():
-                return int(number)
-            raise ParameterError(f"{name}: expected an integer, got {value!r}")
         if not isinstance(number, (int, float)):
             raise ParameterError(f"{name}: expected a number, got {value!r}")
-        return hint(number)
+        if hint is int:
+            if isinstance(number, float) and not number.is_integer():
+                raise ParameterError(f"{name}: expected an integer, got {value!r}")
+            return int(number)
+        return float(number)
     if hint is str:
         if not isinstance(value, str):
             raise ParameterError(f"{name}: expected a string, got {value!r}")

@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 import math
-import typing
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass
 
+from bridgetwin.core.config import override_config, parse_assignments
 from bridgetwin.core.errors import ParameterError
 
 PIER_SHAPES = ("rectangular", "circular")
@@ -262,44 +262,11 @@ def preset(name: str) -> BridgeParams:
     return PRESETS[name]
 
 
-def _parse(value: str, kind, name: str):
-    try:
-        if kind is int:
-            return int(value)
-        if kind is float:
-            return float(value)
-        if kind is str:
-            return value
-    except ValueError:
-        raise ParameterError(
-            f"bridge parameter '{name}': cannot read {value!r} as {kind.__name__}"
-        ) from None
-    raise ParameterError(f"bridge parameter '{name}' cannot be set from the command line")
-
-
 def apply_overrides(params: BridgeParams, overrides: list[str] | dict[str, str]) -> BridgeParams:
     """``params`` with ``key=value`` overrides (strings parsed by the field types).
 
     overrides : ["radius=500", "spans=5"] or {"radius": "500"}; an unknown key raises
     :class:`ParameterError` naming it.
     """
-    if isinstance(overrides, dict):
-        items = list(overrides.items())
-    else:
-        items = []
-        for text in overrides:
-            key, sep, value = text.partition("=")
-            if not sep or not key.strip():
-                raise ParameterError(f"--set {text!r}: write key=value, e.g. --set radius=500")
-            items.append((key.strip(), value.strip()))
-    hints = typing.get_type_hints(BridgeParams)
-    known = {f.name for f in fields(BridgeParams)}
-    changes = {}
-    for key, value in items:
-        key = key.replace("-", "_")
-        if key not in known:
-            raise ParameterError(
-                f"unknown bridge parameter '{key}'; known: {', '.join(sorted(known))}"
-            )
-        changes[key] = _parse(str(value), hints[key], key)
-    return replace(params, **changes)
+    table = overrides if isinstance(overrides, dict) else parse_assignments(list(overrides), "--set")
+    return override_config(params, table, "bridge parameter")
