@@ -71,19 +71,53 @@ class AxisFrame:
                 z[mask] = self.heights[k] + ds * slope
         return np.stack([x, y, z], axis=-1)
 
+    def _plan_angle(self, s: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """x, y (straight extrapolation beyond the ends) and tangent angle at stations s."""
+        x = np.interp(s, self.stations, self.plan[:, 0])
+        y = np.interp(s, self.stations, self.plan[:, 1])
+        angle = np.interp(s, self.stations, np.unwrap(np.arctan2(self.tangents[:, 1], self.tangents[:, 0])))
+        for k, outside in ((0, s < self.stations[0]), (-1, s > self.stations[-1])):
+            if outside.any():
+                ds = s[outside] - self.stations[k]
+                x[outside] = self.plan[k, 0] + ds * self.tangents[k, 0]
+                y[outside] = self.plan[k, 1] + ds * self.tangents[k, 1]
+        return x, y, angle
+
+    def _nearest_node(self, x: np.ndarray, y: np.ndarray, cell: float = 0.5) -> np.ndarray:
+        """(N,) index of the axis node nearest to each point's plan cell (``cell`` metres):
+        one KD-tree query per occupied cell instead of per point; the refinement in
+        :meth:`to_sth` makes up for the cell size."""
+        if len(x) < 200_000:
+            return self.tree.query(np.column_stack([x, y]), workers=-1)[1]
+        i = np.floor((x - x.min()) / cell).astype(np.int64)
+        j = np.floor((y - y.min()) / cell).astype(np.int64)
+        keys, inverse = np.unique(i * (int(j.max()) + 1) + j, return_inverse=True)
+        ci, cj = np.divmod(keys, int(j.max()) + 1)
+        centres = np.column_stack([x.min() + (ci + 0.5) * cell, y.min() + (cj + 0.5) * cell])
+        return self.tree.query(centres, workers=-1)[1][inverse]
+
     def to_sth(self, xyz: np.ndarray) -> np.ndarray:
-        """(N, 3) station, offset, height of points ``xyz`` (N, 3) in the project CRS."""
+        """(N, 3) station, offset, height of points ``xyz`` (N, 3) in the project CRS.
+
+        Vectorised on separate coordinate arrays (no (N, 2) temporaries) and with a
+        parallel KD-tree query, so millions of points take a few seconds.
+        """
         xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
-        _, nearest = self.tree.query(xyz[:, :2])
-        d = xyz[:, :2] - self.plan[nearest]
-        s = self.stations[nearest] + np.einsum("ij,ij->i", d, self.tangents[nearest])
+        x, y = xyz[:, 0], xyz[:, 1]
+        nearest = self._nearest_node(x, y)
+        s = (
+            self.stations[nearest]
+            + (x - self.plan[nearest, 0]) * self.tangents[nearest, 0]
+            + (y - self.plan[nearest, 1]) * self.tangents[nearest, 1]
+        )
+        del nearest
         for _ in range(2):  # refine on the interpolated axis
-            p = self.position(s)
-            s = s + np.einsum("ij,ij->i", xyz[:, :2] - p[:, :2], self.tangent(s))
-        p = self.position(s)
-        t = np.einsum("ij,ij->i", xyz[:, :2] - p[:, :2], self.right(s))
-        h = xyz[:, 2] - p[:, 2]
-        return np.stack([s, t, h], axis=-1)
+            px, py, angle = self._plan_angle(s)
+            s += (x - px) * np.cos(angle) + (y - py) * np.sin(angle)
+        px, py, angle = self._plan_angle(s)
+        t = (x - px) * np.sin(angle) - (y - py) * np.cos(angle)
+        h = xyz[:, 2] - self.position(s)[:, 2]
+        return np.column_stack([s, t, h])
 
     def from_sth(self, sth: np.ndarray) -> np.ndarray:
         """(N, 3) project coordinates of station/offset/height triples (N, 3)."""

@@ -1,1 +1,12 @@
-"""segment stage."""
+"""segment stage: sections along the axis, rasterization, template matching, review
+queue, point labels and instances.
+
+Front door: :func:`segment_cloud` (objects in, :class:`SegmentationResult` out) with its
+options in :class:`SegmentConfig`; :func:`bridgetwin.segment.workflow.segment_files` runs
+it from files to an output folder.
+"""
+
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.run import SegmentationResult, segment_cloud
+
+__all__ = ["SegmentConfig", "SegmentationResult", "segment_cloud"]

@@ -1,0 +1,178 @@
+"""Estimate the bridge axis from a point cloud: the horizontal centreline of the deck and
+the height profile of its top surface.
+
+The deck is found in a plan grid of the highest point per cell: cells well above a
+terrain model (the lowest points, minimum-filtered over a wide window), locally smooth
+(tree crowns are rough) and connected; the largest such component is the deck. Its
+centreline is first measured across the principal direction, then re-measured twice in
+the frame of the previous estimate, so curved decks (radius down to 150 m) come out right.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from bridgetwin.axis.frame import axis_frame
+from bridgetwin.core.errors import AxisError, ParameterError
+from bridgetwin.core.types import Alignment, PointCloud
+
+
+@dataclass(frozen=True)
+class AxisConfig:
+    """Tolerances of axis estimation (metres unless stated).
+
+    cell : plan grid cell edge for the deck-top raster
+    terrain_window : width of the minimum filter that turns lowest points into terrain
+    min_clearance : a deck top lies at least this high above the terrain
+    max_roughness : deck-top cells differ from the 3x3 median by less than this
+    min_length : a deck shorter than this is not a deck
+    bin_length : station bin for the centreline and height samples
+    smooth_bins : Gaussian smoothing of the centreline samples, in bins
+    iterations : re-measurements in the frame of the previous estimate
+    min_bin_fill : a bin with fewer deck cells than this fraction of the median bin is
+        skipped (partial bins at the deck ends)
+    edge_quantile : quantile of deck-cell offsets taken as the deck edges (robust to spill)
+    """
+
+    cell: float = 0.5
+    terrain_window: float = 5.0
+    min_clearance: float = 2.5
+    max_roughness: float = 0.3
+    min_length: float = 10.0
+    bin_length: float = 2.0
+    smooth_bins: float = 2.0
+    iterations: int = 2
+    edge_quantile: float = 0.02
+    min_bin_fill: float = 0.6
+
+    def __post_init__(self) -> None:
+        for name in ("cell", "terrain_window", "bin_length", "min_length"):
+            if getattr(self, name) <= 0:
+                raise ParameterError(f"axis: {name} must be > 0 metres, got {getattr(self, name)}")
+
+
+def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.ndarray:
+    """(K, 3) float64 plan-cell centres (x, y) with the deck-top height z, project CRS.
+
+    xyz : (N, 3) float64, metres. Raises :class:`AxisError` when no deck is found.
+    """
+    lo = xyz[:, :2].min(axis=0)
+    ij = np.floor((xyz[:, :2] - lo) / config.cell).astype(np.int64)
+    shape = tuple(ij.max(axis=0) + 1)
+    flat = ij[:, 0] * shape[1] + ij[:, 1]
+    top = np.full(shape[0] * shape[1], -np.inf)
+    low = np.full(shape[0] * shape[1], np.inf)
+    np.maximum.at(top, flat, xyz[:, 2])
+    np.minimum.at(low, flat, xyz[:, 2])
+    top = top.reshape(shape)
+    low = low.reshape(shape)
+    occupied = np.isfinite(top)
+    window = max(int(round(config.terrain_window / config.cell)), 3)
+    terrain = ndimage.minimum_filter(np.where(occupied, low, np.inf), size=window, mode="nearest")
+    filled_top = np.where(occupied, top, np.nan)
+    median = _median3(filled_top)
+    smooth = np.abs(top - median) < config.max_roughness
+    deck = occupied & np.isfinite(terrain) & (top - terrain > config.min_clearance) & smooth
+    labels, count = ndimage.label(deck, structure=np.ones((3, 3)))
+    if count == 0:
+        raise AxisError(
+            "axis: no deck found (no smooth surface stands "
+            f"{config.min_clearance} m above the terrain); give the axis with --axis"
+        )
+    sizes = np.bincount(labels.ravel())[1:]
+    best = int(np.argmax(sizes)) + 1
+    i, j = np.nonzero(labels == best)
+    cells = np.column_stack([lo[0] + (i + 0.5) * config.cell, lo[1] + (j + 0.5) * config.cell, top[i, j]])
+    return cells
+
+
+def _median3(grid: np.ndarray) -> np.ndarray:
+    """3x3 median ignoring NaN cells (NaN where the whole window is empty)."""
+    padded = np.pad(grid, 1, constant_values=np.nan)
+    stack = np.stack(
+        [padded[di : di + grid.shape[0], dj : dj + grid.shape[1]] for di in range(3) for dj in range(3)]
+    )
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN windows give NaN
+        return np.nanmedian(stack, axis=0)
+
+
+def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConfig):
+    """Per station bin: (station, offset of the deck centre, deck-top height)."""
+    edges = np.arange(s.min(), s.max() + config.bin_length, config.bin_length)
+    index = np.clip(np.digitize(s, edges) - 1, 0, len(edges) - 2)
+    order = np.argsort(index, kind="stable")
+    index, s, t, z = index[order], s[order], t[order], z[order]
+    splits = np.flatnonzero(np.diff(index)) + 1
+    q = config.edge_quantile
+    rows = []
+    counts = np.diff(np.concatenate([[0], splits, [len(s)]]))
+    enough = max(3, int(config.min_bin_fill * np.median(counts)))
+    for ss, tt, zz in zip(np.split(s, splits), np.split(t, splits), np.split(z, splits)):
+        if len(tt) < enough:  # partial bins at the deck ends bias the centre
+            continue
+        level = np.median(zz)
+        flat = np.abs(zz - level) < config.max_roughness  # drop parapets, crowns
+        if flat.sum() < 3:
+            continue
+        left, right = np.quantile(tt[flat], [q, 1 - q])
+        rows.append((ss.mean(), 0.5 * (left + right), level))
+    if len(rows) < 2:
+        raise AxisError("axis: the deck is too short to fit an axis; give the axis with --axis")
+    out = np.array(rows)
+    sigma = config.smooth_bins
+    out[:, 1] = ndimage.gaussian_filter1d(out[:, 1], sigma, mode="nearest")
+    out[:, 2] = ndimage.gaussian_filter1d(out[:, 2], sigma, mode="nearest")
+    return out
+
+
+def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Alignment:
+    """The bridge axis of ``cloud``: deck-top centreline in plan, z = deck-top height.
+
+    Returns an :class:`Alignment` in the project CRS, ordered along the principal direction
+    of the deck. Raises :class:`AxisError` when no deck can be found.
+    """
+    cloud.require_points("axis estimation")
+    cells = deck_top_cells(cloud.xyz, config)
+    centre = cells[:, :2].mean(axis=0)
+    d = cells[:, :2] - centre
+    cov = np.einsum("ni,nj->ij", d, d) / len(d)
+    _, vectors = np.linalg.eigh(cov)
+    u_dir = vectors[:, 1]
+    if u_dir[0] < 0 or (abs(u_dir[0]) < 1e-12 and u_dir[1] < 0):
+        u_dir = -u_dir
+    v_dir = np.array([u_dir[1], -u_dir[0]])
+    u = d @ u_dir
+    v = d @ v_dir
+    if np.ptp(u) < config.min_length:
+        raise AxisError(
+            f"axis: the deck found is only {np.ptp(u):.1f} m long; give the axis with --axis"
+        )
+    samples = _binned_centre(u, v, cells[:, 2], config)
+    plan = centre + samples[:, :1] * u_dir + samples[:, 1:2] * v_dir
+    alignment = Alignment(np.column_stack([plan, samples[:, 2]]))
+    for _ in range(config.iterations):
+        frame = axis_frame(alignment)
+        sth = frame.to_sth(cells)
+        samples = _binned_centre(sth[:, 0], sth[:, 1], cells[:, 2], config)
+        points = frame.from_sth(np.column_stack([samples[:, 0], samples[:, 1], np.zeros(len(samples))]))
+        alignment = Alignment(np.column_stack([points[:, :2], samples[:, 2]]))
+    return alignment
+
+
+def check_axis_overlap(alignment: Alignment, xyz: np.ndarray, source: str, min_fraction: float = 0.2) -> None:
+    """Raise :class:`AxisError` when fewer than ``min_fraction`` of the points lie along
+    the axis (within its station range and 50 m of it)."""
+    frame = axis_frame(alignment)
+    sample = xyz[:: max(len(xyz) // 20000, 1)]
+    sth = frame.to_sth(sample)
+    along = (sth[:, 0] >= -1.0) & (sth[:, 0] <= frame.length + 1.0) & (np.abs(sth[:, 1]) < 50.0)
+    if along.mean() < min_fraction:
+        raise AxisError(
+            f"{source}: the axis does not overlap the point cloud "
+            f"({100 * along.mean():.0f}% of the points lie along it); check its CRS and file"
+        )

@@ -1,0 +1,107 @@
+"""Every threshold and tolerance of the segment stage, in one place."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from bridgetwin.core.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Options of template-matching segmentation.
+
+    pixel_size : section image pixel (= voxel edge), metres; templates of another pixel
+        size are rescaled to it
+    thickness : cross-section slice thickness along the axis, metres; None = automatic
+        (:func:`bridgetwin.segment.sections.auto_thickness`)
+    min_thickness, max_thickness : bounds of the automatic thickness, metres
+    longitudinal_offsets : offsets t (metres) of longitudinal sections (unrolled
+        elevations); empty = none. Used by templates whose view is "longitudinal"
+    longitudinal_thickness : width of a longitudinal slab across the axis, metres
+    max_image_side : longest image side in pixels; the extent is clipped to the
+        0.1-99.9 % quantiles of the points when the full extent would be larger
+    t1, t2 : score > t1 accepted, t2 <= score <= t1 uncertain, score < t2 rejected
+    anchor_reach : a template with a design anchor (its place in the design section) is
+        looked for within this many metres of the anchor's height; None = everywhere
+    blur_sigma : Gaussian blur (pixels) of section and template before correlation
+    min_contrast : a window whose grey variance is below this fraction of the template's
+        scores 0 (an empty or nearly empty window has no meaningful normalized score)
+    min_support : a match needs points near at least this fraction of the element's own
+        pixels (its outline in the template): the context alone is not the element
+    support_reach : pixels from a point within which an element pixel counts as having
+        points (0 = its own pixel only)
+    min_gain : the whole template must score more than this above its context alone
+        (the template without the element's pixels) where it matches
+    min_context : the context alone (template without the element) must score at least
+        this where a contextual template matches
+    nms_overlap : a second match of a template must lie at least this fraction of the
+        template size away from a better one
+    max_matches : cap of matches per template and section when expected_count is unknown
+    mask_dilation : pixels the element mask grows for labeling (scan noise); the grown
+        ring only takes pixels no match claims with its own mask
+    spread : a match also labels its mask in this many neighbouring sections on either
+        side that have no match of its class, below their own matches (elements seen in
+        only some slices, e.g. round piers)
+    tie_margin : where two element masks claim a pixel, the smaller (more specific) mask
+        gets up to this much added to its score (0 = the higher score always wins)
+    search : rotation/scale search for every template (in addition to the ranges a
+        template declares itself)
+    search_rotation : rotation range (degrees) searched when ``search`` is on
+    search_scale : scale range searched when ``search`` is on
+    rotation_step : degrees between searched rotations
+    scale_step : step between searched scales
+    uncertain : what to do with uncertain matches: accept, reject, or ask a person
+    instance_gap : voxel edge (metres) of the 26-connected components that make a class's
+        points into instances; parts closer than about this join one instance
+    min_instance_points : smaller components keep their class but get no instance
+    """
+
+    pixel_size: float = 0.10
+    thickness: float | None = None
+    min_thickness: float = 0.5
+    max_thickness: float = 1.0
+    longitudinal_offsets: tuple[float, ...] = ()
+    longitudinal_thickness: float = 2.0
+    max_image_side: int = 2000
+    t1: float = 0.75
+    t2: float = 0.50
+    anchor_reach: float | None = 2.0
+    blur_sigma: float = 1.0
+    min_contrast: float = 0.05
+    min_support: float = 0.3
+    support_reach: int = 1
+    min_gain: float = 0.05
+    min_context: float = 0.3
+    nms_overlap: float = 0.5
+    max_matches: int = 8
+    mask_dilation: int = 1
+    spread: int = 1
+    tie_margin: float = 0.1
+    search: bool = False
+    search_rotation: tuple[float, float] = (-15.0, 15.0)
+    search_scale: tuple[float, float] = (0.8, 1.2)
+    rotation_step: float = 7.5
+    scale_step: float = 0.2
+    uncertain: Literal["accept", "reject", "ask"] = "accept"
+    instance_gap: float = 0.5
+    min_instance_points: int = 50
+
+    def __post_init__(self) -> None:
+        if self.pixel_size <= 0:
+            raise ParameterError(f"segment: pixel_size must be > 0 metres, got {self.pixel_size}")
+        if self.thickness is not None and self.thickness <= 0:
+            raise ParameterError(f"segment: thickness must be > 0 metres, got {self.thickness}")
+        if not 0.0 <= self.t2 <= self.t1 <= 1.0:
+            raise ParameterError(
+                f"segment: thresholds need 0 <= t2 <= t1 <= 1, got t1={self.t1}, t2={self.t2}"
+            )
+        if self.uncertain not in ("accept", "reject", "ask"):
+            raise ParameterError(
+                f"segment: --uncertain must be accept, reject or ask, got {self.uncertain!r}"
+            )
+        if self.rotation_step <= 0 or self.scale_step <= 0:
+            raise ParameterError("segment: rotation_step and scale_step must be > 0")
+        if self.instance_gap <= 0:
+            raise ParameterError(f"segment: instance_gap must be > 0 metres, got {self.instance_gap}")

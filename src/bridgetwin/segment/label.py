@@ -1,0 +1,113 @@
+"""Matched pixels -> voxels -> points, and the mapping images (matched pixels in red).
+
+Within one section a pixel claimed by several matches goes to the highest score; the
+element mask grown by ``mask_dilation`` pixels (scan noise around the outline) only takes
+pixels that no match claims with its own mask. Points in unclaimed pixels stay unlabeled.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from bridgetwin.segment.match import Match
+
+#: pixels claimed by a match's own mask outrank the dilated rings of every match
+_CORE_BONUS = 2.0
+
+
+def continuation(image: np.ndarray, match: Match, gap: int = 2) -> np.ndarray:
+    """(H, W) bool: occupied pixels straight below a match's window that continue its
+    element down to the ground (a pier shaft below a pier-head template).
+
+    In every column where the element's mask reaches the window's bottom edge and
+    the section is occupied there, the run of occupied pixels (gaps up to ``gap`` pixels
+    bridged) leading away from the window is taken; growth is vertical only, so it never
+    spreads along the ground. image : (H, W) uint8 section image.
+    """
+    out = np.zeros(image.shape, dtype=bool)
+    h, _ = match.mask.shape
+    occupied = image > 0
+    height, width = image.shape
+    for edge in (h - 1,):  # downwards only: piers and walls stand on the ground
+        seed_row = match.row + edge
+        if not 0 <= seed_row < height:
+            continue
+        cols = np.flatnonzero(match.mask[edge]) + match.col
+        cols = cols[(cols >= 0) & (cols < width)]
+        cols = cols[occupied[seed_row, cols]]
+        if len(cols) == 0:
+            continue
+        band = occupied[seed_row + 1 :, cols] if edge == h - 1 else occupied[:seed_row, cols][::-1]
+        if band.shape[0] == 0:
+            continue
+        bridged = cv2.morphologyEx(band.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((gap + 1, 1), np.uint8)) > 0
+        bridged[0] |= band[0]
+        run = np.cumprod(bridged, axis=0).astype(bool) & band
+        if edge == h - 1:
+            out[seed_row + 1 :, cols] = run
+        else:
+            out[:seed_row, cols] = run[::-1]
+    return out
+
+
+def claim_image(
+    shape: tuple[int, int], matches: list[Match], class_ids: dict[str, int], dilation: int,
+    image: np.ndarray | None = None, tie_margin: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per-pixel winner of one section's matches.
+
+    image : (H, W) uint8 section image; when given, an element whose mask reaches the
+    bottom edge of its window also claims its :func:`continuation` (at its plain score,
+    below every match's own mask).
+    tie_margin : scores closer than about this favour the smaller mask (the more specific
+    element: a pavement layer on a girder); 0 = the higher score always wins.
+
+    Returns ``label`` (H, W) uint8 class id (0 = none), ``score`` (H, W) float32 winning
+    score (-1 = none) and ``owner`` (H, W) int32 index into ``matches`` (-1 = none).
+    """
+    priority = np.full(shape, -1.0, dtype=np.float32)
+    owner = np.full(shape, -1, dtype=np.int32)
+    pad = max(int(dilation), 0)
+    kernel = np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)
+    largest = max((int(m.mask.sum()) for m in matches), default=1)
+    for index, match in enumerate(matches):
+        core = np.pad(match.mask, pad)
+        specific = tie_margin * (1.0 - match.mask.sum() / largest)
+        layers = [(core, match.score + specific + _CORE_BONUS)]
+        if pad > 0:
+            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, match.score))
+        r0, c0 = match.row - pad, match.col - pad
+        lr0, lc0 = max(r0, 0), max(c0, 0)
+        lr1, lc1 = min(r0 + core.shape[0], shape[0]), min(c0 + core.shape[1], shape[1])
+        if lr1 <= lr0 or lc1 <= lc0:
+            continue
+        for layer, value in layers:
+            part = layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0]
+            window = priority[lr0:lr1, lc0:lc1]
+            take = part & (value > window)
+            window[take] = value
+            owner[lr0:lr1, lc0:lc1][take] = index
+        if image is not None:
+            extra = continuation(image, match)
+            take = extra & (match.score > priority)
+            priority[take] = match.score
+            owner[take] = index
+    label = np.zeros(shape, dtype=np.uint8)
+    score = np.full(shape, -1.0, dtype=np.float32)
+    claimed = owner >= 0
+    if claimed.any():
+        ids = np.array([class_ids[m.class_name] for m in matches], dtype=np.uint8)
+        scores = np.array([m.score for m in matches], dtype=np.float32)
+        label[claimed] = ids[owner[claimed]]
+        score[claimed] = scores[owner[claimed]]
+    return label, score, owner
+
+
+def mapping_image(image: np.ndarray, label: np.ndarray) -> np.ndarray:
+    """(H, W, 3) uint8 BGR: the section in grey, occupied matched pixels in red."""
+    grey = np.where(image > 0, 160, 0).astype(np.uint8)
+    out = np.dstack([grey, grey, grey])
+    red = (label > 0) & (image > 0)
+    out[red] = (0, 0, 255)
+    return out

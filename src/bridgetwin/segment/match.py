@@ -1,0 +1,413 @@
+"""Area-based template matching: normalized cross-correlation (OpenCV), several matches
+per template and section with non-maximum suppression, and an optional rotation/scale
+search for elements skewed or sized differently from their template.
+
+Scores are ``cv2.TM_CCOEFF_NORMED`` clipped to [0, 1] (1 = perfect match). Section and
+template are blurred by a small Gaussian first, so sparse or noisy occupancy still
+correlates with the clean outline of a design template. Contextual matching comes free:
+the whole template (element + context) is scored, only its mask is labeled.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import cv2
+import numpy as np
+
+from bridgetwin.core.errors import TemplateError
+from bridgetwin.core.types import SectionImage, Template
+from bridgetwin.segment.config import SegmentConfig
+
+Status = Literal["accepted", "uncertain"]
+
+
+@dataclass(frozen=True, eq=False)
+class Variant:
+    """A template warped to one rotation and scale, at the section pixel size.
+
+    image : (h, w) float32 blurred template; mask : (h, w) bool element pixels
+    element : (h, w) float32, 1 on the element's own occupied pixels (its outline, less
+        context lines passing through it)
+    context : (h, w) float32 blurred template without the element's own pixels, or None
+        when the template has no context
+    labels : (h, w) bool, the mask less the context lines passing through it: the pixels
+        a match labels (a bearing does not take the girder soffit above it)
+    rotation : degrees, counter-clockwise in the image; scale : factor
+    """
+
+    template: Template
+    image: np.ndarray
+    mask: np.ndarray
+    element: np.ndarray
+    context: np.ndarray | None
+    labels: np.ndarray
+    rotation: float
+    scale: float
+
+
+@dataclass(frozen=True, eq=False)
+class Match:
+    """One accepted or uncertain match of a template in a section image.
+
+    view, section : which image; row, col : top-left pixel of the (warped) template
+    mask : (h, w) bool, the element pixels at that place; score : in [0, 1]
+    """
+
+    view: str
+    section: int
+    template: str
+    class_name: str
+    score: float
+    row: int
+    col: int
+    mask: np.ndarray
+    rotation: float
+    scale: float
+    status: Status
+
+    @property
+    def key(self) -> str:
+        """Stable identifier: ``view:section:template:row:col``."""
+        return f"{self.view}:{self.section}:{self.template}:{self.row}:{self.col}"
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.mask.shape
+
+    def bbox(self, image: SectionImage) -> tuple[float, float, float, float]:
+        """(u_min, h_min, u_max, h_max) of the matched window, metres, image frame."""
+        px = image.pixel_size
+        h, w = self.mask.shape
+        u_min = image.t0 + self.col * px
+        h_max = image.h0 - self.row * px
+        return (u_min, h_max - h * px, u_min + w * px, h_max)
+
+
+def outline(image: np.ndarray) -> np.ndarray:
+    """(H, W) uint8: occupied pixels with an empty 4-neighbour (255), else 0.
+
+    A slice that cuts through an element's face is a filled area; between faces it is the
+    element's outline. Correlating outlines makes both look alike (and like a design
+    template drawn as outlines); thin lines are their own outline.
+    """
+    occupied = (image > 0).astype(np.uint8)
+    cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+    inner = cv2.erode(occupied, cross, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return ((occupied > inner) * 255).astype(np.uint8)
+
+
+def blur(image: np.ndarray, sigma: float) -> np.ndarray:
+    """(H, W) float32 outline (:func:`outline`) of an image in [0, 1], Gaussian-blurred
+    by ``sigma`` pixels (0 = none)."""
+    out = outline(image).astype(np.float32) / 255.0
+    if sigma > 0:
+        out = cv2.GaussianBlur(out, (0, 0), sigma)
+    return out
+
+
+def _warp(image: np.ndarray, mask: np.ndarray, rotation: float, scale: float):
+    """Rotate (degrees) and scale a template and its mask onto an enlarged canvas."""
+    h, w = image.shape
+    matrix = cv2.getRotationMatrix2D((w / 2.0, h / 2.0), rotation, scale)
+    cos, sin = abs(matrix[0, 0]), abs(matrix[0, 1])
+    new_w = max(int(np.ceil(h * sin + w * cos)), 1)
+    new_h = max(int(np.ceil(h * cos + w * sin)), 1)
+    matrix[0, 2] += new_w / 2.0 - w / 2.0
+    matrix[1, 2] += new_h / 2.0 - h / 2.0
+    warped = cv2.warpAffine(image, matrix, (new_w, new_h), flags=cv2.INTER_LINEAR)
+    warped_mask = cv2.warpAffine(mask.astype(np.uint8) * 255, matrix, (new_w, new_h), flags=cv2.INTER_LINEAR)
+    return warped, warped_mask >= 128
+
+
+def _grid(lo: float, hi: float, step: float, neutral: float) -> list[float]:
+    if hi - lo < 1e-9:
+        return [lo]
+    values = set(np.round(np.arange(lo, hi + 1e-9, step), 6).tolist())
+    if lo <= neutral <= hi:
+        values.add(neutral)
+    return sorted(values)
+
+
+#: a straight run of pixels reaching this far (and at least as far as its part inside the
+#: mask) out of an element's mask is a line of the context, not of the element
+_LINE_OUTSIDE = 3
+
+
+def _through(occupied: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(h, w) bool: occupied mask pixels on a straight row or column run of occupied
+    pixels that lies mostly outside the mask, i.e. a line of the context crossing or
+    touching the element (a girder soffit above a bearing, a pier top below it)."""
+    out = np.zeros_like(mask)
+    for grid, grid_mask, target in ((occupied, mask, out), (occupied.T, mask.T, out.T)):
+        for r in np.flatnonzero((grid & grid_mask).any(axis=1)):
+            line = grid[r]
+            edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
+            for start, stop in zip(edges[::2], edges[1::2]):
+                run_mask = grid_mask[r, start:stop]
+                outside = int((~run_mask).sum())
+                if run_mask.any() and outside >= max(_LINE_OUTSIDE, int(run_mask.sum())):
+                    target[r, start:stop] |= run_mask
+    return out
+
+
+def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: float,
+             scale: float, config: SegmentConfig) -> Variant:
+    occupied = image >= 128
+    through = _through(occupied, mask)
+    if (mask & occupied & ~through).sum() < 0.5 * (mask & occupied).sum():
+        through[:] = False  # the element is itself such a line (pavement): keep it
+    element = mask & occupied & ~through
+    if not element.any():  # a mask drawn on blank context: the mask is the element
+        element = mask.copy()
+    context = np.where(mask & ~through, 0, image).astype(np.uint8)
+    context_image = blur(context, config.blur_sigma) if context.std() > 0 else None
+    labels = mask & ~through
+    return Variant(
+        template, blur(image, config.blur_sigma), mask, element.astype(np.float32), context_image,
+        labels if labels.any() else mask, rotation, scale,
+    )
+
+
+def variants(template: Template, pixel_size: float, config: SegmentConfig) -> list[Variant]:
+    """The template at ``pixel_size`` (rescaled if its own differs), warped over its
+    declared rotation/scale ranges, and over the config's search ranges when on."""
+    factor = template.pixel_size / pixel_size
+    image, mask = template.image, template.mask
+    if abs(factor - 1.0) > 1e-6:
+        size = (max(int(round(image.shape[1] * factor)), 1), max(int(round(image.shape[0] * factor)), 1))
+        image = cv2.resize(image, size, interpolation=cv2.INTER_AREA if factor < 1 else cv2.INTER_LINEAR)
+        mask = cv2.resize(mask.astype(np.uint8), size, interpolation=cv2.INTER_NEAREST) > 0
+        if not mask.any():
+            raise TemplateError(
+                f"template {template.name}: its mask vanishes when rescaled from "
+                f"{template.pixel_size} m to {pixel_size} m pixels; draw it at a finer pixel size"
+            )
+    rot_lo, rot_hi = template.rotation_range
+    sc_lo, sc_hi = template.scale_range
+    if config.search:
+        rot_lo, rot_hi = min(rot_lo, config.search_rotation[0]), max(rot_hi, config.search_rotation[1])
+        sc_lo, sc_hi = min(sc_lo, config.search_scale[0]), max(sc_hi, config.search_scale[1])
+    out = []
+    for rotation in _grid(rot_lo, rot_hi, config.rotation_step, 0.0):
+        for scale in _grid(sc_lo, sc_hi, config.scale_step, 1.0):
+            if rotation == 0.0 and scale == 1.0:
+                warped, warped_mask = image, mask
+            else:
+                warped, warped_mask = _warp(image, mask, rotation, scale)
+            if warped_mask.any():
+                out.append(_variant(template, warped, warped_mask, rotation, scale, config))
+    return out
+
+
+@dataclass(frozen=True, eq=False)
+class PreparedSection:
+    """One section image ready for matching, padded by ``pad`` pixels on every side so a
+    template may reach up to ``pad`` pixels beyond the image.
+
+    blurred : (H + 2 pad, W + 2 pad) float32, see :func:`blur`
+    near : same shape, float32, 1 where a pixel is occupied or has a point within reach
+    total, squares : (H + 2 pad + 1, W + 2 pad + 1) float64 integral images of ``blurred``
+    """
+
+    blurred: np.ndarray
+    near: np.ndarray
+    total: np.ndarray
+    squares: np.ndarray
+    pad: int
+
+
+def prepare_section(image: np.ndarray, pad: int, sigma: float, reach: int = 0) -> PreparedSection:
+    """Blur, pad and integrate one (H, W) uint8 section image; ``reach`` (pixels) is how
+    far from a point a pixel still counts as supported (0 = the point's own pixel)."""
+    blurred = cv2.copyMakeBorder(blur(image, sigma), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+    occupied = cv2.copyMakeBorder((image > 0).astype(np.float32), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+    near = cv2.dilate(occupied, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) if reach > 0 else occupied
+    total, squares = cv2.integral2(blurred, sdepth=cv2.CV_64F)
+    return PreparedSection(blurred, near, total, squares, pad)
+
+
+def correlate(section: PreparedSection, template: np.ndarray, min_contrast: float,
+              region: tuple[int, int, int, int] | None = None) -> np.ndarray:
+    """Scores in [0, 1] of ``template`` at every top-left offset of the padded section.
+
+    region : (r0, r1, c0, c1) top-left offsets to score, end exclusive; None = all, giving
+    (H'-h+1, W'-w+1). Subtract ``section.pad`` for image coordinates.
+    Windows whose variance is below ``min_contrast`` times the template's score 0: the
+    normalized score of a (nearly) empty window is noise, not a match.
+    """
+    h, w = template.shape
+    if region is None:
+        region = (0, section.blurred.shape[0] - h + 1, 0, section.blurred.shape[1] - w + 1)
+    r0, r1, c0, c1 = region
+    image = section.blurred[r0 : r1 + h - 1, c0 : c1 + w - 1]
+    scores = cv2.matchTemplate(image, template, cv2.TM_CCOEFF_NORMED)
+    np.clip(scores, 0.0, 1.0, out=scores)
+    n = float(h * w)
+
+    def window(integral):
+        part = integral[r0 : r1 + h, c0 : c1 + w]
+        return part[h:, w:] - part[:-h, w:] - part[h:, :-w] + part[:-h, :-w]
+
+    mean = window(section.total) / n
+    variance = window(section.squares) / n - mean * mean
+    scores[variance < min_contrast * float(template.var())] = 0.0
+    return scores
+
+
+def search_region(image: SectionImage, pad: int, template: Template, shape: tuple[int, int],
+                  reach: float | None) -> tuple[int, int, int, int]:
+    """(r0, r1, c0, c1) top-left offsets (padded image) where a template is looked for:
+    within ``reach`` metres of the height of its design anchor when it has one, else
+    everywhere. Offsets (and stations in longitudinal sections) are not restricted: one
+    template serves both bearings of a pier, both drain pipes, all piers."""
+    h, w = shape
+    rows, cols = image.image.shape[0] + 2 * pad - h + 1, image.image.shape[1] + 2 * pad - w + 1
+    if template.anchor is None or reach is None:
+        return 0, rows, 0, cols
+    px = image.pixel_size
+    steps = int(np.ceil(reach / px))
+    _, h_anchor = template.anchor
+    row = int(round((image.h0 - h_anchor) / px)) + pad
+    r0, r1 = max(row - steps, 0), min(row + steps + 1, rows)
+    c0, c1 = 0, cols  # offsets stay free: one template serves mirrored elements
+    if r1 <= r0 or c1 <= c0:
+        return 0, 0, 0, 0
+    return r0, r1, c0, c1
+
+
+def _ncc_at(section: PreparedSection, template: np.ndarray, row: int, col: int,
+            keep: np.ndarray | None = None) -> float:
+    """Score of ``template`` at padded (row, col); ``keep`` (h, w) bool limits the
+    section window to those pixels (the rest is blanked)."""
+    h, w = template.shape
+    window = section.blurred[row : row + h, col : col + w]
+    if keep is not None and window.shape == keep.shape:
+        window = np.where(keep, window, 0.0).astype(np.float32)
+    if window.shape != template.shape or window.std() == 0:
+        return 0.0
+    return float(np.clip(cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)[0, 0], 0.0, 1.0))
+
+
+def element_present(section: PreparedSection, variant: Variant, score: float, row: int, col: int,
+                    config: SegmentConfig) -> bool:
+    """Whether the element, in its context, is at padded (row, col): points lie near at
+    least ``min_support`` of the element's own pixels, the whole template scores more
+    than ``min_gain`` above the context alone, and the context alone, compared with the
+    section outside the element's mask, scores at least ``min_context`` (an element's
+    look-alike out of its place is not the element)."""
+    h, w = variant.element.shape
+    near = section.near[row : row + h, col : col + w]
+    if near.shape != variant.element.shape:
+        return False
+    if float((near * variant.element).sum()) < config.min_support * float(variant.element.sum()):
+        return False
+    if variant.context is not None:
+        if _ncc_at(section, variant.context, row, col) >= score - config.min_gain:
+            return False
+        return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
+    return True
+
+
+def peaks(scores: np.ndarray, shape: tuple[int, int], floor: float, count: int, overlap: float,
+          accept=None, max_tries: int = 200):
+    """Up to ``count`` (score, row, col) maxima >= ``floor``, each suppressing a window of
+    ``overlap`` times the template ``shape`` around it (non-maximum suppression).
+
+    accept : optional predicate (score, row, col) -> bool; a refused maximum suppresses
+    only its 3x3 neighbourhood, and at most ``max_tries`` maxima are examined.
+    """
+    scores = scores.copy()
+    reach_r = max(int(shape[0] * overlap), 1)
+    reach_c = max(int(shape[1] * overlap), 1)
+    found = []
+    tries = 0
+    while len(found) < count and tries < max_tries:
+        tries += 1
+        _, best, _, (col, row) = cv2.minMaxLoc(scores)
+        if best < floor:
+            break
+        if accept is not None and not accept(float(best), int(row), int(col)):
+            scores[max(row - 1, 0) : row + 2, max(col - 1, 0) : col + 2] = -1.0
+            continue
+        found.append((float(best), int(row), int(col)))
+        scores[max(row - reach_r + 1, 0) : row + reach_r, max(col - reach_c + 1, 0) : col + reach_c] = -1.0
+    return found
+
+
+def match_section(
+    section: PreparedSection,
+    image: SectionImage,
+    index: int,
+    template_variants: list[Variant],
+    config: SegmentConfig,
+) -> list[Match]:
+    """Matches (score >= t2) of one template's variants in one prepared section image.
+
+    A template with a design anchor is looked for within ``anchor_reach`` metres of it.
+    Rotated/scaled variants are tried only where the template as drawn is not accepted.
+    A maximum where the element itself is absent (:func:`element_present`) is passed
+    over: the context fits, but that is not a match of the element.
+    Candidates of all variants are merged best first; one closer than ``nms_overlap``
+    template sizes to a better one (by centre) is dropped. At most ``expected_count``
+    (or ``max_matches``) are kept. Rows and columns are in image coordinates.
+    """
+    template = template_variants[0].template
+    cap = template.expected_count or config.max_matches
+    pad = section.pad
+    candidates = []
+    base = [v for v in template_variants if v.rotation == 0.0 and v.scale == 1.0]
+    warped = [v for v in template_variants if not (v.rotation == 0.0 and v.scale == 1.0)]
+    for variant in base + warped:
+        if variant is (warped[0] if warped else None) and candidates and max(c[0] for c in candidates) > config.t1:
+            break  # the template as drawn is accepted here: no rotation/scale search
+        h, w = variant.image.shape
+        if h > section.blurred.shape[0] or w > section.blurred.shape[1]:
+            continue
+        region = search_region(image, pad, template, (h, w), config.anchor_reach)
+        if region[1] <= region[0] or region[3] <= region[2]:
+            continue
+        scores = correlate(section, variant.image, config.min_contrast, region)
+
+        def accept(score, row, col, variant=variant, region=region):
+            return element_present(section, variant, score, row + region[0], col + region[2], config)
+
+        for score, row, col in peaks(scores, (h, w), config.t2, cap, config.nms_overlap, accept):
+            candidates.append((score, row + region[0] - pad, col + region[2] - pad, variant))
+    candidates.sort(key=lambda item: -item[0])
+    kept: list[tuple[float, int, int, Variant]] = []
+    for score, row, col, variant in candidates:
+        h, w = variant.image.shape
+        centre = (row + h / 2.0, col + w / 2.0)
+        clash = False
+        for _, krow, kcol, kvariant in kept:
+            kh, kw = kvariant.image.shape
+            if (
+                abs(centre[0] - (krow + kh / 2.0)) < config.nms_overlap * max(h, kh)
+                and abs(centre[1] - (kcol + kw / 2.0)) < config.nms_overlap * max(w, kw)
+            ):
+                clash = True
+                break
+        if not clash:
+            kept.append((score, row, col, variant))
+        if len(kept) >= cap:
+            break
+    return [
+        Match(
+            image.view, index, template.name, template.class_name, score, row, col, variant.labels,
+            variant.rotation, variant.scale, "accepted" if score > config.t1 else "uncertain",
+        )
+        for score, row, col, variant in kept
+    ]
+
+
+def section_pad(prepared: list[list[Variant]]) -> int:
+    """Padding (pixels) that lets every variant reach half its size beyond the image."""
+    return max(max(v.image.shape) // 2 for variants_ in prepared for v in variants_)
+
+
+def fits_somewhere(template_variants: list[Variant], shape: tuple[int, int]) -> bool:
+    """Whether the unwarped template fits in an image of ``shape`` (H, W)."""
+    base = next((v for v in template_variants if v.rotation == 0 and v.scale == 1), template_variants[0])
+    return base.image.shape[0] <= shape[0] and base.image.shape[1] <= shape[1]

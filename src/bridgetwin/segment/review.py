@@ -1,0 +1,32 @@
+"""Review of uncertain matches (t2 <= score <= t1) by a person.
+
+The queue is ``OUT/review.json``; each decision is written to it at once, so a review
+that is interrupted keeps what was decided and resumes with the rest.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+
+from bridgetwin.segment.files import read_json, record_decision
+
+
+def pending(out: str | Path) -> list[dict]:
+    """The uncertain matches of ``OUT/review.json`` without a decision yet."""
+    review = read_json(Path(out) / "review.json", "review file")
+    return [item for item in review.get("items", []) if not item.get("decision")]
+
+
+def run_review(out: str | Path, ask: Callable[[dict], str]) -> tuple[int, int]:
+    """Ask about every pending match; ``ask(item)`` returns "a" (accept), "r" (reject) or
+    "q" (stop here). Returns (decided now, still pending)."""
+    items = pending(out)
+    decided = 0
+    for position, item in enumerate(items):
+        answer = ask(item)
+        if answer == "q":
+            return decided, len(items) - position
+        record_decision(out, item["key"], answer == "a")
+        decided += 1
+    return decided, 0

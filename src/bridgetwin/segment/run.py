@@ -1,0 +1,222 @@
+"""The segment stage end to end on objects: axis -> sections -> images -> template
+matching -> point labels -> instances. File access lives in the CLI."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from bridgetwin.axis.estimate import AxisConfig, check_axis_overlap, estimate_axis
+from bridgetwin.axis.frame import axis_frame
+from bridgetwin.core.classes import class_id
+from bridgetwin.core.errors import TemplateError
+from bridgetwin.core.types import Alignment, PointCloud, Template
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.instances import InstanceInfo, number_instances
+from bridgetwin.segment.label import claim_image, mapping_image
+from bridgetwin.segment.match import Match, fits_somewhere, match_section, prepare_section, section_pad, variants
+from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
+
+
+@dataclass(frozen=True, eq=False)
+class SegmentationResult:
+    """Everything the segment stage produces.
+
+    cloud : the input points with ``label`` (class id), ``instance`` and the class table
+    alignment : the axis used (estimated or given)
+    sth : (N, 3) float64 station, offset, height of every point, metres
+    slicings : view -> :class:`Slicing` ("cross", and "longitudinal" when used)
+    matches : every match with score >= t2, in section order
+    kept : (len(matches),) bool, whether the match labels points (accepted, or uncertain
+        and accepted by a decision or the ``uncertain`` policy)
+    labels : view -> (K, H, W) uint8 winning class per pixel (for the mapping images)
+    score : (N,) float32 winning score of each point's label (-1 = unlabeled)
+    instances : the instances found
+    templates : the templates used, in matching order
+    operations : number of (section, template) matchings run
+    timings : step -> seconds
+    """
+
+    cloud: PointCloud
+    alignment: Alignment
+    sth: np.ndarray
+    slicings: dict[str, Slicing]
+    matches: tuple[Match, ...]
+    kept: np.ndarray
+    labels: dict[str, np.ndarray]
+    score: np.ndarray
+    instances: list[InstanceInfo]
+    templates: tuple[Template, ...]
+    operations: int
+    timings: dict[str, float] = field(default_factory=dict)
+
+    def mapping_image(self, view: str, section: int) -> np.ndarray:
+        """(H, W, 3) uint8 BGR mapping image of one section (matched pixels in red)."""
+        return mapping_image(self.slicings[view].stack[section], self.labels[view][section])
+
+    def uncertain(self) -> list[Match]:
+        """The matches with t2 <= score <= t1."""
+        return [m for m in self.matches if m.status == "uncertain"]
+
+
+def _class_table(cloud: PointCloud, templates: list[Template]) -> dict[int, str]:
+    classes = dict(cloud.classes)
+    for template in templates:
+        _, classes = class_id(classes, template.class_name)
+    return classes
+
+
+def _match_view(
+    slicing: Slicing, templates: list[Template], config: SegmentConfig
+) -> tuple[list[Match], int]:
+    prepared = [variants(t, config.pixel_size, config) for t in templates]
+    shape = slicing.shape
+    for template, template_variants in zip(templates, prepared):
+        if not fits_somewhere(template_variants, shape):
+            h, w = template_variants[0].image.shape
+            raise TemplateError(
+                f"template {template.name}: {h}x{w} px is larger than every {slicing.view} section "
+                f"({shape[0]}x{shape[1]} px); crop it or check its pixel_size"
+            )
+    pad = section_pad(prepared)
+    matches: list[Match] = []
+    operations = 0
+    occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1)
+    for k in range(len(slicing.stack)):
+        if not occupied[k]:
+            continue
+        section = prepare_section(slicing.stack[k], pad, config.blur_sigma, config.support_reach)
+        for template_variants in prepared:
+            operations += 1
+            matches.extend(match_section(section, slicing.images[k], k, template_variants, config))
+    return matches, operations
+
+
+def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentConfig) -> np.ndarray:
+    default = config.uncertain != "reject"
+    return np.array(
+        [m.status == "accepted" or decisions.get(m.key, default) for m in matches], dtype=bool
+    )
+
+
+def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[int, list[Match]]:
+    """Lend each section's matches to the ``reach`` sections on either side that hold no
+    match of that class (an element seen only in some slices: a round pier is a pair of
+    lines only in its middle slice), one below every match of their own (score - 1)."""
+    if reach <= 0:
+        return by_section
+    out = {k: list(v) for k, v in by_section.items()}
+    for k, section_matches in by_section.items():
+        for step in range(1, reach + 1):
+            for near in (k - step, k + step):
+                if not 0 <= near < count:
+                    continue
+                own = {m.class_name for m in by_section.get(near, [])}
+                lent = [replace(m, score=m.score - 1.0) for m in section_matches if m.class_name not in own]
+                out.setdefault(near, []).extend(lent)
+    return out
+
+
+def _label_view(
+    slicing: Slicing, matches: list[Match], kept: np.ndarray, class_ids: dict[str, int],
+    config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray,
+) -> np.ndarray:
+    """Label the points of one view in place (higher score wins); returns the label stack."""
+    stack = np.zeros(slicing.stack.shape, dtype=np.uint8)
+    scores = np.full(slicing.stack.shape, -1.0, dtype=np.float32)
+    by_section: dict[int, list[Match]] = {}
+    for match, keep in zip(matches, kept):
+        if keep and match.view == slicing.view:
+            by_section.setdefault(match.section, []).append(match)
+    by_section = _spread(by_section, len(slicing.stack), config.spread)
+    for k, section_matches in by_section.items():
+        stack[k], scores[k], _ = claim_image(
+            slicing.shape, section_matches, class_ids, config.mask_dilation, slicing.stack[k],
+            config.tie_margin,
+        )
+    flat = slicing.flat_index()
+    inside = flat >= 0
+    label = np.zeros(len(flat), dtype=np.uint8)
+    score = np.full(len(flat), -1.0, dtype=np.float32)
+    label[inside] = stack.ravel()[flat[inside]]
+    score[inside] = scores.ravel()[flat[inside]]
+    better = (label > 0) & (score > point_score)
+    point_label[better] = label[better]
+    point_score[better] = score[better]
+    return stack
+
+
+def segment_cloud(
+    cloud: PointCloud,
+    templates: list[Template],
+    alignment: Alignment | None = None,
+    config: SegmentConfig = SegmentConfig(),
+    decisions: dict[str, bool] | None = None,
+    axis_config: AxisConfig = AxisConfig(),
+) -> SegmentationResult:
+    """Segment ``cloud`` with ``templates``.
+
+    alignment : the bridge axis; None = estimate it from the cloud
+    decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
+        others follow ``config.uncertain`` ("ask" keeps them, pending review)
+    Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
+    """
+    cloud.require_points("segmentation")
+    if not templates:
+        raise TemplateError("segment: no templates given; cut some with `bridgetwin template cut`")
+    timings: dict[str, float] = {}
+    clock = time.perf_counter()
+
+    def lap(name: str) -> None:
+        nonlocal clock
+        now = time.perf_counter()
+        timings[name] = now - clock
+        clock = now
+
+    if alignment is None:  # rounded as in axis.csv, so a re-run from that file is identical
+        alignment = Alignment(np.round(estimate_axis(cloud, axis_config).points, 4))
+    else:
+        check_axis_overlap(alignment, cloud.xyz, cloud.source)
+    frame = axis_frame(alignment)
+    sth = frame.to_sth(cloud.xyz)
+    lap("axis")
+
+    slicings: dict[str, Slicing] = {}
+    cross = [t for t in templates if t.view == "cross"]
+    longitudinal = [t for t in templates if t.view == "longitudinal"]
+    if cross:
+        slicings["cross"] = cross_sections(sth, auto_thickness(frame, config), config)
+    if longitudinal:
+        offsets = config.longitudinal_offsets or (0.0,)
+        slicings["longitudinal"] = longitudinal_sections(sth, offsets, config)
+    lap("sections")
+
+    matches: list[Match] = []
+    operations = 0
+    for view, view_templates in (("cross", cross), ("longitudinal", longitudinal)):
+        if view_templates:
+            found, count = _match_view(slicings[view], view_templates, config)
+            matches.extend(found)
+            operations += count
+    lap("matching")
+
+    classes = _class_table(cloud, templates)
+    class_ids = {name: key for key, name in classes.items()}
+    kept = _decide(matches, decisions or {}, config)
+    point_label = np.zeros(len(cloud), dtype=np.uint8)
+    point_score = np.full(len(cloud), -1.0, dtype=np.float32)
+    labels = {
+        view: _label_view(slicing, matches, kept, class_ids, config, point_label, point_score)
+        for view, slicing in slicings.items()
+    }
+    lap("labeling")
+
+    instance, infos = number_instances(sth, point_label, classes, config)
+    lap("instances")
+    labeled = cloud.with_labels(point_label, instance, classes)
+    return SegmentationResult(
+        labeled, alignment, sth, slicings, tuple(matches), kept, labels, point_score, infos,
+        tuple(templates), operations, timings,
+    )

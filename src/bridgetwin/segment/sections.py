@@ -1,0 +1,166 @@
+"""Slice a cloud into sections along the axis and flatten each slice to an image.
+
+Cross-sections are contiguous slabs of station ``s`` (perpendicular to the local tangent,
+because ``s`` comes from the curved axis frame); together they hold every point exactly
+once. Longitudinal sections are slabs of offset ``t`` around given offsets, unrolled along
+the axis: columns are stations. All images of one view share one pixel grid, so a point's
+pixel is (section, row, col) and ``flat = (section * H + row) * W + col``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from bridgetwin.axis.frame import AxisFrame
+from bridgetwin.core.errors import SegmentationError
+from bridgetwin.core.types import SectionImage
+from bridgetwin.segment.config import SegmentConfig
+
+
+@dataclass(frozen=True, eq=False)
+class Slicing:
+    """Points assigned to the slices of one view and to pixels of their images.
+
+    view : "cross" (columns are offset t) or "longitudinal" (columns are station s)
+    centres : (K,) float64, metres; station (cross) or offset (longitudinal) of each slice
+    thickness : slice thickness, metres
+    section : (N,) int32, slice of each point; -1 = in no slice (longitudinal only)
+    row, col : (N,) int32, pixel of each point in its image; -1 where outside the image
+    stack : (K, H, W) uint8 occupancy images, 255 = at least one point
+    images : K :class:`SectionImage` views on ``stack``
+    """
+
+    view: Literal["cross", "longitudinal"]
+    centres: np.ndarray
+    thickness: float
+    section: np.ndarray
+    row: np.ndarray
+    col: np.ndarray
+    stack: np.ndarray
+    images: tuple[SectionImage, ...]
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.stack.shape[1], self.stack.shape[2]
+
+    def flat_index(self) -> np.ndarray:
+        """(N,) int64 index of each point's pixel in ``stack.ravel()``; -1 = none."""
+        h, w = self.shape
+        inside = (self.section >= 0) & (self.row >= 0) & (self.col >= 0)
+        flat = (self.section.astype(np.int64) * h + self.row) * w + self.col
+        return np.where(inside, flat, -1)
+
+    def points_of(self, index: int) -> np.ndarray:
+        """(M,) int64 indices of the points in slice ``index``."""
+        return np.flatnonzero(self.section == index)
+
+
+def auto_thickness(frame: AxisFrame, config: SegmentConfig) -> float:
+    """Cross-section thickness, metres: thin enough that the sagitta of the tightest
+    curve over one slice stays below a pixel (d = sqrt(8 R px)), within the config bounds.
+
+    The upper bound (1 m by default) keeps slices thinner than the smallest element along
+    the axis (bearings, pier heads), so an element is never smeared across a whole slice.
+    """
+    if config.thickness is not None:
+        return float(config.thickness)
+    angle = np.unwrap(np.arctan2(frame.tangents[:, 1], frame.tangents[:, 0]))
+    if len(angle) > 2:
+        curvature = np.abs(np.gradient(angle, frame.stations))
+        kernel = max(int(10.0 / max(frame.stations[1] - frame.stations[0], 1e-6)), 1)
+        curvature = np.convolve(curvature, np.ones(kernel) / kernel, mode="same")
+        kappa = float(curvature.max())
+    else:
+        kappa = 0.0
+    limit = np.inf if kappa < 1e-9 else np.sqrt(8.0 * config.pixel_size / kappa)
+    return float(np.clip(limit, config.min_thickness, config.max_thickness))
+
+
+def _extent(values: np.ndarray, pixel_size: float, max_side: int) -> tuple[float, float]:
+    lo, hi = float(values.min()), float(values.max())
+    if (hi - lo) / pixel_size + 1 > max_side:
+        lo, hi = (float(v) for v in np.quantile(values, [0.001, 0.999]))
+        if (hi - lo) / pixel_size + 1 > max_side:
+            middle = 0.5 * (lo + hi)
+            lo, hi = middle - 0.5 * max_side * pixel_size, middle + 0.5 * (max_side - 2) * pixel_size
+    return lo, hi
+
+
+def _rasterize(
+    section: np.ndarray,
+    u: np.ndarray,
+    h: np.ndarray,
+    count: int,
+    config: SegmentConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
+    """Pixels of (u, h) on a grid shared by ``count`` slices; returns row, col, stack, u0, h0."""
+    px = config.pixel_size
+    chosen = section >= 0
+    if not chosen.any():
+        raise SegmentationError("segment: no point lies in any section; check the axis")
+    u_lo, u_hi = _extent(u[chosen], px, config.max_image_side)
+    h_lo, h_hi = _extent(h[chosen], px, config.max_image_side)
+    u0 = np.floor(u_lo / px) * px
+    h0 = np.ceil(h_hi / px) * px
+    if h0 == h_hi:
+        h0 += px
+    width = int(np.floor((u_hi - u0) / px)) + 1
+    height = int(np.floor((h0 - h_lo) / px)) + 1
+    col = np.floor((u - u0) / px).astype(np.int64)
+    row = np.floor((h0 - h) / px).astype(np.int64)
+    inside = chosen & (row >= 0) & (row < height) & (col >= 0) & (col < width)
+    stack = np.zeros((count, height, width), dtype=np.uint8)
+    stack[section[inside], row[inside], col[inside]] = 255
+    row = np.where(inside, row, -1).astype(np.int32)
+    col = np.where(inside, col, -1).astype(np.int32)
+    return row, col, stack, float(u0), float(h0)
+
+
+def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> Slicing:
+    """Contiguous cross-sections covering every point.
+
+    sth : (N, 3) float64 station, offset, height of the points, metres (axis frame)
+    thickness : slab thickness along the axis, metres
+    """
+    s = sth[:, 0]
+    start = np.floor(s.min() / thickness) * thickness
+    section = np.floor((s - start) / thickness).astype(np.int64)
+    count = int(section.max()) + 1
+    centres = start + (np.arange(count) + 0.5) * thickness
+    row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config)
+    images = tuple(
+        SectionImage(stack[k], config.pixel_size, t0, h0, float(centres[k]), thickness, "cross")
+        for k in range(count)
+    )
+    return Slicing("cross", centres, thickness, section.astype(np.int32), row, col, stack, images)
+
+
+def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig) -> Slicing:
+    """Unrolled elevations: for each offset, the points within half the slab width of it.
+
+    Columns are stations (``SectionImage.t0`` holds the station of column 0 and
+    ``SectionImage.station`` the slab's offset). A point near two offsets goes to the
+    nearer one; a point near none is in no slice (section -1).
+    """
+    offsets = np.asarray(sorted(float(o) for o in offsets), dtype=np.float64)
+    if len(offsets) == 0:
+        raise SegmentationError("segment: longitudinal sections need at least one offset")
+    half = 0.5 * config.longitudinal_thickness
+    distance = np.abs(sth[:, 1:2] - offsets[None, :])
+    nearest = np.argmin(distance, axis=1)
+    section = np.where(distance[np.arange(len(sth)), nearest] < half, nearest, -1)
+    row, col, stack, s0, h0 = _rasterize(section, sth[:, 0], sth[:, 2], len(offsets), config)
+    images = tuple(
+        SectionImage(
+            stack[k], config.pixel_size, s0, h0, float(offsets[k]), config.longitudinal_thickness,
+            "longitudinal",
+        )
+        for k in range(len(offsets))
+    )
+    return Slicing(
+        "longitudinal", offsets, config.longitudinal_thickness, section.astype(np.int32), row, col,
+        stack, images,
+    )

@@ -1,0 +1,130 @@
+"""Make templates: cut one from a section image, or derive them from a labeled cloud at
+one station (what a user does after labelling a single cross-section by hand)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import ndimage
+
+from bridgetwin.axis.frame import axis_frame
+from bridgetwin.core.errors import ParameterError, TemplateError
+from bridgetwin.core.types import Alignment, PointCloud, Template
+from bridgetwin.segment.raster import occupancy_image
+
+
+@dataclass(frozen=True)
+class DeriveConfig:
+    """pixel_size : metres; thickness : slice thickness around the station, metres;
+    context : metres of surroundings added around each element's extent; min_points :
+    points of a class in the slice for a template to be made; close : pixels of
+    morphological closing that turn the element's scanned outline into a filled mask."""
+
+    pixel_size: float = 0.10
+    thickness: float = 1.0
+    context: float = 1.0
+    min_points: int = 20
+    close: int = 2
+
+
+def cut_template(
+    image: np.ndarray,
+    rect: tuple[int, int, int, int],
+    class_name: str,
+    pixel_size: float,
+    name: str,
+    mask_image: np.ndarray | None = None,
+    colour: tuple[int, int, int] | None = None,
+    origin: tuple[float, float] | None = None,
+    expected_count: int | None = None,
+) -> Template:
+    """A template cut from a section image.
+
+    image : (H, W) uint8 grey or (H, W, 3) uint8 BGR section image
+    rect : (col, row, width, height) pixels of the window
+    mask_image : (H, W) image whose non-zero pixels in the window are the element, or
+    colour : (R, G, B) of the pixels of ``image`` painted as the element
+    origin : (t0, h0) of the image's top-left corner, metres, to record the anchor
+    """
+    col, row, width, height = rect
+    if width <= 0 or height <= 0 or col < 0 or row < 0 or row + height > image.shape[0] or col + width > image.shape[1]:
+        raise ParameterError(
+            f"template cut: --rect {col},{row},{width},{height} does not lie inside the "
+            f"{image.shape[1]}x{image.shape[0]} px image"
+        )
+    window = (slice(row, row + height), slice(col, col + width))
+    if (mask_image is None) == (colour is None):
+        raise ParameterError("template cut: give exactly one of --mask (image) or --colour R,G,B")
+    if mask_image is not None:
+        if mask_image.shape[:2] != image.shape[:2]:
+            raise TemplateError(
+                f"template cut: mask image {mask_image.shape[:2]} and section image {image.shape[:2]} differ in size"
+            )
+        grey_mask = mask_image if mask_image.ndim == 2 else mask_image.max(axis=2)
+        mask = grey_mask[window] > 0
+    else:
+        if image.ndim != 3:
+            raise ParameterError("template cut: --colour needs a colour image with the element painted in")
+        bgr = np.array(colour[::-1], dtype=np.int16)
+        mask = np.all(np.abs(image[window].astype(np.int16) - bgr) <= 10, axis=2)
+    if not mask.any():
+        raise TemplateError(f"template {name}: the element mask is empty in the chosen rectangle; mark the element")
+    grey = image if image.ndim == 2 else image.max(axis=2)
+    occupied = np.where(grey[window] > 0, 255, 0).astype(np.uint8)
+    anchor = None
+    if origin is not None:
+        anchor = (origin[0] + col * pixel_size, origin[1] - row * pixel_size)
+    return Template(occupied, mask, class_name, pixel_size, name=name, expected_count=expected_count, anchor=anchor)
+
+
+def derive_templates(
+    cloud: PointCloud, alignment: Alignment, station: float, config: DeriveConfig = DeriveConfig()
+) -> list[Template]:
+    """One template per labeled element (connected part of a class) in the slice at
+    ``station``: the occupancy of every point in a window around it (its context), the
+    mask its own filled pixels, the anchor its design place. Several parts of one class
+    (left and right guardrail) give one template each."""
+    if cloud.label is None or not (cloud.label > 0).any():
+        raise ParameterError(f"{cloud.source}: the cloud has no labels; derive templates from a labeled cloud")
+    frame = axis_frame(alignment)
+    sth = frame.to_sth(cloud.xyz)
+    inside = np.abs(sth[:, 0] - station) <= config.thickness / 2
+    if inside.sum() < config.min_points:
+        raise ParameterError(
+            f"template derive: station {station} m holds {int(inside.sum())} points; choose a station "
+            f"within 0-{frame.length:.1f} m where the bridge was scanned"
+        )
+    t, h, label = sth[inside, 1], sth[inside, 2], cloud.label[inside]
+    px = config.pixel_size
+    templates: list[Template] = []
+    for class_id in sorted(set(np.unique(label).tolist()) - {0}):
+        name = cloud.classes.get(int(class_id), f"class_{class_id}")
+        members = label == class_id
+        if members.sum() < config.min_points:
+            continue
+        t0 = np.floor(t[members].min() / px) * px
+        h0 = np.ceil(h[members].max() / px) * px
+        shape = (int(np.ceil((h0 - h[members].min()) / px)) + 1, int(np.ceil((t[members].max() - t0) / px)) + 1)
+        own = occupancy_image(t[members], h[members], px, t0, h0, shape) > 0
+        closed = ndimage.binary_closing(np.pad(own, config.close), np.ones((3, 3)), iterations=config.close)
+        filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
+        parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
+        for part in range(1, count + 1):
+            rows, cols = np.nonzero((parts == part) & filled)
+            if len(rows) == 0:
+                continue
+            margin = int(round(config.context / px))
+            wt0 = t0 + (cols.min() - margin) * px
+            wh0 = h0 - (rows.min() - margin) * px
+            wshape = (rows.max() - rows.min() + 1 + 2 * margin, cols.max() - cols.min() + 1 + 2 * margin)
+            image = occupancy_image(t, h, px, wt0, wh0, wshape)
+            mask = np.zeros(wshape, dtype=bool)
+            mask[rows - rows.min() + margin, cols - cols.min() + margin] = True
+            suffix = f"_{part}" if count > 1 else ""
+            templates.append(
+                Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1, anchor=(float(wt0), float(wh0)))
+            )
+    if not templates:
+        raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
+    return templates

@@ -1,0 +1,177 @@
+"""The segment, review, template and evaluate commands, and their bad-input errors."""
+
+import contextlib
+import io
+import json
+import shutil
+import sys
+from dataclasses import dataclass
+
+import numpy as np
+import pytest
+
+from bridgetwin.cli import main
+from bridgetwin.io import read_cloud, write_cloud
+from bridgetwin.io.axis import write_axis_csv
+from bridgetwin.io.templates import write_template
+
+
+@dataclass
+class Done:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+def run(*args, stdin=""):
+    """Run the command line in this process (as `bridgetwin ARGS`), capturing its output."""
+    out, err = io.StringIO(), io.StringIO()
+    argv, old_stdin = sys.argv, sys.stdin
+    sys.argv, sys.stdin = ["bridgetwin", *map(str, args)], io.StringIO(stdin)
+    code = 0
+    try:
+        with contextlib.redirect_stdout(out), contextlib.redirect_stderr(err):
+            main()
+    except SystemExit as exit_:
+        code = exit_.code if isinstance(exit_.code, int) else 1
+    finally:
+        sys.argv, sys.stdin = argv, old_stdin
+    return Done(code, out.getvalue(), err.getvalue())
+
+
+@pytest.fixture(scope="module")
+def inputs(tmp_path_factory, straight_bridge, templates):
+    folder = tmp_path_factory.mktemp("inputs")
+    cloud, axis = straight_bridge
+    write_cloud(cloud, folder / "scan.laz")
+    write_axis_csv(axis, folder / "axis.csv")
+    for template in templates:
+        write_template(template, folder / "templates")
+    return folder
+
+
+@pytest.fixture(scope="module")
+def segmented(inputs, tmp_path_factory):
+    out = tmp_path_factory.mktemp("out") / "seg"
+    done = run("segment", inputs / "scan.laz", "--templates", inputs / "templates", "-o", out,
+               "--axis", inputs / "axis.csv", "--t1", "0.9")
+    assert done.returncode == 0, done.stderr
+    return out
+
+
+def test_segment_writes_labels_images_review_and_matching_table(segmented, straight_bridge):
+    cloud, _ = straight_bridge
+    labeled = read_cloud(segmented / "labeled.laz")
+    assert len(labeled) == len(cloud) and labeled.instance is not None
+    assert {"box_girder", "pier", "guardrail"} <= set(labeled.classes.values())
+    assert (segmented / "sections" / "cross_0030_mapping.png").is_file()
+    review = json.loads((segmented / "review.json").read_text())
+    assert review["items"] and all((segmented / i["thumbnail"]).is_file() for i in review["items"])
+    matching = json.loads((segmented / "matching.json").read_text())
+    assert matching["operations"] > 0 and matching["matches"]
+
+
+def test_evaluate_segmentation_reports_table_one_and_iou_as_json(segmented, inputs):
+    done = run("evaluate", "segmentation", segmented / "labeled.laz", "--truth", inputs / "scan.laz", "--json")
+    assert done.returncode == 0, done.stderr
+    report = json.loads(done.stdout)
+    assert 0.9 < report["success_rate"] <= 1.0 and 0.0 < report["miou"] <= 1.0
+    assert report["iou"]["box_girder"] > 0.9
+    assert report["instances"]["pier"] == [2, 2]
+
+
+def test_an_interrupted_review_keeps_its_decisions(segmented, tmp_path):
+    out = tmp_path / "seg"
+    shutil.copytree(segmented, out)
+    items = json.loads((out / "review.json").read_text())["items"]
+    done = run("review", out, stdin="r\nq\n")
+    assert done.returncode == 0, done.stderr
+    after = json.loads((out / "review.json").read_text())["items"]
+    assert after[0]["decision"] == "reject" and all(i["decision"] is None for i in after[1:])
+    assert len(after) == len(items)
+    matching = json.loads((out / "matching.json").read_text())
+    first = next(m for m in matching["matches"] if m["key"] == after[0]["key"])
+    assert first["kept"] is False  # re-labeled with the decision
+
+
+def test_template_derive_makes_templates_that_segment_the_bridge_again(segmented, inputs, tmp_path):
+    done = run("template", "derive", inputs / "scan.laz", "--station", "20.0", "-o", tmp_path / "derived",
+               "--axis", inputs / "axis.csv")
+    assert done.returncode == 0, done.stderr
+    names = sorted(p.stem for p in (tmp_path / "derived").glob("*.json"))
+    assert {"box_girder", "pier"} <= set(names) and "guardrail_1" in names and "guardrail_2" in names
+    out = tmp_path / "again"
+    done = run("segment", inputs / "scan.laz", "--templates", tmp_path / "derived", "-o", out, "--axis", inputs / "axis.csv")
+    assert done.returncode == 0, done.stderr
+    report = json.loads(run("evaluate", "segmentation", out / "labeled.laz", "--truth", inputs / "scan.laz", "--json").stdout)
+    assert report["iou"]["box_girder"] > 0.8 and report["iou"]["pier"] > 0.8
+
+
+def test_template_cut_takes_a_rectangle_and_a_mask_image(segmented, tmp_path):
+    import cv2
+
+    section = segmented / "sections" / "cross_0030.png"
+    image = cv2.imread(str(section), cv2.IMREAD_GRAYSCALE)
+    mask = np.zeros_like(image)
+    mask[10:20, 100:120] = 255
+    cv2.imwrite(str(tmp_path / "mask.png"), mask)
+    done = run("template", "cut", section, "--rect", "95,5,30,20", "--class", "kerb", "--mask", tmp_path / "mask.png",
+               "-o", tmp_path / "cut")
+    assert done.returncode == 0, done.stderr
+    meta = json.loads((tmp_path / "cut" / "kerb.json").read_text())
+    assert meta["class"] == "kerb" and meta["anchor"] is not None
+    assert cv2.imread(str(tmp_path / "cut" / "kerb.mask.png"), 0).shape == (20, 30)
+
+
+def _bad(done, word):
+    lines = done.stderr.strip().splitlines()
+    assert done.returncode == 2 and len(lines) == 1 and word in lines[0], done.stderr
+
+
+def test_bad_inputs_give_one_line_exit_2_and_write_nothing(inputs, tmp_path):
+    scan, templates = inputs / "scan.laz", inputs / "templates"
+    (tmp_path / "empty").mkdir()
+    _bad(run("segment", scan, "--templates", tmp_path / "empty", "-o", tmp_path / "o1"), "no templates")
+
+    big = tmp_path / "big"
+    shutil.copytree(templates, big)
+    meta = json.loads((big / "pier.json").read_text())
+    import cv2
+
+    cv2.imwrite(str(big / "huge.png"), np.full((3000, 40), 255, np.uint8))
+    cv2.imwrite(str(big / "huge.mask.png"), np.full((3000, 40), 255, np.uint8))
+    (big / "huge.json").write_text(json.dumps({**meta, "mask": "huge.mask.png", "anchor": None}))
+    _bad(run("segment", scan, "--templates", big, "-o", tmp_path / "o2", "--axis", inputs / "axis.csv"), "larger than every")
+
+    lonely = tmp_path / "lonely"
+    lonely.mkdir()
+    shutil.copy(templates / "pier.json", lonely / "pier.json")
+    _bad(run("segment", scan, "--templates", lonely, "-o", tmp_path / "o3"), "not found")
+
+    orphan = tmp_path / "orphan"
+    shutil.copytree(templates, orphan)
+    (orphan / "pier.json").unlink()
+    _bad(run("segment", scan, "--templates", orphan, "-o", tmp_path / "o8"), "without its JSON sidecar")
+
+    broken = tmp_path / "broken"
+    shutil.copytree(templates, broken)
+    (broken / "pier.json").write_text("{ not json")
+    _bad(run("segment", scan, "--templates", broken, "-o", tmp_path / "o4"), "broken JSON")
+
+    blank = tmp_path / "blank"
+    shutil.copytree(templates, blank)
+    cv2.imwrite(str(blank / "pier.mask.png"), np.zeros((95, 60), np.uint8))
+    _bad(run("segment", scan, "--templates", blank, "-o", tmp_path / "o5"), "mask is empty")
+
+    rng = np.random.default_rng(0)
+    from bridgetwin.core.types import PointCloud
+
+    flat = PointCloud(np.column_stack([rng.uniform(0, 80, 5000), rng.uniform(0, 30, 5000), rng.normal(0, 0.02, 5000)]))
+    write_cloud(flat, tmp_path / "flat.laz")
+    _bad(run("segment", tmp_path / "flat.laz", "--templates", templates, "-o", tmp_path / "o6"), "no deck")
+
+    (tmp_path / "far.csv").write_text("x,y,z\n9000,9000,0\n9100,9000,0\n")
+    _bad(run("segment", scan, "--templates", templates, "-o", tmp_path / "o7", "--axis", tmp_path / "far.csv"),
+         "does not overlap")
+    for k in range(1, 9):
+        assert not (tmp_path / f"o{k}").exists()

@@ -1,0 +1,69 @@
+import numpy as np
+
+from bridgetwin.axis import axis_frame
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.sections import cross_sections
+
+
+def iou(result, cloud, name):
+    key = {v: k for k, v in cloud.classes.items()}[name]
+    pred, true = result.cloud.label == key, cloud.label == key
+    return (pred & true).sum() / (pred | true).sum()
+
+
+def test_sections_cover_every_point_exactly_once(straight_bridge):
+    cloud, axis = straight_bridge
+    sth = axis_frame(axis).to_sth(cloud.xyz)
+    slicing = cross_sections(sth, 0.7, SegmentConfig())
+    counts = np.bincount(slicing.section, minlength=len(slicing.centres))
+    assert counts.sum() == len(cloud) and (slicing.section >= 0).all()
+    start = slicing.centres - slicing.thickness / 2
+    inside = (sth[:, 0] >= start[slicing.section]) & (sth[:, 0] < start[slicing.section] + 0.7)
+    assert inside.all()
+
+
+def test_every_pixel_maps_back_to_its_points(straight_bridge):
+    cloud, axis = straight_bridge
+    sth = axis_frame(axis).to_sth(cloud.xyz)
+    slicing = cross_sections(sth, 1.0, SegmentConfig())
+    k = len(slicing.centres) // 2
+    points = slicing.points_of(k)
+    image = slicing.images[k]
+    row, col = image.pixel_of(sth[points, 1], sth[points, 2])
+    assert (row == slicing.row[points]).all() and (col == slicing.col[points]).all()
+    assert (image.image[row, col] == 255).all()
+    assert int((image.image > 0).sum()) == len(set(zip(row.tolist(), col.tolist())))
+
+
+def test_planted_elements_are_found_and_their_points_labeled(straight_bridge, templates):
+    cloud, axis = straight_bridge
+    result = segment_cloud(cloud, templates, axis)
+    assert iou(result, cloud, "box_girder") > 0.9
+    assert iou(result, cloud, "pier") > 0.9
+    assert iou(result, cloud, "guardrail") > 0.8
+    ground = {v: k for k, v in cloud.classes.items()}["ground"]
+    assert (result.cloud.label[cloud.label == ground] == 0).mean() > 0.99  # unmatched stays unlabeled
+
+
+def test_instances_are_numbered_by_station_and_guardrails_by_side(straight_bridge, templates):
+    cloud, axis = straight_bridge
+    result = segment_cloud(cloud, templates, axis)
+    piers = [i for i in result.instances if i.class_name == "pier"]
+    assert [i.number for i in piers] == [1, 2]
+    assert piers[0].s_max < piers[1].s_min
+    assert abs((piers[0].s_min + piers[0].s_max) / 2 - 20.0) < 1.0
+    rails = {i.side: i.number for i in result.instances if i.class_name == "guardrail"}
+    assert rails == {"left": 1, "right": 2}
+
+
+def test_uncertain_matches_follow_the_policy_and_the_decisions(straight_bridge, templates):
+    cloud, axis = straight_bridge
+    strict = SegmentConfig(t1=0.99, t2=0.5, uncertain="reject")
+    rejected = segment_cloud(cloud, templates, axis, strict)
+    uncertain = rejected.uncertain()
+    assert uncertain and not rejected.kept[[m.status == "uncertain" for m in rejected.matches]].any()
+    decisions = {m.key: True for m in uncertain}
+    accepted = segment_cloud(cloud, templates, axis, strict, decisions)
+    assert accepted.kept.all()
+    assert (accepted.cloud.label > 0).sum() > (rejected.cloud.label > 0).sum()

@@ -1,0 +1,85 @@
+import numpy as np
+
+from bridgetwin.core.types import Template
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.label import claim_image
+from bridgetwin.segment.match import Match, match_section, prepare_section, variants
+from bridgetwin.core.types import SectionImage
+
+
+def section_with_box(rng, shape=(80, 120), box=(30, 50, 12, 20)):
+    image = np.zeros(shape, np.uint8)
+    r, c, h, w = box
+    image[r, c : c + w] = image[r + h - 1, c : c + w] = 255
+    image[r : r + h, c] = image[r : r + h, c + w - 1] = 255
+    image[70, :] = 255  # ground line
+    noise = rng.random(shape) < 0.002
+    image[noise] = 255
+    return image
+
+
+def matches_of(image, template, config=SegmentConfig()):
+    found = variants(template, 0.1, config)
+    section = prepare_section(image, max(template.image.shape), config.blur_sigma)
+    view = SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0)
+    return match_section(section, view, 0, found, config)
+
+
+def box_template(image, box=(30, 50, 12, 20), margin=3):
+    r, c, h, w = box
+    window = image[r - margin : r + h + margin, c - margin : c + w + margin].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[margin : margin + h, margin : margin + w] = True
+    return Template(window, mask, "pier", 0.1, name="box", expected_count=1)
+
+
+def test_a_perfect_match_scores_one_at_the_planted_place(rng):
+    image = section_with_box(rng)
+    (match,) = matches_of(image, box_template(image))
+    assert match.score > 0.999
+    assert (match.row, match.col) == (27, 47)
+    assert match.status == "accepted"
+
+
+def test_no_match_where_the_element_is_absent(rng):
+    image = section_with_box(rng)
+    template = box_template(image)
+    empty = np.zeros_like(image)
+    empty[70, :] = 255
+    assert matches_of(empty, template) == []
+
+
+def test_several_matches_of_one_template_are_kept_apart_by_non_maximum_suppression(rng):
+    image = section_with_box(rng)
+    template = box_template(image)
+    image[30:42, 90:110] = 0
+    image[30, 90:110] = image[41, 90:110] = 255
+    image[30:42, 90] = image[30:42, 109] = 255
+    many = Template(template.image, template.mask, "pier", 0.1, name="box", expected_count=None)
+    found = matches_of(image, many)
+    assert sorted(m.col for m in found if m.score > 0.9) == [47, 87]
+
+
+def test_a_rotated_element_is_found_only_with_the_rotation_search(rng):
+    import cv2
+
+    image = section_with_box(rng)
+    template = box_template(image)
+    rotated = np.zeros_like(image)
+    matrix = cv2.getRotationMatrix2D((60.0, 36.0), 12.0, 1.0)
+    rotated = cv2.warpAffine(image, matrix, (image.shape[1], image.shape[0]), flags=cv2.INTER_NEAREST)
+    plain = [m.score for m in matches_of(rotated, template)]
+    searched = matches_of(rotated, template, SegmentConfig(search=True))
+    assert max(plain, default=0.0) < 0.75
+    assert searched and searched[0].score > 0.75 and abs(searched[0].rotation - 10.0) <= 5.0
+
+
+def test_a_pixel_claimed_by_two_templates_goes_to_the_higher_score():
+    mask = np.ones((4, 4), bool)
+    low = Match("cross", 0, "a", "pier", 0.6, 2, 2, mask, 0.0, 1.0, "uncertain")
+    high = Match("cross", 0, "b", "bearing", 0.9, 4, 4, mask, 0.0, 1.0, "accepted")
+    label, score, _ = claim_image((10, 10), [low, high], {"pier": 2, "bearing": 3}, dilation=0)
+    assert label[5, 5] == 3 and score[5, 5] == np.float32(0.9)
+    assert label[2, 2] == 2
+    assert label[7, 7] == 3
+    assert label[0, 0] == 0
