@@ -135,7 +135,7 @@ def synth_command(
     output: Path = typer.Option(..., "-o", "--output", help="Folder to write scan, truth and templates to."),
     overrides: list[str] = typer.Option([], "--set", help="Override a bridge parameter, key=value (repeatable)."),
     seed: int = typer.Option(0, "--seed", help="Seed of terrain, vegetation and scan noise."),
-    spacing: float | None = typer.Option(None, "--spacing", help="Scan point spacing, metres (default 0.05; 0.10 for demo and skewed)."),
+    spacing: float | None = typer.Option(None, "--spacing", help="Scan point spacing, metres (default 0.05)."),
     incomplete: float | None = typer.Option(None, "--incomplete", help="Share of chosen elements' points removed, 0..1."),
     incomplete_classes: str | None = typer.Option(
         None, "--incomplete-classes", help="Comma-separated classes that lose parts, e.g. pier,bearing."
@@ -441,7 +441,30 @@ def build_command(
     console.print(f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
 
 
+@app.command("run")
+def run_command(
+    project_file: Path = typer.Argument(..., metavar="PROJECT", help="project.toml naming inputs, options and outputs."),
+    force: bool = typer.Option(False, "--force", help="Rerun every stage even if its inputs did not change."),
+) -> None:
+    """Run prepare -> segment -> mesh -> build; only the stages whose inputs changed."""
+    from bridgetwin.pipeline import load_project, run_project
+
+    result = run_project(load_project(project_file), console.log, force=force)
+    console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
+
+
 # --- demo ---------------------------------------------------------------------------------
+
+
+@app.command("demo")
+def demo_command(
+    output: Path = typer.Option(Path("bridgetwin-demo"), "-o", "--output", help="Folder for the demo data and results."),
+) -> None:
+    """Everything on a built-in synthetic bridge: synth, prepare, segment, mesh, build, report."""
+    from bridgetwin.pipeline import run_demo
+
+    result = run_demo(output, console.log)
+    console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
 
 
 def main() -> None:

@@ -15,12 +15,12 @@ from bridgetwin.synth.params import apply_overrides, preset
 from bridgetwin.synth.scan import ScanConfig, simulate_scan
 from bridgetwin.synth.templates import design_templates
 
-#: Scan options that differ from :class:`ScanConfig`'s defaults per preset. The demo
-#: scans at 10 cm with a narrow ground band: at 5 cm the surfaces of a 120 m deck alone
-#: hold about 1.9 M points, too many for a first look that runs in seconds.
+#: Scan options that differ from :class:`ScanConfig`'s defaults per preset. The demo keeps
+#: a narrow ground band so its scan stays near 3 M points: at 5 cm the surfaces of a
+#: 120 m deck alone hold about 1.9 M points.
 PRESET_SCAN: dict[str, dict[str, object]] = {
-    "demo": {"spacing": 0.10, "ground_margin": 5.0},
-    "skewed": {"spacing": 0.10, "ground_margin": 5.0},
+    "demo": {"ground_margin": 5.0},
+    "skewed": {"ground_margin": 5.0},
 }
 
 

@@ -1,0 +1,389 @@
+"""A bridge project from ``project.toml`` to ``bridge.ifc`` and ``report.html``.
+
+The project file is a declarative list of stages; each section's options are those of the
+stage's config dataclass, checked (names and types) before any data is read::
+
+    [project]
+    name = "Viaduc du Lac"          # IfcProject name; seeds the stable GlobalIds
+    cloud = "scan.laz"              # paths are relative to the project file
+    templates = "templates"
+    axis = "axis.csv"               # optional: else estimated from the cloud
+    ontology = "bridge.ttl"         # optional: else the built-in ontology
+    epsg = 2056                     # optional: else the cloud's CRS
+    output = "out"
+    truth = "truth"                 # optional ground truth (synthetic data) for the report
+
+    [prepare]                       # bridgetwin.prepare.PrepareConfig
+    spacing = 0.05
+
+    [segment]                       # bridgetwin.segment.SegmentConfig
+    uncertain = "accept"
+
+    [mesh]                          # MeshOptions below
+    method = "auto"
+
+A stage reruns only when its inputs or options changed since the last run (their
+fingerprints are kept in ``OUTPUT/state.json``) or its outputs are missing.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import tomllib
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+from bridgetwin.core.config import config_from_table
+from bridgetwin.core.errors import BridgetwinError, ProjectError
+from bridgetwin.evaluate.timing import StepTimes
+from bridgetwin.io.atomic import atomic_path
+from bridgetwin.prepare.config import PrepareConfig
+from bridgetwin.segment.config import SegmentConfig
+
+STAGES = ("prepare", "segment", "mesh", "build")
+
+
+@dataclass(frozen=True)
+class ProjectPaths:
+    """The ``[project]`` section: names and files of the project."""
+
+    name: str = "bridgetwin"
+    cloud: str = ""
+    templates: str = ""
+    axis: str | None = None
+    ontology: str | None = None
+    epsg: int | None = None
+    output: str = "out"
+    truth: str | None = None
+
+
+@dataclass(frozen=True)
+class MeshOptions:
+    """The ``[mesh]`` section: method (partition | sweep | auto | alpha | bpa | poisson),
+    simplification, and optional overrides of the automatic partition."""
+
+    method: str = "auto"
+    simplify: bool = True
+    cells: tuple[int, int, int] | None = None
+    overlap: float | None = None
+
+
+@dataclass(frozen=True)
+class Project:
+    """A checked project: resolved paths and one config per stage."""
+
+    file: Path
+    name: str
+    cloud: Path
+    templates: Path
+    axis: Path | None
+    ontology: Path | None
+    epsg: int | None
+    output: Path
+    truth: Path | None
+    prepare: PrepareConfig = field(default_factory=PrepareConfig)
+    segment: SegmentConfig = field(default_factory=SegmentConfig)
+    mesh: MeshOptions = field(default_factory=MeshOptions)
+
+    @property
+    def prepared(self) -> Path:
+        return self.output / "prepared.laz"
+
+    @property
+    def segmented(self) -> Path:
+        return self.output / "segment"
+
+    @property
+    def labeled(self) -> Path:
+        return self.segmented / "labeled.laz"
+
+    @property
+    def meshes(self) -> Path:
+        return self.output / "meshes"
+
+    @property
+    def ifc(self) -> Path:
+        return self.output / "bridge.ifc"
+
+    @property
+    def report(self) -> Path:
+        return self.output / "report.html"
+
+    @property
+    def axis_used(self) -> Path:
+        """The axis the stages after segmentation use: given, else the estimated one."""
+        return self.axis if self.axis is not None else self.segmented / "axis.csv"
+
+
+SECTIONS: dict[str, type] = {
+    "project": ProjectPaths,
+    "prepare": PrepareConfig,
+    "segment": SegmentConfig,
+    "mesh": MeshOptions,
+}
+
+
+def load_project(path: str | Path) -> Project:
+    """Read and check ``project.toml``: every option, every input file, the ontology and
+    the EPSG code, before any point is read."""
+    path = Path(path)
+    if not path.is_file():
+        raise ProjectError(f"{path}: project file not found")
+    try:
+        table = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as error:
+        raise ProjectError(f"{path}: not valid TOML ({error})") from None
+    unknown = sorted(set(table) - set(SECTIONS))
+    if unknown:
+        raise ProjectError(f"{path}: unknown section [{unknown[0]}]; sections are {', '.join(SECTIONS)}")
+    for name, value in table.items():
+        if not isinstance(value, dict):
+            raise ProjectError(f"{path}: '{name}' must be a section [{name}]")
+    try:
+        configs = {name: config_from_table(cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
+    except BridgetwinError as error:
+        raise ProjectError(str(error)) from None
+    return _resolve(path, configs)
+
+
+def _resolve(path: Path, configs: dict[str, Any]) -> Project:
+    paths: ProjectPaths = configs["project"]
+    base = path.parent
+
+    def existing(key: str, value: str | None, required: bool) -> Path | None:
+        if not value:
+            if required:
+                raise ProjectError(f"{path}: [project] {key} is required")
+            return None
+        resolved = (base / value).resolve()
+        if not resolved.exists():
+            raise ProjectError(f"{path}: [project] {key} = '{value}': {resolved} not found")
+        return resolved
+
+    project = Project(
+        file=path,
+        name=paths.name,
+        cloud=existing("cloud", paths.cloud, True),
+        templates=existing("templates", paths.templates, True),
+        axis=existing("axis", paths.axis, False),
+        ontology=existing("ontology", paths.ontology, False),
+        epsg=paths.epsg,
+        output=(base / paths.output).resolve(),
+        truth=existing("truth", paths.truth, False),
+        prepare=configs["prepare"],
+        segment=configs["segment"],
+        mesh=configs["mesh"],
+    )
+    _check_model_inputs(project)
+    return project
+
+
+def _check_model_inputs(project: Project) -> None:
+    """The ontology and the EPSG code fail here, before any data is read."""
+    from bridgetwin.model.config import ModelSettings
+    from bridgetwin.model.ifc import check_inputs
+    from bridgetwin.model.ontology import load_ontology
+    from bridgetwin.mesh.stage import resolve_method
+
+    load_ontology(project.ontology)
+    if project.epsg is not None:
+        check_inputs(ModelSettings(project_name=project.name, epsg=project.epsg))
+    resolve_method(project.mesh.method, "", None)
+
+
+# --- stages --------------------------------------------------------------------------
+
+
+def _file_stamp(path: Path | None) -> Any:
+    if path is None:
+        return None
+    if path.is_dir():
+        return sorted((p.name, p.stat().st_size, p.stat().st_mtime_ns) for p in path.iterdir() if p.is_file())
+    stat = path.stat()
+    return [str(path), stat.st_size, stat.st_mtime_ns]
+
+
+def _fingerprint(*parts: Any) -> str:
+    text = json.dumps(parts, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One stage: how to run it, what it reads (for the fingerprint) and what it writes."""
+
+    name: str
+    run: Callable[[Project, Callable[[str], None]], Any]
+    inputs: Callable[[Project], list[Any]]
+    outputs: Callable[[Project], list[Path]]
+
+
+def _prepare(project: Project, say: Callable[[str], None]) -> dict:
+    from bridgetwin.prepare.stream import prepare_file
+
+    report = prepare_file(project.cloud, project.prepared, project.prepare)
+    say(f"prepare: {report.points_in:,} -> {report.points_out:,} points")
+    return asdict(report)
+
+
+def _segment(project: Project, say: Callable[[str], None]) -> dict:
+    from bridgetwin.segment.workflow import segment_files
+
+    result = segment_files(project.prepared, project.templates, project.segmented, project.axis, project.segment)
+    kept = int(result.kept.sum())
+    say(f"segment: {result.operations} matching operations, {kept} matches kept, {len(result.uncertain())} uncertain")
+    return {"operations": result.operations, "kept": kept, "uncertain": len(result.uncertain()), "timings": result.timings}
+
+
+def _mesh(project: Project, say: Callable[[str], None]) -> dict:
+    from bridgetwin.mesh.workflow import mesh_files
+
+    options = project.mesh
+    results = mesh_files(
+        project.labeled, project.meshes, options.method, project.axis_used, project.templates,
+        options.cells, options.overlap, options.simplify,
+    )
+    failed = [r.name for r in results if not r.ok]
+    say(f"mesh: {len(results) - len(failed)} of {len(results)} instances meshed" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    return {"instances": len(results), "failed": failed}
+
+
+def _build(project: Project, say: Callable[[str], None]) -> dict:
+    from bridgetwin.model.build import build_ifc_file
+    from bridgetwin.model.config import ModelSettings
+
+    settings = ModelSettings(project_name=project.name, report=project.report.name)
+    result = build_ifc_file(project.labeled, project.meshes, project.ifc, project.ontology, settings, epsg=project.epsg)
+    say(f"build: {sum(result.counts.values())} elements in {result.path}")
+    return {"counts": result.counts, "epsg": result.epsg}
+
+
+PIPELINE: tuple[Stage, ...] = (
+    Stage("prepare", _prepare, lambda p: [_file_stamp(p.cloud), asdict(p.prepare)], lambda p: [p.prepared]),
+    Stage(
+        "segment",
+        _segment,
+        lambda p: [_file_stamp(p.templates), _file_stamp(p.axis), asdict(p.segment)],
+        lambda p: [p.labeled, p.segmented / "matching.json"],
+    ),
+    Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda p: [p.meshes / "meshes.json"]),
+    Stage(
+        "build",
+        _build,
+        lambda p: [p.name, p.epsg, _file_stamp(p.ontology)],
+        lambda p: [p.ifc],
+    ),
+)
+
+
+@dataclass
+class RunResult:
+    """What :func:`run_project` did: per stage ran or reused, its summary and times."""
+
+    project: Project
+    ran: list[str]
+    reused: list[str]
+    summaries: dict[str, Any]
+    times: StepTimes
+
+
+def _read_state(path: Path) -> dict:
+    try:
+        return json.loads(path.read_text())
+    except (FileNotFoundError, json.JSONDecodeError):
+        return {}
+
+
+def run_project(project: Project, say: Callable[[str], None] = lambda _: None, force: bool = False) -> RunResult:
+    """Run the stages of ``project`` whose inputs changed, then write the report."""
+    project.output.mkdir(parents=True, exist_ok=True)
+    state_path = project.output / "state.json"
+    state = _read_state(state_path)
+    times = StepTimes()
+    ran, reused, summaries = [], [], {}
+    upstream = ""
+    changed = force
+    for stage in PIPELINE:
+        fingerprint = _fingerprint(stage.name, upstream, stage.inputs(project))
+        previous = state.get(stage.name, {})
+        fresh = previous.get("fingerprint") == fingerprint and all(p.exists() for p in stage.outputs(project))
+        if fresh and not changed:
+            reused.append(stage.name)
+            summaries[stage.name] = previous.get("summary", {})
+            times.steps.append((stage.name, float(previous.get("seconds", 0.0)), 0.0))
+            say(f"{stage.name}: unchanged, reusing {stage.outputs(project)[0].name}")
+        else:
+            changed = True  # every later stage depends on this one's output
+            with times.step(stage.name):
+                summaries[stage.name] = stage.run(project, say)
+            ran.append(stage.name)
+            state[stage.name] = {
+                "fingerprint": fingerprint,
+                "seconds": times.steps[-1][1],
+                "summary": summaries[stage.name],
+            }
+            with atomic_path(state_path) as tmp:
+                tmp.write_text(json.dumps(state, indent=2, default=str))
+        upstream = fingerprint
+    result = RunResult(project, ran, reused, summaries, times)
+    from bridgetwin.report.build import project_report
+
+    with times.step("report"):
+        project_report(result)
+    say(f"report: {project.report}")
+    return result
+
+
+def write_project_file(path: Path, values: dict[str, dict[str, Any]]) -> Path:
+    """Write a project file from section -> option -> value (strings, numbers, booleans)."""
+
+    def literal(value: Any) -> str:
+        if isinstance(value, bool):
+            return "true" if value else "false"
+        if isinstance(value, (int, float)):
+            return repr(value)
+        return json.dumps(str(value))
+
+    lines = []
+    for section, options in values.items():
+        lines.append(f"[{section}]")
+        lines.extend(f"{key} = {literal(value)}" for key, value in options.items() if value is not None)
+        lines.append("")
+    with atomic_path(path) as tmp:
+        tmp.write_text("\n".join(lines), encoding="utf-8")
+    return path
+
+
+def run_demo(folder: str | Path, say: Callable[[str], None] = lambda _: None) -> RunResult:
+    """Make the synthetic demo bridge in ``folder`` (once), write its project file and run
+    every stage on it; the report compares the results with the ground truth."""
+    from bridgetwin.synth.output import write_synth
+    from bridgetwin.synth.run import synthesize
+
+    folder = Path(folder)
+    synth = folder / "synth"
+    if not (synth / "truth" / "truth.json").is_file() or not (synth / "scan.laz").is_file():
+        say("synth: building and scanning the demo bridge")
+        made = synthesize("demo")
+        written = write_synth(made.bridge, synth, made.cloud, made.templates)
+        say(f"synth: {written.points:,} points, {written.meshes} element meshes, {written.templates} templates")
+    project_file = write_project_file(
+        folder / "project.toml",
+        {
+            "project": {
+                "name": "bridgetwin demo",
+                "cloud": "synth/scan.laz",
+                "templates": "synth/templates",
+                "truth": "synth/truth",
+                "epsg": 2056,
+                "output": "out",
+            },
+            "prepare": {"spacing": 0.05},
+            "segment": {"uncertain": "accept"},
+            "mesh": {"method": "auto"},
+        },
+    )
+    return run_project(load_project(project_file), say)
