@@ -1,0 +1,130 @@
+"""The prepare stage on a cloud in memory: crop -> voxel subsampling -> outlier tests.
+
+The per-region scoring (:func:`score_points`) is shared with the streamed version in
+:mod:`bridgetwin.prepare.stream`, which runs it tile by tile.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from bridgetwin.core.errors import EmptyCloudError
+from bridgetwin.core.types import PointCloud
+from bridgetwin.prepare.config import PrepareConfig
+from bridgetwin.prepare.crop import crop_mask, describe_crop
+from bridgetwin.prepare.outliers import MomentSum, capped_mean, has_neighbours, neighbour_distances
+from bridgetwin.prepare.subsample import voxel_subsample_index
+
+
+@dataclass(frozen=True)
+class PrepareReport:
+    """What the prepare stage did.
+
+    points_in : points read; points_cropped : left after the crop
+    points_subsampled : left after voxel subsampling
+    statistical_outliers, radius_outliers : points each test flagged (a point may be
+        flagged by both); points_out : points written
+    sor_threshold : the statistical test's cut on the mean neighbour distance, metres
+        (nan when the test is off)
+    streamed : True when the file was processed tile by tile; tiles : tiles used (1 in
+        memory); out_path : the file written, or None
+    """
+
+    points_in: int
+    points_cropped: int
+    points_subsampled: int
+    statistical_outliers: int
+    radius_outliers: int
+    points_out: int
+    sor_threshold: float
+    streamed: bool = False
+    tiles: int = 1
+    out_path: Path | None = None
+
+
+@dataclass(frozen=True)
+class Scores:
+    """Outlier statistics of some subsampled points.
+
+    mean_distance : (Q,) float64 mean distance to the ``sor_k`` nearest neighbours,
+        metres, capped (see PrepareConfig.sor_max_distance); empty when the test is off
+    radius_ok : (Q,) bool, True when the radius test passes (all True when it is off)
+    """
+
+    mean_distance: np.ndarray
+    radius_ok: np.ndarray
+
+
+def score_points(xyz: np.ndarray, query: np.ndarray, config: PrepareConfig) -> Scores:
+    """Outlier statistics of ``xyz[query]`` with every point of ``xyz`` as a neighbour.
+
+    One k-nearest-neighbour query serves both tests: the radius test passes when the
+    ``ror_min_neighbours``-th neighbour lies within the radius.
+
+    xyz : (N, 3) float64, metres, project CRS: subsampled points (a tile with its halo)
+    query : (Q,) int64 indices into ``xyz``
+    """
+    sor_k = config.sor_k
+    ror_n = config.ror_min_neighbours
+    k = max(sor_k, ror_n)
+    if k == 0 or len(query) == 0:
+        return Scores(np.zeros(len(query) if sor_k else 0), np.ones(len(query), dtype=bool))
+    distance = neighbour_distances(xyz, k, config.neighbourhood, query=query)
+    mean = capped_mean(distance, sor_k, config.sor_max_distance) if sor_k else np.zeros(0)
+    return Scores(mean, has_neighbours(distance, ror_n, config.radius))
+
+
+def inlier_mask(scores: Scores, threshold: float) -> np.ndarray:
+    """(Q,) bool, True for points both outlier tests keep."""
+    keep = scores.radius_ok.copy()
+    if len(scores.mean_distance):
+        keep &= scores.mean_distance <= threshold
+    return keep
+
+
+def apply_crop(cloud: PointCloud, config: PrepareConfig) -> PointCloud:
+    """``cloud`` cut to the config's crop box and polygon."""
+    mask = crop_mask(cloud.xyz, config.crop_box, config.crop_polygon)
+    return cloud if mask is None else cloud.subset(mask)
+
+
+def empty_crop_error(source: str, config: PrepareConfig) -> EmptyCloudError:
+    """The error raised when the crop leaves no point."""
+    return EmptyCloudError(
+        f"{source}: the {describe_crop(config.crop_box, config.crop_polygon)} removes every "
+        "point; check its coordinates against the cloud's extent (bridgetwin info)"
+    )
+
+
+def prepare_cloud(
+    cloud: PointCloud, config: PrepareConfig = PrepareConfig()
+) -> tuple[PointCloud, PrepareReport]:
+    """Crop, subsample and clean ``cloud`` in memory; all attributes follow the points.
+
+    Returns the prepared cloud (points in their original order) and a report.
+    """
+    cloud.require_points("prepare")
+    cropped = apply_crop(cloud, config)
+    if len(cropped) == 0:
+        raise empty_crop_error(cloud.source, config)
+    sub = cropped.subset(voxel_subsample_index(cropped.xyz, config.spacing))
+    scores = score_points(sub.xyz, np.arange(len(sub)), config)
+    threshold = (
+        MomentSum.of(scores.mean_distance).threshold(config.sor_std_ratio)
+        if config.sor_k > 0
+        else float("nan")
+    )
+    keep = inlier_mask(scores, threshold)
+    out = sub.subset(keep)
+    report = PrepareReport(
+        points_in=len(cloud),
+        points_cropped=len(cropped),
+        points_subsampled=len(sub),
+        statistical_outliers=int((scores.mean_distance > threshold).sum()),
+        radius_outliers=int((~scores.radius_ok).sum()),
+        points_out=len(out),
+        sor_threshold=threshold,
+    )
+    return out, report
