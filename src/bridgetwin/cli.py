@@ -394,8 +394,11 @@ def evaluate_mesh_command(
     from bridgetwin.evaluate.mesh import evaluate_folder
     from bridgetwin.io.registry import read_cloud
 
+    from bridgetwin.mesh.folder import read_index
+
     if truth is not None and not truth.is_dir():
         raise InputFileError(f"{truth}: truth folder not found")
+    read_index(meshes)  # fail before the (long) read of the points
     rows = evaluate_folder(meshes, read_cloud(points), truth)
     if as_json:
         print(json.dumps([row.to_dict() for row in rows], indent=2))

@@ -22,6 +22,9 @@ stage's config dataclass, checked (names and types) before any data is read::
     [mesh]                          # MeshOptions below
     method = "auto"
 
+    [report]                        # ReportOptions below
+    express_rules = true
+
 A stage reruns only when its inputs or options changed since the last run (their
 fingerprints are kept in ``OUTPUT/state.json``) or its outputs are missing.
 """
@@ -72,6 +75,14 @@ class MeshOptions:
 
 
 @dataclass(frozen=True)
+class ReportOptions:
+    """The ``[report]`` section: ``express_rules`` runs IfcOpenShell's WHERE and global
+    rules on the model as well as the schema check (about 15 s more on a demo model)."""
+
+    express_rules: bool = True
+
+
+@dataclass(frozen=True)
 class Project:
     """A checked project: resolved paths and one config per stage."""
 
@@ -87,6 +98,7 @@ class Project:
     prepare: PrepareConfig = field(default_factory=PrepareConfig)
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     mesh: MeshOptions = field(default_factory=MeshOptions)
+    report_options: ReportOptions = field(default_factory=ReportOptions)
 
     @property
     def prepared(self) -> Path:
@@ -123,6 +135,7 @@ SECTIONS: dict[str, type] = {
     "prepare": PrepareConfig,
     "segment": SegmentConfig,
     "mesh": MeshOptions,
+    "report": ReportOptions,
 }
 
 
@@ -176,6 +189,7 @@ def _resolve(path: Path, configs: dict[str, Any]) -> Project:
         prepare=configs["prepare"],
         segment=configs["segment"],
         mesh=configs["mesh"],
+        report_options=configs["report"],
     )
     _check_model_inputs(project)
     return project

@@ -94,14 +94,14 @@ def _timing_table(times) -> Table:
     )
 
 
-def _validation(ifc_path: Path) -> tuple[Table, dict[str, Any]]:
+def _validation(ifc_path: Path, express_rules: bool) -> tuple[Table, dict[str, Any]]:
     import ifcopenshell
     import ifcopenshell.validate
     from ifctester import ids
 
     model = ifcopenshell.open(str(ifc_path))
     logger = ifcopenshell.validate.json_logger()
-    ifcopenshell.validate.validate(model, logger, express_rules=True)
+    ifcopenshell.validate.validate(model, logger, express_rules=express_rules)
     errors = [s for s in logger.statements if s.get("level", "error") != "info"]
     specification = ids.open(str(Path(__file__).resolve().parents[1] / "data" / "ids" / "bridgetwin.ids"))
     specification.validate(model)
@@ -109,6 +109,7 @@ def _validation(ifc_path: Path) -> tuple[Table, dict[str, Any]]:
     result = {
         "schema": model.schema,
         "schema_errors": len(errors),
+        "express_rules": express_rules,
         "ids_specifications": len(specification.specifications),
         "ids_failed": failed,
         "elements": len(model.by_type("IfcElement")),
@@ -116,7 +117,7 @@ def _validation(ifc_path: Path) -> tuple[Table, dict[str, Any]]:
     }
     rows = [
         ["schema", model.schema],
-        ["schema and where-rule errors (ifcopenshell.validate)", len(errors)],
+        ["schema" + (" and where-rule" if express_rules else "") + " errors (ifcopenshell.validate)", len(errors)],
         ["IDS specifications passed", f"{len(specification.specifications) - len(failed)} of {len(specification.specifications)}"],
         ["elements", result["elements"]],
         ["file size [MB]", round(result["size_bytes"] / 1e6, 2)],
@@ -143,8 +144,9 @@ def _deviation_picture(project, cloud, limit: float = 0.05) -> bytes | None:
         if not path.is_file():
             continue
         mesh = read_mesh(path)
-        pick = members if len(members) <= 4000 else rng.choice(members, 4000, replace=False)
-        distance.append(point_mesh_distance(cloud.xyz[pick], mesh.vertices, mesh.faces))
+        pick = members if len(members) <= 3000 else rng.choice(members, 3000, replace=False)
+        # a coarse subdivision is enough for a picture and several times faster
+        distance.append(point_mesh_distance(cloud.xyz[pick], mesh.vertices, mesh.faces, max_edge=0.5))
         sth.append(frame.to_sth(cloud.xyz[pick]))
     if not sth:
         return None
@@ -173,10 +175,10 @@ def project_report(result: RunResult) -> Path:
         evaluation = evaluate_files(project.labeled, project.prepared)
         tables.extend(_segmentation_tables(evaluation))
         data["segmentation"] = evaluation.to_dict()
-    deviation_rows = evaluate_folder(project.meshes, labeled, project.truth, sample=5000)
+    deviation_rows = evaluate_folder(project.meshes, labeled, project.truth, sample=3000)
     tables.append(_deviation_table(deviation_rows))
     data["meshes"] = [row.to_dict() for row in deviation_rows]
-    validation_table, validation = _validation(project.ifc)
+    validation_table, validation = _validation(project.ifc, project.report_options.express_rules)
     tables.append(validation_table)
     data["validation"] = validation
 

@@ -1,0 +1,215 @@
+"""Mesh benchmark: partition, sweep and the Open3D baselines on synthetic bridges.
+
+For each preset and incompleteness, a scan is simulated, labels are either the true ones
+or those of template matching, every element instance is meshed with each method and
+compared with the true element: watertight share, mean deviation from the points to the
+mesh, volume error (elements at least half seen) and time. One row per class x method.
+
+    .venv/bin/python bench/mesh.py --presets demo,curved-350 --incomplete 0,0.4,0.6 \
+        --labels truth,segmented --methods partition,sweep,alpha,bpa,poisson
+
+``--methods auto`` meshes each instance as ``bridgetwin mesh --method auto`` would (sweep
+for prismatic classes, partition for the others): the figure for the time target.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import time
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bridgetwin.evaluate.mesh import evaluate_mesh
+from bridgetwin.io.atomic import atomic_path
+from bridgetwin.mesh.config import SWEEP_CLASSES, MeshConfig
+from bridgetwin.mesh.stage import SweepHint, hints_from_templates, instances, mesh_instance, resolve_method
+
+PLANAR = {"pier", "bearing", "road_divider"}  # only planar faces (paper, section 5.2)
+
+
+def seen_share(truth, points: np.ndarray, reach: float = 0.06, sample: int = 4000) -> float:
+    """Share of the true surface within ``reach`` metres of a scanned point."""
+    import trimesh
+
+    surface, _ = trimesh.sample.sample_surface(truth.to_trimesh(), sample, seed=0)
+    if len(points) == 0:
+        return 0.0
+    distance, _ = cKDTree(points).query(surface, workers=-1)
+    return float((distance <= reach).mean())
+
+
+def volume_above(truth, z: float) -> float:
+    """Volume of the true element above height ``z`` (parts below the lowest scanned
+    point, such as foundations in the ground, can never be seen)."""
+    from bridgetwin.core.types import ElementMesh
+    from bridgetwin.mesh.geometry import to_manifold
+
+    centre = truth.vertices.mean(axis=0)
+    local = ElementMesh(truth.vertices - centre, truth.faces, truth.class_name, truth.instance)
+    return float(to_manifold(local).trim_by_plane((0.0, 0.0, 1.0), float(z - centre[2])).volume())
+
+
+def scanned(preset: str, incomplete: float):
+    from bridgetwin.synth.bridge import build_bridge
+    from bridgetwin.synth.params import PRESETS
+    from bridgetwin.synth.scan import ScanConfig, simulate_scan
+
+    bridge = build_bridge(PRESETS[preset])
+    cloud = simulate_scan(bridge, ScanConfig(incomplete=incomplete))
+    return bridge, cloud
+
+
+def segmented(bridge, cloud, templates):
+    from bridgetwin.segment.run import segment_cloud
+
+    result = segment_cloud(cloud, templates, bridge.alignment, decisions=None)
+    return result.cloud
+
+
+def truth_of(cloud_true, members: np.ndarray, class_name: str) -> str | None:
+    """The true element most of an instance's points belong to."""
+    label = cloud_true.label[members]
+    ids = [k for k, v in cloud_true.classes.items() if v == class_name]
+    own = members[np.isin(label, ids)]
+    if len(own) == 0:
+        return None
+    numbers, counts = np.unique(cloud_true.instance[own], return_counts=True)
+    return f"{class_name}_{int(numbers[np.argmax(counts)])}"
+
+
+def run_case(preset, incomplete, label_kind, methods, config, rows, details):
+    from bridgetwin.synth.templates import design_templates
+
+    start = time.perf_counter()
+    bridge, cloud = scanned(preset, incomplete)
+    templates = design_templates(bridge)
+    print(f"# {preset} incomplete={incomplete} labels={label_kind}: scan {time.perf_counter() - start:.0f} s, "
+          f"{len(cloud)} points", flush=True)
+    work = cloud if label_kind == "truth" else segmented(bridge, cloud, templates)
+    axis = bridge.frame()
+    truth = {e.name: e for e in bridge.elements}
+    found = instances(work)
+    hints = hints_from_templates(work, templates, axis)
+    for method in methods:
+        total = 0.0
+        for name, number, members in found:
+            hint = hints.get(f"{name}_{number}", SweepHint())
+            if method == "sweep" and name not in SWEEP_CLASSES:
+                continue
+            chosen = resolve_method(method, name, axis)  # "auto": sweep or partition
+            xyz = work.xyz[members]
+            true_name = f"{name}_{number}" if label_kind == "truth" else truth_of(cloud, members, name)
+            true_mesh = truth.get(true_name)
+            result = mesh_instance(xyz, name, number, chosen, axis, hint, config)
+            total += result.seconds
+            record = {"preset": preset, "incomplete": incomplete, "labels": label_kind, "class": name,
+                      "instance": number, "method": chosen, "points": len(xyz), "seconds": result.seconds,
+                      "error": result.error}
+            if result.ok:
+                m = evaluate_mesh(result.mesh, xyz, None, chosen, result.seconds, config.deviation_sample)
+                record.update(watertight=m.watertight, mean_deviation=m.mean_deviation, volume=m.volume)
+            else:
+                record.update(watertight=False, mean_deviation=None, volume=None)
+            if true_mesh is not None:
+                tv = abs(float(true_mesh.to_trimesh().volume))
+                record["true_volume"] = tv
+                record["seen"] = seen_share(true_mesh, xyz)
+                record["volume_error"] = None if record["volume"] is None else (record["volume"] - tv) / tv
+                above = volume_above(true_mesh, float(xyz[:, 2].min()))
+                record["true_volume_above_ground"] = above
+                record["volume_error_above_ground"] = (
+                    None if record["volume"] is None or above <= 0 else (record["volume"] - above) / above
+                )
+            details.append(record)
+        print(f"  {method}: {total:.1f} s for {len(found)} instances", flush=True)
+        rows.append({"preset": preset, "incomplete": incomplete, "labels": label_kind, "method": method,
+                     "seconds_all": total})
+
+
+def summarise(details):
+    groups = defaultdict(list)
+    for r in details:
+        groups[(r["preset"], r["incomplete"], r["labels"], r["class"], r["method"])].append(r)
+    table = []
+    for key, items in sorted(groups.items()):
+        dev = [r["mean_deviation"] for r in items if r["mean_deviation"] is not None]
+        half = [abs(r["volume_error"]) for r in items if r.get("volume_error") is not None and r.get("seen", 0) >= 0.5]
+        above = [abs(r["volume_error_above_ground"]) for r in items
+                 if r.get("volume_error_above_ground") is not None and r.get("seen", 0) >= 0.5]
+        table.append({
+            "preset": key[0], "incomplete": key[1], "labels": key[2], "class": key[3], "method": key[4],
+            "n": len(items), "watertight": float(np.mean([r["watertight"] for r in items])),
+            "mean_deviation": float(np.mean(dev)) if dev else None,
+            "volume_error_half_seen": float(np.mean(half)) if half else None,
+            "volume_error_above_ground_half_seen": float(np.mean(above)) if above else None,
+            "half_seen": len(half), "seconds": float(sum(r["seconds"] for r in items)),
+            "failed": [f"{r['class']}_{r['instance']}: {r['error']}" for r in items if r["error"]],
+        })
+    return table
+
+
+def print_table(table):
+    print(f"{'preset':11s} {'inc':>4s} {'labels':9s} {'class':13s} {'method':9s} {'n':>3s} {'wt%':>5s} "
+          f"{'dev cm':>7s} {'|dV|%':>7s} {'|dVa|%':>7s} {'half':>4s} {'s':>6s}")
+    for r in table:
+        dev = "" if r["mean_deviation"] is None else f"{100 * r['mean_deviation']:.2f}"
+        vol = "" if r["volume_error_half_seen"] is None else f"{100 * r['volume_error_half_seen']:.1f}"
+        va = r["volume_error_above_ground_half_seen"]
+        vol += f" {'' if va is None else f'{100 * va:.1f}':>7s}"
+        print(f"{r['preset']:11s} {r['incomplete']:4.1f} {r['labels']:9s} {r['class']:13s} {r['method']:9s} "
+              f"{r['n']:3d} {100 * r['watertight']:5.0f} {dev:>7s} {vol:>7s} {r['half_seen']:4d} {r['seconds']:6.1f}")
+
+
+def overall(details):
+    """Targets over the partition/sweep (auto) meshes with true labels."""
+    out = {}
+    for (preset, inc, labels), _ in sorted({(r["preset"], r["incomplete"], r["labels"]): 0 for r in details}.items()):
+        auto = [r for r in details if r["preset"] == preset and r["incomplete"] == inc and r["labels"] == labels
+                and (r["method"] == "sweep" or (r["method"] == "partition" and r["class"] not in SWEEP_CLASSES))]
+        if not auto:
+            continue
+        dev = [r["mean_deviation"] for r in auto if r["mean_deviation"] is not None]
+        planar = [r["mean_deviation"] for r in auto if r["mean_deviation"] is not None and r["class"] in PLANAR]
+        half = [abs(r["volume_error"]) for r in auto if r.get("volume_error") is not None and r.get("seen", 0) >= 0.5]
+        above = [abs(r["volume_error_above_ground"]) for r in auto
+                 if r.get("volume_error_above_ground") is not None and r.get("seen", 0) >= 0.5]
+        out[f"{preset} {inc} {labels}"] = {
+            "watertight": float(np.mean([r["watertight"] for r in auto])),
+            "mean_deviation_all": float(np.mean(dev)) if dev else None,
+            "mean_deviation_planar": float(np.mean(planar)) if planar else None,
+            "volume_within_5pct_half_seen": float(np.mean(np.array(half) <= 0.05)) if half else None,
+            "volume_within_5pct_above_ground_half_seen": float(np.mean(np.array(above) <= 0.05)) if above else None,
+            "half_seen_instances": len(half),
+            "seconds_auto": float(sum(r["seconds"] for r in auto)),
+        }
+    return out
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presets", default="demo,curved-350")
+    parser.add_argument("--incomplete", default="0,0.4,0.6")
+    parser.add_argument("--labels", default="truth,segmented")
+    parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
+    parser.add_argument("--out", default="bench/results/mesh.json")
+    args = parser.parse_args()
+    config = MeshConfig()
+    rows, details = [], []
+    for preset in args.presets.split(","):
+        for incomplete in (float(v) for v in args.incomplete.split(",")):
+            for labels in args.labels.split(","):
+                run_case(preset, incomplete, labels, args.methods.split(","), config, rows, details)
+    table = summarise(details)
+    print_table(table)
+    targets = overall(details)
+    print(json.dumps(targets, indent=2))
+    with atomic_path(Path(args.out)) as tmp:
+        tmp.write_text(json.dumps({"rows": table, "targets": targets, "runs": rows, "instances": details}, indent=2))
+
+
+if __name__ == "__main__":
+    main()

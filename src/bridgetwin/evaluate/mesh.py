@@ -1,0 +1,172 @@
+"""Mesh metrics: deviation from points to a mesh (the figure the paper took from Cyclone
+3DR), from a mesh to the true surface, closure, volume and triangle counts.
+
+Distances are exact point-to-triangle distances: the mesh is subdivided until no edge is
+longer than ``max_edge`` (the surface is unchanged), the ``candidates`` triangles whose
+centroids are nearest to a point are found with a KD-tree, and the closest point on each
+is computed (trimesh.triangles.closest_point). Per instance at most ``sample`` points are
+used (a seeded random subset), which keeps the mean within a fraction of a millimetre.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bridgetwin.core.errors import MeshError
+from bridgetwin.core.types import ElementMesh
+from bridgetwin.mesh.geometry import is_watertight, mesh_volume
+
+
+def _fine_triangles(vertices: np.ndarray, faces: np.ndarray, max_edge: float) -> np.ndarray:
+    """(T, 3, 3) float64 triangles of the mesh subdivided to edges <= ``max_edge``."""
+    import trimesh
+
+    if len(faces) == 0:
+        raise MeshError("deviation: the mesh has no triangles")
+    v, f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge, max_iter=30)
+    return np.asarray(v)[np.asarray(f)]
+
+
+def point_mesh_distance(
+    points: np.ndarray,
+    vertices: np.ndarray,
+    faces: np.ndarray,
+    max_edge: float | None = None,
+    candidates: int = 16,
+) -> np.ndarray:
+    """(N,) float64 distance, metres, from each point (N, 3) to the triangle mesh.
+
+    vertices (V, 3) float64 and faces (F, 3) int64 in the same frame as ``points``.
+    max_edge : subdivision edge, metres; default 1/100 of the mesh's bounding-box diagonal
+    """
+    centre = vertices.mean(axis=0)
+    v = vertices - centre
+    p = np.asarray(points, dtype=np.float64) - centre
+    if max_edge is None:
+        diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
+        max_edge = max(diagonal / 100.0, 0.02)
+    import trimesh
+
+    triangles = _fine_triangles(v, faces, max_edge)
+    k = min(candidates, len(triangles))
+    _, index = cKDTree(triangles.mean(axis=1)).query(p, k=k, workers=-1)
+    index = index.reshape(len(p), k)
+    best = np.full(len(p), np.inf)
+    for j in range(k):
+        closest = trimesh.triangles.closest_point(triangles[index[:, j]], p)
+        best = np.minimum(best, np.linalg.norm(closest - p, axis=1))
+    return best
+
+
+@dataclass(frozen=True)
+class MeshMetrics:
+    """The figures for one instance; lengths in metres, volumes in cubic metres.
+
+    mean_deviation, p95_deviation : distance from the instance's points to its mesh
+    truth_mean, truth_p95 : distance from points sampled on the mesh to the true surface
+        (None without a truth mesh)
+    watertight : closed, manifold, consistently wound
+    volume : enclosed volume (None if not watertight); true_volume : of the truth mesh
+    volume_error : (volume - true_volume) / true_volume, or None
+    """
+
+    class_name: str
+    instance: int
+    method: str
+    watertight: bool
+    mean_deviation: float | None
+    p95_deviation: float | None
+    truth_mean: float | None
+    truth_p95: float | None
+    volume: float | None
+    true_volume: float | None
+    volume_error: float | None
+    triangles: int
+    points: int
+    seconds: float | None
+    error: str | None = None
+
+    def to_dict(self) -> dict:
+        record = asdict(self)
+        record["class"] = record.pop("class_name")
+        return record
+
+
+def _sample(points: np.ndarray, count: int, seed: int) -> np.ndarray:
+    if len(points) <= count:
+        return points
+    return points[np.random.default_rng(seed).choice(len(points), count, replace=False)]
+
+
+def evaluate_mesh(
+    mesh: ElementMesh,
+    points: np.ndarray | None,
+    truth: ElementMesh | None = None,
+    method: str = "",
+    seconds: float | None = None,
+    sample: int = 20000,
+    seed: int = 0,
+) -> MeshMetrics:
+    """Metrics of one mesh against its points (N, 3) and, if given, its truth mesh."""
+    import trimesh
+
+    mean = p95 = truth_mean = truth_p95 = None
+    if points is not None and len(points):
+        d = point_mesh_distance(_sample(points, sample, seed), mesh.vertices, mesh.faces)
+        mean, p95 = float(d.mean()), float(np.quantile(d, 0.95))
+    volume = mesh_volume(mesh)
+    true_volume = None if truth is None else mesh_volume(truth)
+    if truth is not None:
+        surface, _ = trimesh.sample.sample_surface(mesh.to_trimesh(), min(sample, 20000), seed=seed)
+        d = point_mesh_distance(surface, truth.vertices, truth.faces)
+        truth_mean, truth_p95 = float(d.mean()), float(np.quantile(d, 0.95))
+    error = None
+    if volume is not None and true_volume:
+        error = (volume - true_volume) / true_volume
+    return MeshMetrics(
+        mesh.class_name, mesh.instance, method, is_watertight(mesh), mean, p95, truth_mean, truth_p95,
+        volume, true_volume, error, int(len(mesh.faces)), 0 if points is None else int(len(points)), seconds,
+    )
+
+
+def failed_metrics(class_name: str, instance: int, method: str, points: int, error: str, true_volume=None) -> MeshMetrics:
+    """The row of an instance that has no mesh."""
+    return MeshMetrics(class_name, instance, method, False, None, None, None, None, None, true_volume,
+                       None, 0, points, None, error)
+
+
+def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) -> list[MeshMetrics]:
+    """One :class:`MeshMetrics` per instance listed in ``folder``/meshes.json.
+
+    cloud : the labeled PointCloud the meshes were made from (deviation of its points)
+    truth_folder : folder of true meshes ``<class>_<instance>.ply`` (optional)
+    Failed instances give a row with their reason.
+    """
+    from pathlib import Path
+
+    from bridgetwin.io.mesh import read_mesh
+    from bridgetwin.mesh.folder import read_index
+    from bridgetwin.mesh.stage import instances
+
+    folder = Path(folder)
+    points = {}
+    if cloud is not None:
+        points = {f"{n}_{i}": cloud.xyz[m] for n, i, m in instances(cloud)}
+    rows = []
+    for record in read_index(folder):
+        name = f"{record['class']}_{record['instance']}"
+        truth = None
+        if truth_folder is not None and (Path(truth_folder) / f"{name}.ply").is_file():
+            truth = read_mesh(Path(truth_folder) / f"{name}.ply")
+        if record.get("status") != "ok" or not record.get("file"):
+            true_volume = None if truth is None else mesh_volume(truth)
+            rows.append(failed_metrics(record["class"], record["instance"], record.get("method", ""),
+                                       record.get("points", 0), record.get("error") or "no mesh", true_volume))
+            continue
+        mesh = read_mesh(folder / record["file"])
+        rows.append(evaluate_mesh(mesh, points.get(name), truth, record.get("method", ""),
+                                  record.get("seconds"), sample))
+    return rows

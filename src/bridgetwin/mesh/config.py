@@ -1,0 +1,135 @@
+"""Tolerances and thresholds of the mesh stage, in one documented place.
+
+Every length is in metres. Values given as a multiple of the point spacing scale with the
+density of the cloud, so the same configuration works on 1 cm and on 10 cm data.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+#: Classes that follow the bridge axis: partitioned in the station/offset/height frame, so
+#: a curved element stays curved. Other classes use a principal-axes frame.
+AXIS_CLASSES: frozenset[str] = frozenset(
+    {"box_girder", "guardrail", "road_divider", "pavement", "drain_pipe"}
+)
+
+#: Prismatic classes that ``auto`` meshes by sweeping their cross-section along the axis
+#: (the box girder is hollow: partitioning cannot see its inner cell).
+SWEEP_CLASSES: frozenset[str] = frozenset({"box_girder", "guardrail", "road_divider", "pavement", "drain_pipe"})
+
+#: Swept classes whose profile always comes from their points: a drain pipe is a few
+#: template pixels across (too coarse for its 0.2 m section), while the scanners see most
+#: of its circumference along the bridge.
+POINT_PROFILE_CLASSES: frozenset[str] = frozenset({"drain_pipe"})
+
+METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
+
+
+@dataclass(frozen=True)
+class MeshConfig:
+    """Parameters of partition-based reconstruction, sweep, simplification and baselines.
+
+    Point cleaning (robust hulls)
+        outlier_neighbours : k of the statistical outlier filter (mean distance to the k
+            nearest neighbours)
+        outlier_std : a point is stray when its mean k-NN distance exceeds the instance's
+            median by this many robust standard deviations (1.4826 * MAD)
+        denoise_neighbours : k of the local plane fit used to pull noisy points onto their
+            surface before the hulls are taken
+        planarity : a neighbourhood is planar when its smallest covariance eigenvalue is
+            below this share of the eigenvalue sum; only planar points are projected
+        spacing_sample : points sampled to estimate the spacing (median 1-NN distance)
+
+    Partition (cells of similar size in the element's frame)
+        overlap_spacings : overlap between neighbouring cells, in point spacings
+        min_cell_spacings : smallest cell edge, in point spacings
+        along_share : cell length along the element, as a share of its cross cell size
+        max_along_cell : longest cell along the element, metres, so that a change of section
+            along it (a pier cap on its shaft) is followed closely
+        curvature_tolerance : sagitta allowed for the chord of one cell along a curved
+            axis (limits the cell length to sqrt(8 R tol))
+        break_slice_spacings : slice thickness, in point spacings, of the search for
+            section changes along the element (cell boundaries are put there)
+        break_share : relative change of the section's width that counts as a change
+        max_cells_cross : most cells in each cross direction
+        max_cells_along : most cells along the element
+        profile_spacings : pixel of the cross-section occupancy image used to estimate the
+            element's thickness, in point spacings
+        closed_profile_share : a filled cross-section covering less than this share of its
+            convex hull is treated as an open outline (missing faces) and replaced by its hull
+        min_cell_points : cells with fewer points are skipped
+        flat_fill : a cell hull filling less than this share of its cell is flat (it holds
+            one face only)
+        flat_share : when more than this share of the points lies in flat cells, the cross
+            cells are coarsened (the opposite faces were not seen) and the hulls redone;
+            across first, then along
+        union_precision : manifold3d tolerance of the hull union, metres
+
+    Sweep
+        sweep_pixel : pixel of the (t, h) occupancy image when the profile comes from the
+            points (no template), metres
+        sweep_close_pixels : morphological closing radius of that image, pixels
+        template_shrinks : inward shifts of a template mask's outline tried by the sweep,
+            pixels; masks are drawn grown (to catch noisy points when matching), and the
+            shift whose outline lies closest to the instance's points is used
+        template_misfit : when the points lie farther than this from the fitted template
+            outline on average (metres), the profile comes from the points instead
+        profile_epsilon : cv2.approxPolyDP tolerance of the profile outline, metres
+        sweep_station_step : spacing of the sweep stations along the axis, metres
+        sweep_sample : points of an instance (random subset) used for its station range and
+            profile; the sweep needs the section, not every point
+
+    Simplification
+        simplify_tolerance : largest surface displacement allowed, metres (0 = keep)
+
+    Baselines (Open3D)
+        alpha_spacings : alpha of the alpha shape, in point spacings
+        bpa_radii_spacings : ball radii of ball pivoting, in point spacings
+        poisson_depth : octree depth of screened Poisson
+        poisson_density_quantile : vertices of the lowest density quantile are trimmed
+        baseline_max_points : points per instance handed to a baseline (random subset)
+
+    Evaluation
+        deviation_sample : points per instance used for point-to-mesh distances
+    """
+
+    outlier_neighbours: int = 8
+    outlier_std: float = 3.0
+    denoise_neighbours: int = 16
+    planarity: float = 0.06
+    spacing_sample: int = 20000
+
+    overlap_spacings: float = 2.5
+    min_cell_spacings: float = 8.0
+    along_share: float = 1.0
+    max_along_cell: float = 1.0
+    curvature_tolerance: float = 0.01
+    break_slice_spacings: float = 4.0
+    break_share: float = 0.2
+    max_cells_cross: int = 8
+    max_cells_along: int = 400
+    profile_spacings: float = 1.5
+    closed_profile_share: float = 0.5
+    min_cell_points: int = 8
+    flat_fill: float = 0.1
+    flat_share: float = 0.2
+    union_precision: float = 1e-6
+
+    sweep_pixel: float = 0.02
+    sweep_close_pixels: int = 3
+    template_shrinks: tuple[float, ...] = tuple(round(0.05 * k, 2) for k in range(41))
+    profile_epsilon: float = 0.01
+    template_misfit: float = 0.25
+    sweep_station_step: float = 1.0
+    sweep_sample: int = 200000
+
+    simplify_tolerance: float = 0.005
+
+    alpha_spacings: float = 4.0
+    bpa_radii_spacings: tuple[float, ...] = (1.5, 3.0, 6.0)
+    poisson_depth: int = 8
+    poisson_density_quantile: float = 0.05
+    baseline_max_points: int = 60000
+
+    deviation_sample: int = 20000

@@ -1,0 +1,346 @@
+"""Partition-based reconstruction (paper section 3.2.2).
+
+An instance's points are split into cells of similar size along the element's own frame,
+neighbouring cells overlapping so they share points; the convex hull of each cell is taken
+and the hulls are united with manifold3d into one closed, watertight, manifold mesh.
+
+The paper leaves the number of cells and the overlap to the user's intuition; here they
+follow from the element's extent, its thickness (from its cross-section), the point spacing
+and the completeness along the element (gaps are bridged by the cells beside them), and can
+be overridden. The values used are returned as :class:`PartitionParams`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass
+
+import cv2
+import numpy as np
+
+from bridgetwin.core.errors import MeshError
+from bridgetwin.core.types import ElementMesh
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.frames import ElementFrame
+from bridgetwin.mesh.geometry import manifold_to_arrays
+from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing, stray_points
+
+
+@dataclass(frozen=True)
+class PartitionParams:
+    """The partition actually used for one instance.
+
+    cells : cells per direction (along, cross 1, cross 2) of the element frame
+    cell_size : cell edge per direction, metres
+    overlap : overlap between neighbouring cells, metres (all directions)
+    spacing : point spacing, metres (median nearest-neighbour distance)
+    thickness : element thickness estimated from its cross-section, metres
+    profile_closed : False when the cross-section outline was open (missing faces) and its
+        convex hull was used for the thickness
+    completeness : share of the cells along the element that hold points
+    largest_gap : longest stretch along the element without points, metres
+    breaks : positions along the element (frame coordinate, metres) where its section
+        changes (a pier cap on its shaft); cell boundaries are placed there
+    hulls : cells that gave a hull; skipped : cells with too few or coplanar points
+    stray : points removed as stray before the hulls
+    source : "auto" or "given" (cells and overlap passed by the caller)
+    """
+
+    cells: tuple[int, int, int]
+    cell_size: tuple[float, float, float]
+    overlap: float
+    spacing: float
+    thickness: float
+    profile_closed: bool
+    completeness: float
+    largest_gap: float
+    breaks: tuple[float, ...] = ()
+    hulls: int = 0
+    skipped: int = 0
+    stray: int = 0
+    source: str = "auto"
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def thickness_of_profile(cross: np.ndarray, pixel: float, closed_share: float) -> tuple[float, bool]:
+    """Thickness (metres) of the element's cross-section and whether its outline is closed.
+
+    cross : (N, 2) float64, metres, the two cross coordinates of the element frame.
+    The points are rasterised at ``pixel``, the outline is closed and filled; twice the
+    largest inscribed radius is the thickness. An outline whose fill covers less than
+    ``closed_share`` of its convex hull is open (a face was not seen): the hull is used.
+    """
+    lo = cross.min(axis=0) - 2 * pixel
+    size = np.ceil((cross.max(axis=0) + 2 * pixel - lo) / pixel).astype(int) + 1
+    if size.max() > 4000:
+        pixel = float((cross.max(axis=0) - cross.min(axis=0)).max() / 3000)
+        lo = cross.min(axis=0) - 2 * pixel
+        size = np.ceil((cross.max(axis=0) + 2 * pixel - lo) / pixel).astype(int) + 1
+    image = np.zeros((size[1], size[0]), dtype=np.uint8)
+    col, row = np.floor((cross - lo) / pixel).astype(int).T
+    image[row, col] = 255
+    image = cv2.morphologyEx(image, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8))
+    contours, _ = cv2.findContours(image, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    filled = np.zeros_like(image)
+    cv2.drawContours(filled, contours, -1, 255, thickness=cv2.FILLED)
+    hull = np.zeros_like(image)
+    cv2.fillConvexPoly(hull, cv2.convexHull(np.vstack(contours)), 255)
+    closed = np.count_nonzero(filled) >= closed_share * np.count_nonzero(hull)
+    mask = filled if closed else hull
+    radius = cv2.distanceTransform(mask, cv2.DIST_L2, 5).max()
+    return float(2 * radius * pixel), bool(closed)
+
+
+def _axis_curvature(frame: ElementFrame, along: np.ndarray) -> float:
+    """Largest plan curvature (1/m) of the bridge axis over the element's stations."""
+    if frame.kind != "axis":
+        return 0.0
+    s = np.linspace(along.min(), along.max(), 64)
+    tangent = frame.axis.tangent(s)
+    angle = np.unwrap(np.arctan2(tangent[:, 1], tangent[:, 0]))
+    if len(s) < 2 or s[-1] - s[0] <= 0:
+        return 0.0
+    return float(np.abs(np.gradient(angle, s)).max())
+
+
+def choose_partition(
+    local: np.ndarray,
+    spacing: float,
+    config: MeshConfig,
+    curvature: float = 0.0,
+    cells: tuple[int, int, int] | None = None,
+    overlap: float | None = None,
+) -> PartitionParams:
+    """Cells per direction and overlap for points ``local`` (N, 3) in the element frame.
+
+    Across the element, cells are about as wide as the element is thick, so each cell holds
+    opposite faces and its hull is solid, yet a concave (L, T) section is not filled in.
+    Along it, cells are ``along_share`` of that, and short enough that a chord of a curved
+    axis stays within ``curvature_tolerance``. ``cells`` and ``overlap`` override.
+    """
+    extent = local.max(axis=0) - local.min(axis=0)
+    minimum = config.min_cell_spacings * spacing
+    thickness, closed = thickness_of_profile(
+        local[:, 1:], config.profile_spacings * spacing, config.closed_profile_share
+    )
+    source = "auto"
+    if cells is None:
+        cross = max(thickness, minimum)
+        along = max(min(config.along_share * cross, config.max_along_cell), minimum)
+        if curvature > 0:
+            along = min(along, max(np.sqrt(8 * config.curvature_tolerance / curvature), minimum))
+        n = [
+            int(np.clip(np.ceil(extent[0] / along), 1, config.max_cells_along)),
+            int(np.clip(np.round(extent[1] / cross), 1, config.max_cells_cross)),
+            int(np.clip(np.round(extent[2] / cross), 1, config.max_cells_cross)),
+        ]
+    else:
+        source = "given"
+        n = [int(c) for c in cells]
+        if len(n) != 3 or min(n) < 1:
+            raise MeshError(f"partition: cells must be 3 integers >= 1, got {cells}; pass e.g. (20, 2, 1)")
+    if overlap is None:
+        overlap = config.overlap_spacings * spacing
+    else:
+        source = "given"
+        if not np.isfinite(overlap) or overlap < 0:
+            raise MeshError(f"partition: overlap must be >= 0 metres, got {overlap}")
+    size = tuple(float(max(e, 1e-9) / k) for e, k in zip(extent, n))
+    occupied, gap = _along_occupancy(local[:, 0], n[0], size[0])
+    breaks = section_breaks(local, spacing, config) if source == "auto" else ()
+    return PartitionParams(
+        cells=tuple(n),
+        cell_size=size,
+        overlap=float(overlap),
+        spacing=float(spacing),
+        thickness=thickness,
+        profile_closed=closed,
+        completeness=float(occupied.mean()),
+        largest_gap=gap,
+        breaks=breaks,
+        source=source,
+    )
+
+
+def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tuple[float, ...]:
+    """Positions along the element where its cross-section changes size, metres.
+
+    The element is cut into slices ``break_slice_spacings`` spacings thick; a slice whose
+    robust width (1st to 99th percentile) in either cross direction differs from the
+    previous slice's by more than ``break_share`` of it (and by more than three spacings)
+    starts a new section. Hulls across such a step would fill in a cone.
+    """
+    width = config.break_slice_spacings * spacing
+    along = local[:, 0]
+    lo = along.min()
+    index = ((along - lo) / width).astype(int)
+    order = np.argsort(index, kind="stable")
+    counts = np.bincount(index)
+    bounds = np.concatenate([[0], np.cumsum(counts)])
+    previous, breaks = None, []
+    for k in np.flatnonzero(counts >= config.min_cell_points):
+        cross = local[order[bounds[k] : bounds[k + 1]], 1:]
+        size = np.quantile(cross, 0.99, axis=0) - np.quantile(cross, 0.01, axis=0)
+        if previous is not None:
+            change = np.abs(size - previous)
+            if np.any((change > config.break_share * np.maximum(size, previous)) & (change > 3 * spacing)):
+                # the step lies near the slice boundary; the boundary goes half a slice
+                # lower still, so the cell below holds none of the step's face
+                breaks.append(float(lo + (k - 0.5) * width))
+        previous = size
+    return tuple(breaks[: config.max_cells_along])
+
+
+def along_edges(lo: float, params: PartitionParams, minimum: float) -> np.ndarray:
+    """(E,) increasing cell boundaries along the element: uniform, plus the section breaks
+    (uniform boundaries closer than ``minimum`` / 2 to a break are dropped)."""
+    n, size = params.cells[0], params.cell_size[0]
+    uniform = lo + size * np.arange(n + 1)
+    if not params.breaks:
+        return uniform
+    breaks = np.asarray(params.breaks)
+    inner = uniform[1:-1]
+    keep = np.abs(inner[:, None] - breaks[None, :]).min(axis=1) >= 0.5 * minimum
+    return np.unique(np.concatenate([uniform[:1], inner[keep], breaks, uniform[-1:]]))
+
+
+def _along_occupancy(along: np.ndarray, count: int, size: float) -> tuple[np.ndarray, float]:
+    """(count,) bool occupied along-cells and the longest empty stretch, metres."""
+    index = np.clip(((along - along.min()) / size).astype(int), 0, count - 1)
+    occupied = np.zeros(count, dtype=bool)
+    occupied[index] = True
+    ordered = np.sort(along)
+    gap = float(np.diff(ordered).max()) if len(ordered) > 1 else 0.0
+    return occupied, gap
+
+
+def partition_cells(local: np.ndarray, params: PartitionParams) -> list[np.ndarray]:
+    """Index arrays of the points in each non-empty cell.
+
+    local : (N, 3) float64 element-frame coordinates. Cells along the element that hold no
+    points are dropped and the cell before them reaches across the gap to the next
+    occupied cell, so a gap in the scan is bridged rather than left open.
+    """
+    lo = local.min(axis=0)
+    n, size, overlap = params.cells, params.cell_size, params.overlap
+    edges = along_edges(lo[0], params, 2 * overlap)
+    bins = np.clip(np.searchsorted(edges, local[:, 0], side="right") - 1, 0, len(edges) - 2)
+    occupied = np.flatnonzero(np.bincount(bins, minlength=len(edges) - 1) > 0)
+    starts = edges[occupied]
+    ends = np.append(starts[1:], edges[-1])
+    order = np.argsort(local[:, 0], kind="stable")
+    along = local[order, 0]
+    cells = []
+    for start, end in zip(starts, ends):
+        a, b = np.searchsorted(along, [start - overlap, end + overlap])
+        after = np.searchsorted(along, end)  # across a gap: reach the first points beyond it
+        if after < len(along):
+            b = max(b, int(np.searchsorted(along, along[after] + overlap, side="right")))
+        members = order[a:b]
+        sub = local[members]
+        for j in range(n[1]):
+            t0 = lo[1] + j * size[1]
+            in_j = (sub[:, 1] >= t0 - overlap) & (sub[:, 1] <= t0 + size[1] + overlap)
+            for k in range(n[2]):
+                h0 = lo[2] + k * size[2]
+                in_k = in_j & (sub[:, 2] >= h0 - overlap) & (sub[:, 2] <= h0 + size[2] + overlap)
+                if in_k.any():
+                    cells.append(members[in_k])
+    return cells
+
+
+def clean_points(xyz: np.ndarray, config: MeshConfig) -> tuple[np.ndarray, int]:
+    """Stray points removed and noisy points pulled onto their surface; (M, 3), removed."""
+    stray = stray_points(xyz, config.outlier_neighbours, config.outlier_std)
+    kept = xyz[~stray]
+    return denoise_to_planes(kept, config.denoise_neighbours, config.planarity), int(stray.sum())
+
+
+def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams, config: MeshConfig):
+    """Hulls of the cells, cells skipped, and points in flat cells (hull filling less than
+    ``flat_fill`` of its cell)."""
+    import manifold3d
+
+    cell_volume = float(np.prod(params.cell_size))
+    hulls, skipped, flat_points = [], 0, 0
+    for members in partition_cells(local, params):
+        if len(members) < max(4, config.min_cell_points):
+            skipped += 1
+            continue
+        hull = manifold3d.Manifold.hull_points(shifted[members])
+        if hull.is_empty():
+            skipped += 1
+            flat_points += len(members)
+            continue
+        if hull.volume() < config.flat_fill * cell_volume:
+            flat_points += len(members)
+        hulls.append(hull)
+    return hulls, skipped, flat_points
+
+
+def check_instance_points(xyz: np.ndarray, what: str) -> None:
+    """Raise :class:`MeshError` for fewer than 4 points, NaN coordinates or a flat set."""
+    if len(xyz) < 4:
+        raise MeshError(f"{what}: only {len(xyz)} point(s); a closed mesh needs at least 4")
+    if not np.isfinite(xyz).all():
+        raise MeshError(f"{what}: NaN or infinite coordinates; remove them before meshing")
+    d = xyz - xyz.mean(axis=0)
+    values = np.linalg.eigvalsh(np.einsum("ni,nj->ij", d, d) / len(xyz))
+    if values[0] <= 1e-12 * max(values[-1], 1e-300) or np.sqrt(max(values[0], 0)) < 1e-6:
+        raise MeshError(f"{what}: all points lie on a plane (or a line); a solid cannot be meshed")
+
+
+def partition_mesh(
+    xyz: np.ndarray,
+    frame: ElementFrame,
+    class_name: str,
+    instance: int,
+    config: MeshConfig = MeshConfig(),
+    cells: tuple[int, int, int] | None = None,
+    overlap: float | None = None,
+) -> tuple[ElementMesh, PartitionParams]:
+    """One closed, watertight mesh of the points ``xyz`` (N, 3), metres, project CRS.
+
+    frame : the element's frame (:func:`bridgetwin.mesh.frames.element_frame`)
+    cells, overlap : override the automatic choice (cells per direction, metres)
+    Raises :class:`MeshError` when the points cannot give a solid.
+    """
+    import manifold3d
+
+    what = f"{class_name}_{instance}"
+    check_instance_points(xyz, what)
+    spacing = estimate_spacing(xyz, config.spacing_sample)
+    clean, stray = clean_points(xyz, config)
+    if len(clean) < 4:
+        raise MeshError(f"{what}: fewer than 4 points left after removing stray points")
+    local = frame.to_local(clean)
+    params = choose_partition(local, spacing, config, _axis_curvature(frame, local[:, 0]), cells, overlap)
+    centre = clean.mean(axis=0)
+    shifted = clean - centre
+    while True:
+        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config)
+        n = params.cells
+        # cells holding a single face (the opposite one was not seen) give flat hulls:
+        # the partition is too fine across the element for this data; coarsen it
+        if params.source == "given" or flat_points <= config.flat_share * len(clean) or max(n) == 1:
+            break
+        if max(n[1:]) == 1:  # then along: a small element seen on few sides (a bearing)
+            coarser = (max(n[0] // 2, 1), 1, 1)
+        elif n[1] >= n[2]:
+            coarser = (n[0], n[1] - 1, n[2])
+        else:
+            coarser = (n[0], n[1], n[2] - 1)
+        size = tuple(float(params.cell_size[k] * n[k] / coarser[k]) for k in range(3))
+        params = PartitionParams(**{**params.to_dict(), "cells": coarser, "cell_size": size})
+    if not hulls:
+        raise MeshError(
+            f"{what}: no cell holds {config.min_cell_points} non-coplanar points with cells "
+            f"{params.cells}; use fewer cells or a larger overlap"
+        )
+    union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
+    if union.is_empty() or union.status() != manifold3d.Error.NoError:
+        raise MeshError(f"{what}: the union of the cell hulls is empty ({union.status()}); check the points")
+    vertices, faces = manifold_to_arrays(union)
+    params = PartitionParams(**{**params.to_dict(), "hulls": len(hulls), "skipped": skipped, "stray": stray})
+    return ElementMesh(vertices + centre, faces, class_name, instance), params
