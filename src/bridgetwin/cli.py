@@ -343,35 +343,17 @@ def mesh_command(
     no_simplify: bool = typer.Option(False, "--no-simplify", help="Keep the meshes unsimplified."),
 ) -> None:
     """One closed mesh per labeled element instance (partition-based or profile sweep)."""
-    from bridgetwin.axis.frame import axis_frame
     from bridgetwin.core.errors import ParameterError
-    from bridgetwin.io.axis import read_axis_csv
-    from bridgetwin.io.registry import read_cloud
-    from bridgetwin.io.templates import read_templates
-    from bridgetwin.mesh.folder import write_results
-    from bridgetwin.mesh.stage import hints_from_templates, mesh_cloud, resolve_method
+    from bridgetwin.mesh.workflow import mesh_files
 
-    resolve_method(method, "", None)
     cell_counts = None
     if cells is not None:
         try:
             cell_counts = tuple(int(c) for c in cells.split(","))
         except ValueError:
             raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
-        if len(cell_counts) != 3 or min(cell_counts) < 1:
-            raise ParameterError(f"--cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
-    if overlap is not None and overlap < 0:
-        raise ParameterError(f"--overlap: must be >= 0 metres, got {overlap}")
-    cloud = read_cloud(labeled)
-    frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
-    hints = {}
-    if templates is not None:
-        if frame is None:
-            raise ParameterError("--templates: the sweep needs the axis as well; pass --axis AXIS.csv")
-        hints = hints_from_templates(cloud, read_templates(templates), frame)
-    results = mesh_cloud(cloud, method, frame, hints, cells=cell_counts, overlap=overlap,
+    results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
                          simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"))
-    write_results(results, output)
     failed = [r for r in results if not r.ok]
     console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
     for result in failed:

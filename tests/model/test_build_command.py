@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from bridgetwin.mesh.folder import write_mesh_double as write_mesh
+from bridgetwin.io.mesh import write_mesh
 
 
 @pytest.fixture(scope="module")
