@@ -34,14 +34,35 @@ def to_manifold(mesh: ElementMesh):
 
 
 def is_watertight(mesh: ElementMesh) -> bool:
-    """True when every edge is shared by exactly two faces with consistent winding.
+    """True when every edge is shared by exactly two faces with consistent winding, both
+    as indexed and by coordinates (:func:`shell_is_closed`, what IFC checks).
 
-    The mesh is taken as indexed (vertices are not merged by distance: two distinct
-    vertices a few nanometres apart in a manifold union must stay distinct)."""
+    Vertices are not merged by distance: two distinct vertices a few nanometres apart in a
+    manifold union must stay distinct."""
     if len(mesh.faces) == 0:
         return False
     tm = mesh.to_trimesh()
-    return bool(tm.is_watertight and tm.is_winding_consistent)
+    return bool(tm.is_watertight and tm.is_winding_consistent and shell_is_closed(mesh.vertices, mesh.faces))
+
+
+def shell_is_closed(vertices: np.ndarray, faces: np.ndarray) -> bool:
+    """Whether the triangles form a closed shell by coordinates, as IFC checks it
+    (buildingSMART rule GEM001): with equal coordinates taken as one point, no triangle
+    is degenerate and every edge is used exactly twice, once in each direction.
+
+    vertices : (V, 3) float64; faces : (F, 3) int64, zero-based
+    """
+    _, points = np.unique(vertices, axis=0, return_inverse=True)
+    tri = points.reshape(-1)[faces]
+    if ((tri[:, 0] == tri[:, 1]) | (tri[:, 1] == tri[:, 2]) | (tri[:, 2] == tri[:, 0])).any():
+        return False
+    directed = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
+    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
+    if (directed_counts != 1).any():
+        return False
+    _, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    return bool((counts == 2).all())
+
 
 
 def mesh_volume(mesh: ElementMesh) -> float | None:
@@ -49,3 +70,24 @@ def mesh_volume(mesh: ElementMesh) -> float | None:
     if not is_watertight(mesh):
         return None
     return float(abs(mesh.to_trimesh().volume))
+
+
+def convex_hull_mesh(mesh: ElementMesh) -> ElementMesh:
+    """The convex hull of ``mesh``'s vertices: always a closed shell by coordinates. The
+    fallback for a union that pinches (two parts touching in one vertex or edge), which
+    is topologically closed but not a valid closed shell for IFC."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    centre = mesh.vertices.mean(axis=0)
+    try:
+        hull = ConvexHull(mesh.vertices - centre)
+    except QhullError:
+        raise MeshError(f"mesh {mesh.name}: the union pinches and its points are flat; no closed shell") from None
+    used, faces = np.unique(hull.simplices, return_inverse=True)
+    faces = faces.reshape(-1, 3)
+    vertices = mesh.vertices[used]
+    # qhull does not orient its facets: turn each one outward
+    normals = np.cross(vertices[faces[:, 1]] - vertices[faces[:, 0]], vertices[faces[:, 2]] - vertices[faces[:, 0]])
+    inward = np.einsum("ij,ij->i", normals, vertices[faces[:, 0]] - vertices.mean(axis=0)) < 0
+    faces[inward] = faces[inward][:, ::-1]
+    return ElementMesh(vertices, faces, mesh.class_name, mesh.instance)

@@ -18,6 +18,7 @@ from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.config import AXIS_CLASSES, METHODS, POINT_PROFILE_CLASSES, SWEEP_CLASSES, MeshConfig
 from bridgetwin.mesh.frames import element_frame
+from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
 from bridgetwin.mesh.profile import (
     profiles_from_points,
@@ -149,6 +150,9 @@ def mesh_instance(
             before = len(mesh.faces)
             mesh = simplify_mesh(mesh, config.simplify_tolerance)
             params["triangles_before_simplify"] = before
+        if chosen in ("partition", "sweep") and not is_watertight(mesh):
+            mesh = convex_hull_mesh(mesh)
+            params["fallback"] = "convex hull: the union touched itself at a vertex or an edge"
     except (MeshError, ParameterError) as error:
         return MeshResult(class_name, instance, chosen, None, len(xyz), time.perf_counter() - start, {}, str(error))
     return MeshResult(class_name, instance, chosen, mesh, len(xyz), time.perf_counter() - start, params)

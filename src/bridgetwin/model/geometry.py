@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bridgetwin.core.errors import ModelError
+from bridgetwin.mesh.geometry import shell_is_closed
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.model.config import ModelSettings
 
@@ -82,25 +83,6 @@ def prepare_mesh(mesh: ElementMesh, origin: np.ndarray, settings: ModelSettings)
 def _is_solid(tm) -> bool:
     """Watertight with consistent winding by vertex index: the volume is defined."""
     return bool(tm.is_watertight and tm.is_winding_consistent)
-
-
-def shell_is_closed(vertices: np.ndarray, faces: np.ndarray) -> bool:
-    """Whether the triangles form a closed shell by coordinates, as IFC checks it
-    (buildingSMART rule GEM001): with equal coordinates taken as one point, no triangle
-    is degenerate and every edge is used exactly twice, once in each direction.
-
-    vertices : (V, 3) float64; faces : (F, 3) int64, zero-based
-    """
-    _, points = np.unique(vertices, axis=0, return_inverse=True)
-    tri = points.reshape(-1)[faces]
-    if ((tri[:, 0] == tri[:, 1]) | (tri[:, 1] == tri[:, 2]) | (tri[:, 2] == tri[:, 0])).any():
-        return False
-    directed = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
-    if (directed_counts != 1).any():
-        return False
-    _, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
-    return bool((counts == 2).all())
 
 
 def _repaired(tm, settings: ModelSettings):
