@@ -24,7 +24,7 @@ def project_values(express_rules=False, **mesh):
             "epsg": 2056,
             "output": "out",
         },
-        "prepare": {"spacing": 0.1},
+        "prepare": {"spacing": 0.05},
         "mesh": {"method": "auto", **mesh},
         "report": {"express_rules": express_rules},
     }
@@ -33,7 +33,7 @@ def project_values(express_rules=False, **mesh):
 @pytest.fixture(scope="module")
 def small_bridge(tmp_path_factory) -> Path:
     folder = tmp_path_factory.mktemp("small")
-    made = synthesize("demo", ["spans=2", "span_length=20"], {"spacing": 0.1}, seed=3)
+    made = synthesize("demo", ["spans=2", "span_length=20"], {"spacing": 0.05}, seed=3)
     write_synth(made.bridge, folder / "synth", made.cloud, made.templates)
     return folder
 
