@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import json
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -25,6 +24,7 @@ from bridgetwin.io.atomic import atomic_path
 from bridgetwin.synth.bridge import build_bridge
 from bridgetwin.synth.coverage import class_coverage, surface_coverage
 from bridgetwin.synth.params import preset
+from bridgetwin.synth.run import scan_config_for
 from bridgetwin.synth.scan import ScanConfig, scan_stations, simulate_scan
 
 RESULTS = Path(__file__).resolve().parent / "results"
@@ -90,10 +90,11 @@ def main() -> None:
     parser.add_argument("--spacing", type=float, default=0.05)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    config = replace(ScanConfig(), spacing=args.spacing, seed=args.seed)
     console = Console()
     results = []
     for name in args.presets:
+        # the scan options `bridgetwin synth` uses for this preset
+        config = scan_config_for(name, {"spacing": args.spacing}, args.seed)
         result = run_preset(name, config)
         console.print(_table(result))
         results.append(result)
