@@ -21,14 +21,26 @@ def templates(bridge):
     return {t.name: t for t in design_templates(bridge, 0.10)}
 
 
-def test_there_is_one_template_per_class_and_two_for_the_guardrails(templates):
+def test_there_is_one_template_per_class_and_two_for_the_guardrails_and_the_abutment(templates):
     assert sorted(templates) == sorted(
-        ["box_girder", "pier", "bearing", "abutment", "guardrail_left", "guardrail_right",
-         "road_divider", "pavement", "drain_pipe"]
+        ["box_girder", "pier", "bearing", "abutment", "abutment_wall", "guardrail_left",
+         "guardrail_right", "road_divider", "pavement", "drain_pipe"]
     )
     classes = {name: t.class_name for name, t in templates.items()}
     assert classes["guardrail_left"] == classes["guardrail_right"] == "guardrail"
-    assert all(classes[n] == n for n in classes if not n.startswith("guardrail"))
+    assert classes["abutment_wall"] == "abutment"
+    assert all(classes[n] == n for n in classes if not n.startswith(("guardrail", "abutment_")))
+
+
+def test_the_abutment_wall_template_spans_the_wall_from_the_ground_to_the_road(templates, bridge):
+    wall = templates["abutment_wall"]
+    p = bridge.params
+    rows = np.flatnonzero(wall.mask.any(axis=1))
+    cols = np.flatnonzero(wall.mask.any(axis=0))
+    assert abs(len(cols) * 0.10 - p.deck_width) < 0.5  # across the whole deck width
+    top = wall.anchor[1] - rows[0] * 0.10
+    assert abs(top - p.pavement_thickness) < 0.35  # up to the road surface
+    assert (len(rows) - 1) * 0.10 > p.girder_depth  # down past the girder to the ground
 
 
 def test_masks_are_non_empty_inside_the_image_and_cover_outline_pixels(templates):

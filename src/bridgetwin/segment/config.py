@@ -22,20 +22,37 @@ class SegmentConfig:
     longitudinal_thickness : width of a longitudinal slab across the axis, metres
     max_image_side : longest image side in pixels; the extent is clipped to the
         0.1-99.9 % quantiles of the points when the full extent would be larger
+    extent_margin : only sections within this many metres of the deck's extent along the
+        axis are matched (vegetation and ground beyond the bridge ends are not the
+        bridge); None = every section
+    deck_band : (half offset width, half height) in metres of the band around the axis
+        whose points mark where the deck exists
     t1, t2 : score > t1 accepted, t2 <= score <= t1 uncertain, score < t2 rejected
     anchor_reach : a template with a design anchor (its place in the design section) is
         looked for within this many metres of the anchor's height; None = everywhere
+    offset_reach : a template with a design anchor is looked for within this many metres
+        of the anchor's offset or of its mirror across the axis; None = at every offset
     blur_sigma : Gaussian blur (pixels) of section and template before correlation
     min_contrast : a window whose grey variance is below this fraction of the template's
         scores 0 (an empty or nearly empty window has no meaningful normalized score)
     min_support : a match needs points near at least this fraction of the element's own
         pixels (its outline in the template): the context alone is not the element
+    min_small_support : a small element (its mask's bounding box under a quarter of its
+        template window, the rest context) needs points near at least this fraction of its own pixels
+        farther than ``support_reach`` from the context (or, when it has none, in the
+        pixel itself on its pixels off the context lines): it is seen whole, while a
+        look-alike nearby (a girder corner for a bearing) has points only on the context
     support_reach : pixels from a point within which an element pixel counts as having
         points (0 = its own pixel only)
-    min_gain : the whole template must score more than this above its context alone
-        (the template without the element's pixels) where it matches
+    min_shape : the element's own outline (a contextual template without its context)
+        must score at least this against the section near its mask where it matches
+    element_reach : pixels the mask grows for that comparison
     min_context : the context alone (template without the element) must score at least
         this where a contextual template matches
+    refine_reach : pixels a small element's match may move to where its own outline fits
+        best (0 = keep the place the whole template scored best)
+    refine_drop : that move goes only to places where the whole template scores at most
+        this much below the match
     nms_overlap : a second match of a template must lie at least this fraction of the
         template size away from a better one
     max_matches : cap of matches per template and section when expected_count is unknown
@@ -50,11 +67,16 @@ class SegmentConfig:
         template declares itself)
     search_rotation : rotation range (degrees) searched when ``search`` is on
     search_scale : scale range searched when ``search`` is on
+    search_max_width : the search is for elements up to this wide, metres (deck-wide
+        elements lie square to the cross-section by construction)
     rotation_step : degrees between searched rotations
     scale_step : step between searched scales
     uncertain : what to do with uncertain matches: accept, reject, or ask a person
     instance_gap : voxel edge (metres) of the 26-connected components that make a class's
         points into instances; parts closer than about this join one instance
+    instance_merge_gap, instance_merge_reach : components of one class at most
+        ``instance_merge_gap`` metres apart along the axis whose mean offsets and heights
+        differ by at most ``instance_merge_reach`` metres are fragments of one instance
     min_instance_points : smaller components keep their class but get no instance
     """
 
@@ -65,15 +87,22 @@ class SegmentConfig:
     longitudinal_offsets: tuple[float, ...] = ()
     longitudinal_thickness: float = 2.0
     max_image_side: int = 2000
+    extent_margin: float | None = 2.0
+    deck_band: tuple[float, float] = (3.0, 0.5)
     t1: float = 0.75
     t2: float = 0.50
     anchor_reach: float | None = 2.0
+    offset_reach: float | None = 2.0
     blur_sigma: float = 1.0
     min_contrast: float = 0.05
     min_support: float = 0.3
+    min_small_support: float = 0.7
     support_reach: int = 1
-    min_gain: float = 0.05
+    min_shape: float = 0.4
+    element_reach: int = 2
     min_context: float = 0.3
+    refine_reach: int = 2
+    refine_drop: float = 0.1
     nms_overlap: float = 0.5
     max_matches: int = 8
     mask_dilation: int = 1
@@ -82,10 +111,13 @@ class SegmentConfig:
     search: bool = False
     search_rotation: tuple[float, float] = (-15.0, 15.0)
     search_scale: tuple[float, float] = (0.8, 1.2)
+    search_max_width: float = 8.0
     rotation_step: float = 7.5
     scale_step: float = 0.2
     uncertain: Literal["accept", "reject", "ask"] = "accept"
     instance_gap: float = 0.5
+    instance_merge_gap: float = 6.0
+    instance_merge_reach: float = 1.0
     min_instance_points: int = 50
 
     def __post_init__(self) -> None:
@@ -103,5 +135,13 @@ class SegmentConfig:
             )
         if self.rotation_step <= 0 or self.scale_step <= 0:
             raise ParameterError("segment: rotation_step and scale_step must be > 0")
+        if self.extent_margin is not None and self.extent_margin < 0:
+            raise ParameterError(f"segment: extent_margin must be >= 0 metres, got {self.extent_margin}")
+        if self.offset_reach is not None and self.offset_reach < 0:
+            raise ParameterError(f"segment: offset_reach must be >= 0 metres, got {self.offset_reach}")
+        if self.refine_reach < 0:
+            raise ParameterError(f"segment: refine_reach must be >= 0 pixels, got {self.refine_reach}")
+        if self.instance_merge_gap < 0 or self.instance_merge_reach < 0:
+            raise ParameterError("segment: instance_merge_gap and instance_merge_reach must be >= 0 metres")
         if self.instance_gap <= 0:
             raise ParameterError(f"segment: instance_gap must be > 0 metres, got {self.instance_gap}")

@@ -47,6 +47,43 @@ def _components(sth: np.ndarray, config: SegmentConfig) -> np.ndarray:
     return labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]].astype(np.int32) - 1
 
 
+def _merge_fragments(
+    sth: np.ndarray, component: np.ndarray, big: np.ndarray, config: SegmentConfig
+) -> tuple[np.ndarray, np.ndarray]:
+    """Join fragments of one element: components (ids ``big``) whose mean offset and
+    height differ by at most ``instance_merge_reach`` and whose station ranges are at
+    most ``instance_merge_gap`` apart (a drain pipe interrupted where the scan missed it,
+    a bearing cut by a slice). Piers along the bridge stay apart (their gap is a span);
+    the two bearings of a pier stay apart (their offsets differ). Returns the relabeled
+    (M,) component ids and the ids of the big components left."""
+    if len(big) < 2:
+        return component, big
+    s_min = np.asarray(ndimage.minimum(sth[:, 0], component, big))
+    s_max = np.asarray(ndimage.maximum(sth[:, 0], component, big))
+    t_mean = np.asarray(ndimage.mean(sth[:, 1], component, big))
+    h_mean = np.asarray(ndimage.mean(sth[:, 2], component, big))
+    parent = np.arange(len(big))
+
+    def root(i: int) -> int:
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    gap = np.maximum(s_min[None, :] - s_max[:, None], s_min[:, None] - s_max[None, :])
+    close = (
+        (gap <= config.instance_merge_gap)
+        & (np.abs(t_mean[:, None] - t_mean[None, :]) <= config.instance_merge_reach)
+        & (np.abs(h_mean[:, None] - h_mean[None, :]) <= config.instance_merge_reach)
+    )
+    for i, j in zip(*np.nonzero(np.triu(close, 1))):
+        parent[root(int(i))] = root(int(j))
+    roots = np.array([root(i) for i in range(len(big))])
+    target = np.arange(int(component.max()) + 1)
+    target[big] = big[roots]
+    return target[component], np.unique(big[roots])
+
+
 def number_instances(
     sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig
 ) -> tuple[np.ndarray, list[InstanceInfo]]:
@@ -68,6 +105,8 @@ def number_instances(
         big = np.flatnonzero(counts >= config.min_instance_points)
         if len(big) == 0:
             continue
+        component, big = _merge_fragments(sth[members], component, big, config)
+        counts = np.bincount(component)
         s_min = ndimage.minimum(sth[members, 0], component, big)
         s_max = ndimage.maximum(sth[members, 0], component, big)
         s_mean = ndimage.mean(sth[members, 0], component, big)

@@ -2,7 +2,9 @@
 
 Within one section a pixel claimed by several matches goes to the highest score; the
 element mask grown by ``mask_dilation`` pixels (scan noise around the outline) only takes
-pixels that no match claims with its own mask. Points in unclaimed pixels stay unlabeled.
+pixels that no match claims with its own mask. A small element's mask gives up the
+straight lines of the section that run through it and beyond (the girder soffit over a
+bearing). Points in unclaimed pixels stay unlabeled.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
-from bridgetwin.segment.match import Match
+from bridgetwin.segment.match import Match, is_small, through_lines
 
 #: pixels claimed by a match's own mask outrank the dilated rings of every match
 _CORE_BONUS = 2.0
@@ -51,6 +53,24 @@ def continuation(image: np.ndarray, match: Match, gap: int = 2) -> np.ndarray:
     return out
 
 
+def _off_lines(match: Match, image: np.ndarray | None) -> np.ndarray:
+    """(h, w) bool: a small element's mask (:func:`is_small`) less the pixels of straight
+    lines of the section that run through it and on beyond it (a girder soffit over a
+    bearing, a pier top under it: they belong to the girder and the pier); other masks
+    unchanged. image : (H, W) uint8 section image, None = unchanged."""
+    if image is None or not is_small(match.mask):
+        return match.mask
+    h, w = match.mask.shape
+    r0, c0 = max(match.row, 0), max(match.col, 0)
+    r1, c1 = min(match.row + h, image.shape[0]), min(match.col + w, image.shape[1])
+    if r1 <= r0 or c1 <= c0:
+        return match.mask
+    occupied = np.zeros((h, w), dtype=bool)
+    occupied[r0 - match.row : r1 - match.row, c0 - match.col : c1 - match.col] = image[r0:r1, c0:c1] > 0
+    kept = match.mask & ~through_lines(occupied, match.mask)
+    return kept if kept.any() else match.mask
+
+
 def claim_image(
     shape: tuple[int, int], matches: list[Match], class_ids: dict[str, int], dilation: int,
     image: np.ndarray | None = None, tie_margin: float = 0.0,
@@ -72,7 +92,7 @@ def claim_image(
     kernel = np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)
     largest = max((int(m.mask.sum()) for m in matches), default=1)
     for index, match in enumerate(matches):
-        core = np.pad(match.mask, pad)
+        core = np.pad(_off_lines(match, image), pad)
         specific = tie_margin * (1.0 - match.mask.sum() / largest)
         layers = [(core, match.score + specific + _CORE_BONUS)]
         if pad > 0:

@@ -6,6 +6,12 @@ Scores are ``cv2.TM_CCOEFF_NORMED`` clipped to [0, 1] (1 = perfect match). Secti
 template are blurred by a small Gaussian first, so sparse or noisy occupancy still
 correlates with the clean outline of a design template. Contextual matching comes free:
 the whole template (element + context) is scored, only its mask is labeled.
+
+A maximum counts only where the element itself is there (:func:`element_present`): its
+outline has points, its own shape fits, its context is in place. A template with a design
+anchor is looked for near the anchor's height and near its offset or the mirror of it;
+a small element's match is then moved by a pixel or two to where its own outline fits
+(:func:`refine`).
 """
 
 from __future__ import annotations
@@ -34,6 +40,15 @@ class Variant:
         when the template has no context
     labels : (h, w) bool, the mask less the context lines passing through it: the pixels
         a match labels (a bearing does not take the girder soffit above it)
+    own : (h, w) float32, 1 on element pixels farther than ``support_reach`` from every
+        context pixel (points there belong to the element, not to what it touches); when
+        there are none (a bearing a few pixels high between girder and pier), the
+        element pixels not on a context line
+    shape : (h, w) float32 blurred outline of the element alone, or None without context
+    near_mask : (h, w) bool, the mask grown by ``element_reach`` pixels: where the
+        element's own shape is compared
+    squeezed : whether ``own`` is the fallback (its support is then counted on the
+        occupied pixels themselves, not within ``support_reach``)
     rotation : degrees, counter-clockwise in the image; scale : factor
     """
 
@@ -45,6 +60,10 @@ class Variant:
     labels: np.ndarray
     rotation: float
     scale: float
+    own: np.ndarray | None = None
+    shape: np.ndarray | None = None
+    near_mask: np.ndarray | None = None
+    squeezed: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -85,14 +104,25 @@ class Match:
         return (u_min, h_max - h * px, u_min + w * px, h_max)
 
 
+#: occupied 8-neighbours that make an empty pixel a hole in a filled face
+_HOLE_NEIGHBOURS = 7
+
+
 def outline(image: np.ndarray) -> np.ndarray:
-    """(H, W) uint8: occupied pixels with an empty 4-neighbour (255), else 0.
+    """(H, W) uint8: occupied pixels with an empty 4-neighbour (255), else 0; empty
+    pixels with at least 7 of 8 occupied neighbours count as occupied (scan holes).
 
     A slice that cuts through an element's face is a filled area; between faces it is the
     element's outline. Correlating outlines makes both look alike (and like a design
     template drawn as outlines); thin lines are their own outline.
     """
     occupied = (image > 0).astype(np.uint8)
+    # a filled face scanned at about the pixel size has empty pixels inside; an empty
+    # pixel with at least 7 of its 8 neighbours occupied is such a hole, not an edge
+    ring = np.ones((3, 3), np.float32)
+    ring[1, 1] = 0.0
+    around = cv2.filter2D(occupied.astype(np.float32), -1, ring, borderType=cv2.BORDER_CONSTANT)
+    occupied = np.where(around >= _HOLE_NEIGHBOURS - 0.5, 1, occupied).astype(np.uint8)
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     inner = cv2.erode(occupied, cross, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     return ((occupied > inner) * 255).astype(np.uint8)
@@ -135,7 +165,7 @@ def _grid(lo: float, hi: float, step: float, neutral: float) -> list[float]:
 _LINE_OUTSIDE = 3
 
 
-def _through(occupied: np.ndarray, mask: np.ndarray) -> np.ndarray:
+def through_lines(occupied: np.ndarray, mask: np.ndarray) -> np.ndarray:
     """(h, w) bool: occupied mask pixels on a straight row or column run of occupied
     pixels that lies mostly outside the mask, i.e. a line of the context crossing or
     touching the element (a girder soffit above a bearing, a pier top below it)."""
@@ -155,7 +185,7 @@ def _through(occupied: np.ndarray, mask: np.ndarray) -> np.ndarray:
 def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: float,
              scale: float, config: SegmentConfig) -> Variant:
     occupied = image >= 128
-    through = _through(occupied, mask)
+    through = through_lines(occupied, mask)
     if (mask & occupied & ~through).sum() < 0.5 * (mask & occupied).sum():
         through[:] = False  # the element is itself such a line (pavement): keep it
     element = mask & occupied & ~through
@@ -163,16 +193,38 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
         element = mask.copy()
     context = np.where(mask & ~through, 0, image).astype(np.uint8)
     context_image = blur(context, config.blur_sigma) if context.std() > 0 else None
-    labels = mask & ~through
+    # mask pixels touching a context line just outside the mask are that line's (a pipe's
+    # dilated mask reaching the cantilever soffit it hangs from)
+    touching = cv2.dilate((occupied & ~mask).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    labels = mask & ~through & ~touching
+    if labels.sum() < 0.5 * (mask & ~through).sum():
+        labels = mask & ~through  # the element is mostly such contact (a thin layer)
+    reach = max(int(config.support_reach), 0)
+    others = (occupied & ~element).astype(np.uint8)
+    if reach > 0:
+        others = cv2.dilate(others, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8))
+    own = element & (others == 0)
+    squeezed = not own.any()
+    if squeezed:  # an element squeezed between context lines: off the lines
+        own = element & ~(occupied & ~element)
+    grow = max(int(config.element_reach), 0)
+    near_mask = cv2.dilate(mask.astype(np.uint8), np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)) > 0
+    shape = None
+    if context_image is not None:
+        shape = blur(np.where(element, 255, 0).astype(np.uint8), config.blur_sigma)
+        shape = np.where(near_mask, shape, 0.0).astype(np.float32)
     return Variant(
         template, blur(image, config.blur_sigma), mask, element.astype(np.float32), context_image,
-        labels if labels.any() else mask, rotation, scale,
+        labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
+        squeezed,
     )
 
 
 def variants(template: Template, pixel_size: float, config: SegmentConfig) -> list[Variant]:
     """The template at ``pixel_size`` (rescaled if its own differs), warped over its
-    declared rotation/scale ranges, and over the config's search ranges when on."""
+    declared rotation/scale ranges, and over the config's search ranges when on, for
+    elements up to ``search_max_width`` wide (a girder or deck layer spanning the section
+    is cut square by the section itself; piers and bearings may stand skewed)."""
     factor = template.pixel_size / pixel_size
     image, mask = template.image, template.mask
     if abs(factor - 1.0) > 1e-6:
@@ -186,7 +238,9 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
             )
     rot_lo, rot_hi = template.rotation_range
     sc_lo, sc_hi = template.scale_range
-    if config.search:
+    cols = np.flatnonzero(mask.any(axis=0))
+    width = (cols[-1] - cols[0] + 1) * pixel_size if len(cols) else 0.0
+    if config.search and width <= config.search_max_width:
         rot_lo, rot_hi = min(rot_lo, config.search_rotation[0]), max(rot_hi, config.search_rotation[1])
         sc_lo, sc_hi = min(sc_lo, config.search_scale[0]), max(sc_hi, config.search_scale[1])
     out = []
@@ -209,6 +263,7 @@ class PreparedSection:
     blurred : (H + 2 pad, W + 2 pad) float32, see :func:`blur`
     near : same shape, float32, 1 where a pixel is occupied or has a point within reach
     total, squares : (H + 2 pad + 1, W + 2 pad + 1) float64 integral images of ``blurred``
+    occupied : like ``near``, 1 only where a pixel itself holds a point
     """
 
     blurred: np.ndarray
@@ -216,6 +271,7 @@ class PreparedSection:
     total: np.ndarray
     squares: np.ndarray
     pad: int
+    occupied: np.ndarray | None = None
 
 
 def prepare_section(image: np.ndarray, pad: int, sigma: float, reach: int = 0) -> PreparedSection:
@@ -225,7 +281,7 @@ def prepare_section(image: np.ndarray, pad: int, sigma: float, reach: int = 0) -
     occupied = cv2.copyMakeBorder((image > 0).astype(np.float32), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     near = cv2.dilate(occupied, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) if reach > 0 else occupied
     total, squares = cv2.integral2(blurred, sdepth=cv2.CV_64F)
-    return PreparedSection(blurred, near, total, squares, pad)
+    return PreparedSection(blurred, near, total, squares, pad, occupied)
 
 
 def correlate(section: PreparedSection, template: np.ndarray, min_contrast: float,
@@ -277,6 +333,23 @@ def search_region(image: SectionImage, pad: int, template: Template, shape: tupl
     return r0, r1, c0, c1
 
 
+def offset_allowed(image: SectionImage, pad: int, template: Template, width: int,
+                   reach: float | None) -> np.ndarray | None:
+    """(W + 2 pad - width + 1,) bool over top-left columns of the padded image: within
+    ``reach`` metres of the offset of the template's design anchor or of its mirror image
+    across the axis (one template serves both bearings of a pier, both drain pipes).
+    None = everywhere (no anchor, or ``reach`` None). A road divider is not looked for at
+    the guardrails, whatever its look-alike there."""
+    if template.anchor is None or reach is None or image.view != "cross":
+        return None
+    px = image.pixel_size
+    count = image.image.shape[1] + 2 * pad - width + 1
+    t_left = image.t0 + (np.arange(count) - pad) * px  # offset of each window's left edge
+    t_anchor = template.anchor[0] * 1.0
+    t_mirror = -(t_anchor + width * px)
+    return (np.abs(t_left - t_anchor) <= reach) | (np.abs(t_left - t_mirror) <= reach)
+
+
 def _ncc_at(section: PreparedSection, template: np.ndarray, row: int, col: int,
             keep: np.ndarray | None = None) -> float:
     """Score of ``template`` at padded (row, col); ``keep`` (h, w) bool limits the
@@ -290,22 +363,54 @@ def _ncc_at(section: PreparedSection, template: np.ndarray, row: int, col: int,
     return float(np.clip(cv2.matchTemplate(window, template, cv2.TM_CCOEFF_NORMED)[0, 0], 0.0, 1.0))
 
 
+#: an element whose mask covers more than this share of its window has no context to
+#: speak of (an abutment wall filling its window): only its margin
+_ALL_ELEMENT = 0.75
+
+#: an element whose mask's bounding box covers less than this share of its template
+#: window is small:
+#: it is seen whole in a section, so most of its outline must have points
+_SMALL_SHARE = 0.25
+
+
+def is_small(mask: np.ndarray) -> bool:
+    """Whether a template's element, (h, w) bool ``mask`` over its window, is small: its
+    bounding box covers less than a quarter of the window, the rest being its context (a
+    hollow box girder filling its window is not small, however thin its walls)."""
+    rows, cols = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+    if len(rows) == 0:
+        return False
+    box = (rows[-1] - rows[0] + 1) * (cols[-1] - cols[0] + 1)
+    return bool(box < _SMALL_SHARE * mask.size)
+
+
 def element_present(section: PreparedSection, variant: Variant, score: float, row: int, col: int,
                     config: SegmentConfig) -> bool:
     """Whether the element, in its context, is at padded (row, col): points lie near at
-    least ``min_support`` of the element's own pixels, the whole template scores more
-    than ``min_gain`` above the context alone, and the context alone, compared with the
-    section outside the element's mask, scores at least ``min_context`` (an element's
-    look-alike out of its place is not the element)."""
+    least ``min_support`` of the element's own pixels; a small element (:func:`is_small`)
+    also holds points in ``min_small_support`` of its pixels off its context (so a girder
+    soffit does not stand in for a bearing under it); for a contextual template,
+    the element's own outline, compared with the section near its mask, scores at least
+    ``min_shape``, and the context alone, compared with the section outside the element's
+    mask, scores at least ``min_context`` (an element's look-alike out of its place is not
+    the element) unless the mask fills most of the window."""
     h, w = variant.element.shape
     near = section.near[row : row + h, col : col + w]
     if near.shape != variant.element.shape:
         return False
     if float((near * variant.element).sum()) < config.min_support * float(variant.element.sum()):
         return False
-    if variant.context is not None:
-        if _ncc_at(section, variant.context, row, col) >= score - config.min_gain:
+    if variant.context is not None and is_small(variant.mask) and variant.own is not None:
+        # a small element is seen whole: its own pixels, off the context, hold points
+        exact = variant.squeezed and section.occupied is not None
+        held = (section.occupied if exact else section.near)[row : row + h, col : col + w]
+        if float((held * variant.own).sum()) < config.min_small_support * float(variant.own.sum()):
             return False
+    if variant.context is not None:
+        if variant.shape is not None and _ncc_at(section, variant.shape, row, col, variant.near_mask) < config.min_shape:
+            return False
+        if variant.mask.mean() > _ALL_ELEMENT:
+            return True  # the window is the element and a margin: no context to check
         return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
     return True
 
@@ -334,6 +439,36 @@ def peaks(scores: np.ndarray, shape: tuple[int, int], floor: float, count: int, 
         found.append((float(best), int(row), int(col)))
         scores[max(row - reach_r + 1, 0) : row + reach_r, max(col - reach_c + 1, 0) : col + reach_c] = -1.0
     return found
+
+
+def refine(section: PreparedSection, variant: Variant, scores: np.ndarray, origin: tuple[int, int],
+           row: int, col: int, config: SegmentConfig) -> tuple[int, int]:
+    """A small element's match moved by up to ``refine_reach`` pixels to where its own
+    outline (without its context) fits the section best, among the places where the whole
+    template scores within ``refine_drop`` of the match: the context finds the
+    neighbourhood, the element fixes the place (a drain pipe under a cantilever whose
+    pavement is missing). Other matches are returned unchanged.
+
+    scores : the whole template's scores over the search region; origin : the region's
+    top-left offset in the padded section; row, col : the match in ``scores``.
+    """
+    reach = config.refine_reach
+    if reach <= 0 or variant.shape is None or not is_small(variant.mask):
+        return row, col
+    best, place = -1.0, (row, col)
+    top = float(scores[row, col])
+    for dr in range(-reach, reach + 1):
+        for dc in range(-reach, reach + 1):
+            r, c = row + dr, col + dc
+            if not (0 <= r < scores.shape[0] and 0 <= c < scores.shape[1]):
+                continue
+            if scores[r, c] < top - config.refine_drop:
+                continue
+            fit = _ncc_at(section, variant.shape, r + origin[0], c + origin[1], variant.near_mask)
+            fit -= 1e-3 * (abs(dr) + abs(dc))  # ties stay nearest the template's own place
+            if fit > best:
+                best, place = fit, (r, c)
+    return place
 
 
 def match_section(
@@ -369,11 +504,15 @@ def match_section(
         if region[1] <= region[0] or region[3] <= region[2]:
             continue
         scores = correlate(section, variant.image, config.min_contrast, region)
+        allowed = offset_allowed(image, pad, template, w, config.offset_reach)
+        if allowed is not None:
+            scores[:, ~allowed[region[2] : region[2] + scores.shape[1]]] = 0.0
 
         def accept(score, row, col, variant=variant, region=region):
             return element_present(section, variant, score, row + region[0], col + region[2], config)
 
         for score, row, col in peaks(scores, (h, w), config.t2, cap, config.nms_overlap, accept):
+            row, col = refine(section, variant, scores, (region[0], region[2]), row, col, config)
             candidates.append((score, row + region[0] - pad, col + region[2] - pad, variant))
     candidates.sort(key=lambda item: -item[0])
     kept: list[tuple[float, int, int, Variant]] = []

@@ -16,7 +16,7 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
-from bridgetwin.segment.match import Match, fits_somewhere, match_section, prepare_section, section_pad, variants
+from bridgetwin.segment.match import Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, variants
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -68,8 +68,36 @@ def _class_table(cloud: PointCloud, templates: list[Template]) -> dict[int, str]
     return classes
 
 
+def deck_extent(sth: np.ndarray, config: SegmentConfig,
+                axis_range: tuple[float, float] | None = None) -> tuple[float, float] | None:
+    """(s_min, s_max) stations, metres, where the deck exists: the 0.1-99.9 % station
+    quantiles of the points within ``deck_band`` of the axis (the axis runs on the deck
+    top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
+    follows the deck top, so a deck scanned only in pieces still counts whole). None when
+    neither is known (matching is then not restricted)."""
+    half_t, half_h = config.deck_band
+    band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
+    if band.sum() < 10:
+        return axis_range
+    lo, hi = (float(v) for v in np.quantile(sth[band, 0], [0.001, 0.999]))
+    if axis_range is not None:
+        lo, hi = min(lo, axis_range[0]), max(hi, axis_range[1])
+    return lo, hi
+
+
+def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
+    """(K,) bool: cross-sections reaching within ``extent_margin`` of the deck extent."""
+    keep = np.ones(len(slicing.stack), dtype=bool)
+    if extent is None or config.extent_margin is None or slicing.view != "cross":
+        return keep
+    half = 0.5 * slicing.thickness
+    lo, hi = extent[0] - config.extent_margin, extent[1] + config.extent_margin
+    return (slicing.centres + half >= lo) & (slicing.centres - half <= hi)
+
+
 def _match_view(
-    slicing: Slicing, templates: list[Template], config: SegmentConfig
+    slicing: Slicing, templates: list[Template], config: SegmentConfig,
+    extent: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
     prepared = [variants(t, config.pixel_size, config) for t in templates]
     shape = slicing.shape
@@ -83,7 +111,7 @@ def _match_view(
     pad = section_pad(prepared)
     matches: list[Match] = []
     operations = 0
-    occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1)
+    occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
@@ -114,7 +142,10 @@ def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[
                 if not 0 <= near < count:
                     continue
                 own = {m.class_name for m in by_section.get(near, [])}
-                lent = [replace(m, score=m.score - 1.0) for m in section_matches if m.class_name not in own]
+                lent = [
+                    replace(m, score=m.score - 1.0) for m in section_matches
+                    if m.class_name not in own and not is_small(m.mask)
+                ]
                 out.setdefault(near, []).extend(lent)
     return out
 
@@ -195,9 +226,10 @@ def segment_cloud(
 
     matches: list[Match] = []
     operations = 0
+    extent = deck_extent(sth, config, (float(frame.stations[0]), float(frame.stations[-1])))
     for view, view_templates in (("cross", cross), ("longitudinal", longitudinal)):
         if view_templates:
-            found, count = _match_view(slicings[view], view_templates, config)
+            found, count = _match_view(slicings[view], view_templates, config, extent)
             matches.extend(found)
             operations += count
     lap("matching")

@@ -167,7 +167,7 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
         _Spec("road_divider", one["road_divider"][0], mid_span, config.context_margin, 1),
         _Spec("guardrail_left", one["guardrail"][0], mid_span, config.context_margin, 1),
         _Spec("guardrail_right", one["guardrail"][1], mid_span, config.context_margin, 1),
-        _Spec("drain_pipe", one["drain_pipe"][0], mid_span, config.pipe_margin, None),
+        _Spec("drain_pipe", one["drain_pipe"][0], mid_span, config.pipe_margin, len(one["drain_pipe"])),
     ]
     bearings = one["bearing"]
     bearing = bearings[2] if len(bearings) > 4 else bearings[0]  # a pier bearing if any
@@ -179,6 +179,10 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
     seat_top = -(p.girder_depth + p.bearing_height)
     specs.append(_Spec("abutment", abutment, seat, config.big_margin, None,
                        (None, seat_top + config.abutment_above_seat)))
+    # the back wall behind the girder end: a section through it is the whole wall, from
+    # the ground up to the road; the slices of its faces look like this filled outline
+    wall = -(p.abutment_gap + 0.5 * p.abutment_back_thickness)
+    specs.append(_Spec("abutment_wall", abutment, wall, config.big_margin, None))
     if "pier" in one:
         piers = one["pier"]
         tallest = int(np.argmax([np.ptp(e.vertices[:, 2]) for e in piers]))
@@ -207,7 +211,8 @@ def _ground_level(section: _Section, t_min: float, t_max: float) -> float | None
 def design_templates(
     bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
 ) -> list[Template]:
-    """One cross-section template per element class (guardrails: left and right).
+    """One cross-section template per element class (guardrails: left and right;
+    abutment: its seat and its back wall).
 
     pixel_size : metres per pixel, > 0
     Each template's image is the occupancy of all section outlines (elements and ground) in
