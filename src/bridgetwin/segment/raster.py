@@ -5,8 +5,6 @@ from __future__ import annotations
 
 import numpy as np
 
-from bridgetwin.core.types import SectionImage
-
 
 def occupancy_image(
     t: np.ndarray,
@@ -26,20 +24,3 @@ def occupancy_image(
     image = np.zeros(shape, dtype=np.uint8)
     image[rows[inside], cols[inside]] = 255
     return image
-
-
-def section_image(
-    t: np.ndarray,
-    h: np.ndarray,
-    pixel_size: float,
-    station: float,
-    thickness: float,
-    margin: float = 0.0,
-) -> SectionImage:
-    """The :class:`SectionImage` spanning the points (plus ``margin`` metres each side)."""
-    t0 = np.floor((float(np.min(t)) - margin) / pixel_size) * pixel_size
-    h0 = np.ceil((float(np.max(h)) + margin) / pixel_size) * pixel_size
-    width = int(np.floor((float(np.max(t)) + margin - t0) / pixel_size)) + 1
-    height = int(np.floor((h0 - float(np.min(h)) + margin) / pixel_size)) + 1
-    image = occupancy_image(t, h, pixel_size, t0, h0, (height, width))
-    return SectionImage(image, pixel_size, t0, h0, station, thickness)
