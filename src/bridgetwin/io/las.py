@@ -396,18 +396,21 @@ class LasChunkWriter:
 # --- reading ----------------------------------------------------------------------------
 
 
+def _open_reader(path: Path):
+    """An open laspy reader of ``path``; a missing or unreadable file is an InputFileError."""
+    if not path.is_file():
+        raise InputFileError(f"{path}: LAS/LAZ file not found; check the path")
+    try:
+        return _laspy().open(path)
+    except Exception as error:  # laspy/lazrs raise many types for broken files
+        raise _open_error(path, error) from None
+
+
 def las_info(path: str | Path) -> LasInfo:
     """Header and VLR facts of a LAS/LAZ file, without reading its points."""
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"{path}: LAS/LAZ file not found; check the path")
-    laspy = _laspy()
-    try:
-        with laspy.open(path) as reader:
-            header = reader.header
-    except Exception as error:  # laspy/lazrs raise many types for broken files
-        raise _open_error(path, error) from None
-    return _info_from_header(path, header)
+    with _open_reader(path) as reader:
+        return _info_from_header(path, reader.header)
 
 
 def _info_from_header(path: Path, header) -> LasInfo:
@@ -483,15 +486,12 @@ def _cloud_from_points(points, info: LasInfo, path: Path) -> PointCloud:
 def read_las(path: str | Path) -> PointCloud:
     """Read a whole LAS/LAZ file into a :class:`PointCloud` (see the module docstring)."""
     path = Path(path)
-    if not path.is_file():
-        raise InputFileError(f"{path}: LAS/LAZ file not found; check the path")
-    laspy = _laspy()
-    try:
-        with laspy.open(path) as reader:
-            info = _info_from_header(path, reader.header)
+    with _open_reader(path) as reader:
+        info = _info_from_header(path, reader.header)
+        try:
             points = reader.read_points(info.count)
-    except Exception as error:  # laspy/lazrs raise many types for broken files
-        raise _open_error(path, error) from None
+        except Exception as error:  # laspy/lazrs raise many types for broken files
+            raise _open_error(path, error) from None
     if len(points) != info.count:
         raise InputFileError(
             f"{path}: header announces {info.count} points but only {len(points)} could be "
@@ -512,13 +512,7 @@ def iter_las_chunks(
     chunk_size = config.chunk_size if chunk_size is None else int(chunk_size)
     if chunk_size <= 0:
         raise ParameterError(f"chunk_size: must be > 0 points, got {chunk_size}")
-    if not path.is_file():
-        raise InputFileError(f"{path}: LAS/LAZ file not found; check the path")
-    laspy = _laspy()
-    try:
-        reader = laspy.open(path)
-    except Exception as error:  # laspy/lazrs raise many types for broken files
-        raise _open_error(path, error) from None
+    reader = _open_reader(path)
     with reader:
         info = _info_from_header(path, reader.header)
         done = 0
