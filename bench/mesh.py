@@ -81,12 +81,12 @@ def truth_of(cloud_true, members: np.ndarray, class_name: str) -> str | None:
     return f"{class_name}_{int(numbers[np.argmax(counts)])}"
 
 
-def run_case(preset, incomplete, label_kind, methods, config, rows, details):
+def run_case(preset, incomplete, label_kind, methods, config, rows, details, template_pixel=0.10):
     from bridgetwin.synth.templates import design_templates
 
     start = time.perf_counter()
     bridge, cloud = scanned(preset, incomplete)
-    templates = design_templates(bridge)
+    templates = design_templates(bridge, template_pixel)
     print(f"# {preset} incomplete={incomplete} labels={label_kind}: scan {time.perf_counter() - start:.0f} s, "
           f"{len(cloud)} points", flush=True)
     work = cloud if label_kind == "truth" else segmented(bridge, cloud, templates)
@@ -195,6 +195,8 @@ def main() -> None:
     parser.add_argument("--incomplete", default="0,0.4,0.6")
     parser.add_argument("--labels", default="truth,segmented")
     parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
+    parser.add_argument("--template-pixel", type=float, default=0.10,
+                        help="pixel size of the design templates, metres (segmentation and sweep)")
     parser.add_argument("--out", default="bench/results/mesh.json")
     args = parser.parse_args()
     config = MeshConfig()
@@ -202,7 +204,8 @@ def main() -> None:
     for preset in args.presets.split(","):
         for incomplete in (float(v) for v in args.incomplete.split(",")):
             for labels in args.labels.split(","):
-                run_case(preset, incomplete, labels, args.methods.split(","), config, rows, details)
+                run_case(preset, incomplete, labels, args.methods.split(","), config, rows, details,
+                         args.template_pixel)
     table = summarise(details)
     print_table(table)
     targets = overall(details)

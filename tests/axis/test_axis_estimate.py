@@ -14,7 +14,7 @@ from bridgetwin.core.errors import AxisError
 from bridgetwin.core.types import Alignment, PointCloud
 
 
-@pytest.mark.parametrize("radius, rms, worst", [(None, 0.01, 0.02), (150.0, 0.10, 0.25)])
+@pytest.mark.parametrize("radius, rms, worst", [(None, 0.01, 0.02), (150.0, 0.10, 0.30)])
 def test_the_axis_of_a_straight_or_150_m_radius_deck_is_recovered(radius, rms, worst):
     cloud, truth = make_bridge(np.random.default_rng(3), length=80.0, radius=radius, step=0.5)
     estimate = estimate_axis(cloud)

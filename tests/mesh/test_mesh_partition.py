@@ -7,8 +7,9 @@ from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import Alignment
 from bridgetwin.mesh.frames import axis_element_frame, pca_frame
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.partition import partition_mesh
-from bridgetwin.mesh.robust import denoise_to_planes
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.partition import choose_partition, partition_mesh
+from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing
 
 from mesh_shapes import l_shape, scan_points
 
@@ -129,3 +130,59 @@ def test_a_pier_cap_on_a_round_shaft_is_followed_without_a_cone(rng):
     assert is_watertight(mesh)
     assert mesh_volume(mesh) == pytest.approx(pier.volume, rel=0.05)
     assert point_mesh_distance(points[::10], mesh.vertices, mesh.faces).mean() < 0.015
+
+
+def test_a_sparsely_seen_far_face_of_a_small_element_is_not_taken_for_stray_points(rng):
+    # a bearing (0.8 m x 0.8 m x 0.25 m) seen on its sides: 60 points on the near face,
+    # 20 on a side face and a group of 3 on the far face, 0.8 m from the rest
+    near = np.column_stack([rng.uniform(-0.4, 0.4, 60), np.full(60, -0.4), rng.uniform(0, 0.25, 60)])
+    side = np.column_stack([np.full(20, 0.4), rng.uniform(-0.4, 0.4, 20), rng.uniform(0, 0.25, 20)])
+    far = np.column_stack([[0.0, 0.04, 0.02], np.full(3, 0.4), [0.10, 0.12, 0.16]])
+    points = np.vstack([near, side, far]) + rng.normal(0, 0.002, (83, 3))
+    mesh, params = partition_mesh(points, pca_frame(points), "bearing", 1)
+    distance = trimesh.proximity.ProximityQuery(mesh.to_trimesh()).signed_distance(far)
+    assert params.stray <= 1
+    assert np.all(np.abs(distance) < 0.01)  # the mesh reaches the far face
+
+
+def test_a_small_element_keeps_its_points_where_they_were_scanned(rng):
+    # too few points for local planes: they are not pulled across the element's faces
+    box = trimesh.creation.box((0.8, 0.8, 0.25))
+    points = scan_points(box, 120, 0.002, rng)
+    mesh, _ = partition_mesh(points, pca_frame(points), "bearing", 1)
+    distance = np.abs(trimesh.proximity.ProximityQuery(mesh.to_trimesh()).signed_distance(points))
+    assert distance.mean() < 0.004
+
+
+def test_an_element_seen_by_a_handful_of_points_still_gets_a_closed_hull(rng):
+    # seven points on three side faces of a 0.8 m x 0.8 m x 0.25 m bearing
+    points = np.array([[-0.4, -0.3, 0.05], [-0.4, 0.2, 0.20], [-0.1, -0.4, 0.10], [0.3, -0.4, 0.22],
+                       [0.4, -0.2, 0.03], [0.4, 0.3, 0.15], [0.0, -0.4, 0.24]])
+    points = points + rng.normal(0, 0.002, points.shape)
+    mesh, params = partition_mesh(points, pca_frame(points), "bearing", 1)
+    assert is_watertight(mesh) and params.hulls == 1
+    assert mesh_volume(mesh) == pytest.approx(trimesh.convex.convex_hull(points).volume, rel=0.01)
+
+
+def test_an_element_seen_by_few_points_is_cut_into_few_cells(rng):
+    # 70 points on the faces of a 10 m x 0.4 m x 0.4 m bar: a cell of a few points gives a
+    # flat hull or none, and its points would be left off the mesh
+    bar = trimesh.creation.box((10.0, 0.4, 0.4))
+    points = scan_points(bar, 70, 0.002, rng)
+    local = pca_frame(points).to_local(points)
+    params = choose_partition(local, estimate_spacing(points), MeshConfig())
+    assert np.prod(params.cells) <= 70 // MeshConfig().points_per_cell
+    assert np.prod(choose_partition(local, estimate_spacing(points), MeshConfig(points_per_cell=1)).cells) > 2
+    mesh, _ = partition_mesh(points, pca_frame(points), "bearing", 1)
+    distance = np.abs(trimesh.proximity.ProximityQuery(mesh.to_trimesh()).signed_distance(points))
+    assert distance.max() < 0.01
+
+
+def test_a_handful_of_points_is_meshed_whole_without_a_stray_test(rng):
+    # seven points on a bearing's faces, one of them far from the others
+    points = np.array([[-0.4, -0.3, 0.05], [-0.4, -0.2, 0.20], [-0.35, -0.4, 0.10], [-0.3, -0.4, 0.22],
+                       [-0.4, -0.35, 0.15], [-0.38, -0.4, 0.03], [0.4, 0.3, 0.15]])
+    points = points + rng.normal(0, 0.002, points.shape)
+    mesh, params = partition_mesh(points, pca_frame(points), "bearing", 1)
+    distance = np.abs(trimesh.proximity.ProximityQuery(mesh.to_trimesh()).signed_distance(points))
+    assert params.stray == 0 and distance.max() < 0.005

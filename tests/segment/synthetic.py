@@ -60,6 +60,7 @@ def make_bridge(
 
     def extrude(polygon, s_values, name, instance):
         th = outline_points(polygon, spacing)
+        th = th[th[:, 1] > GROUND_H + 0.5 * spacing]  # a face on the ground is never scanned
         s = np.repeat(s_values, len(th))
         tt = np.tile(th, (len(s_values), 1))
         parts.append((tt[:, 0], tt[:, 1], s, np.full(len(s), ids[name]), np.full(len(s), instance)))

@@ -43,7 +43,7 @@ def _bearing_template() -> Template:
 
 def _matches(image, template, config=SegmentConfig()):
     found = variants(template, 0.1, config)
-    section = prepare_section(image, max(template.image.shape), config.blur_sigma, config.support_reach)
+    section = prepare_section(image, max(template.image.shape), config.blur_pixels, config.pixels(config.support_reach))
     view = SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0)
     return match_section(section, view, 0, found, config)
 

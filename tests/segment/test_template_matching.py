@@ -20,7 +20,7 @@ def section_with_box(rng, shape=(80, 120), box=(30, 50, 12, 20)):
 
 def matches_of(image, template, config=SegmentConfig()):
     found = variants(template, 0.1, config)
-    section = prepare_section(image, max(template.image.shape), config.blur_sigma)
+    section = prepare_section(image, max(template.image.shape), config.blur_pixels)
     view = SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0)
     return match_section(section, view, 0, found, config)
 

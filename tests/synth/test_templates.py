@@ -21,15 +21,16 @@ def templates(bridge):
     return {t.name: t for t in design_templates(bridge, 0.10)}
 
 
-def test_there_is_one_template_per_class_and_two_for_the_guardrails_and_the_abutment(templates):
+def test_there_is_one_template_per_class_and_two_for_the_guardrails_the_abutment_and_the_bearings(templates):
     assert sorted(templates) == sorted(
-        ["box_girder", "pier", "bearing", "abutment", "abutment_wall", "guardrail_left",
-         "guardrail_right", "road_divider", "pavement", "drain_pipe"]
+        ["box_girder", "pier", "pier_top", "bearing", "bearing_abutment", "abutment", "abutment_wall",
+         "guardrail_left", "guardrail_right", "road_divider", "pavement", "drain_pipe"]
     )
     classes = {name: t.class_name for name, t in templates.items()}
     assert classes["guardrail_left"] == classes["guardrail_right"] == "guardrail"
     assert classes["abutment_wall"] == "abutment"
-    assert all(classes[n] == n for n in classes if not n.startswith(("guardrail", "abutment_")))
+    assert classes["bearing_abutment"] == "bearing" and classes["pier_top"] == "pier"
+    assert all(classes[n] == n for n in classes if not n.startswith(("guardrail", "abutment_", "bearing_", "pier_")))
 
 
 def test_the_abutment_wall_template_spans_the_wall_from_the_ground_to_the_road(templates, bridge):
@@ -124,3 +125,24 @@ def test_a_full_pier_template_reaches_from_the_girder_soffit_to_the_ground(bridg
     assert visible < -(np.ptp(tallest.vertices[:, 2]) - 2 * bridge.params.pier_embedment - 1.0)
     with pytest.raises(ParameterError, match="pier_window"):
         design_templates(bridge, 0.10, TemplateConfig(pier_window="half"))
+
+
+def test_the_pier_top_template_shows_the_top_under_its_bearings_and_reaches_into_the_shaft(templates, bridge):
+    top, shaft = templates["pier_top"], templates["pier"]
+    tallest = max(bridge.of_class("pier"), key=lambda e: np.ptp(e.vertices[:, 2]))
+    top_h = bridge.frame().to_sth(tallest.vertices)[:, 2].max()
+    rows = np.flatnonzero(top.mask.any(axis=1))
+    mask_top = top.anchor[1] - rows[0] * top.pixel_size
+    assert top.class_name == "pier" and top.expected_count == 1
+    assert mask_top == pytest.approx(top_h, abs=0.15)  # the mask stops at the pier top (one pixel grown)
+    assert (top.image[: rows[0]] == 255).sum() > 20  # bearings and soffit above it are context
+    assert top.anchor[1] - top.image.shape[0] * top.pixel_size < shaft.anchor[1]  # it overlaps the shaft piece
+
+
+def test_the_abutment_bearing_template_is_the_left_bearing_on_the_seat_with_context(templates):
+    pier_bearing, seat_bearing = templates["bearing"], templates["bearing_abutment"]
+    for t in (pier_bearing, seat_bearing):
+        assert t.anchor[0] + t.image.shape[1] * t.pixel_size <= 0.0  # left of the axis: mirrored for the right
+        assert (t.image[~t.mask] == 255).sum() > 20 and t.mask.mean() < 0.25
+    assert seat_bearing.expected_count == 2
+    assert not np.array_equal(pier_bearing.image, seat_bearing.image)  # a seat is not a pier top

@@ -35,8 +35,18 @@ class MeshConfig:
             nearest neighbours)
         outlier_std : a point is stray when its mean k-NN distance exceeds the instance's
             median by this many robust standard deviations (1.4826 * MAD)
+        outlier_support : ... unless this many other points lie within
+            ``outlier_support_spacings`` point spacings of it (a sparsely scanned face of a
+            small element, such as a bearing side seen by a few dozen points, is kept)
+        outlier_support_spacings : radius of that support count, in point spacings
+        outlier_min_points : instances with fewer points are not tested for stray points
+            (a handful of points has no statistics; each of them is a scanned surface point
+            as much as any other)
         denoise_neighbours : k of the local plane fit used to pull noisy points onto their
             surface before the hulls are taken
+        denoise_min_points : instances with fewer points are not denoised: a few dozen
+            points on a small element (a bearing) give neighbourhoods that reach across
+            its faces, so their planes would pull points off the surface
         planarity : a neighbourhood is planar when its smallest covariance eigenvalue is
             below this share of the eigenvalue sum; only planar points are projected
         spacing_sample : points sampled to estimate the spacing (median 1-NN distance)
@@ -54,11 +64,14 @@ class MeshConfig:
         break_share : relative change of the section's width that counts as a change
         max_cells_cross : most cells in each cross direction
         max_cells_along : most cells along the element
+        points_per_cell : the automatic partition has at least this many points per cell
+            on average; an element seen by few points gets fewer, larger cells
         profile_spacings : pixel of the cross-section occupancy image used to estimate the
             element's thickness, in point spacings
         closed_profile_share : a filled cross-section covering less than this share of its
             convex hull is treated as an open outline (missing faces) and replaced by its hull
-        min_cell_points : cells with fewer points are skipped
+        min_cell_points : cells with fewer points are skipped; an instance with fewer
+            points than this is meshed as one cell (the hull of all its points)
         flat_fill : a cell hull filling less than this share of its cell is flat (it holds
             one face only)
         flat_share : when more than this share of the points lies in flat cells, the cross
@@ -80,6 +93,32 @@ class MeshConfig:
         sweep_sample : points of an instance (random subset) used for its station range and
             profile; the sweep needs the section, not every point
 
+    Fitting a template profile to the points (:mod:`bridgetwin.mesh.fit`)
+        fit_profile : fit the template outline's edges to the instance's points (False =
+            sweep the template outline as drawn, only moved inward)
+        fit_simplify_pixels : the template outline is first simplified (Douglas-Peucker)
+            with this tolerance, in template pixels, so pixel staircases on sloped faces
+            become one edge
+        fit_band_pixels : points within this distance of an outline edge, in template
+            pixels, count as samples of that edge (a drawn outline is within a pixel of
+            the true face); farther points are ignored
+        fit_min_points : an edge is fitted only when at least this many points lie on it
+        fit_min_extent : ... and when they cover this share of the edge's length
+        fit_min_span : ... or at least this length, metres (a long face partly occluded)
+        fit_max_turn_deg : a fitted line turning more than this from its template edge is
+            rejected (points of a neighbouring face), degrees
+        fit_min_corner_deg : consecutive lines closer to parallel than this meet at the
+            projection of their old corner, not at their (unstable) intersection, degrees
+        fit_split_tolerance : an edge whose points bend away from its fitted line by more
+            than this (median over a stretch of the edge) is split at the bend, metres;
+            a few scanner noise sigmas
+        fit_split_bins : stretches along an edge over which that median is taken
+        fit_max_vertices : rings with this many vertices are not split further
+        fit_iterations : rounds of assigning points to edges, fitting and splitting
+        fit_max_area_change : a fitted section whose area differs from the template's by
+            more than this share is rejected (the template outline is kept)
+        fit_sample : points (random subset) used for the fit
+
     Simplification
         simplify_tolerance : largest surface displacement allowed, metres (0 = keep)
 
@@ -96,7 +135,11 @@ class MeshConfig:
 
     outlier_neighbours: int = 8
     outlier_std: float = 3.0
+    outlier_support: int = 1
+    outlier_support_spacings: float = 3.0
+    outlier_min_points: int = 24
     denoise_neighbours: int = 16
+    denoise_min_points: int = 500
     planarity: float = 0.06
     spacing_sample: int = 20000
 
@@ -109,6 +152,7 @@ class MeshConfig:
     break_share: float = 0.2
     max_cells_cross: int = 8
     max_cells_along: int = 400
+    points_per_cell: int = 32
     profile_spacings: float = 1.5
     closed_profile_share: float = 0.5
     min_cell_points: int = 8
@@ -123,6 +167,21 @@ class MeshConfig:
     template_misfit: float = 0.25
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
+
+    fit_profile: bool = True
+    fit_simplify_pixels: float = 0.75
+    fit_band_pixels: float = 1.5
+    fit_min_points: int = 20
+    fit_min_extent: float = 0.2
+    fit_min_span: float = 0.5
+    fit_max_turn_deg: float = 25.0
+    fit_min_corner_deg: float = 10.0
+    fit_split_tolerance: float = 0.008
+    fit_split_bins: int = 8
+    fit_max_vertices: int = 64
+    fit_iterations: int = 4
+    fit_max_area_change: float = 0.3
+    fit_sample: int = 30000
 
     simplify_tolerance: float = 0.005
 

@@ -135,6 +135,12 @@ def choose_partition(
             int(np.clip(np.round(extent[1] / cross), 1, config.max_cells_cross)),
             int(np.clip(np.round(extent[2] / cross), 1, config.max_cells_cross)),
         ]
+        # a sparsely seen element (a bearing of a few dozen points) gets fewer, larger
+        # cells: a cell of a handful of points gives a flat hull or none
+        budget = max(1, len(local) // config.points_per_cell)
+        while n[0] * n[1] * n[2] > budget:
+            k = int(np.argmax(n))
+            n[k] = max(1, int(np.ceil(n[k] / 2)))
     else:
         source = "given"
         n = [int(c) for c in cells]
@@ -250,10 +256,24 @@ def partition_cells(local: np.ndarray, params: PartitionParams) -> list[np.ndarr
     return cells
 
 
-def clean_points(xyz: np.ndarray, config: MeshConfig) -> tuple[np.ndarray, int]:
-    """Stray points removed and noisy points pulled onto their surface; (M, 3), removed."""
-    stray = stray_points(xyz, config.outlier_neighbours, config.outlier_std)
+def clean_points(xyz: np.ndarray, config: MeshConfig, spacing: float = 0.0) -> tuple[np.ndarray, int]:
+    """Stray points removed and noisy points pulled onto their surface; (M, 3), removed.
+
+    spacing : point spacing, metres; with it, a suspect point with ``outlier_support``
+    neighbours within ``outlier_support_spacings`` spacings is kept (0 = no such rescue).
+    Fewer than ``denoise_min_points`` points are not moved: their neighbourhoods reach
+    across faces, so their local planes are wrong.
+    """
+    if len(xyz) < config.outlier_min_points:  # too few for a statistical test
+        stray = np.zeros(len(xyz), dtype=bool)
+    else:
+        stray = stray_points(
+            xyz, config.outlier_neighbours, config.outlier_std, config.outlier_support,
+            config.outlier_support_spacings * spacing,
+        )
     kept = xyz[~stray]
+    if len(kept) < config.denoise_min_points:
+        return kept, int(stray.sum())
     return denoise_to_planes(kept, config.denoise_neighbours, config.planarity), int(stray.sum())
 
 
@@ -263,9 +283,12 @@ def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams,
     import manifold3d
 
     cell_volume = float(np.prod(params.cell_size))
+    # an instance of fewer than min_cell_points points (a bearing seen by a handful) is
+    # one cell: all its points must then be in it
+    minimum = max(4, min(config.min_cell_points, len(local)))
     hulls, skipped, flat_points = [], 0, 0
     for members in partition_cells(local, params):
-        if len(members) < max(4, config.min_cell_points):
+        if len(members) < minimum:
             skipped += 1
             continue
         hull = manifold3d.Manifold.hull_points(shifted[members])
@@ -311,7 +334,7 @@ def partition_mesh(
     what = f"{class_name}_{instance}"
     check_instance_points(xyz, what)
     spacing = estimate_spacing(xyz, config.spacing_sample)
-    clean, stray = clean_points(xyz, config)
+    clean, stray = clean_points(xyz, config, spacing)
     if len(clean) < 4:
         raise MeshError(f"{what}: fewer than 4 points left after removing stray points")
     local = frame.to_local(clean)
@@ -333,6 +356,12 @@ def partition_mesh(
             coarser = (n[0], n[1], n[2] - 1)
         size = tuple(float(params.cell_size[k] * n[k] / coarser[k]) for k in range(3))
         params = PartitionParams(**{**params.to_dict(), "cells": coarser, "cell_size": size})
+    if not hulls and params.source == "auto" and params.cells != (1, 1, 1):
+        # too few points for any cell of this partition: one hull of all the points
+        one = (1, 1, 1)
+        size = tuple(float(params.cell_size[k] * params.cells[k]) for k in range(3))
+        params = PartitionParams(**{**params.to_dict(), "cells": one, "cell_size": size})
+        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config)
     if not hulls:
         raise MeshError(
             f"{what}: no cell holds {config.min_cell_points} non-coplanar points with cells "

@@ -2,8 +2,9 @@
 divider, pavement).
 
 The cross-section comes from the matched template's mask (inner voids included, such as
-the hollow cell of the box girder) or, without a template, from the (t, h) occupancy of
-the instance's points. It is swept along the axis through the stations where the element
+the hollow cell of the box girder), its edges then fitted to the instance's points
+(:mod:`bridgetwin.mesh.fit`), or, without a template, from the (t, h) occupancy of the
+instance's points. It is swept along the axis through the stations where the element
 was found, which gives a closed solid with the faces no scanner saw.
 """
 

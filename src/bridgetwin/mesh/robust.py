@@ -32,21 +32,32 @@ def estimate_spacing(xyz: np.ndarray, sample: int = 20000, seed: int = 0) -> flo
     return float(np.median(nearest))
 
 
-def stray_points(xyz: np.ndarray, neighbours: int = 8, std: float = 3.0) -> np.ndarray:
+def stray_points(
+    xyz: np.ndarray, neighbours: int = 8, std: float = 3.0, support: int = 0, support_radius: float = 0.0
+) -> np.ndarray:
     """(N,) bool, True for points far off the surface (statistical outlier test).
 
     A point is stray when its mean distance to its ``neighbours`` nearest neighbours
     exceeds the median of that figure by ``std`` robust standard deviations (MAD based,
-    so a few hundred outliers do not widen the threshold that should catch them).
+    so a few hundred outliers do not widen the threshold that should catch them), unless
+    at least ``support`` other points lie within ``support_radius`` metres of it: then it
+    is on a sparsely scanned face (a small element seen on a few sides, where a face of a
+    dozen points has its nearest neighbours across the element), not off the surface.
     """
     k = min(neighbours, len(xyz) - 1)
     if k < 1:
         return np.zeros(len(xyz), dtype=bool)
-    distance, _ = cKDTree(xyz).query(xyz, k=k + 1, workers=-1)
+    tree = cKDTree(xyz)
+    distance, _ = tree.query(xyz, k=k + 1, workers=-1)
     mean = distance[:, 1:].mean(axis=1)
     median = np.median(mean)
     mad = 1.4826 * np.median(np.abs(mean - median))
-    return mean > median + std * max(mad, 0.25 * median)
+    stray = mean > median + std * max(mad, 0.25 * median)
+    if support > 0 and support_radius > 0 and stray.any():
+        suspects = np.flatnonzero(stray)
+        counts = tree.query_ball_point(xyz[suspects], support_radius, return_length=True, workers=-1)
+        stray[suspects[np.asarray(counts) - 1 >= support]] = False
+    return stray
 
 
 def denoise_to_planes(

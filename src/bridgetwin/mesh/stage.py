@@ -17,6 +17,7 @@ from bridgetwin.core.errors import BridgetwinError, MeshError, ParameterError
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.config import AXIS_CLASSES, METHODS, POINT_PROFILE_CLASSES, SWEEP_CLASSES, MeshConfig
+from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
@@ -99,6 +100,9 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         if misfit <= config.template_misfit:
             profiles = fitted
             source = f"template {hint.template.name} (outline moved {shrink} px inward to fit the points)"
+            if config.fit_profile:
+                profiles, report = fit_profiles_to_points(profiles, sth[:, 1:], hint.template.pixel_size, config)
+                source += f"; {report.describe()}"
         else:  # the points are not where the template is (a stray fragment of another element)
             source = f"points (template {hint.template.name} lies {misfit:.2f} m from them on average)"
     if profiles is None:

@@ -12,6 +12,9 @@ from bridgetwin.core.errors import ParameterError
 class SegmentConfig:
     """Options of template-matching segmentation.
 
+    Lengths are metres throughout, so one configuration serves every pixel size; those
+    applied on the pixel grid are rounded to whole pixels (:meth:`pixels`).
+
     pixel_size : section image pixel (= voxel edge), metres; templates of another pixel
         size are rescaled to it
     thickness : cross-section slice thickness along the axis, metres; None = automatic
@@ -32,7 +35,7 @@ class SegmentConfig:
         looked for within this many metres of the anchor's height; None = everywhere
     offset_reach : a template with a design anchor is looked for within this many metres
         of the anchor's offset or of its mirror across the axis; None = at every offset
-    blur_sigma : Gaussian blur (pixels) of section and template before correlation
+    blur_sigma : Gaussian blur (metres) of section and template before correlation
     min_contrast : a window whose grey variance is below this fraction of the template's
         scores 0 (an empty or nearly empty window has no meaningful normalized score)
     min_support : a match needs points near at least this fraction of the element's own
@@ -42,27 +45,33 @@ class SegmentConfig:
         farther than ``support_reach`` from the context (or, when it has none, in the
         pixel itself on its pixels off the context lines): it is seen whole, while a
         look-alike nearby (a girder corner for a bearing) has points only on the context
-    support_reach : pixels from a point within which an element pixel counts as having
+    support_reach : metres from a point within which an element pixel counts as having
         points (0 = its own pixel only)
     min_shape : the element's own outline (a contextual template without its context)
         must score at least this against the section near its mask where it matches
-    element_reach : pixels the mask grows for that comparison
+    element_reach : metres the mask grows for that comparison
     min_context : the context alone (template without the element) must score at least
         this where a contextual template matches
-    refine_reach : pixels a small element's match may move to where its own outline fits
+    refine_reach : metres a small element's match may move to where its own outline fits
         best (0 = keep the place the whole template scored best)
     refine_drop : that move goes only to places where the whole template scores at most
         this much below the match
+    mirror : a cross-section template whose window lies on one side of the axis and that
+        stands for elements on both sides (expected count unknown or >= 2) is also looked
+        for mirrored across the axis, each copy on its own side with half the expected
+        count (the bearing right of the axis is the mirror image of the left one)
     nms_overlap : a second match of a template must lie at least this fraction of the
         template size away from a better one
     max_matches : cap of matches per template and section when expected_count is unknown
-    mask_dilation : pixels the element mask grows for labeling (scan noise); the grown
+    mask_dilation : metres the element mask grows for labeling (scan noise); the grown
         ring only takes pixels no match claims with its own mask
-    spread : a match also labels its mask in this many neighbouring sections on either
-        side that have no match of its class, below their own matches (elements seen in
-        only some slices, e.g. round piers)
+    spread : metres along the axis: a match also labels its mask in the neighbouring
+        sections on either side within this distance (rounded to whole slices) that have
+        no match of its template, below their own matches (elements seen in only some
+        slices, e.g. a round pier whose off-centre slices are narrower chords)
     tie_margin : where two element masks claim a pixel, the smaller (more specific) mask
-        gets up to this much added to its score (0 = the higher score always wins)
+        gets this much added to its score against the larger (0 = the higher score
+        always wins); the rule looks at the two masks only, not at the rest of the section
     search : rotation/scale search for every template (in addition to the ranges a
         template declares itself)
     search_rotation : rotation range (degrees) searched when ``search`` is on
@@ -72,6 +81,19 @@ class SegmentConfig:
     rotation_step : degrees between searched rotations
     scale_step : step between searched scales
     uncertain : what to do with uncertain matches: accept, reject, or ask a person
+    line_tolerance : metres; where a straight line of a section (girder soffit, deck top,
+        pier top) runs through a small element's mask and beyond, the points of the
+        shared pixels within this distance of the line (fitted to its points outside the
+        mask) go back to the line, point by point rather than by pixel; None = by pixel
+        only
+    ground_classes : classes of elements founded on the ground (their masks reach it)
+    ground_clearance : a point of a ground class at most this many metres above the
+        terrain is ground and left unlabeled (a section pixel is coarser than where an
+        abutment or a pier meets the ground); None = keep every label
+    ground_cell : plan cell edge (metres) of the terrain: the lowest point of each cell
+    ground_reach, ground_slope : a cell is terrain only where its lowest point lies at
+        most ``ground_slope * ground_reach`` metres above every cell within
+        ``ground_reach`` metres (a pier top with nothing scanned under it is not terrain)
     instance_gap : voxel edge (metres) of the 26-connected components that make a class's
         points into instances; parts closer than about this join one instance
     instance_merge_gap, instance_merge_reach : components of one class at most
@@ -93,20 +115,21 @@ class SegmentConfig:
     t2: float = 0.50
     anchor_reach: float | None = 2.0
     offset_reach: float | None = 2.0
-    blur_sigma: float = 1.0
+    blur_sigma: float = 0.10
     min_contrast: float = 0.05
     min_support: float = 0.3
     min_small_support: float = 0.7
-    support_reach: int = 1
+    support_reach: float = 0.10
     min_shape: float = 0.4
-    element_reach: int = 2
+    element_reach: float = 0.20
     min_context: float = 0.3
-    refine_reach: int = 2
+    refine_reach: float = 0.20
     refine_drop: float = 0.1
+    mirror: bool = True
     nms_overlap: float = 0.5
     max_matches: int = 8
-    mask_dilation: int = 1
-    spread: int = 1
+    mask_dilation: float = 0.10
+    spread: float = 1.0
     tie_margin: float = 0.1
     search: bool = False
     search_rotation: tuple[float, float] = (-15.0, 15.0)
@@ -115,6 +138,12 @@ class SegmentConfig:
     rotation_step: float = 7.5
     scale_step: float = 0.2
     uncertain: Literal["accept", "reject", "ask"] = "accept"
+    line_tolerance: float | None = 0.015
+    ground_classes: tuple[str, ...] = ("abutment", "pier")
+    ground_clearance: float | None = 0.1
+    ground_cell: float = 0.25
+    ground_reach: float = 3.0
+    ground_slope: float = 0.5
     instance_gap: float = 0.5
     instance_merge_gap: float = 6.0
     instance_merge_reach: float = 1.0
@@ -139,9 +168,23 @@ class SegmentConfig:
             raise ParameterError(f"segment: extent_margin must be >= 0 metres, got {self.extent_margin}")
         if self.offset_reach is not None and self.offset_reach < 0:
             raise ParameterError(f"segment: offset_reach must be >= 0 metres, got {self.offset_reach}")
-        if self.refine_reach < 0:
-            raise ParameterError(f"segment: refine_reach must be >= 0 pixels, got {self.refine_reach}")
+        for name in ("blur_sigma", "support_reach", "element_reach", "refine_reach", "mask_dilation", "spread"):
+            if getattr(self, name) < 0:
+                raise ParameterError(f"segment: {name} must be >= 0 metres, got {getattr(self, name)}")
         if self.instance_merge_gap < 0 or self.instance_merge_reach < 0:
             raise ParameterError("segment: instance_merge_gap and instance_merge_reach must be >= 0 metres")
+        if self.ground_cell <= 0 or self.ground_reach <= 0 or self.ground_slope < 0:
+            raise ParameterError("segment: ground_cell and ground_reach must be > 0 metres, ground_slope >= 0")
+        if self.ground_clearance is not None and self.ground_clearance < 0:
+            raise ParameterError(f"segment: ground_clearance must be >= 0 metres, got {self.ground_clearance}")
         if self.instance_gap <= 0:
             raise ParameterError(f"segment: instance_gap must be > 0 metres, got {self.instance_gap}")
+
+    def pixels(self, metres: float) -> int:
+        """A length in metres as whole pixels of ``pixel_size`` (rounded, >= 0)."""
+        return max(int(round(metres / self.pixel_size)), 0)
+
+    @property
+    def blur_pixels(self) -> float:
+        """``blur_sigma`` in pixels (fractional)."""
+        return self.blur_sigma / self.pixel_size

@@ -1,7 +1,7 @@
 """Matched pixels -> voxels -> points, and the mapping images (matched pixels in red).
 
 Within one section a pixel claimed by several matches goes to the highest score; the
-element mask grown by ``mask_dilation`` pixels (scan noise around the outline) only takes
+element mask grown by ``mask_dilation`` (scan noise around the outline) only takes
 pixels that no match claims with its own mask. A small element's mask gives up the
 straight lines of the section that run through it and beyond (the girder soffit over a
 bearing). Points in unclaimed pixels stay unlabeled.
@@ -80,38 +80,50 @@ def claim_image(
     image : (H, W) uint8 section image; when given, an element whose mask reaches the
     bottom edge of its window also claims its :func:`continuation` (at its plain score,
     below every match's own mask).
-    tie_margin : scores closer than about this favour the smaller mask (the more specific
-    element: a pavement layer on a girder); 0 = the higher score always wins.
+    tie_margin : where two matches' own masks claim a pixel, the smaller mask (the more
+    specific element: a pavement layer on a girder) gets this much added to its score
+    against the larger one, whatever else the section holds; 0 = the higher score wins.
 
     Returns ``label`` (H, W) uint8 class id (0 = none), ``score`` (H, W) float32 winning
     score (-1 = none) and ``owner`` (H, W) int32 index into ``matches`` (-1 = none).
     """
     priority = np.full(shape, -1.0, dtype=np.float32)
     owner = np.full(shape, -1, dtype=np.int32)
+    # mask area of the owner of each pixel claimed by an own mask (0 = a ring, a
+    # continuation or nothing): the tie rule compares own masks only
+    area = np.zeros(shape, dtype=np.float32)
     pad = max(int(dilation), 0)
     kernel = np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)
-    largest = max((int(m.mask.sum()) for m in matches), default=1)
     for index, match in enumerate(matches):
         core = np.pad(_off_lines(match, image), pad)
-        specific = tie_margin * (1.0 - match.mask.sum() / largest)
-        layers = [(core, match.score + specific + _CORE_BONUS)]
+        size = float(match.mask.sum())
+        layers = [(core, match.score + _CORE_BONUS, size)]
         if pad > 0:
-            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, match.score))
+            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, match.score, 0.0))
         r0, c0 = match.row - pad, match.col - pad
         lr0, lc0 = max(r0, 0), max(c0, 0)
         lr1, lc1 = min(r0 + core.shape[0], shape[0]), min(c0 + core.shape[1], shape[1])
         if lr1 <= lr0 or lc1 <= lc0:
             continue
-        for layer, value in layers:
+        for layer, value, own_area in layers:
             part = layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0]
             window = priority[lr0:lr1, lc0:lc1]
-            take = part & (value > window)
+            held = area[lr0:lr1, lc0:lc1]
+            if own_area > 0 and tie_margin > 0:
+                both = held > 0
+                mine = value + np.where(both & (own_area < held), tie_margin, 0.0)
+                theirs = window + np.where(both & (held < own_area), tie_margin, 0.0)
+                take = part & (mine > theirs)
+            else:
+                take = part & (value > window)
             window[take] = value
+            held[take] = own_area
             owner[lr0:lr1, lc0:lc1][take] = index
         if image is not None:
             extra = continuation(image, match)
             take = extra & (match.score > priority)
             priority[take] = match.score
+            area[take] = 0.0
             owner[take] = index
     label = np.zeros(shape, dtype=np.uint8)
     score = np.full(shape, -1.0, dtype=np.float32)

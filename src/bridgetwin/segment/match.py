@@ -11,12 +11,13 @@ A maximum counts only where the element itself is there (:func:`element_present`
 outline has points, its own shape fits, its context is in place. A template with a design
 anchor is looked for near the anchor's height and near its offset or the mirror of it;
 a small element's match is then moved by a pixel or two to where its own outline fits
-(:func:`refine`).
+(:func:`refine`). A template on one side of the axis that stands for elements on both
+sides is also looked for mirrored (:func:`sided_templates`).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Literal
 
 import cv2
@@ -40,15 +41,17 @@ class Variant:
         when the template has no context
     labels : (h, w) bool, the mask less the context lines passing through it: the pixels
         a match labels (a bearing does not take the girder soffit above it)
-    own : (h, w) float32, 1 on element pixels farther than ``support_reach`` from every
+    own : (h, w) float32, 1 on element pixels farther than ``support_reach`` metres from every
         context pixel (points there belong to the element, not to what it touches); when
         there are none (a bearing a few pixels high between girder and pier), the
         element pixels not on a context line
     shape : (h, w) float32 blurred outline of the element alone, or None without context
-    near_mask : (h, w) bool, the mask grown by ``element_reach`` pixels: where the
+    near_mask : (h, w) bool, the mask grown by ``element_reach`` metres: where the
         element's own shape is compared
     squeezed : whether ``own`` is the fallback (its support is then counted on the
         occupied pixels themselves, not within ``support_reach``)
+    sided : looked for only near its own anchor's offset, not also at the mirror of it
+        (the template has a mirrored copy for the other side, :func:`sided_templates`)
     rotation : degrees, counter-clockwise in the image; scale : factor
     """
 
@@ -64,6 +67,7 @@ class Variant:
     shape: np.ndarray | None = None
     near_mask: np.ndarray | None = None
     squeezed: bool = False
+    sided: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -192,14 +196,14 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     if not element.any():  # a mask drawn on blank context: the mask is the element
         element = mask.copy()
     context = np.where(mask & ~through, 0, image).astype(np.uint8)
-    context_image = blur(context, config.blur_sigma) if context.std() > 0 else None
+    context_image = blur(context, config.blur_pixels) if context.std() > 0 else None
     # mask pixels touching a context line just outside the mask are that line's (a pipe's
     # dilated mask reaching the cantilever soffit it hangs from)
     touching = cv2.dilate((occupied & ~mask).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
     labels = mask & ~through & ~touching
     if labels.sum() < 0.5 * (mask & ~through).sum():
         labels = mask & ~through  # the element is mostly such contact (a thin layer)
-    reach = max(int(config.support_reach), 0)
+    reach = config.pixels(config.support_reach)
     others = (occupied & ~element).astype(np.uint8)
     if reach > 0:
         others = cv2.dilate(others, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8))
@@ -207,14 +211,14 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     squeezed = not own.any()
     if squeezed:  # an element squeezed between context lines: off the lines
         own = element & ~(occupied & ~element)
-    grow = max(int(config.element_reach), 0)
+    grow = config.pixels(config.element_reach)
     near_mask = cv2.dilate(mask.astype(np.uint8), np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)) > 0
     shape = None
     if context_image is not None:
-        shape = blur(np.where(element, 255, 0).astype(np.uint8), config.blur_sigma)
+        shape = blur(np.where(element, 255, 0).astype(np.uint8), config.blur_pixels)
         shape = np.where(near_mask, shape, 0.0).astype(np.float32)
     return Variant(
-        template, blur(image, config.blur_sigma), mask, element.astype(np.float32), context_image,
+        template, blur(image, config.blur_pixels), mask, element.astype(np.float32), context_image,
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
         squeezed,
     )
@@ -334,12 +338,13 @@ def search_region(image: SectionImage, pad: int, template: Template, shape: tupl
 
 
 def offset_allowed(image: SectionImage, pad: int, template: Template, width: int,
-                   reach: float | None) -> np.ndarray | None:
+                   reach: float | None, mirror: bool = True) -> np.ndarray | None:
     """(W + 2 pad - width + 1,) bool over top-left columns of the padded image: within
     ``reach`` metres of the offset of the template's design anchor or of its mirror image
     across the axis (one template serves both bearings of a pier, both drain pipes).
     None = everywhere (no anchor, or ``reach`` None). A road divider is not looked for at
-    the guardrails, whatever its look-alike there."""
+    the guardrails, whatever its look-alike there. ``mirror`` False: the anchor's offset
+    only (a sided template, :func:`sided_templates`)."""
     if template.anchor is None or reach is None or image.view != "cross":
         return None
     px = image.pixel_size
@@ -347,7 +352,44 @@ def offset_allowed(image: SectionImage, pad: int, template: Template, width: int
     t_left = image.t0 + (np.arange(count) - pad) * px  # offset of each window's left edge
     t_anchor = template.anchor[0] * 1.0
     t_mirror = -(t_anchor + width * px)
-    return (np.abs(t_left - t_anchor) <= reach) | (np.abs(t_left - t_mirror) <= reach)
+    near = np.abs(t_left - t_anchor) <= reach
+    return near | (np.abs(t_left - t_mirror) <= reach) if mirror else near
+
+
+def mirror_template(template: Template) -> Template:
+    """The template flipped left to right across the bridge axis: image and mask
+    mirrored, anchor moved to the mirror of its window (offset t -> -t)."""
+    anchor = None
+    if template.anchor is not None:
+        width = template.image.shape[1] * template.pixel_size
+        anchor = (-(template.anchor[0] + width), template.anchor[1])
+    return replace(template, image=np.fliplr(template.image).copy(), mask=np.fliplr(template.mask).copy(),
+                   anchor=anchor)
+
+
+def is_one_sided(template: Template) -> bool:
+    """Whether a cross-section template's window lies wholly on one side of the axis
+    (by its design anchor) and it stands for elements on both sides: its expected count
+    is unknown or at least 2 (a left template of one bearing pair, of both drain pipes)."""
+    if template.view != "cross" or template.anchor is None:
+        return False
+    if template.expected_count is not None and template.expected_count < 2:
+        return False
+    t0 = template.anchor[0]
+    t1 = t0 + template.image.shape[1] * template.pixel_size
+    return t1 <= 1e-9 or t0 >= -1e-9
+
+
+def sided_templates(template: Template) -> list[Template]:
+    """[template] or, for a one-sided template (:func:`is_one_sided`), [template for its
+    own side, its mirror for the other side], each expecting half the count: an
+    asymmetric element (a bearing with the girder web on one side of it) looks mirrored on
+    the other side of the axis."""
+    if not is_one_sided(template):
+        return [template]
+    count = None if template.expected_count is None else max(template.expected_count // 2, 1)
+    own = replace(template, expected_count=count)
+    return [own, mirror_template(own)]
 
 
 def _ncc_at(section: PreparedSection, template: np.ndarray, row: int, col: int,
@@ -443,7 +485,7 @@ def peaks(scores: np.ndarray, shape: tuple[int, int], floor: float, count: int, 
 
 def refine(section: PreparedSection, variant: Variant, scores: np.ndarray, origin: tuple[int, int],
            row: int, col: int, config: SegmentConfig) -> tuple[int, int]:
-    """A small element's match moved by up to ``refine_reach`` pixels to where its own
+    """A small element's match moved by up to ``refine_reach`` metres to where its own
     outline (without its context) fits the section best, among the places where the whole
     template scores within ``refine_drop`` of the match: the context finds the
     neighbourhood, the element fixes the place (a drain pipe under a cantilever whose
@@ -452,7 +494,7 @@ def refine(section: PreparedSection, variant: Variant, scores: np.ndarray, origi
     scores : the whole template's scores over the search region; origin : the region's
     top-left offset in the padded section; row, col : the match in ``scores``.
     """
-    reach = config.refine_reach
+    reach = config.pixels(config.refine_reach)
     if reach <= 0 or variant.shape is None or not is_small(variant.mask):
         return row, col
     best, place = -1.0, (row, col)
@@ -504,7 +546,7 @@ def match_section(
         if region[1] <= region[0] or region[3] <= region[2]:
             continue
         scores = correlate(section, variant.image, config.min_contrast, region)
-        allowed = offset_allowed(image, pad, template, w, config.offset_reach)
+        allowed = offset_allowed(image, pad, template, w, config.offset_reach, not variant.sided)
         if allowed is not None:
             scores[:, ~allowed[region[2] : region[2] + scores.shape[1]]] = 0.0
 

@@ -1,5 +1,6 @@
 """The segment stage end to end on objects: axis -> sections -> images -> template
-matching -> point labels -> instances. File access lives in the CLI."""
+matching -> point labels (with the sub-pixel refinements of :mod:`bridgetwin.segment.refine`)
+-> instances. File access lives in the CLI."""
 
 from __future__ import annotations
 
@@ -16,7 +17,10 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
-from bridgetwin.segment.match import Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, variants
+from bridgetwin.segment.refine import PixelPoints, drop_ground, split_lines
+from bridgetwin.segment.match import (
+    Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
+)
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -99,9 +103,14 @@ def _match_view(
     slicing: Slicing, templates: list[Template], config: SegmentConfig,
     extent: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
-    prepared = [variants(t, config.pixel_size, config) for t in templates]
+    groups = [(t, sided_templates(t) if config.mirror else [t]) for t in templates]
+    prepared = [
+        [replace(v, sided=len(sides) > 1) for v in variants(side, config.pixel_size, config)]
+        for _, sides in groups for side in sides
+    ]
+    owners = [t for t, sides in groups for _ in sides]
     shape = slicing.shape
-    for template, template_variants in zip(templates, prepared):
+    for template, template_variants in zip(owners, prepared):
         if not fits_somewhere(template_variants, shape):
             h, w = template_variants[0].image.shape
             raise TemplateError(
@@ -115,7 +124,7 @@ def _match_view(
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        section = prepare_section(slicing.stack[k], pad, config.blur_sigma, config.support_reach)
+        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.support_reach))
         for template_variants in prepared:
             operations += 1
             matches.extend(match_section(section, slicing.images[k], k, template_variants, config))
@@ -131,8 +140,9 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
 
 def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[int, list[Match]]:
     """Lend each section's matches to the ``reach`` sections on either side that hold no
-    match of that class (an element seen only in some slices: a round pier is a pair of
-    lines only in its middle slice), one below every match of their own (score - 1)."""
+    match of that template (an element seen only in some slices: a round pier is a pair of
+    lines only in its middle slice; an abutment wall cut by two slices), one below every
+    match of their own (score - 1)."""
     if reach <= 0:
         return by_section
     out = {k: list(v) for k, v in by_section.items()}
@@ -141,30 +151,47 @@ def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[
             for near in (k - step, k + step):
                 if not 0 <= near < count:
                     continue
-                own = {m.class_name for m in by_section.get(near, [])}
+                own = {m.template for m in by_section.get(near, [])}
                 lent = [
                     replace(m, score=m.score - 1.0) for m in section_matches
-                    if m.class_name not in own and not is_small(m.mask)
+                    if m.template not in own and not is_small(m.mask)
                 ]
                 out.setdefault(near, []).extend(lent)
     return out
 
 
+def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids: dict[str, int],
+                 config: SegmentConfig, flat: np.ndarray, uh: np.ndarray, label: np.ndarray) -> None:
+    """Sub-pixel split of the pixels a small element shares with a line of its section
+    (:func:`bridgetwin.segment.refine.split_lines`), for every small element's own match."""
+    points = None
+    for k, section_matches in by_section.items():
+        for match in section_matches:
+            if match.score < 0 or not is_small(match.mask):
+                continue  # lent matches (score - 1) and large elements keep their pixels
+            if points is None:
+                points = PixelPoints(flat)
+            element = class_ids[match.class_name]
+            split_lines(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
+                        slicing.shape, points, element, config)
+
+
 def _label_view(
     slicing: Slicing, matches: list[Match], kept: np.ndarray, class_ids: dict[str, int],
-    config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray,
+    config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray, uh: np.ndarray,
 ) -> np.ndarray:
-    """Label the points of one view in place (higher score wins); returns the label stack."""
+    """Label the points of one view in place (higher score wins); returns the label stack.
+    uh : (N, 2) float64 image coordinates of the points (offset or station, height), metres."""
     stack = np.zeros(slicing.stack.shape, dtype=np.uint8)
     scores = np.full(slicing.stack.shape, -1.0, dtype=np.float32)
     by_section: dict[int, list[Match]] = {}
     for match, keep in zip(matches, kept):
         if keep and match.view == slicing.view:
             by_section.setdefault(match.section, []).append(match)
-    by_section = _spread(by_section, len(slicing.stack), config.spread)
+    by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)))
     for k, section_matches in by_section.items():
         stack[k], scores[k], _ = claim_image(
-            slicing.shape, section_matches, class_ids, config.mask_dilation, slicing.stack[k],
+            slicing.shape, section_matches, class_ids, config.pixels(config.mask_dilation), slicing.stack[k],
             config.tie_margin,
         )
     flat = slicing.flat_index()
@@ -173,6 +200,8 @@ def _label_view(
     score = np.full(len(flat), -1.0, dtype=np.float32)
     label[inside] = stack.ravel()[flat[inside]]
     score[inside] = scores.ravel()[flat[inside]]
+    if config.line_tolerance is not None:
+        _split_lines(slicing, by_section, class_ids, config, flat, uh, label)
     better = (label > 0) & (score > point_score)
     point_label[better] = label[better]
     point_score[better] = score[better]
@@ -240,10 +269,18 @@ def segment_cloud(
     point_label = np.zeros(len(cloud), dtype=np.uint8)
     point_score = np.full(len(cloud), -1.0, dtype=np.float32)
     labels = {
-        view: _label_view(slicing, matches, kept, class_ids, config, point_label, point_score)
+        view: _label_view(
+            slicing, matches, kept, class_ids, config, point_label, point_score,
+            sth[:, 1:] if view == "cross" else sth[:, [0, 2]],
+        )
         for view, slicing in slicings.items()
     }
     lap("labeling")
+
+    ground = drop_ground(sth, point_label, classes, config)
+    point_label[ground] = 0
+    point_score[ground] = -1.0
+    lap("refinement")
 
     instance, infos = number_instances(sth, point_label, classes, config)
     lap("instances")

@@ -114,13 +114,19 @@ def derive_templates(
             rows, cols = np.nonzero((parts == part) & filled)
             if len(rows) == 0:
                 continue
+            # the context reaches ``context`` metres around the element, but not beyond
+            # the slice's points (a template wider than every section matches nowhere)
             margin = int(round(config.context / px))
-            wt0 = t0 + (cols.min() - margin) * px
-            wh0 = h0 - (rows.min() - margin) * px
-            wshape = (rows.max() - rows.min() + 1 + 2 * margin, cols.max() - cols.min() + 1 + 2 * margin)
+            c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
+            c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
+            r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
+            r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)))
+            wt0 = t0 + c_lo * px
+            wh0 = h0 - r_lo * px
+            wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
             image = occupancy_image(t, h, px, wt0, wh0, wshape)
             mask = np.zeros(wshape, dtype=bool)
-            mask[rows - rows.min() + margin, cols - cols.min() + margin] = True
+            mask[rows - r_lo, cols - c_lo] = True
             suffix = f"_{part}" if count > 1 else ""
             templates.append(
                 Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1, anchor=(float(wt0), float(wh0)))

@@ -36,6 +36,9 @@ class TemplateConfig:
         soffit and bearings as context
     pier_shaft_height : height of the shaft template
     pier_top_clearance : the shaft piece starts this far below the pier top
+    pier_head_shaft : with a shaft template, a "pier_top" template shows the top of the
+        pier (its head, on circular piers) with the bearings and the girder soffit above
+        it as context, down to this far below the top of the shaft template
     abutment_above_seat : the abutment window reaches this far above the seat top
     outline_step : outline sampling step as a share of the pixel size
     mask_dilation : pixels by which the filled element section is grown
@@ -47,6 +50,7 @@ class TemplateConfig:
     pier_window: str = "shaft"
     pier_shaft_height: float = 4.0
     pier_top_clearance: float = 0.5
+    pier_head_shaft: float = 3.0
     abutment_above_seat: float = 1.0
     outline_step: float = 0.25
     mask_dilation: int = 1
@@ -169,11 +173,18 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
         _Spec("guardrail_right", one["guardrail"][1], mid_span, config.context_margin, 1),
         _Spec("drain_pipe", one["drain_pipe"][0], mid_span, config.pipe_margin, len(one["drain_pipe"])),
     ]
+    # bearings on a pier and on an abutment stand in different context; each template is
+    # the left bearing (the segmentation also looks for its mirror image on the right)
     bearings = one["bearing"]
-    bearing = bearings[2] if len(bearings) > 4 else bearings[0]  # a pier bearing if any
-    s_bearing = float(frame.to_sth(bearing.vertices.mean(axis=0)[None])[0, 0])
-    both = 2 if p.pier_skew_deg == 0 else None  # a skewed pier's bearings are cut apart
-    specs.append(_Spec("bearing", bearing, s_bearing, config.context_margin, both))
+
+    def bearing_station(bearing: ElementMesh) -> float:
+        return float(frame.to_sth(bearing.vertices.mean(axis=0)[None])[0, 0])
+
+    if len(bearings) > 4:
+        both = 2 if p.pier_skew_deg == 0 else None  # a skewed pier's bearings are cut apart
+        specs.append(_Spec("bearing", bearings[2], bearing_station(bearings[2]), config.context_margin, both))
+    specs.append(_Spec("bearing_abutment" if len(bearings) > 4 else "bearing", bearings[0],
+                       bearing_station(bearings[0]), config.context_margin, 2))
     abutment = one["abutment"][0]
     seat = supports[0]
     seat_top = -(p.girder_depth + p.bearing_height)
@@ -196,6 +207,10 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
             clip = (top - config.pier_top_clearance - config.pier_shaft_height,
                     top - config.pier_top_clearance)
             specs.append(_Spec("pier", piers[tallest], station, config.big_margin, None, clip))
+            # the top of the pier (with its head, if any) under the bearings and the girder
+            # soffit: the shaft template starts below it
+            clip = (top - config.pier_top_clearance - config.pier_head_shaft, seat_top + config.big_margin)
+            specs.append(_Spec("pier_top", piers[tallest], station, config.context_margin, 1, clip))
     return specs
 
 
@@ -212,7 +227,7 @@ def design_templates(
     bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
 ) -> list[Template]:
     """One cross-section template per element class (guardrails: left and right;
-    abutment: its seat and its back wall).
+    abutment: its seat and its back wall; bearing: on a pier and on an abutment).
 
     pixel_size : metres per pixel, > 0
     Each template's image is the occupancy of all section outlines (elements and ground) in
