@@ -108,7 +108,8 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
             total += result.seconds
             record = {"preset": preset, "incomplete": incomplete, "labels": label_kind, "class": name,
                       "instance": number, "method": chosen, "points": len(xyz), "seconds": result.seconds,
-                      "error": result.error}
+                      "error": result.error, "components": result.params.get("components"),
+                      "dropped": result.params.get("dropped"), "profile": result.params.get("profile")}
             if result.ok:
                 m = evaluate_mesh(result.mesh, xyz, None, chosen, result.seconds, config.deviation_sample)
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation, volume=m.volume)

@@ -44,7 +44,7 @@ def test_stray_points_do_not_inflate_the_volume(noisy_box, rng):
     stray = rng.uniform(-3.0, 3.0, (200, 3))
     mesh, params = partition_mesh(np.vstack([points, stray]), pca_frame(points), "pier", 1)
     assert mesh_volume(mesh) == pytest.approx(box.volume, rel=0.04)
-    assert params.stray >= 150
+    assert params.stray + params.dropped >= 150  # off the surface, or isolated specks
 
 
 def test_a_curved_element_stays_curved(rng):

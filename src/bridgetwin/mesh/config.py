@@ -18,9 +18,10 @@ AXIS_CLASSES: frozenset[str] = frozenset(
 #: (the box girder is hollow: partitioning cannot see its inner cell).
 SWEEP_CLASSES: frozenset[str] = frozenset({"box_girder", "guardrail", "road_divider", "pavement", "drain_pipe"})
 
-#: Swept classes whose profile always comes from their points: a drain pipe is a few
+#: Swept classes whose profile never is their template's polygon: a drain pipe is a few
 #: template pixels across (too coarse for its 0.2 m section), while the scanners see most
-#: of its circumference along the bridge.
+#: of its circumference along the bridge. A disk template gives a circle fitted to the
+#: points (:mod:`bridgetwin.mesh.circle`); otherwise the profile comes from the points.
 POINT_PROFILE_CLASSES: frozenset[str] = frozenset({"drain_pipe"})
 
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
@@ -62,6 +63,10 @@ class MeshConfig:
         break_slice_spacings : slice thickness, in point spacings, of the search for
             section changes along the element (cell boundaries are put there)
         break_share : relative change of the section's width that counts as a change
+        step_isolation_slices : a change with no other within this many slices is a step
+            (a pier head on its column): cells do not overlap across it and the narrower
+            part reaches into the wider one instead; changes closer together are gradual
+            (a taper) and keep overlapping cells
         max_cells_cross : most cells in each cross direction
         max_cells_along : most cells along the element
         points_per_cell : the automatic partition has at least this many points per cell
@@ -79,6 +84,16 @@ class MeshConfig:
             across first, then along
         union_precision : manifold3d tolerance of the hull union, metres
 
+    Scattered instances (a labeling error spreading one instance over several elements)
+        component_gap_spacings : points closer than this many point spacings belong to one
+            cluster (:func:`bridgetwin.mesh.robust.point_components`)
+        component_min_points : a cluster of fewer points is an isolated speck and dropped
+        component_min_share : ... as is a cluster holding less than this share of the
+            instance's points (the largest cluster is always kept)
+        component_hull_ratio : the clusters are meshed apart and united when the convex
+            hull of all of them is more than this many times the sum of their own hulls;
+            otherwise they are one element with a scan gap and are partitioned together
+
     Sweep
         sweep_pixel : pixel of the (t, h) occupancy image when the profile comes from the
             points (no template), metres
@@ -92,6 +107,24 @@ class MeshConfig:
         sweep_station_step : spacing of the sweep stations along the axis, metres
         sweep_sample : points of an instance (random subset) used for its station range and
             profile; the sweep needs the section, not every point
+
+    Round profiles (:mod:`bridgetwin.mesh.circle`): a template whose mask is a disk
+        disk_min_pixels : a mask narrower than this (pixels) is too coarse to be told a disk
+        disk_min_iou : a mask is a disk when it overlaps the inscribed disk of its
+            bounding box by this share (intersection over union) and is as wide as high
+        circle_search : points farther than this many template radii from the template's
+            disk centre are left out of the circle fit (points of other elements)
+        circle_trials : circles through three random points tried (RANSAC)
+        circle_sample : points (random subset) those circles are scored on
+        circle_band : points within this distance of a circle support it, metres (a few
+            scanner noise sigmas); they give the final least-squares fit and the stations
+            swept through
+        circle_min_points : fewest inliers for a circle (else the profile comes from the
+            points' occupancy)
+        circle_min_scale, circle_max_scale : the fitted radius must lie within these
+            multiples of the template disk's radius (masks are drawn grown)
+        circle_vertices : corners of the polygon swept for a circle (of the circle's area);
+            such a mesh is not simplified afterwards
 
     Fitting a template profile to the points (:mod:`bridgetwin.mesh.fit`)
         fit_profile : fit the template outline's edges to the instance's points (False =
@@ -150,6 +183,7 @@ class MeshConfig:
     curvature_tolerance: float = 0.01
     break_slice_spacings: float = 4.0
     break_share: float = 0.2
+    step_isolation_slices: float = 1.5
     max_cells_cross: int = 8
     max_cells_along: int = 400
     points_per_cell: int = 32
@@ -159,6 +193,10 @@ class MeshConfig:
     flat_fill: float = 0.1
     flat_share: float = 0.2
     union_precision: float = 1e-6
+    component_gap_spacings: float = 10.0
+    component_min_points: int = 8
+    component_min_share: float = 0.02
+    component_hull_ratio: float = 3.0
 
     sweep_pixel: float = 0.02
     sweep_close_pixels: int = 3
@@ -167,6 +205,17 @@ class MeshConfig:
     template_misfit: float = 0.25
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
+
+    disk_min_pixels: int = 4
+    disk_min_iou: float = 0.9
+    circle_search: float = 2.5
+    circle_trials: int = 300
+    circle_sample: int = 2000
+    circle_band: float = 0.015
+    circle_min_points: int = 20
+    circle_min_scale: float = 0.2
+    circle_max_scale: float = 1.5
+    circle_vertices: int = 32
 
     fit_profile: bool = True
     fit_simplify_pixels: float = 0.75

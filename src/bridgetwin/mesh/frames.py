@@ -33,6 +33,13 @@ class ElementFrame:
             return self.axis.to_sth(xyz)
         return np.einsum("ij,nj->ni", self.rotation, xyz - self.centre)
 
+    def from_local(self, local: np.ndarray) -> np.ndarray:
+        """(N, 3) float64 project coordinates, metres, of element-frame points ``local``."""
+        local = np.asarray(local, dtype=np.float64).reshape(-1, 3)
+        if self.kind == "axis":
+            return self.axis.from_sth(local)
+        return np.einsum("ji,nj->ni", self.rotation, local) + self.centre
+
 
 def pca_frame(xyz: np.ndarray) -> ElementFrame:
     """Principal-axes frame of ``xyz`` (N, 3): first axis the longest extent."""

@@ -8,6 +8,11 @@ The paper leaves the number of cells and the overlap to the user's intuition; he
 follow from the element's extent, its thickness (from its cross-section), the point spacing
 and the completeness along the element (gaps are bridged by the cells beside them), and can
 be overridden. The values used are returned as :class:`PartitionParams`.
+
+An instance whose points lie in separate clusters (a labeling error that spread it over
+several elements) is meshed cluster by cluster and united, isolated specks dropped; where
+the section steps (a pier head on its column) the cells meet at the step instead of
+overlapping across it, so no hull fills in a cone under the wider part.
 """
 
 from __future__ import annotations
@@ -20,9 +25,9 @@ import numpy as np
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.mesh.config import MeshConfig
-from bridgetwin.mesh.frames import ElementFrame
+from bridgetwin.mesh.frames import ElementFrame, pca_frame
 from bridgetwin.mesh.geometry import manifold_to_arrays
-from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing, stray_points
+from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing, point_components, stray_points
 
 
 @dataclass(frozen=True)
@@ -40,8 +45,16 @@ class PartitionParams:
     largest_gap : longest stretch along the element without points, metres
     breaks : positions along the element (frame coordinate, metres) where its section
         changes (a pier cap on its shaft); cell boundaries are placed there
+    steps : per break, +1 where the section beyond it (greater frame coordinate) is wider,
+        -1 where it is narrower, 0 where the change is gradual (breaks in neighbouring
+        slices). At a step (+1 or -1) the cells do not overlap across the break and the
+        narrower part is extended into the wider one instead, so no hull spans the step
+        and fills in a cone under the wider part.
     hulls : cells that gave a hull; skipped : cells with too few or coplanar points
     stray : points removed as stray before the hulls
+    components : separate clusters of points meshed (each on its own, then united);
+        more than 1 only when the instance's points are scattered (a labeling error)
+    dropped : points left out as isolated specks (clusters of too few points)
     source : "auto" or "given" (cells and overlap passed by the caller)
     """
 
@@ -54,9 +67,12 @@ class PartitionParams:
     completeness: float
     largest_gap: float
     breaks: tuple[float, ...] = ()
+    steps: tuple[int, ...] = ()
     hulls: int = 0
     skipped: int = 0
     stray: int = 0
+    components: int = 1
+    dropped: int = 0
     source: str = "auto"
 
     def to_dict(self) -> dict:
@@ -154,7 +170,7 @@ def choose_partition(
             raise MeshError(f"partition: overlap must be >= 0 metres, got {overlap}")
     size = tuple(float(max(e, 1e-9) / k) for e, k in zip(extent, n))
     occupied, gap = _along_occupancy(local[:, 0], n[0], size[0])
-    breaks = section_breaks(local, spacing, config) if source == "auto" else ()
+    breaks, steps = section_breaks(local, spacing, config) if source == "auto" else ((), ())
     return PartitionParams(
         cells=tuple(n),
         cell_size=size,
@@ -165,17 +181,21 @@ def choose_partition(
         completeness=float(occupied.mean()),
         largest_gap=gap,
         breaks=breaks,
+        steps=steps,
         source=source,
     )
 
 
-def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tuple[float, ...]:
-    """Positions along the element where its cross-section changes size, metres.
+def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tuple[tuple[float, ...], tuple[int, ...]]:
+    """Positions along the element where its cross-section changes size (metres), and
+    per position the kind of change (see :class:`PartitionParams` ``steps``).
 
     The element is cut into slices ``break_slice_spacings`` spacings thick; a slice whose
     robust width (1st to 99th percentile) in either cross direction differs from the
     previous slice's by more than ``break_share`` of it (and by more than three spacings)
-    starts a new section. Hulls across such a step would fill in a cone.
+    starts a new section. Hulls across such a step would fill in a cone. The break is put
+    one spacing inside the narrower part from the step's face (:func:`_step_face`), so
+    neither part's cell holds much of the other.
     """
     width = config.break_slice_spacings * spacing
     along = local[:, 0]
@@ -184,18 +204,54 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
     order = np.argsort(index, kind="stable")
     counts = np.bincount(index)
     bounds = np.concatenate([[0], np.cumsum(counts)])
-    previous, breaks = None, []
+    previous, found = None, []
     for k in np.flatnonzero(counts >= config.min_cell_points):
         cross = local[order[bounds[k] : bounds[k + 1]], 1:]
-        size = np.quantile(cross, 0.99, axis=0) - np.quantile(cross, 0.01, axis=0)
+        low, high = np.quantile(cross, 0.01, axis=0), np.quantile(cross, 0.99, axis=0)
+        size = high - low
         if previous is not None:
-            change = np.abs(size - previous)
-            if np.any((change > config.break_share * np.maximum(size, previous)) & (change > 3 * spacing)):
-                # the step lies near the slice boundary; the boundary goes half a slice
-                # lower still, so the cell below holds none of the step's face
-                breaks.append(float(lo + (k - 0.5) * width))
-        previous = size
-    return tuple(breaks[: config.max_cells_along])
+            change = np.abs(size - previous[0])
+            if np.any((change > config.break_share * np.maximum(size, previous[0])) & (change > 3 * spacing)):
+                grows = float(np.prod(size)) > float(np.prod(previous[0]))
+                face = _step_face(local, order, bounds, k, previous, (low, high), grows, spacing, width)
+                found.append((face, 1 if grows else -1))
+        previous = (size, low, high, k)
+    found = sorted(found)[: config.max_cells_along]
+    positions = [f[0] for f in found]
+    steps = []
+    for i, (position, step) in enumerate(found):
+        near = [abs(position - q) < config.step_isolation_slices * width for j, q in enumerate(positions) if j != i]
+        steps.append(0 if any(near) else step)
+    return tuple(positions), tuple(steps)
+
+
+def _step_face(local, order, bounds, k, previous, current, grows, spacing, width) -> float:
+    """Where the step between slice ``k`` and the previous slice lies along the element,
+    moved one spacing into the narrower part, metres.
+
+    The step's face is where points begin to lie outside the narrower slice's cross range
+    (1st to 99th percentile, two spacings of margin): the lowest such point of the two
+    slices from ``k`` on when the section grows, the highest of the two slices up to the
+    previous one when it shrinks. Falls back to half a slice into the narrower part.
+    """
+    size, low, high, k_before = previous
+    if grows:
+        narrow_low, narrow_high = low, high
+        ks = range(k, min(k + 2, len(bounds) - 1))
+    else:
+        narrow_low, narrow_high = current
+        ks = range(max(k_before - 1, 0), k_before + 1)
+    members = np.concatenate([order[bounds[j] : bounds[j + 1]] for j in ks])
+    cross = local[members, 1:]
+    outside = np.any((cross < narrow_low - 2 * spacing) | (cross > narrow_high + 2 * spacing), axis=1)
+    lo = local[:, 0].min()
+    if not outside.any():
+        return float(lo + ((k - 0.5) if grows else (k + 0.5)) * width)
+    along = local[members[outside], 0]
+    # a few noisy points do not make a face: the 2nd percentile of those outside
+    if grows:
+        return float(np.quantile(along, 0.02) - spacing)
+    return float(np.quantile(along, 0.98) + spacing)
 
 
 def along_edges(lo: float, params: PartitionParams, minimum: float) -> np.ndarray:
@@ -221,12 +277,17 @@ def _along_occupancy(along: np.ndarray, count: int, size: float) -> tuple[np.nda
     return occupied, gap
 
 
-def partition_cells(local: np.ndarray, params: PartitionParams) -> list[np.ndarray]:
-    """Index arrays of the points in each non-empty cell.
+def partition_cells(local: np.ndarray, params: PartitionParams, reach: float = 0.0) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The points of each non-empty cell: (indices into ``local``, (M, 3) added points in
+    the element frame).
 
     local : (N, 3) float64 element-frame coordinates. Cells along the element that hold no
     points are dropped and the cell before them reaches across the gap to the next
-    occupied cell, so a gap in the scan is bridged rather than left open.
+    occupied cell, so a gap in the scan is bridged rather than left open. At a step of
+    the section (``params.steps``) cells do not overlap across the break; the cell on the
+    narrower side gets copies of its points next to the break moved to ``overlap`` beyond
+    the wider part's first points, so its hull reaches into the wider part's hull;
+    ``reach`` (metres) is how far from the break those points lie.
     """
     lo = local.min(axis=0)
     n, size, overlap = params.cells, params.cell_size, params.overlap
@@ -237,14 +298,23 @@ def partition_cells(local: np.ndarray, params: PartitionParams) -> list[np.ndarr
     ends = np.append(starts[1:], edges[-1])
     order = np.argsort(local[:, 0], kind="stable")
     along = local[order, 0]
+    step_at = {float(b): int(k) for b, k in zip(params.breaks, params.steps) if k != 0}
     cells = []
     for start, end in zip(starts, ends):
-        a, b = np.searchsorted(along, [start - overlap, end + overlap])
+        below, above = step_at.get(float(start), 0), step_at.get(float(end), 0)
+        a = int(np.searchsorted(along, start if below else start - overlap))
+        b = int(np.searchsorted(along, end if above else end + overlap))
         after = np.searchsorted(along, end)  # across a gap: reach the first points beyond it
-        if after < len(along):
+        if not above and after < len(along):
             b = max(b, int(np.searchsorted(along, along[after] + overlap, side="right")))
         members = order[a:b]
         sub = local[members]
+        # narrower side of a step: where its points are copied to, along the element
+        target = None
+        if above == 1 and after < len(along):  # wider beyond the end
+            target, near = along[after] + overlap, sub[:, 0] >= end - reach
+        elif below == -1 and a > 0:  # wider before the start
+            target, near = along[a - 1] - overlap, sub[:, 0] <= start + reach
         for j in range(n[1]):
             t0 = lo[1] + j * size[1]
             in_j = (sub[:, 1] >= t0 - overlap) & (sub[:, 1] <= t0 + size[1] + overlap)
@@ -252,7 +322,11 @@ def partition_cells(local: np.ndarray, params: PartitionParams) -> list[np.ndarr
                 h0 = lo[2] + k * size[2]
                 in_k = in_j & (sub[:, 2] >= h0 - overlap) & (sub[:, 2] <= h0 + size[2] + overlap)
                 if in_k.any():
-                    cells.append(members[in_k])
+                    extra = np.empty((0, 3))
+                    if target is not None:
+                        extra = sub[in_k & near].copy()
+                        extra[:, 0] = target
+                    cells.append((members[in_k], extra))
     return cells
 
 
@@ -277,9 +351,10 @@ def clean_points(xyz: np.ndarray, config: MeshConfig, spacing: float = 0.0) -> t
     return denoise_to_planes(kept, config.denoise_neighbours, config.planarity), int(stray.sum())
 
 
-def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams, config: MeshConfig):
+def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams, config: MeshConfig, frame, centre):
     """Hulls of the cells, cells skipped, and points in flat cells (hull filling less than
-    ``flat_fill`` of its cell)."""
+    ``flat_fill`` of its cell). ``shifted`` are the points minus ``centre``; points added at
+    steps are mapped from ``frame`` likewise."""
     import manifold3d
 
     cell_volume = float(np.prod(params.cell_size))
@@ -287,11 +362,15 @@ def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams,
     # one cell: all its points must then be in it
     minimum = max(4, min(config.min_cell_points, len(local)))
     hulls, skipped, flat_points = [], 0, 0
-    for members in partition_cells(local, params):
+    reach = config.break_slice_spacings * params.spacing  # one slice of the break search
+    for members, extra in partition_cells(local, params, reach):
         if len(members) < minimum:
             skipped += 1
             continue
-        hull = manifold3d.Manifold.hull_points(shifted[members])
+        points = shifted[members]
+        if len(extra):
+            points = np.vstack([points, frame.from_local(extra) - centre])
+        hull = manifold3d.Manifold.hull_points(points)
         if hull.is_empty():
             skipped += 1
             flat_points += len(members)
@@ -314,6 +393,54 @@ def check_instance_points(xyz: np.ndarray, what: str) -> None:
         raise MeshError(f"{what}: all points lie on a plane (or a line); a solid cannot be meshed")
 
 
+def split_components(xyz: np.ndarray, spacing: float, config: MeshConfig) -> tuple[list[np.ndarray], int, bool]:
+    """The clusters of an instance's points to mesh, points dropped, and whether the
+    clusters are meshed apart.
+
+    xyz : (N, 3) float64, metres; spacing : point spacing, metres. Points closer than
+    ``component_gap_spacings`` spacings are one cluster (:func:`point_components`).
+    Clusters of fewer than ``component_min_points`` points or ``component_min_share`` of
+    the instance are isolated specks and dropped (the largest cluster is always kept).
+    The remaining clusters are meshed apart only when the convex hull of all of them
+    exceeds the sum of their own hulls ``component_hull_ratio`` times (points scattered
+    over several elements, whose common hull would be mostly air); otherwise they are
+    one element with a scan gap, which the partition bridges.
+    Returns index arrays into ``xyz``.
+    """
+    if len(xyz) < 8:
+        return [np.arange(len(xyz))], 0, False
+    label = point_components(xyz, config.component_gap_spacings * spacing)
+    sizes = np.bincount(label)
+    if len(sizes) == 1:
+        return [np.arange(len(xyz))], 0, False
+    floor = max(config.component_min_points, config.component_min_share * len(xyz))
+    keep = np.flatnonzero(sizes >= floor)
+    if len(keep) == 0:
+        keep = np.array([int(np.argmax(sizes))])
+    keep = keep[np.argsort(-sizes[keep])]
+    parts = [np.flatnonzero(label == k) for k in keep]
+    dropped = int(len(xyz) - sizes[keep].sum())
+    if len(parts) == 1:
+        return parts, dropped, False
+    together = _hull_volume(xyz[np.concatenate(parts)])
+    apart = sum(_hull_volume(xyz[p]) for p in parts)
+    if together <= config.component_hull_ratio * max(apart, 1e-12):
+        return [np.sort(np.concatenate(parts))], dropped, False
+    return parts, dropped, True
+
+
+def _hull_volume(xyz: np.ndarray) -> float:
+    """Convex hull volume of (N, 3) points, cubic metres; 0 for fewer than 4 or flat."""
+    from scipy.spatial import ConvexHull, QhullError
+
+    if len(xyz) < 4:
+        return 0.0
+    try:
+        return float(ConvexHull(xyz - xyz.mean(axis=0)).volume)
+    except QhullError:
+        return 0.0
+
+
 def partition_mesh(
     xyz: np.ndarray,
     frame: ElementFrame,
@@ -327,6 +454,8 @@ def partition_mesh(
 
     frame : the element's frame (:func:`bridgetwin.mesh.frames.element_frame`)
     cells, overlap : override the automatic choice (cells per direction, metres)
+    Points scattered in separate clusters (:func:`split_components`) are meshed cluster
+    by cluster and united; isolated specks are dropped (``dropped`` in the parameters).
     Raises :class:`MeshError` when the points cannot give a solid.
     """
     import manifold3d
@@ -334,6 +463,47 @@ def partition_mesh(
     what = f"{class_name}_{instance}"
     check_instance_points(xyz, what)
     spacing = estimate_spacing(xyz, config.spacing_sample)
+    parts, dropped, apart = split_components(xyz, spacing, config)
+    if cells is not None or overlap is not None or len(parts[0]) < 4:
+        parts, dropped, apart = [np.arange(len(xyz))], 0, False  # the caller's partition, as given
+    if not apart:
+        points = xyz[parts[0]]
+        solid, centre, params = _partition_solid(points, spacing, _own_frame(frame, points, len(xyz)), what, config, cells, overlap)
+        params = PartitionParams(**{**params.to_dict(), "dropped": dropped})
+    else:
+        solids, centre, params = [], None, None
+        for part in parts:
+            try:
+                points = xyz[part]
+                solid, own_centre, own = _partition_solid(
+                    points, spacing, _own_frame(frame, points, len(xyz)), what, config, cells, overlap
+                )
+            except MeshError:  # a cluster too flat or small for a solid: a speck after all
+                dropped += len(part)
+                continue
+            if centre is None:
+                centre, params = own_centre, own
+            solids.append(solid.translate(tuple(float(v) for v in own_centre - centre)))
+        if not solids:
+            raise MeshError(f"{what}: none of its {len(parts)} separate point clusters gives a solid")
+        solid = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add)
+        params = PartitionParams(**{**params.to_dict(), "components": len(solids), "dropped": dropped})
+    vertices, faces = manifold_to_arrays(solid)
+    return ElementMesh(vertices + centre, faces, class_name, instance), params
+
+
+def _own_frame(frame: ElementFrame, points: np.ndarray, total: int) -> ElementFrame:
+    """The frame of a cluster: the instance's axis frame, or the cluster's own principal
+    axes when the instance's were skewed by points now left out."""
+    return frame if frame.kind == "axis" or len(points) == total else pca_frame(points)
+
+
+def _partition_solid(xyz, spacing, frame, what, config, cells, overlap):
+    """The union of the cell hulls of one cluster of points: (manifold3d.Manifold around
+    ``centre``, centre (3,) metres, :class:`PartitionParams`)."""
+    import manifold3d
+
+    check_instance_points(xyz, what)
     clean, stray = clean_points(xyz, config, spacing)
     if len(clean) < 4:
         raise MeshError(f"{what}: fewer than 4 points left after removing stray points")
@@ -342,7 +512,7 @@ def partition_mesh(
     centre = clean.mean(axis=0)
     shifted = clean - centre
     while True:
-        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config)
+        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config, frame, centre)
         n = params.cells
         # cells holding a single face (the opposite one was not seen) give flat hulls:
         # the partition is too fine across the element for this data; coarsen it
@@ -361,7 +531,7 @@ def partition_mesh(
         one = (1, 1, 1)
         size = tuple(float(params.cell_size[k] * params.cells[k]) for k in range(3))
         params = PartitionParams(**{**params.to_dict(), "cells": one, "cell_size": size})
-        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config)
+        hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config, frame, centre)
     if not hulls:
         raise MeshError(
             f"{what}: no cell holds {config.min_cell_points} non-coplanar points with cells "
@@ -370,6 +540,5 @@ def partition_mesh(
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)
     if union.is_empty() or union.status() != manifold3d.Error.NoError:
         raise MeshError(f"{what}: the union of the cell hulls is empty ({union.status()}); check the points")
-    vertices, faces = manifold_to_arrays(union)
     params = PartitionParams(**{**params.to_dict(), "hulls": len(hulls), "skipped": skipped, "stray": stray})
-    return ElementMesh(vertices + centre, faces, class_name, instance), params
+    return union, centre, params

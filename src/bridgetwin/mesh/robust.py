@@ -124,3 +124,41 @@ def denoise_to_planes(
         ok = (total > 1e-6) & (step <= 4 * width)
         out[pick[ok]] = moved[ok]
     return out
+
+
+def point_components(xyz: np.ndarray, gap: float) -> np.ndarray:
+    """(N,) int64 component of each point: points closer than about ``gap`` metres are
+    connected (through chains of points).
+
+    xyz : (N, 3) float64, metres, any frame. The points are binned into cubes of edge
+    ``gap``; occupied cubes that touch (26-neighbourhood) are one component, so two points
+    in one component are at most about ``2 * sqrt(3) * gap`` apart per link and two points
+    less than ``gap`` apart are always in the same component. Works on the occupied cubes
+    only, so a long element needs no dense grid.
+    """
+    from scipy.sparse import coo_matrix
+    from scipy.sparse.csgraph import connected_components
+
+    if gap <= 0 or not np.isfinite(gap):
+        raise MeshError(f"components: gap must be > 0 metres, got {gap}")
+    if len(xyz) == 0:
+        return np.zeros(0, dtype=np.int64)
+    cube = np.floor((xyz - xyz.min(axis=0)) / gap).astype(np.int64) + 1
+    span = cube.max(axis=0) + 2
+    key = (cube[:, 0] * span[1] + cube[:, 1]) * span[2] + cube[:, 2]
+    cubes, of_point = np.unique(key, return_inverse=True)
+    rows, cols = [], []
+    for dx in (-1, 0, 1):
+        for dy in (-1, 0, 1):
+            for dz in (-1, 0, 1):
+                if (dx, dy, dz) <= (0, 0, 0):
+                    continue  # each of the 13 forward offsets once
+                shifted = cubes + (dx * span[1] + dy) * span[2] + dz
+                at = np.clip(np.searchsorted(cubes, shifted), 0, len(cubes) - 1)
+                hit = cubes[at] == shifted
+                rows.append(np.flatnonzero(hit))
+                cols.append(at[hit])
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    graph = coo_matrix((np.ones(len(rows), dtype=np.int8), (rows, cols)), shape=(len(cubes), len(cubes)))
+    _, label = connected_components(graph, directed=False)
+    return label[of_point.reshape(-1)].astype(np.int64)

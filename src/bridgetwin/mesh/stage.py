@@ -17,6 +17,7 @@ from bridgetwin.core.errors import BridgetwinError, MeshError, ParameterError
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.config import AXIS_CLASSES, METHODS, POINT_PROFILE_CLASSES, SWEEP_CLASSES, MeshConfig
+from bridgetwin.mesh.circle import circle_profile, fit_circle, mask_is_disk, template_disk
 from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
@@ -92,22 +93,39 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
-    profiles = None
-    if hint is not None and hint.template is not None:
+    profiles, source = None, "points"
+    template = None if hint is None else hint.template
+    if template is not None and mask_is_disk(template.mask, config):
+        # a round element: a circle fitted to its points, swept through their stations
+        centre, radius = template_disk(template, hint.anchor)
+        try:
+            try:
+                circle = fit_circle(sth[:, 1:], centre, radius, config)
+            except MeshError:  # the template is that of another pipe (the other side)
+                circle = fit_circle(sth[:, 1:], np.median(sth[:, 1:], axis=0), radius, config)
+        except MeshError as error:
+            source = f"points (no circle near template {template.name}: {error})"
+        else:
+            profiles = [circle_profile(circle.centre, circle.radius, config.circle_vertices)]
+            lo, hi = np.quantile(sth[circle.inliers, 0], [0.0, 1.0])
+            source = (
+                f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
+                f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
+            )
+    elif template is not None and class_name not in POINT_PROFILE_CLASSES:
         fitted, shrink, misfit = fit_template_profiles(
-            hint.template, sth, config.profile_epsilon, config.template_shrinks, hint.anchor
+            template, sth, config.profile_epsilon, config.template_shrinks, hint.anchor
         )
         if misfit <= config.template_misfit:
             profiles = fitted
-            source = f"template {hint.template.name} (outline moved {shrink} px inward to fit the points)"
+            source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
             if config.fit_profile:
-                profiles, report = fit_profiles_to_points(profiles, sth[:, 1:], hint.template.pixel_size, config)
+                profiles, report = fit_profiles_to_points(profiles, sth[:, 1:], template.pixel_size, config)
                 source += f"; {report.describe()}"
         else:  # the points are not where the template is (a stray fragment of another element)
-            source = f"points (template {hint.template.name} lies {misfit:.2f} m from them on average)"
+            source = f"points (template {template.name} lies {misfit:.2f} m from them on average)"
     if profiles is None:
         profiles = profiles_from_points(sth, config)
-        source = source if hint is not None and hint.template is not None else "points"
     stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)
     mesh = sweep_mesh(profiles, axis, stations, class_name, instance)
     params = {
@@ -150,7 +168,10 @@ def mesh_instance(
             check_instance_points(xyz, f"{class_name}_{instance}")
             build = {"alpha": alpha_shape_mesh, "bpa": ball_pivoting_mesh, "poisson": poisson_mesh}[chosen]
             mesh, params = build(xyz, class_name, instance, config), {}
-        if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep"):
+        # a round profile is already as coarse as its circle allows: decimating it would
+        # cut the section's area
+        round_profile = str(params.get("profile", "")).startswith("circle")
+        if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
             before = len(mesh.faces)
             mesh = simplify_mesh(mesh, config.simplify_tolerance)
             params["triangles_before_simplify"] = before
@@ -191,13 +212,14 @@ def hints_from_templates(cloud: PointCloud, templates: list[Template], axis: Axi
 
     Of the cross-section templates of an instance's class, the one whose mask lies nearest
     to the instance's median offset is used (left and right guardrails differ); the
-    stations come from the instance's points. Classes in :data:`POINT_PROFILE_CLASSES`
-    get no hint: their profile comes from their points.
+    stations come from the instance's points. For classes in :data:`POINT_PROFILE_CLASSES`
+    the template is used only when its mask is a disk (a circle is then fitted to the
+    points); otherwise their profile comes from their points.
     """
     hints: dict[str, SweepHint] = {}
     for name, number, members in instances(cloud):
         own = [t for t in templates if t.class_name == name and t.view == "cross" and t.anchor is not None]
-        if name not in SWEEP_CLASSES or name in POINT_PROFILE_CLASSES or not own:
+        if name not in SWEEP_CLASSES or not own:
             continue
         t_points = float(np.median(axis.to_sth(cloud.xyz[members[:: max(len(members) // 2000, 1)]])[:, 1]))
 

@@ -65,6 +65,9 @@ class SegmentConfig:
     max_matches : cap of matches per template and section when expected_count is unknown
     mask_dilation : metres the element mask grows for labeling (scan noise); the grown
         ring only takes pixels no match claims with its own mask
+    ring_reach : a point labeled by that grown ring takes the class of its nearest point
+        labeled by an own mask within this many metres in 3D (the cantilever tip under a
+        guardrail's ring stays girder); None = the ring keeps its pixels whole
     spread : metres along the axis: a match also labels its mask in the neighbouring
         sections on either side within this distance (rounded to whole slices) that have
         no match of its template, below their own matches (elements seen in only some
@@ -85,7 +88,12 @@ class SegmentConfig:
         pier top) runs through a small element's mask and beyond, the points of the
         shared pixels within this distance of the line (fitted to its points outside the
         mask) go back to the line, point by point rather than by pixel; None = by pixel
-        only
+        only. The line is a plane across the slab (station or offset as third
+        coordinate), so a soffit on a grade within a thick slice stays one line
+    line_reclaim : with ``line_tolerance``, the points of those shared pixels farther than
+        it from the line on the element's side (the side of the element's other points:
+        a bearing's top just under the soffit) go to the element even where the line
+        held the pixel
     ground_classes : classes of elements founded on the ground (their masks reach it)
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
@@ -129,6 +137,7 @@ class SegmentConfig:
     nms_overlap: float = 0.5
     max_matches: int = 8
     mask_dilation: float = 0.10
+    ring_reach: float | None = 0.2
     spread: float = 1.0
     tie_margin: float = 0.1
     search: bool = False
@@ -139,6 +148,7 @@ class SegmentConfig:
     scale_step: float = 0.2
     uncertain: Literal["accept", "reject", "ask"] = "accept"
     line_tolerance: float | None = 0.015
+    line_reclaim: bool = True
     ground_classes: tuple[str, ...] = ("abutment", "pier")
     ground_clearance: float | None = 0.1
     ground_cell: float = 0.25
@@ -168,6 +178,8 @@ class SegmentConfig:
             raise ParameterError(f"segment: extent_margin must be >= 0 metres, got {self.extent_margin}")
         if self.offset_reach is not None and self.offset_reach < 0:
             raise ParameterError(f"segment: offset_reach must be >= 0 metres, got {self.offset_reach}")
+        if self.ring_reach is not None and self.ring_reach <= 0:
+            raise ParameterError(f"segment: ring_reach must be > 0 metres or None, got {self.ring_reach}")
         for name in ("blur_sigma", "support_reach", "element_reach", "refine_reach", "mask_dilation", "spread"):
             if getattr(self, name) < 0:
                 raise ParameterError(f"segment: {name} must be >= 0 metres, got {getattr(self, name)}")

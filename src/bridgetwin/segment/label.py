@@ -73,7 +73,7 @@ def _off_lines(match: Match, image: np.ndarray | None) -> np.ndarray:
 
 def claim_image(
     shape: tuple[int, int], matches: list[Match], class_ids: dict[str, int], dilation: int,
-    image: np.ndarray | None = None, tie_margin: float = 0.0,
+    image: np.ndarray | None = None, tie_margin: float = 0.0, ring: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Per-pixel winner of one section's matches.
 
@@ -83,6 +83,9 @@ def claim_image(
     tie_margin : where two matches' own masks claim a pixel, the smaller mask (the more
     specific element: a pavement layer on a girder) gets this much added to its score
     against the larger one, whatever else the section holds; 0 = the higher score wins.
+
+    ring : (H, W) bool filled in place when given: pixels won by a grown ring (the mask
+    grown by ``dilation``) rather than by an own mask or a continuation.
 
     Returns ``label`` (H, W) uint8 class id (0 = none), ``score`` (H, W) float32 winning
     score (-1 = none) and ``owner`` (H, W) int32 index into ``matches`` (-1 = none).
@@ -105,7 +108,7 @@ def claim_image(
         lr1, lc1 = min(r0 + core.shape[0], shape[0]), min(c0 + core.shape[1], shape[1])
         if lr1 <= lr0 or lc1 <= lc0:
             continue
-        for layer, value, own_area in layers:
+        for layer_index, (layer, value, own_area) in enumerate(layers):
             part = layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0]
             window = priority[lr0:lr1, lc0:lc1]
             held = area[lr0:lr1, lc0:lc1]
@@ -119,12 +122,16 @@ def claim_image(
             window[take] = value
             held[take] = own_area
             owner[lr0:lr1, lc0:lc1][take] = index
+            if ring is not None:
+                ring[lr0:lr1, lc0:lc1][take] = layer_index == 1
         if image is not None:
             extra = continuation(image, match)
             take = extra & (match.score > priority)
             priority[take] = match.score
             area[take] = 0.0
             owner[take] = index
+            if ring is not None:
+                ring[take] = False
     label = np.zeros(shape, dtype=np.uint8)
     score = np.full(shape, -1.0, dtype=np.float32)
     claimed = owner >= 0

@@ -169,27 +169,57 @@ def _grid(lo: float, hi: float, step: float, neutral: float) -> list[float]:
 _LINE_OUTSIDE = 3
 
 
-def through_lines(occupied: np.ndarray, mask: np.ndarray) -> np.ndarray:
-    """(h, w) bool: occupied mask pixels on a straight row or column run of occupied
-    pixels that lies mostly outside the mask, i.e. a line of the context crossing or
-    touching the element (a girder soffit above a bearing, a pier top below it)."""
-    out = np.zeros_like(mask)
-    for grid, grid_mask, target in ((occupied, mask, out), (occupied.T, mask.T, out.T)):
+def _inner(grid: np.ndarray) -> np.ndarray:
+    """(h, w) bool: occupied pixels with occupied neighbours on both sides across the rows
+    (above and below): inside a filled area rather than on a line one or two pixels thick."""
+    up = np.zeros_like(grid)
+    down = np.zeros_like(grid)
+    up[1:] = grid[:-1]
+    down[:-1] = grid[1:]
+    return grid & up & down
+
+
+def line_runs(occupied: np.ndarray, mask: np.ndarray) -> list[tuple[int, int, int, int, bool]]:
+    """The straight row or column runs of occupied pixels through a mask that belong to
+    the context: ``(axis, index, start, stop, thin)`` with axis 0 = row ``index``, 1 =
+    column ``index``, the run covering ``start:stop`` along it. Such a run lies mostly
+    outside the mask (at least ``_LINE_OUTSIDE`` pixels and as many as inside). ``thin``:
+    its part outside is mostly one or two pixels thick, a line (a girder soffit); else
+    it crosses a filled area (a pier-head face seen in a thick slice, under a bearing).
+    occupied, mask : (h, w) bool."""
+    out = []
+    for axis, (grid, grid_mask) in enumerate(((occupied, mask), (occupied.T, mask.T))):
+        inner = _inner(grid)
         for r in np.flatnonzero((grid & grid_mask).any(axis=1)):
             line = grid[r]
             edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
-            for start, stop in zip(edges[::2], edges[1::2]):
+            for start, stop in zip(edges[::2].tolist(), edges[1::2].tolist()):
                 run_mask = grid_mask[r, start:stop]
-                outside = int((~run_mask).sum())
-                if run_mask.any() and outside >= max(_LINE_OUTSIDE, int(run_mask.sum())):
-                    target[r, start:stop] |= run_mask
+                outside = ~run_mask
+                if not run_mask.any() or int(outside.sum()) < max(_LINE_OUTSIDE, int(run_mask.sum())):
+                    continue
+                thin = bool(inner[r, start:stop][outside].mean() < 0.5)
+                out.append((axis, int(r), start, stop, thin))
+    return out
+
+
+def through_lines(occupied: np.ndarray, mask: np.ndarray, thin: bool = True) -> np.ndarray:
+    """(h, w) bool: occupied mask pixels on a line of the context (:func:`line_runs`)
+    crossing or touching the element (a girder soffit above a bearing, a pier top below it);
+    ``thin`` = False: also runs across filled areas."""
+    out = np.zeros_like(mask)
+    for axis, r, start, stop, is_thin in line_runs(occupied, mask):
+        if thin and not is_thin:
+            continue
+        target, grid_mask = (out, mask) if axis == 0 else (out.T, mask.T)
+        target[r, start:stop] |= grid_mask[r, start:stop]
     return out
 
 
 def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: float,
              scale: float, config: SegmentConfig) -> Variant:
     occupied = image >= 128
-    through = through_lines(occupied, mask)
+    through = through_lines(occupied, mask, thin=False)
     if (mask & occupied & ~through).sum() < 0.5 * (mask & occupied).sum():
         through[:] = False  # the element is itself such a line (pavement): keep it
     element = mask & occupied & ~through

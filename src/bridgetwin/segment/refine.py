@@ -12,8 +12,10 @@ from __future__ import annotations
 
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.match import line_runs
 
 
 def terrain_cells(sth: np.ndarray, cell: float):
@@ -65,12 +67,6 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
     return ground_points(sth, np.isin(label, ids), config)
 
 
-def _runs(line: np.ndarray) -> list[tuple[int, int]]:
-    """(start, stop) of the runs of True in a 1D bool array."""
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
-    return list(zip(edges[::2].tolist(), edges[1::2].tolist()))
-
-
 class PixelPoints:
     """The points of every pixel of a view: ``of(flat)`` gives the indices of the points
     in the pixels with those flat indices (``Slicing.flat_index`` convention)."""
@@ -87,34 +83,49 @@ class PixelPoints:
         return np.concatenate([self.order[a:b] for a, b in zip(lo, hi) if b > a])
 
 
-def _fit_line(along: np.ndarray, across: np.ndarray) -> tuple[float, float]:
-    """(a, b) of across = a + b * along, least squares; b = 0 when ``along`` has no spread."""
-    if np.ptp(along) < 1e-6:
-        return float(np.median(across)), 0.0
-    b, a = np.polyfit(along, across, 1)
-    return float(a), float(b)
+def _fit_line(along: np.ndarray, across: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
+    """(3,) coefficients (a, b, c) of
+    across = a + b * along + c * depth, least squares: a line in the section, or a plane
+    when ``depth`` (the coordinate across the slab) is given (a girder soffit on a grade
+    rises within a slice); b or c = 0 where that coordinate has no spread."""
+    depth = np.zeros_like(along) if depth is None else depth
+    centred = [v - v.mean() for v in (along, depth)]
+    usable = [np.ptp(v) >= 1e-6 for v in centred]
+    design = np.column_stack([v for v, ok in zip(centred, usable) if ok] or [np.zeros_like(along)])
+    solved = np.linalg.lstsq(design, across - across.mean(), rcond=None)[0] if any(usable) else np.zeros(1)
+    slopes = np.zeros(2)
+    slopes[np.flatnonzero(usable)] = solved[: int(sum(usable))]
+    a = across.mean() - slopes[0] * along.mean() - slopes[1] * depth.mean()
+    return np.array([a, slopes[0], slopes[1]])
 
 
-#: a run of pixels reaching this far out of a small element's mask (and at least as far
-#: as its part inside) is a line of the context (as in :func:`match.through_lines`)
-_LINE_OUTSIDE = 3
+def _line_distance(coef: np.ndarray, along: np.ndarray, across: np.ndarray, depth: np.ndarray | None) -> np.ndarray:
+    """(n,) signed distance (metres, along ``across``) of points from a fitted line or plane."""
+    fitted = coef[0] + coef[1] * along + (coef[2] * depth if depth is not None else 0.0)
+    return across - fitted
 
 
 def split_lines(
     label: np.ndarray, uh: np.ndarray, occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int],
     section: int, shape: tuple[int, int], points: PixelPoints, element: int, config: SegmentConfig,
+    depth: np.ndarray | None = None,
 ) -> None:
     """Where a straight line of the section (a girder soffit, a deck top, a pier top) runs
-    through a small element's mask and on beyond it, give the line back the points of the
-    shared pixels that lie on it: within ``line_tolerance`` of the line fitted to its
-    points outside the mask. They take the label most common among those outside points
-    (a drain pipe hanging 3 cm under a cantilever does not take the soffit's points);
-    the other points of those pixels keep their label. Changes ``label`` in place.
+    through a small element's mask and on beyond it, split the shared pixels point by
+    point: the points within ``line_tolerance`` of the line (fitted to its points outside
+    the mask) go to the line, with the label most common among those outside points (a
+    drain pipe hanging 3 cm under a cantilever does not take the soffit's points); with
+    ``line_reclaim`` the points farther from the line on the element's side (the side of
+    the element's other points: a bearing's top under the soffit) go to the element,
+    whichever of the two held the pixel. Other points keep their label. Changes ``label``
+    in place.
 
     uh : (N, 2) float64 image coordinates of every point (offset or station, height),
         metres; occupied : (H, W) bool section occupancy; match_mask : (h, w) bool mask
         at top-left ``origin`` (row, col); section : slice index; shape : (H, W);
-        element : class id of the small element (only its points and unlabeled ones move)
+        element : class id of the small element (only its points, the line's and
+        unlabeled ones move); depth : (N,) float64 coordinate across the slab (station
+        or offset), metres, so the line is a plane; None = a line in the section
     """
     height, width = shape
     h, w = match_mask.shape
@@ -126,26 +137,106 @@ def split_lines(
     window = occupied[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
     mask = match_mask[rows[0] - r0 : rows[-1] - r0 + 1, cols[0] - c0 : cols[-1] - c0 + 1]
     base = section * height * width
-    for axis in (0, 1):  # 0: rows (lines along the offset), 1: columns (vertical lines)
-        grid, grid_mask = (window, mask) if axis == 0 else (window.T, mask.T)
-        for line in np.flatnonzero((grid & grid_mask).any(axis=1)):
-            for start, stop in _runs(grid[line]):
-                inside = grid_mask[line, start:stop]
-                if not inside.any() or int((~inside).sum()) < max(_LINE_OUTSIDE, int(inside.sum())):
-                    continue
-                cells = np.arange(start, stop)
-                if axis == 0:
-                    r, c = np.full(len(cells), rows[line]), cols[cells]
-                else:
-                    r, c = rows[cells], np.full(len(cells), cols[line])
-                flat = base + r * width + c
-                out_points = points.of(flat[~inside])
-                in_points = points.of(flat[inside])
-                if len(out_points) < 3 or len(in_points) == 0:
-                    continue
-                along, across = (0, 1) if axis == 0 else (1, 0)
-                a, b = _fit_line(uh[out_points, along], uh[out_points, across])
-                owner = int(np.bincount(label[out_points]).argmax())
-                in_points = in_points[np.isin(label[in_points], (element, 0))]
-                on = np.abs(uh[in_points, across] - (a + b * uh[in_points, along])) <= config.line_tolerance
-                label[in_points[on]] = owner
+    mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
+    for axis, line, start, stop, thin in line_runs(window, mask):  # axis 0: rows, 1: columns
+        grid_mask = mask if axis == 0 else mask.T
+        inside = grid_mask[line, start:stop]
+        cells = np.arange(start, stop)
+        if axis == 0:
+            r, c = np.full(len(cells), rows[line]), cols[cells]
+        else:
+            r, c = rows[cells], np.full(len(cells), cols[line])
+        flat = base + r * width + c
+        if thin:
+            _split_run(label, uh, depth, points, flat[~inside], flat[inside], mask_flat, axis, element, config)
+        else:
+            _split_face(label, uh, depth, points, flat[~inside], flat[inside], element, config)
+
+
+def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
+               outside: np.ndarray, inside: np.ndarray, mask_flat: np.ndarray, axis: int, element: int,
+               config: SegmentConfig) -> None:
+    """One line run of :func:`split_lines`: ``outside`` / ``inside`` flat pixels of the run
+    out of and in the mask, ``mask_flat`` every occupied mask pixel."""
+    out_points = points.of(outside)
+    in_points = points.of(inside)
+    if len(out_points) < 3 or len(in_points) == 0:
+        return
+    along, across = (0, 1) if axis == 0 else (1, 0)
+
+    def dig(index):
+        return None if depth is None else depth[index]
+
+    coef = _fit_line(uh[out_points, along], uh[out_points, across], dig(out_points))
+    # once more without the outside points off the first fit (a web foot, a wall edge in the run)
+    near = np.abs(_line_distance(coef, uh[out_points, along], uh[out_points, across], dig(out_points)))
+    near = near <= max(2.0 * config.line_tolerance, float(np.median(near)))
+    if 3 <= near.sum() < len(out_points):
+        kept = out_points[near]
+        coef = _fit_line(uh[kept, along], uh[kept, across], dig(kept))
+    owner = int(np.bincount(label[out_points]).argmax())
+    movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
+    off = _line_distance(coef, uh[movable, along], uh[movable, across], dig(movable))
+    on = np.abs(off) <= config.line_tolerance
+    if config.line_reclaim and owner != element:
+        rest = points.of(np.setdiff1d(mask_flat, inside))
+        rest = rest[label[rest] == element]
+        if len(rest):
+            side = np.sign(np.median(_line_distance(coef, uh[rest, along], uh[rest, across], dig(rest))))
+            label[movable[~on & (np.sign(off) == side) & (side != 0)]] = element
+    label[movable[on]] = owner
+
+
+def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
+                outside: np.ndarray, inside: np.ndarray, element: int, config: SegmentConfig) -> None:
+    """A run of :func:`split_lines` across a filled area (a pier-head or wall face seen in
+    a thick slice): when the run's points outside the mask lie on one plane (rms distance
+    at most ``line_tolerance``), the points of the shared pixels within ``line_tolerance``
+    of that plane go to it (the face); the rest keep their label (the element in front
+    of the face). When they do not, every point of the shared pixels goes to the area. ``outside`` / ``inside`` : flat pixels of the run out of and in the mask."""
+    if depth is None:
+        return
+    out_points = points.of(outside)
+    in_points = points.of(inside)
+    if len(out_points) < 3 or len(in_points) == 0:
+        return
+    xyz = np.column_stack([uh[out_points], depth[out_points]])
+    centre = xyz.mean(axis=0)
+    values, vectors = np.linalg.eigh(np.cov((xyz - centre).T))
+    owner = int(np.bincount(label[out_points]).argmax())
+    movable = in_points[np.isin(label[in_points], (element, 0))]
+    if np.sqrt(max(values[0], 0.0)) > config.line_tolerance:
+        label[movable] = owner  # not one plane: the shared pixels stay the area's
+        return
+    normal = vectors[:, 0]
+    near = np.abs((np.column_stack([uh[movable], depth[movable]]) - centre) @ normal) <= config.line_tolerance
+    label[movable[near]] = owner
+
+
+def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: float) -> None:
+    """A point won by a grown ring (the element mask grown for scan noise) takes the class
+    of its nearest point won by an own mask, in 3D within ``reach`` metres: the ring of a
+    guardrail over the cantilever tip gives the tip's points back to the girder while the
+    guardrail's own noisy points stay guardrail. Points with no such neighbour keep their
+    label. Changes ``label`` in place.
+
+    xyz : (N, 3) float64 point coordinates, metres (any frame); label : (N,) uint8 class
+    ids; ring : (N,) bool points whose label came from a ring
+    """
+    chosen = np.flatnonzero(ring & (label > 0))
+    if len(chosen) == 0:
+        return
+    # the own-mask points in the voxels around the ring points, for a small tree
+    voxel = np.floor(xyz / reach).astype(np.int64)
+    voxel -= voxel.min(axis=0)
+    dims = voxel.max(axis=0) + 3
+    key = ((voxel[:, 0] + 1) * dims[1] + voxel[:, 1] + 1) * dims[2] + voxel[:, 2] + 1
+    steps = np.array([(a * dims[1] + b) * dims[2] + c for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)])
+    around = np.unique((key[chosen][:, None] + steps[None, :]).ravel())
+    core = np.flatnonzero((label > 0) & ~ring)
+    core = core[np.isin(key[core], around)]
+    if len(core) == 0:
+        return
+    distance, index = cKDTree(xyz[core]).query(xyz[chosen], k=1, distance_upper_bound=reach)
+    found = np.isfinite(distance)
+    label[chosen[found]] = label[core[index[found]]]

@@ -17,7 +17,7 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
-from bridgetwin.segment.refine import PixelPoints, drop_ground, split_lines
+from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_lines
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
@@ -161,7 +161,8 @@ def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[
 
 
 def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids: dict[str, int],
-                 config: SegmentConfig, flat: np.ndarray, uh: np.ndarray, label: np.ndarray) -> None:
+                 config: SegmentConfig, flat: np.ndarray, uh: np.ndarray, label: np.ndarray,
+                 depth: np.ndarray | None = None) -> None:
     """Sub-pixel split of the pixels a small element shares with a line of its section
     (:func:`bridgetwin.segment.refine.split_lines`), for every small element's own match."""
     points = None
@@ -173,15 +174,17 @@ def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids
                 points = PixelPoints(flat)
             element = class_ids[match.class_name]
             split_lines(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
-                        slicing.shape, points, element, config)
+                        slicing.shape, points, element, config, depth)
 
 
 def _label_view(
     slicing: Slicing, matches: list[Match], kept: np.ndarray, class_ids: dict[str, int],
     config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray, uh: np.ndarray,
+    depth: np.ndarray | None = None,
 ) -> np.ndarray:
     """Label the points of one view in place (higher score wins); returns the label stack.
-    uh : (N, 2) float64 image coordinates of the points (offset or station, height), metres."""
+    uh : (N, 2) float64 image coordinates of the points (offset or station, height), metres;
+    depth : (N,) float64 coordinate across the slabs (station or offset), metres."""
     stack = np.zeros(slicing.stack.shape, dtype=np.uint8)
     scores = np.full(slicing.stack.shape, -1.0, dtype=np.float32)
     by_section: dict[int, list[Match]] = {}
@@ -189,10 +192,11 @@ def _label_view(
         if keep and match.view == slicing.view:
             by_section.setdefault(match.section, []).append(match)
     by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)))
+    rings = np.zeros(slicing.stack.shape, dtype=bool)
     for k, section_matches in by_section.items():
         stack[k], scores[k], _ = claim_image(
             slicing.shape, section_matches, class_ids, config.pixels(config.mask_dilation), slicing.stack[k],
-            config.tie_margin,
+            config.tie_margin, rings[k],
         )
     flat = slicing.flat_index()
     inside = flat >= 0
@@ -200,8 +204,12 @@ def _label_view(
     score = np.full(len(flat), -1.0, dtype=np.float32)
     label[inside] = stack.ravel()[flat[inside]]
     score[inside] = scores.ravel()[flat[inside]]
+    if config.ring_reach is not None and depth is not None:
+        ring = np.zeros(len(flat), dtype=bool)
+        ring[inside] = rings.ravel()[flat[inside]]
+        nearest_core(np.column_stack([uh, depth]), label, ring, config.ring_reach)
     if config.line_tolerance is not None:
-        _split_lines(slicing, by_section, class_ids, config, flat, uh, label)
+        _split_lines(slicing, by_section, class_ids, config, flat, uh, label, depth)
     better = (label > 0) & (score > point_score)
     point_label[better] = label[better]
     point_score[better] = score[better]
@@ -271,7 +279,7 @@ def segment_cloud(
     labels = {
         view: _label_view(
             slicing, matches, kept, class_ids, config, point_label, point_score,
-            sth[:, 1:] if view == "cross" else sth[:, [0, 2]],
+            sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1],
         )
         for view, slicing in slicings.items()
     }

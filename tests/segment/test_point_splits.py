@@ -1,0 +1,136 @@
+"""Point-by-point splits of pixels shared by a small element and its context: lines
+versus filled areas, the line as a plane, the element's side of it, faces, grown rings."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.core.errors import ParameterError
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.match import line_runs, through_lines
+from bridgetwin.segment.refine import PixelPoints, nearest_core, split_lines
+from bridgetwin.segment.sections import cross_sections
+
+PX = 0.1
+
+
+def _box_faces(rng, n, s, t, h):
+    """(n, 3) points on the four faces of a box parallel to the axis (two side faces at
+    the offsets ``t``, two front faces at the stations ``s``), heights ``h``."""
+    side = rng.integers(0, 4, n)
+    out = np.column_stack([rng.uniform(*s, n), rng.uniform(*t, n), rng.uniform(*h, n)])
+    out[side == 0, 1], out[side == 1, 1] = t[0], t[1]
+    out[side == 2, 0], out[side == 3, 0] = s[0], s[1]
+    return out
+
+
+def _mask_over(slicing, chosen, below=0, margin=6):
+    """(h, w) bool mask of the pixels of the ``chosen`` points (and ``below`` more rows
+    under each of its columns) in a window ``margin`` pixels wider on every side, as a
+    template's window holds context around its element; returns it and its top-left
+    (row, col)."""
+    rows, cols = slicing.row[chosen], slicing.col[chosen]
+    r0, c0 = rows.min() - margin, cols.min() - margin
+    mask = np.zeros((rows.max() - r0 + 1 + margin + below, cols.max() - c0 + 1 + margin), bool)
+    mask[rows - r0, cols - c0] = True
+    for step in range(1, below + 1):
+        mask[rows - r0 + step, cols - c0] = True
+    return mask, (int(r0), int(c0))
+
+
+def _in_mask(slicing, mask, origin):
+    """(N,) bool: points in the mask's pixels."""
+    out = np.zeros(len(slicing.row), bool)
+    inside = (slicing.row >= origin[0]) & (slicing.row < origin[0] + mask.shape[0])
+    inside &= (slicing.col >= origin[1]) & (slicing.col < origin[1] + mask.shape[1])
+    out[inside] = mask[slicing.row[inside] - origin[0], slicing.col[inside] - origin[1]]
+    return out
+
+
+def test_a_run_across_a_filled_area_is_not_a_thin_line():
+    occupied = np.zeros((12, 24), bool)
+    occupied[2, :] = True  # a soffit line
+    occupied[5:12, :] = True  # a filled face below
+    mask = np.zeros((12, 24), bool)
+    mask[1:7, 9:14] = True
+    runs = line_runs(occupied, mask)
+    assert (0, 2, 0, 24, True) in runs  # the soffit: a thin line
+    assert any(axis == 1 and not thin for axis, _, _, _, thin in runs)  # columns down the face
+    thin_only = through_lines(occupied, mask)
+    everything = through_lines(occupied, mask, thin=False)
+    assert thin_only[2, 9:14].all() and thin_only[5, 9:14].all()  # the face's top edge is a line
+    assert not thin_only[6].any()  # inside the face: no line
+    assert everything[5:7, 9:14].all()
+
+
+def test_a_bearing_top_under_a_soffit_on_a_grade_goes_to_the_bearing_and_the_soffit_to_the_girder(rng):
+    n = 20000
+    s = rng.uniform(0, 1, n)
+    soffit = np.column_stack([s, rng.uniform(-3, 3, n), -0.05 + 0.02 * s + rng.normal(0, 0.002, n)])
+    bearing = _box_faces(rng, 3000, (0.1, 0.9), (-0.4, 0.4), (-0.33, -0.065))
+    bearing[:, 2] += 0.02 * bearing[:, 0]  # under the soffit, 1.5 to 3.5 cm below it
+    sth = np.concatenate([soffit, bearing])
+    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    slicing = cross_sections(sth, 1.0, config)
+    is_bearing = np.arange(len(sth)) >= n
+    mask, origin = _mask_over(slicing, is_bearing)
+    soffit_rows = np.unique(slicing.row[:n])
+    shared = is_bearing & np.isin(slicing.row, soffit_rows)
+    assert shared.sum() > 50  # the bearing's top shares the soffit's pixel row
+    label = np.where(is_bearing, 3, 1).astype(np.uint8)
+    label[shared] = 1  # the soffit's row went to the girder, pixel by pixel
+    in_mask = _in_mask(slicing, mask, origin)
+    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
+                PixelPoints(slicing.flat_index()), 3, config, sth[:, 0])
+    soffit_in_mask = in_mask[:n]
+    assert soffit_in_mask.sum() > 200
+    assert (label[:n][soffit_in_mask] == 1).mean() > 0.99  # the soffit (a plane rising 2 cm) stays girder
+    off_line = shared & (np.abs(sth[:, 2] - (-0.05 + 0.02 * sth[:, 0])) > 0.02)
+    assert (label[off_line] == 3).mean() > 0.95  # the bearing's top came back to it
+    kept = label.copy()
+    kept[shared] = 1
+    split_lines(kept, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
+                PixelPoints(slicing.flat_index()), 3, SegmentConfig(line_reclaim=False), sth[:, 0])
+    assert (kept[shared] == 1).all()  # without line_reclaim the line keeps its pixels
+
+
+def test_a_face_behind_a_bearing_keeps_its_points_and_the_bearing_its_own(rng):
+    n = 20000
+    face = np.column_stack([np.full(n, 0.2) + rng.normal(0, 0.002, n), rng.uniform(-2, 2, n), rng.uniform(-1.5, -0.3, n)])
+    bearing = _box_faces(rng, 3000, (0.4, 0.9), (-0.4, 0.4), (-0.3, 0.0))
+    sth = np.concatenate([face, bearing])
+    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    slicing = cross_sections(sth, 1.0, config)
+    is_bearing = np.arange(len(sth)) >= n
+    mask, origin = _mask_over(slicing, is_bearing, below=2)  # two rows into the face
+    inside = _in_mask(slicing, mask, origin)
+    label = np.where(is_bearing | inside, 3, 2).astype(np.uint8)  # the bearing claimed its whole mask
+    face_in_mask = inside[:n]
+    assert face_in_mask.sum() > 200
+    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
+                PixelPoints(slicing.flat_index()), 3, config, sth[:, 0])
+    assert (label[:n][face_in_mask] == 2).mean() > 0.99  # the face's points went back to the pier
+    assert (label[n:] == 3).mean() > 0.99  # the bearing in front of it kept its own
+
+
+def test_a_grown_ring_gives_a_cantilever_tip_back_and_keeps_the_guardrails_noise(rng):
+    tip = np.column_stack([rng.uniform(0, 1, 4000), rng.uniform(-0.5, 0.0, 4000), rng.uniform(-0.3, 0.0, 4000)])
+    post = np.column_stack([rng.uniform(0, 1, 4000), rng.uniform(0.1, 0.2, 4000), rng.uniform(0.1, 1.0, 4000)])
+    xyz = np.concatenate([tip, post])
+    label = np.concatenate([np.full(4000, 1), np.full(4000, 5)]).astype(np.uint8)
+    ring = np.zeros(len(xyz), bool)
+    ring[(xyz[:, 1] > -0.1) & (xyz[:, 1] < 0.0)] = True  # the guardrail's ring over the tip
+    ring[(xyz[:, 2] > 0.1) & (xyz[:, 2] < 0.15) & (label == 5)] = True  # its own noisy rim
+    label[ring] = 5
+    nearest_core(xyz, label, ring, 0.2)
+    assert (label[:4000] == 1).all()
+    assert (label[4000:] == 5).all()
+    far = np.array([[0.5, 5.0, 5.0]])
+    lone = np.array([5], np.uint8)
+    nearest_core(far, lone, np.array([True]), 0.2)
+    assert lone[0] == 5  # no own-mask point within reach: the ring keeps it
+
+
+def test_ring_reach_must_be_positive():
+    with pytest.raises(ParameterError, match="ring_reach"):
+        SegmentConfig(ring_reach=0.0)
+    assert SegmentConfig(ring_reach=None).ring_reach is None
