@@ -89,7 +89,11 @@ class SegmentConfig:
         shared pixels within this distance of the line (fitted to its points outside the
         mask) go back to the line, point by point rather than by pixel; None = by pixel
         only. The line is a plane across the slab (station or offset as third
-        coordinate), so a soffit on a grade within a thick slice stays one line
+        coordinate), so a soffit on a grade within a thick slice stays one line. A run
+        across a filled area (a pier-head or wall face seen in a thick slice) is no line:
+        the element keeps those pixels, and their points within this distance of the
+        plane of the face's points outside the mask go back to the face (all of them
+        when those points are not one plane)
     line_reclaim : with ``line_tolerance``, the points of those shared pixels farther than
         it from the line on the element's side (the side of the element's other points:
         a bearing's top just under the soffit) go to the element even where the line

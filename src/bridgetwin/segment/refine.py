@@ -227,10 +227,12 @@ def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: fl
     if len(chosen) == 0:
         return
     # the own-mask points in the voxels around the ring points, for a small tree
-    voxel = np.floor(xyz / reach).astype(np.int64)
-    voxel -= voxel.min(axis=0)
-    dims = voxel.max(axis=0) + 3
-    key = ((voxel[:, 0] + 1) * dims[1] + voxel[:, 1] + 1) * dims[2] + voxel[:, 2] + 1
+    low = xyz.min(axis=0)
+    dims = np.floor((xyz.max(axis=0) - low) / reach).astype(np.int64) + 3
+    key = np.zeros(len(xyz), dtype=np.int64)
+    for axis in range(3):  # column by column: no (N, 3) integer copy
+        key *= dims[axis]
+        key += np.floor((xyz[:, axis] - low[axis]) / reach).astype(np.int64) + 1
     steps = np.array([(a * dims[1] + b) * dims[2] + c for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)])
     around = np.unique((key[chosen][:, None] + steps[None, :]).ravel())
     core = np.flatnonzero((label > 0) & ~ring)

@@ -180,11 +180,12 @@ def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids
 def _label_view(
     slicing: Slicing, matches: list[Match], kept: np.ndarray, class_ids: dict[str, int],
     config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray, uh: np.ndarray,
-    depth: np.ndarray | None = None,
+    depth: np.ndarray | None = None, sth: np.ndarray | None = None,
 ) -> np.ndarray:
     """Label the points of one view in place (higher score wins); returns the label stack.
     uh : (N, 2) float64 image coordinates of the points (offset or station, height), metres;
-    depth : (N,) float64 coordinate across the slabs (station or offset), metres."""
+    depth : (N,) float64 coordinate across the slabs (station or offset), metres;
+    sth : (N, 3) float64 station, offset, height of the points (for 3D neighbours)."""
     stack = np.zeros(slicing.stack.shape, dtype=np.uint8)
     scores = np.full(slicing.stack.shape, -1.0, dtype=np.float32)
     by_section: dict[int, list[Match]] = {}
@@ -204,10 +205,10 @@ def _label_view(
     score = np.full(len(flat), -1.0, dtype=np.float32)
     label[inside] = stack.ravel()[flat[inside]]
     score[inside] = scores.ravel()[flat[inside]]
-    if config.ring_reach is not None and depth is not None:
+    if config.ring_reach is not None and sth is not None:
         ring = np.zeros(len(flat), dtype=bool)
         ring[inside] = rings.ravel()[flat[inside]]
-        nearest_core(np.column_stack([uh, depth]), label, ring, config.ring_reach)
+        nearest_core(sth, label, ring, config.ring_reach)
     if config.line_tolerance is not None:
         _split_lines(slicing, by_section, class_ids, config, flat, uh, label, depth)
     better = (label > 0) & (score > point_score)
@@ -279,7 +280,7 @@ def segment_cloud(
     labels = {
         view: _label_view(
             slicing, matches, kept, class_ids, config, point_label, point_score,
-            sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1],
+            sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1], sth,
         )
         for view, slicing in slicings.items()
     }
