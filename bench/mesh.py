@@ -26,7 +26,15 @@ from scipy.spatial import cKDTree
 from bridgetwin.evaluate.mesh import evaluate_mesh
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.mesh.config import SWEEP_CLASSES, MeshConfig
-from bridgetwin.mesh.stage import SweepHint, hints_from_templates, instances, mesh_instance, resolve_method
+from bridgetwin.mesh.partition import split_components
+from bridgetwin.mesh.robust import estimate_spacing
+from bridgetwin.mesh.stage import (
+    SweepHint,
+    hints_from_templates,
+    instances,
+    mesh_instance,
+    resolve_method,
+)
 
 PLANAR = {"pier", "bearing", "road_divider"}  # only planar faces (paper, section 5.2)
 
@@ -113,8 +121,14 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
             if result.ok:
                 m = evaluate_mesh(result.mesh, xyz, None, chosen, result.seconds, config.deviation_sample)
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation, volume=m.volume)
+                record["mean_deviation_kept"] = m.mean_deviation
+                if result.params.get("dropped"):  # the same points without the specks left out
+                    kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.spacing_sample), config)[0])
+                    record["mean_deviation_kept"] = evaluate_mesh(
+                        result.mesh, xyz[kept], None, chosen, result.seconds, config.deviation_sample
+                    ).mean_deviation
             else:
-                record.update(watertight=False, mean_deviation=None, volume=None)
+                record.update(watertight=False, mean_deviation=None, volume=None, mean_deviation_kept=None)
             if true_mesh is not None:
                 tv = abs(float(true_mesh.to_trimesh().volume))
                 record["true_volume"] = tv
@@ -175,6 +189,9 @@ def overall(details):
             continue
         dev = [r["mean_deviation"] for r in auto if r["mean_deviation"] is not None]
         planar = [r["mean_deviation"] for r in auto if r["mean_deviation"] is not None and r["class"] in PLANAR]
+        kept = [r["mean_deviation_kept"] for r in auto if r.get("mean_deviation_kept") is not None]
+        kept_planar = [r["mean_deviation_kept"] for r in auto
+                       if r.get("mean_deviation_kept") is not None and r["class"] in PLANAR]
         half = [abs(r["volume_error"]) for r in auto if r.get("volume_error") is not None and r.get("seen", 0) >= 0.5]
         above = [abs(r["volume_error_above_ground"]) for r in auto
                  if r.get("volume_error_above_ground") is not None and r.get("seen", 0) >= 0.5]
@@ -182,6 +199,10 @@ def overall(details):
             "watertight": float(np.mean([r["watertight"] for r in auto])),
             "mean_deviation_all": float(np.mean(dev)) if dev else None,
             "mean_deviation_planar": float(np.mean(planar)) if planar else None,
+            # without the points the mesh left out as isolated specks (labeling errors)
+            "mean_deviation_all_kept": float(np.mean(kept)) if kept else None,
+            "mean_deviation_planar_kept": float(np.mean(kept_planar)) if kept_planar else None,
+            "points_dropped": int(sum(r.get("dropped") or 0 for r in auto)),
             "volume_within_5pct_half_seen": float(np.mean(np.array(half) <= 0.05)) if half else None,
             "volume_within_5pct_above_ground_half_seen": float(np.mean(np.array(above) <= 0.05)) if above else None,
             "half_seen_instances": len(half),

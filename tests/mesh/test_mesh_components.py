@@ -1,15 +1,14 @@
 import numpy as np
 import pytest
 import trimesh
+from mesh_shapes import scan_points
 
+from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.frames import pca_frame
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.partition import partition_mesh, split_components
-from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.robust import point_components
 from bridgetwin.mesh.stage import mesh_instance
-
-from mesh_shapes import scan_points
 
 
 def bearing_with_far_clusters(rng):
@@ -56,3 +55,26 @@ def test_a_scan_gap_across_an_element_does_not_split_it(rng):
     mesh, params = partition_mesh(points, pca_frame(points), "pier", 1)
     assert params.components == 1
     assert mesh_volume(mesh) == pytest.approx(beam.volume, rel=0.05)
+
+
+def test_a_bearing_seen_on_two_opposite_sides_only_stays_one_element(rng):
+    # the two long sides, 0.8 m apart (more than the cluster gap), nothing else seen
+    box = trimesh.creation.box((1.0, 0.8, 0.2))
+    points = scan_points(box, 1500, 0.003, rng, keep=lambda normal, p: np.abs(normal[:, 1]) > 0.9)
+    points = points[::5]
+    parts, dropped, apart = split_components(points, 0.04, MeshConfig())
+    assert not apart and dropped == 0 and len(parts[0]) == len(points)
+    result = mesh_instance(points, "bearing", 2, "partition")
+    assert result.params["components"] == 1 and result.params["dropped"] == 0
+    _, distance, _ = trimesh.proximity.closest_point(result.mesh.to_trimesh(), points)
+    assert distance.mean() < 0.01  # both sides are on the mesh
+
+
+def test_a_far_flat_patch_becomes_a_thin_plate_on_its_points(rng):
+    box, own, _ = bearing_with_far_clusters(rng)
+    patch = np.column_stack([rng.uniform(8.0, 8.5, 60), rng.uniform(0.0, 0.5, 60), np.full(60, 2.0)])
+    result = mesh_instance(np.vstack([own, patch]), "bearing", 3, "partition")
+    assert result.params["components"] == 2 and is_watertight(result.mesh)
+    _, distance, _ = trimesh.proximity.closest_point(result.mesh.to_trimesh(), patch)
+    assert distance.max() < 0.05
+    assert mesh_volume(result.mesh) == pytest.approx(box.volume, rel=0.1)

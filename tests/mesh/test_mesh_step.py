@@ -1,18 +1,18 @@
 import numpy as np
 import pytest
 import trimesh
+from mesh_shapes import scan_points
 
 from bridgetwin.mesh.frames import pca_frame
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.partition import partition_mesh
 
-from mesh_shapes import scan_points
-
 
 def pier_with_head():
     """A 1.2 m round column 6 m high under a 3.0 x 1.6 x 0.8 m head (a pier)."""
-    column = trimesh.creation.cylinder(0.6, 6.05, sections=48, transform=trimesh.transformations.translation_matrix((0, 0, 3.025)))
-    head = trimesh.creation.box((3.0, 1.6, 0.8), trimesh.transformations.translation_matrix((0, 0, 6.4)))
+    shift = trimesh.transformations.translation_matrix
+    column = trimesh.creation.cylinder(0.6, 6.05, sections=48, transform=shift((0, 0, 3.025)))
+    head = trimesh.creation.box((3.0, 1.6, 0.8), shift((0, 0, 6.4)))
     return trimesh.boolean.union([column, head], engine="manifold")
 
 

@@ -101,7 +101,9 @@ def fit_circle(points: np.ndarray, centre: np.ndarray, radius: float, config: Me
         )
     rng = np.random.default_rng(0)
     pick = points[near]
-    votes = pick if len(pick) <= config.circle_sample else pick[rng.choice(len(pick), config.circle_sample, replace=False)]
+    votes = pick
+    if len(pick) > config.circle_sample:
+        votes = pick[rng.choice(len(pick), config.circle_sample, replace=False)]
     triples = rng.integers(0, len(votes), (config.circle_trials, 3))
     centres, radii = _circles_through(votes[triples[:, 0]], votes[triples[:, 1]], votes[triples[:, 2]])
     valid = (radii >= config.circle_min_scale * radius) & (radii <= config.circle_max_scale * radius)

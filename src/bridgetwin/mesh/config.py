@@ -67,6 +67,8 @@ class MeshConfig:
             (a pier head on its column): cells do not overlap across it and the narrower
             part reaches into the wider one instead; changes closer together are gradual
             (a taper) and keep overlapping cells
+        step_min_points : elements seen by fewer points have no steps (their slices hold
+            too few points to place a face; a bearing of a hundred points)
         max_cells_cross : most cells in each cross direction
         max_cells_along : most cells along the element
         points_per_cell : the automatic partition has at least this many points per cell
@@ -87,12 +89,15 @@ class MeshConfig:
     Scattered instances (a labeling error spreading one instance over several elements)
         component_gap_spacings : points closer than this many point spacings belong to one
             cluster (:func:`bridgetwin.mesh.robust.point_components`)
-        component_min_points : a cluster of fewer points is an isolated speck and dropped
-        component_min_share : ... as is a cluster holding less than this share of the
-            instance's points (the largest cluster is always kept)
-        component_hull_ratio : the clusters are meshed apart and united when the convex
-            hull of all of them is more than this many times the sum of their own hulls;
-            otherwise they are one element with a scan gap and are partitioned together
+        component_apart : a cluster farther than this many times the largest cluster's
+            size (bounding box diagonal) from it is points of another element; nearer
+            clusters are partitioned together with it (a scan gap, or faces of a small
+            element seen apart)
+        component_min_points : such a far cluster of fewer points is an isolated speck
+            and dropped; a larger one is meshed apart and united with the largest (a flat
+            one as a plate one spacing thick)
+        component_min_share : ... as is a far cluster holding less than this share of the
+            instance's points
 
     Sweep
         sweep_pixel : pixel of the (t, h) occupancy image when the profile comes from the
@@ -154,6 +159,8 @@ class MeshConfig:
 
     Simplification
         simplify_tolerance : largest surface displacement allowed, metres (0 = keep)
+        simplify_max_area_change : a simplified mesh whose surface area changed by more
+            than this share is not used (a thin sliver partly collapsed)
 
     Baselines (Open3D)
         alpha_spacings : alpha of the alpha shape, in point spacings
@@ -184,6 +191,7 @@ class MeshConfig:
     break_slice_spacings: float = 4.0
     break_share: float = 0.2
     step_isolation_slices: float = 1.5
+    step_min_points: int = 2000
     max_cells_cross: int = 8
     max_cells_along: int = 400
     points_per_cell: int = 32
@@ -196,7 +204,7 @@ class MeshConfig:
     component_gap_spacings: float = 10.0
     component_min_points: int = 8
     component_min_share: float = 0.02
-    component_hull_ratio: float = 3.0
+    component_apart: float = 2.0
 
     sweep_pixel: float = 0.02
     sweep_close_pixels: int = 3
@@ -233,6 +241,7 @@ class MeshConfig:
     fit_sample: int = 30000
 
     simplify_tolerance: float = 0.005
+    simplify_max_area_change: float = 0.05
 
     alpha_spacings: float = 4.0
     bpa_radii_spacings: tuple[float, ...] = (1.5, 3.0, 6.0)

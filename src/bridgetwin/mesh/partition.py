@@ -21,13 +21,19 @@ from dataclasses import asdict, dataclass
 
 import cv2
 import numpy as np
+from scipy.spatial import cKDTree
 
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.frames import ElementFrame, pca_frame
 from bridgetwin.mesh.geometry import manifold_to_arrays
-from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing, point_components, stray_points
+from bridgetwin.mesh.robust import (
+    denoise_to_planes,
+    estimate_spacing,
+    point_components,
+    stray_points,
+)
 
 
 @dataclass(frozen=True)
@@ -219,6 +225,8 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
     found = sorted(found)[: config.max_cells_along]
     positions = [f[0] for f in found]
     steps = []
+    if len(local) < config.step_min_points:  # too few points to place a step's face
+        return tuple(positions), tuple(0 for _ in positions)
     for i, (position, step) in enumerate(found):
         near = [abs(position - q) < config.step_isolation_slices * width for j, q in enumerate(positions) if j != i]
         steps.append(0 if any(near) else step)
@@ -234,7 +242,7 @@ def _step_face(local, order, bounds, k, previous, current, grows, spacing, width
     slices from ``k`` on when the section grows, the highest of the two slices up to the
     previous one when it shrinks. Falls back to half a slice into the narrower part.
     """
-    size, low, high, k_before = previous
+    _, low, high, k_before = previous
     if grows:
         narrow_low, narrow_high = low, high
         ks = range(k, min(k + 2, len(bounds) - 1))
@@ -398,14 +406,14 @@ def split_components(xyz: np.ndarray, spacing: float, config: MeshConfig) -> tup
     clusters are meshed apart.
 
     xyz : (N, 3) float64, metres; spacing : point spacing, metres. Points closer than
-    ``component_gap_spacings`` spacings are one cluster (:func:`point_components`).
-    Clusters of fewer than ``component_min_points`` points or ``component_min_share`` of
-    the instance are isolated specks and dropped (the largest cluster is always kept).
-    The remaining clusters are meshed apart only when the convex hull of all of them
-    exceeds the sum of their own hulls ``component_hull_ratio`` times (points scattered
-    over several elements, whose common hull would be mostly air); otherwise they are
-    one element with a scan gap, which the partition bridges.
-    Returns index arrays into ``xyz``.
+    ``component_gap_spacings`` spacings are one cluster (:func:`point_components`). A
+    cluster within ``component_apart`` times the largest cluster's size (its bounding box
+    diagonal) of it belongs to it: a scan gap, or faces of a small element seen apart (two
+    sides of a bearing), which the partition bridges. Farther clusters are points of other
+    elements (a labeling error): meshed apart when they hold at least
+    ``component_min_points`` points and ``component_min_share`` of the instance, so the
+    common hull is not mostly air, and dropped as isolated specks otherwise.
+    Returns index arrays into ``xyz``, the largest group first.
     """
     if len(xyz) < 8:
         return [np.arange(len(xyz))], 0, False
@@ -413,32 +421,22 @@ def split_components(xyz: np.ndarray, spacing: float, config: MeshConfig) -> tup
     sizes = np.bincount(label)
     if len(sizes) == 1:
         return [np.arange(len(xyz))], 0, False
+    order = np.argsort(-sizes)
+    main = np.flatnonzero(label == order[0])
+    tree = cKDTree(xyz[main])
+    reach = config.component_apart * float(np.linalg.norm(np.ptp(xyz[main], axis=0)))
     floor = max(config.component_min_points, config.component_min_share * len(xyz))
-    keep = np.flatnonzero(sizes >= floor)
-    if len(keep) == 0:
-        keep = np.array([int(np.argmax(sizes))])
-    keep = keep[np.argsort(-sizes[keep])]
-    parts = [np.flatnonzero(label == k) for k in keep]
-    dropped = int(len(xyz) - sizes[keep].sum())
-    if len(parts) == 1:
-        return parts, dropped, False
-    together = _hull_volume(xyz[np.concatenate(parts)])
-    apart = sum(_hull_volume(xyz[p]) for p in parts)
-    if together <= config.component_hull_ratio * max(apart, 1e-12):
-        return [np.sort(np.concatenate(parts))], dropped, False
-    return parts, dropped, True
-
-
-def _hull_volume(xyz: np.ndarray) -> float:
-    """Convex hull volume of (N, 3) points, cubic metres; 0 for fewer than 4 or flat."""
-    from scipy.spatial import ConvexHull, QhullError
-
-    if len(xyz) < 4:
-        return 0.0
-    try:
-        return float(ConvexHull(xyz - xyz.mean(axis=0)).volume)
-    except QhullError:
-        return 0.0
+    joined, alone, dropped = [main], [], 0
+    for k in order[1:]:
+        part = np.flatnonzero(label == k)
+        if float(tree.query(xyz[part], k=1, workers=-1)[0].min()) <= reach:
+            joined.append(part)  # a scan gap, or faces of a small element seen apart
+        elif len(part) >= floor:
+            alone.append(part)  # points of another element: meshed on their own
+        else:
+            dropped += len(part)  # an isolated speck
+    groups = [np.sort(np.concatenate(joined)), *alone]
+    return groups, dropped, len(groups) > 1
 
 
 def partition_mesh(
@@ -455,7 +453,8 @@ def partition_mesh(
     frame : the element's frame (:func:`bridgetwin.mesh.frames.element_frame`)
     cells, overlap : override the automatic choice (cells per direction, metres)
     Points scattered in separate clusters (:func:`split_components`) are meshed cluster
-    by cluster and united; isolated specks are dropped (``dropped`` in the parameters).
+    by cluster and united (a flat cluster, one face seen alone, as a plate one spacing
+    thick); isolated specks are dropped (``dropped`` in the parameters).
     Raises :class:`MeshError` when the points cannot give a solid.
     """
     import manifold3d
@@ -468,28 +467,52 @@ def partition_mesh(
         parts, dropped, apart = [np.arange(len(xyz))], 0, False  # the caller's partition, as given
     if not apart:
         points = xyz[parts[0]]
-        solid, centre, params = _partition_solid(points, spacing, _own_frame(frame, points, len(xyz)), what, config, cells, overlap)
+        own_frame = _own_frame(frame, points, len(xyz))
+        solid, centre, params = _partition_solid(points, spacing, own_frame, what, config, cells, overlap)
         params = PartitionParams(**{**params.to_dict(), "dropped": dropped})
     else:
         solids, centre, params = [], None, None
         for part in parts:
+            points = xyz[part]
             try:
-                points = xyz[part]
                 solid, own_centre, own = _partition_solid(
                     points, spacing, _own_frame(frame, points, len(xyz)), what, config, cells, overlap
                 )
-            except MeshError:  # a cluster too flat or small for a solid: a speck after all
-                dropped += len(part)
-                continue
-            if centre is None:
-                centre, params = own_centre, own
+            except MeshError:  # one flat face seen alone: a plate one spacing thick
+                solid, own_centre = _plate(points, spacing)
+                own = None
+                if solid is None:  # a line or a few points: a speck after all
+                    dropped += len(part)
+                    continue
+            params = own if params is None else params
+            centre = own_centre if centre is None else centre
             solids.append(solid.translate(tuple(float(v) for v in own_centre - centre)))
         if not solids:
             raise MeshError(f"{what}: none of its {len(parts)} separate point clusters gives a solid")
+        if params is None:  # every cluster a plate
+            params = PartitionParams((1, 1, 1), (0.0, 0.0, 0.0), 0.0, float(spacing), float(spacing), False, 1.0, 0.0)
         solid = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add)
         params = PartitionParams(**{**params.to_dict(), "components": len(solids), "dropped": dropped})
     vertices, faces = manifold_to_arrays(solid)
     return ElementMesh(vertices + centre, faces, class_name, instance), params
+
+
+def _plate(xyz: np.ndarray, spacing: float):
+    """A flat cluster (N, 3) as a plate one ``spacing`` thick around its best-fit plane:
+    (manifold3d.Manifold around ``centre``, centre), or (None, None) for a line or fewer
+    than 3 points."""
+    import manifold3d
+
+    if len(xyz) < 3:
+        return None, None
+    centre = xyz.mean(axis=0)
+    d = xyz - centre
+    values, vectors = np.linalg.eigh(np.einsum("ni,nj->ij", d, d) / len(xyz))
+    if values[1] <= 1e-12 * max(values[2], 1e-300):
+        return None, None
+    offset = 0.5 * spacing * vectors[:, 0]
+    solid = manifold3d.Manifold.hull_points(np.vstack([d + offset, d - offset]))
+    return (None, None) if solid.is_empty() else (solid, centre)
 
 
 def _own_frame(frame: ElementFrame, points: np.ndarray, total: int) -> ElementFrame:

@@ -10,14 +10,18 @@ from bridgetwin.core.types import ElementMesh
 from bridgetwin.mesh.geometry import is_watertight, manifold_to_arrays, to_manifold
 
 
-def simplify_mesh(mesh: ElementMesh, tolerance: float, method: str = "manifold") -> ElementMesh:
+def simplify_mesh(
+    mesh: ElementMesh, tolerance: float, method: str = "manifold", max_area_change: float = 0.05
+) -> ElementMesh:
     """A mesh with fewer triangles whose surface moved by less than ``tolerance`` metres.
 
     method : "manifold" (manifold3d edge collapse; the result stays a closed manifold and
         every surface moves by less than ``tolerance``) or "quadric" (fast-simplification,
         for meshes that are not closed solids, e.g. baselines; the reduction is chosen so
         the volume changes by less than the tolerance times the surface area).
-    A watertight input whose simplification is no longer watertight is returned unchanged.
+    A watertight input whose simplification is no longer watertight is returned unchanged,
+    as is one whose surface area changes by more than ``max_area_change`` of it (parts of
+    a sliver thinner than the tolerance collapsed, leaving its points far off the mesh).
     """
     if tolerance < 0 or not np.isfinite(tolerance):
         raise MeshError(f"simplify: tolerance must be >= 0 metres, got {tolerance}")
@@ -34,6 +38,9 @@ def simplify_mesh(mesh: ElementMesh, tolerance: float, method: str = "manifold")
             return mesh
         vertices, faces = manifold_to_arrays(simplified)
         result = ElementMesh(vertices + centre, faces, mesh.class_name, mesh.instance)
+        before = float(mesh.to_trimesh().area)
+        if abs(float(result.to_trimesh().area) - before) > max_area_change * before:
+            return mesh
     elif method == "quadric":
         result = _quadric(mesh, tolerance)
     else:

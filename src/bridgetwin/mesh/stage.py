@@ -16,15 +16,26 @@ from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import BridgetwinError, MeshError, ParameterError
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
-from bridgetwin.mesh.config import AXIS_CLASSES, METHODS, POINT_PROFILE_CLASSES, SWEEP_CLASSES, MeshConfig
-from bridgetwin.mesh.circle import circle_profile, fit_circle, mask_is_disk, template_disk
+from bridgetwin.mesh.circle import (
+    circle_profile,
+    fit_circle,
+    mask_is_disk,
+    template_disk,
+)
+from bridgetwin.mesh.config import (
+    AXIS_CLASSES,
+    METHODS,
+    POINT_PROFILE_CLASSES,
+    SWEEP_CLASSES,
+    MeshConfig,
+)
 from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
 from bridgetwin.mesh.profile import (
-    profiles_from_points,
     fit_template_profiles,
+    profiles_from_points,
     sweep_mesh,
     sweep_stations,
 )
@@ -173,7 +184,7 @@ def mesh_instance(
         round_profile = str(params.get("profile", "")).startswith("circle")
         if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
             before = len(mesh.faces)
-            mesh = simplify_mesh(mesh, config.simplify_tolerance)
+            mesh = simplify_mesh(mesh, config.simplify_tolerance, "manifold", config.simplify_max_area_change)
             params["triangles_before_simplify"] = before
         if chosen in ("partition", "sweep") and not is_watertight(mesh):
             mesh = convex_hull_mesh(mesh)
