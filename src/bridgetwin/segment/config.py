@@ -45,6 +45,10 @@ class SegmentConfig:
         farther than ``support_reach`` from the context (or, when it has none, in the
         pixel itself on its pixels off the context lines): it is seen whole, while a
         look-alike nearby (a girder corner for a bearing) has points only on the context
+    side_face : a small element also passes that check when one of its side faces (its own
+        pixels in the first or last column of their bounding box) holds points in the
+        pixels themselves on at least ``min_small_support`` of them: a scanner beside a
+        tall pier sees only the outer face of a bearing, the rest is hidden
     support_reach : metres from a point within which an element pixel counts as having
         points (0 = its own pixel only)
     min_shape : the element's own outline (a contextual template without its context)
@@ -72,6 +76,10 @@ class SegmentConfig:
         sections on either side within this distance (rounded to whole slices) that have
         no match of its template, below their own matches (elements seen in only some
         slices, e.g. a round pier whose off-centre slices are narrower chords)
+    spread_small : small elements (:func:`bridgetwin.segment.match.is_small`) are lent
+        too, to neighbouring sections without a match of their template within half its
+        window (a bearing whose hidden faces leave one slice without a match); else only
+        larger elements are lent, to sections without any match of their template
     tie_margin : where two element masks claim a pixel, the smaller (more specific) mask
         gets this much added to its score against the larger (0 = the higher score
         always wins); the rule looks at the two masks only, not at the rest of the section
@@ -131,6 +139,7 @@ class SegmentConfig:
     min_contrast: float = 0.05
     min_support: float = 0.3
     min_small_support: float = 0.7
+    side_face: bool = True
     support_reach: float = 0.10
     min_shape: float = 0.4
     element_reach: float = 0.20
@@ -143,6 +152,7 @@ class SegmentConfig:
     mask_dilation: float = 0.10
     ring_reach: float | None = 0.2
     spread: float = 1.0
+    spread_small: bool = True
     tie_margin: float = 0.1
     search: bool = False
     search_rotation: tuple[float, float] = (-15.0, 15.0)

@@ -68,6 +68,7 @@ class Variant:
     near_mask: np.ndarray | None = None
     squeezed: bool = False
     sided: bool = False
+    faces: tuple[np.ndarray, ...] = ()
 
 
 @dataclass(frozen=True, eq=False)
@@ -250,8 +251,25 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     return Variant(
         template, blur(image, config.blur_pixels), mask, element.astype(np.float32), context_image,
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
-        squeezed,
+        squeezed, faces=side_faces(own),
     )
+
+
+def side_faces(own: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The left and right faces of an element's own pixels, (h, w) bool ``own``: its
+    pixels in the first and the last column of their bounding box, as (h, w) float32 masks
+    (none when the element is under three columns wide or a face is a single pixel).
+    A scanner beside the bridge may see only the outer side face of a small element."""
+    cols = np.flatnonzero(own.any(axis=0))
+    if len(cols) == 0 or cols[-1] - cols[0] < 2:
+        return ()
+    out = []
+    for col in (cols[0], cols[-1]):
+        face = np.zeros(own.shape, np.float32)
+        face[:, col] = own[:, col]
+        if face.sum() >= 2:
+            out.append(face)
+    return tuple(out)
 
 
 def variants(template: Template, pixel_size: float, config: SegmentConfig) -> list[Variant]:
@@ -461,7 +479,9 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     """Whether the element, in its context, is at padded (row, col): points lie near at
     least ``min_support`` of the element's own pixels; a small element (:func:`is_small`)
     also holds points in ``min_small_support`` of its pixels off its context (so a girder
-    soffit does not stand in for a bearing under it); for a contextual template,
+    soffit does not stand in for a bearing under it), or, with ``side_face``, in as much of
+    one of its side faces (:func:`side_faces`, the only face a scanner beside a tall pier
+    sees); for a contextual template,
     the element's own outline, compared with the section near its mask, scores at least
     ``min_shape``, and the context alone, compared with the section outside the element's
     mask, scores at least ``min_context`` (an element's look-alike out of its place is not
@@ -476,7 +496,9 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
         # a small element is seen whole: its own pixels, off the context, hold points
         exact = variant.squeezed and section.occupied is not None
         held = (section.occupied if exact else section.near)[row : row + h, col : col + w]
-        if float((held * variant.own).sum()) < config.min_small_support * float(variant.own.sum()):
+        if float((held * variant.own).sum()) < config.min_small_support * float(variant.own.sum()) and not (
+            config.side_face and section.occupied is not None and _face_seen(section, variant, row, col, config)
+        ):
             return False
     if variant.context is not None:
         if variant.shape is not None and _ncc_at(section, variant.shape, row, col, variant.near_mask) < config.min_shape:
@@ -485,6 +507,17 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
             return True  # the window is the element and a margin: no context to check
         return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
     return True
+
+
+def _face_seen(section: PreparedSection, variant: Variant, row: int, col: int,
+               config: SegmentConfig) -> bool:
+    """Whether one side face of a small element (:func:`side_faces`) holds points in its
+    own pixels (not merely near them) on at least ``min_small_support`` of them."""
+    h, w = variant.element.shape
+    occupied = section.occupied[row : row + h, col : col + w]
+    if occupied.shape != variant.element.shape:
+        return False
+    return any(float((occupied * face).sum()) >= config.min_small_support * float(face.sum()) for face in variant.faces)
 
 
 def peaks(scores: np.ndarray, shape: tuple[int, int], floor: float, count: int, overlap: float,

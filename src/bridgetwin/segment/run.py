@@ -138,11 +138,27 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
     )
 
 
-def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[int, list[Match]]:
+#: a lent small element scores this share of its own score, minus 1: in [-1, -0.75], below
+#: every lent larger element ([t2 - 1, 0]) even with the tie margin added
+_SMALL_LENT = 0.25
+
+
+def _matched_near(match: Match, matches: list[Match]) -> bool:
+    """Whether ``matches`` hold one of ``match``'s template within half its window of it."""
+    h, w = match.shape
+    return any(
+        m.template == match.template and abs(m.row - match.row) <= h // 2 and abs(m.col - match.col) <= w // 2
+        for m in matches
+    )
+
+
+def _spread(by_section: dict[int, list[Match]], count: int, reach: int,
+            small: bool = False) -> dict[int, list[Match]]:
     """Lend each section's matches to the ``reach`` sections on either side that hold no
     match of that template (an element seen only in some slices: a round pier is a pair of
     lines only in its middle slice; an abutment wall cut by two slices), one below every
-    match of their own (score - 1)."""
+    match of their own (score - 1); with ``small``, small elements too, to sections without
+    a match of their template near them, below every lent larger element (:data:`_SMALL_LENT`)."""
     if reach <= 0:
         return by_section
     out = {k: list(v) for k, v in by_section.items()}
@@ -151,10 +167,14 @@ def _spread(by_section: dict[int, list[Match]], count: int, reach: int) -> dict[
             for near in (k - step, k + step):
                 if not 0 <= near < count:
                     continue
-                own = {m.template for m in by_section.get(near, [])}
+                theirs = by_section.get(near, [])
+                own = {m.template for m in theirs}
                 lent = [
                     replace(m, score=m.score - 1.0) for m in section_matches
                     if m.template not in own and not is_small(m.mask)
+                ] + [  # below every lent larger element too: a drain pipe lent over an abutment end
+                    replace(m, score=_SMALL_LENT * m.score - 1.0) for m in section_matches
+                    if small and is_small(m.mask) and not _matched_near(m, theirs)
                 ]
                 out.setdefault(near, []).extend(lent)
     return out
@@ -192,7 +212,8 @@ def _label_view(
     for match, keep in zip(matches, kept):
         if keep and match.view == slicing.view:
             by_section.setdefault(match.section, []).append(match)
-    by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)))
+    by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)),
+                         config.spread_small)
     rings = np.zeros(slicing.stack.shape, dtype=bool)
     for k, section_matches in by_section.items():
         stack[k], scores[k], _ = claim_image(

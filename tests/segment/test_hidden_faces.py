@@ -1,0 +1,64 @@
+"""Small elements whose faces are partly hidden from the scanner: a bearing on a tall pier
+seen only from the side, a bearing matched in only one of the slices it lies in."""
+
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+
+from test_segment_precision import _bearing_template, _matches, _support_scene
+
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.match import Match, side_faces
+from bridgetwin.segment.run import _spread
+
+
+def _outer_face_only() -> np.ndarray:
+    """The support scene with the bearing's inner face and bottom unscanned."""
+    image = _support_scene(False)
+    image[20:26, 34] = 255
+    return image
+
+
+def test_the_side_faces_are_the_first_and_last_columns_of_the_own_pixels():
+    own = np.zeros((10, 10), bool)
+    own[2:6, 3] = own[2:6, 7] = True
+    own[5, 3:8] = True
+    left, right = side_faces(own)
+    assert np.flatnonzero(left.any(axis=0)).tolist() == [3] and left.sum() == 4
+    assert np.flatnonzero(right.any(axis=0)).tolist() == [7] and right.sum() == 4
+    assert side_faces(own[:, :5]) == ()  # one column wide: no two faces
+
+
+def test_a_bearing_seen_only_by_its_outer_face_is_found_and_an_empty_gap_is_not():
+    template = _bearing_template()
+    (match,) = _matches(_outer_face_only(), template)
+    assert (match.row, match.col) == (12, 24)
+    assert _matches(_outer_face_only(), template, SegmentConfig(side_face=False)) == []
+    for girder_row in (19, 20, 21):  # soffit and pier without the bearing
+        assert _matches(_support_scene(False, girder_row), template) == []
+
+
+def _match(section: int, row: int, col: int, score: float = 0.8, small: bool = True) -> Match:
+    mask = np.zeros((24, 32), bool)
+    if small:
+        mask[8:14, 10:16] = True
+    else:
+        mask[:, :] = True
+    return Match("cross", section, "bearing", "bearing", score, row, col, mask, 0.0, 1.0, "accepted")
+
+
+def test_a_small_match_is_lent_to_a_neighbour_slice_without_one_near_it_below_larger_lent_ones():
+    by_section = {1: [_match(1, 12, 24)], 2: [_match(2, 12, 120)]}
+    spread = _spread(by_section, 4, 1, small=True)
+    lent0 = [m for m in spread[0] if m.score < 0]
+    assert [(m.row, m.col) for m in lent0] == [(12, 24)]
+    assert -1.0 < lent0[0].score < -0.5  # below every lent larger element (>= t2 - 1)
+    # section 2 holds the template far from column 24 (it gets that one lent) and section 1
+    # far from column 120; neither gets a copy of its own
+    assert sorted((m.col, m.score < 0) for m in spread[2]) == [(24, True), (120, False)]
+    assert sorted((m.col, m.score < 0) for m in spread[1]) == [(24, False), (120, True)]
+    assert [m.col for m in spread[3]] == [120]
+    assert all(not matches for k, matches in _spread(by_section, 4, 1, small=False).items() if k in (0, 3))
