@@ -17,10 +17,10 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
-from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_lines
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
+from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_lines
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
