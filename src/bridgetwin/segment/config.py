@@ -54,6 +54,17 @@ class SegmentConfig:
     min_shape : the element's own outline (a contextual template without its context)
         must score at least this against the section near its mask where it matches
     element_reach : metres the mask grows for that comparison
+    deck_width : a cross-section template whose element is at least this many metres wide
+        spans the deck; one drawn resting on another such element of a class not in
+        ``ground_classes`` (a pavement on the girder: the other's mask covers most of its
+        context below its mask, both placed by their design anchors) is kept in a section
+        only where that other element is matched too (a flat abutment wall top at deck
+        height, guardrails and all, has no girder under it); None = no such rule
+    continue_reach : a contextual element whose own pixels reach the bottom row of its
+        template window goes on below it (a pier head into its shaft): a match needs a
+        point within this many metres below the window, between those bottom pixels'
+        outer columns widened by ``element_reach`` (an abutment seat with only the ground
+        in its window is no pier head); None = no such check
     min_context : the context alone (template without the element) must score at least
         this where a contextual template matches
     refine_reach : metres a small element's match may move to where its own outline fits
@@ -143,6 +154,8 @@ class SegmentConfig:
     support_reach: float = 0.10
     min_shape: float = 0.4
     element_reach: float = 0.20
+    deck_width: float | None = 8.0
+    continue_reach: float | None = 0.5
     min_context: float = 0.3
     refine_reach: float = 0.20
     refine_drop: float = 0.1
@@ -203,6 +216,10 @@ class SegmentConfig:
             raise ParameterError("segment: ground_cell and ground_reach must be > 0 metres, ground_slope >= 0")
         if self.ground_clearance is not None and self.ground_clearance < 0:
             raise ParameterError(f"segment: ground_clearance must be >= 0 metres, got {self.ground_clearance}")
+        if self.deck_width is not None and self.deck_width <= 0:
+            raise ParameterError(f"segment: deck_width must be > 0 metres or None, got {self.deck_width}")
+        if self.continue_reach is not None and self.continue_reach <= 0:
+            raise ParameterError(f"segment: continue_reach must be > 0 metres or None, got {self.continue_reach}")
         if self.instance_gap <= 0:
             raise ParameterError(f"segment: instance_gap must be > 0 metres, got {self.instance_gap}")
 

@@ -69,6 +69,7 @@ class Variant:
     squeezed: bool = False
     sided: bool = False
     faces: tuple[np.ndarray, ...] = ()
+    foot: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -251,8 +252,18 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     return Variant(
         template, blur(image, config.blur_pixels), mask, element.astype(np.float32), context_image,
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
-        squeezed, faces=side_faces(own),
+        squeezed, faces=side_faces(own), foot=foot_columns(element, mask, context_image is not None),
     )
+
+
+def foot_columns(element: np.ndarray, mask: np.ndarray, contextual: bool) -> np.ndarray | None:
+    """(w,) bool: the columns where a contextual element's own pixels reach the bottom row
+    of its template window (a pier head's sides running on into the shaft), or None when
+    they do not, the template has no context or its mask fills most of the window.
+    element, mask : (h, w) bool."""
+    if not contextual or mask.mean() > _ALL_ELEMENT or not element[-1].any():
+        return None
+    return element[-1].copy()
 
 
 def side_faces(own: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -481,7 +492,8 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     also holds points in ``min_small_support`` of its pixels off its context (so a girder
     soffit does not stand in for a bearing under it), or, with ``side_face``, in as much of
     one of its side faces (:func:`side_faces`, the only face a scanner beside a tall pier
-    sees); for a contextual template,
+    sees); an element running out of the bottom of its window needs points going on below
+    it (:func:`_continues`); for a contextual template,
     the element's own outline, compared with the section near its mask, scores at least
     ``min_shape``, and the context alone, compared with the section outside the element's
     mask, scores at least ``min_context`` (an element's look-alike out of its place is not
@@ -491,6 +503,8 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     if near.shape != variant.element.shape:
         return False
     if float((near * variant.element).sum()) < config.min_support * float(variant.element.sum()):
+        return False
+    if variant.foot is not None and not _continues(section, variant, row, col, config):
         return False
     if variant.context is not None and is_small(variant.mask) and variant.own is not None:
         # a small element is seen whole: its own pixels, off the context, hold points
@@ -507,6 +521,24 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
             return True  # the window is the element and a margin: no context to check
         return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
     return True
+
+
+def _continues(section: PreparedSection, variant: Variant, row: int, col: int,
+               config: SegmentConfig) -> bool:
+    """Whether any point lies within ``continue_reach`` metres below the window, between
+    the element's outer foot columns (:func:`foot_columns`) widened by ``element_reach``:
+    a pier head goes on into its shaft (however it narrows or leans), an abutment seat
+    with only the ground inside its window does not."""
+    if config.continue_reach is None:
+        return True
+    h = variant.element.shape[0]
+    cols = np.flatnonzero(variant.foot)
+    grow = config.pixels(config.element_reach)
+    c0, c1 = max(col + cols[0] - grow, 0), col + cols[-1] + grow + 1
+    band = section.occupied[row + h : row + h + max(config.pixels(config.continue_reach), 1), c0:c1]
+    if band.shape[0] == 0:
+        return True  # the window reaches the image's bottom edge: nothing to look at
+    return bool(band.any())
 
 
 def _face_seen(section: PreparedSection, variant: Variant, row: int, col: int,

@@ -15,6 +15,7 @@ from bridgetwin.core.classes import class_id
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.deck import bearers, unsupported
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
 from bridgetwin.segment.match import (
@@ -295,7 +296,11 @@ def segment_cloud(
 
     classes = _class_table(cloud, templates)
     class_ids = {name: key for key, name in classes.items()}
-    kept = _decide(matches, decisions or {}, config)
+    decisions = decisions or {}
+    kept = _decide(matches, decisions, config)
+    # a deck layer without the deck under it is dropped, unless a person accepted it
+    reviewed = np.array([m.key in decisions for m in matches], dtype=bool)
+    kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     point_label = np.zeros(len(cloud), dtype=np.uint8)
     point_score = np.full(len(cloud), -1.0, dtype=np.float32)
     labels = {

@@ -1,0 +1,95 @@
+"""Deck layers rest on the deck: a deck-wide element drawn on top of another one (a
+pavement on the girder) is kept in a section only where that other one is matched too.
+
+A flat abutment wall top at deck height looks like a pavement, guardrails and all; what
+it lacks is the girder under it. The relation comes from the templates' design anchors:
+no class names are assumed.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bridgetwin.core.types import Template
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.match import Match
+
+
+def mask_span(template: Template) -> tuple[float, float] | None:
+    """(width, bottom height) in metres of a cross-section template's mask, the bottom
+    in the design section's frame by its anchor; None without anchor or mask."""
+    if template.anchor is None or template.view != "cross" or not template.mask.any():
+        return None
+    rows, cols = np.flatnonzero(template.mask.any(axis=1)), np.flatnonzero(template.mask.any(axis=0))
+    px = template.pixel_size
+    return float((cols[-1] - cols[0] + 1) * px), float(template.anchor[1] - (rows[-1] + 1) * px)
+
+
+def context_below(template: Template) -> np.ndarray:
+    """(n, 2) float64 design (offset, height) in metres of the centres of the template's
+    occupied context pixels below the lowest row of its mask (what the element is drawn
+    resting on); empty without anchor or such pixels."""
+    rows = np.flatnonzero(template.mask.any(axis=1))
+    if template.anchor is None or len(rows) == 0:
+        return np.zeros((0, 2))
+    below = (template.image >= 128) & ~template.mask
+    below[: rows[-1] + 1] = False
+    r, c = np.nonzero(below)
+    px = template.pixel_size
+    return np.column_stack([template.anchor[0] + (c + 0.5) * px, template.anchor[1] - (r + 0.5) * px])
+
+
+def covered(points: np.ndarray, template: Template) -> float:
+    """Share of design (offset, height) ``points`` (n, 2), metres, that fall on the
+    template's mask placed by its anchor."""
+    if len(points) == 0 or template.anchor is None:
+        return 0.0
+    px = template.pixel_size
+    c = np.floor((points[:, 0] - template.anchor[0]) / px).astype(np.int64)
+    r = np.floor((template.anchor[1] - points[:, 1]) / px).astype(np.int64)
+    h, w = template.mask.shape
+    inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    hits = np.zeros(len(points), dtype=bool)
+    hits[inside] = template.mask[r[inside], c[inside]]
+    return float(hits.mean())
+
+
+#: share of a resting element's context below it that its bearer's mask must cover
+_BORNE = 0.5
+
+
+def bearers(templates: list[Template], config: SegmentConfig) -> dict[str, set[str]]:
+    """Template name -> names of the templates it rests on: both deck-wide (mask at least
+    ``deck_width`` metres wide), of different classes, the bearer not of a ground class
+    (an abutment wall is no deck), and the bearer's mask covering most of the resting
+    template's context below its mask, both placed by their design anchors (the girder
+    under a pavement). Templates resting on nothing are left out."""
+    if config.deck_width is None:
+        return {}
+    spans = {t.name: mask_span(t) for t in templates}
+    wide = [t for t in templates if spans[t.name] is not None and spans[t.name][0] >= config.deck_width]
+    out: dict[str, set[str]] = {}
+    for top in wide:
+        below = context_below(top)
+        under = {
+            t.name for t in wide
+            if t.class_name != top.class_name and t.class_name not in config.ground_classes
+            and covered(below, t) >= _BORNE
+        }
+        if under:
+            out[top.name] = under
+    return out
+
+
+def unsupported(matches: list[Match], kept: np.ndarray, rests_on: dict[str, set[str]]) -> np.ndarray:
+    """(len(matches),) bool: kept matches of a resting template (:func:`bearers`) whose
+    section (same view) holds no kept match of a template it rests on."""
+    present: set[tuple[str, int, str]] = {
+        (m.view, m.section, m.template) for m, k in zip(matches, kept) if k
+    }
+    out = np.zeros(len(matches), dtype=bool)
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        under = rests_on.get(match.template)
+        if keep and under and not any((match.view, match.section, name) in present for name in under):
+            out[i] = True
+    return out
