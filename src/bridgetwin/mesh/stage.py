@@ -96,6 +96,40 @@ def resolve_method(method: str, class_name: str, axis: AxisFrame | None) -> str:
     return "sweep" if class_name in SWEEP_CLASSES and axis is not None else "partition"
 
 
+def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig):
+    """A round element: a circle fitted to its points near the template's disk.
+    sth : (N, 3) float64 station, offset, height, metres. Returns (profiles or None,
+    (N,) bool inliers or None, description of the profile's source)."""
+    centre, radius = template_disk(template, anchor)
+    try:
+        try:
+            circle = fit_circle(sth[:, 1:], centre, radius, config)
+        except MeshError:  # the template is that of another pipe (the other side)
+            circle = fit_circle(sth[:, 1:], np.median(sth[:, 1:], axis=0), radius, config)
+    except MeshError as error:
+        return None, None, f"points (no circle near template {template.name}: {error})"
+    source = (
+        f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
+        f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
+    )
+    return [circle_profile(circle.centre, circle.radius, config.circle_vertices)], circle.inliers, source
+
+
+def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig):
+    """The template's outline moved onto the points, then (``fit_profile``) its edges fitted
+    to them. Returns (profiles or None, description of the profile's source)."""
+    fitted, shrink, misfit = fit_template_profiles(
+        template, sth, config.profile_epsilon, config.template_shrinks, anchor
+    )
+    if misfit > config.template_misfit:  # the points are not where the template is (a stray fragment)
+        return None, f"points (template {template.name} lies {misfit:.2f} m from them on average)"
+    source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
+    if config.fit_profile:
+        fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
+        source += f"; {report.describe()}"
+    return fitted, source
+
+
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
     if axis is None:
         raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
@@ -107,34 +141,11 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     profiles, source = None, "points"
     template = None if hint is None else hint.template
     if template is not None and mask_is_disk(template.mask, config):
-        # a round element: a circle fitted to its points, swept through their stations
-        centre, radius = template_disk(template, hint.anchor)
-        try:
-            try:
-                circle = fit_circle(sth[:, 1:], centre, radius, config)
-            except MeshError:  # the template is that of another pipe (the other side)
-                circle = fit_circle(sth[:, 1:], np.median(sth[:, 1:], axis=0), radius, config)
-        except MeshError as error:
-            source = f"points (no circle near template {template.name}: {error})"
-        else:
-            profiles = [circle_profile(circle.centre, circle.radius, config.circle_vertices)]
-            lo, hi = np.quantile(sth[circle.inliers, 0], [0.0, 1.0])
-            source = (
-                f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
-                f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
-            )
+        profiles, inliers, source = _circle_profiles(sth, template, hint.anchor, config)
+        if inliers is not None:
+            lo, hi = np.quantile(sth[inliers, 0], [0.0, 1.0])
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
-        fitted, shrink, misfit = fit_template_profiles(
-            template, sth, config.profile_epsilon, config.template_shrinks, hint.anchor
-        )
-        if misfit <= config.template_misfit:
-            profiles = fitted
-            source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
-            if config.fit_profile:
-                profiles, report = fit_profiles_to_points(profiles, sth[:, 1:], template.pixel_size, config)
-                source += f"; {report.describe()}"
-        else:  # the points are not where the template is (a stray fragment of another element)
-            source = f"points (template {template.name} lies {misfit:.2f} m from them on average)"
+        profiles, source = _template_profiles(sth, template, hint.anchor, config)
     if profiles is None:
         profiles = profiles_from_points(sth, config)
     stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)

@@ -8,6 +8,18 @@ from typing import Literal
 from bridgetwin.core.errors import ParameterError
 
 
+#: options that must be > 0 (None, where allowed, turns the option off)
+_POSITIVE = (
+    "pixel_size", "thickness", "rotation_step", "scale_step", "ring_reach", "ground_cell", "ground_reach",
+    "deck_width", "continue_reach", "instance_gap",
+)
+#: options that must be >= 0 (None, where allowed, turns the option off)
+_NON_NEGATIVE = (
+    "extent_margin", "offset_reach", "blur_sigma", "support_reach", "element_reach", "refine_reach",
+    "mask_dilation", "spread", "instance_merge_gap", "instance_merge_reach", "ground_slope", "ground_clearance",
+)
+
+
 @dataclass(frozen=True)
 class SegmentConfig:
     """Options of template-matching segmentation.
@@ -187,10 +199,14 @@ class SegmentConfig:
     min_instance_points: int = 50
 
     def __post_init__(self) -> None:
-        if self.pixel_size <= 0:
-            raise ParameterError(f"segment: pixel_size must be > 0 metres, got {self.pixel_size}")
-        if self.thickness is not None and self.thickness <= 0:
-            raise ParameterError(f"segment: thickness must be > 0 metres, got {self.thickness}")
+        for name in _POSITIVE:
+            value = getattr(self, name)
+            if value is not None and value <= 0:
+                raise ParameterError(f"segment: {name} must be > 0 metres, got {value}")
+        for name in _NON_NEGATIVE:
+            value = getattr(self, name)
+            if value is not None and value < 0:
+                raise ParameterError(f"segment: {name} must be >= 0, got {value}")
         if not 0.0 <= self.t2 <= self.t1 <= 1.0:
             raise ParameterError(
                 f"segment: thresholds need 0 <= t2 <= t1 <= 1, got t1={self.t1}, t2={self.t2}"
@@ -199,29 +215,6 @@ class SegmentConfig:
             raise ParameterError(
                 f"segment: --uncertain must be accept, reject or ask, got {self.uncertain!r}"
             )
-        if self.rotation_step <= 0 or self.scale_step <= 0:
-            raise ParameterError("segment: rotation_step and scale_step must be > 0")
-        if self.extent_margin is not None and self.extent_margin < 0:
-            raise ParameterError(f"segment: extent_margin must be >= 0 metres, got {self.extent_margin}")
-        if self.offset_reach is not None and self.offset_reach < 0:
-            raise ParameterError(f"segment: offset_reach must be >= 0 metres, got {self.offset_reach}")
-        if self.ring_reach is not None and self.ring_reach <= 0:
-            raise ParameterError(f"segment: ring_reach must be > 0 metres or None, got {self.ring_reach}")
-        for name in ("blur_sigma", "support_reach", "element_reach", "refine_reach", "mask_dilation", "spread"):
-            if getattr(self, name) < 0:
-                raise ParameterError(f"segment: {name} must be >= 0 metres, got {getattr(self, name)}")
-        if self.instance_merge_gap < 0 or self.instance_merge_reach < 0:
-            raise ParameterError("segment: instance_merge_gap and instance_merge_reach must be >= 0 metres")
-        if self.ground_cell <= 0 or self.ground_reach <= 0 or self.ground_slope < 0:
-            raise ParameterError("segment: ground_cell and ground_reach must be > 0 metres, ground_slope >= 0")
-        if self.ground_clearance is not None and self.ground_clearance < 0:
-            raise ParameterError(f"segment: ground_clearance must be >= 0 metres, got {self.ground_clearance}")
-        if self.deck_width is not None and self.deck_width <= 0:
-            raise ParameterError(f"segment: deck_width must be > 0 metres or None, got {self.deck_width}")
-        if self.continue_reach is not None and self.continue_reach <= 0:
-            raise ParameterError(f"segment: continue_reach must be > 0 metres or None, got {self.continue_reach}")
-        if self.instance_gap <= 0:
-            raise ParameterError(f"segment: instance_gap must be > 0 metres, got {self.instance_gap}")
 
     def pixels(self, metres: float) -> int:
         """A length in metres as whole pixels of ``pixel_size`` (rounded, >= 0)."""
