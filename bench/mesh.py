@@ -9,7 +9,10 @@ mesh, volume error (elements at least half seen) and time. One row per class x m
         --labels truth,segmented --methods partition,sweep,alpha,bpa,poisson
 
 ``--methods auto`` meshes each instance as ``bridgetwin mesh --method auto`` would (sweep
-for prismatic classes, partition for the others): the figure for the time target.
+along the axis for prismatic classes, sweep across it for abutments, partition for the
+others): the figure for the time target. Volume errors are given against the whole true
+element and against its part above the lowest scanned point (buried foundations are never
+seen).
 """
 
 from __future__ import annotations
@@ -25,7 +28,7 @@ from scipy.spatial import cKDTree
 
 from bridgetwin.evaluate.mesh import evaluate_mesh
 from bridgetwin.io.atomic import atomic_path
-from bridgetwin.mesh.config import SWEEP_CLASSES, MeshConfig
+from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, MeshConfig
 from bridgetwin.mesh.partition import split_components
 from bridgetwin.mesh.robust import estimate_spacing
 from bridgetwin.mesh.stage import (
@@ -106,7 +109,7 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
         total = 0.0
         for name, number, members in found:
             hint = hints.get(f"{name}_{number}", SweepHint())
-            if method == "sweep" and name not in SWEEP_CLASSES:
+            if method == "sweep" and name not in SWEEP_CLASSES | ACROSS_CLASSES:
                 continue
             chosen = resolve_method(method, name, axis)  # "auto": sweep or partition
             xyz = work.xyz[members]
@@ -115,17 +118,18 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
             result = mesh_instance(xyz, name, number, chosen, axis, hint, config)
             total += result.seconds
             record = {"preset": preset, "incomplete": incomplete, "labels": label_kind, "class": name,
-                      "instance": number, "method": chosen, "points": len(xyz), "seconds": result.seconds,
+                      "instance": number, "method": result.method, "requested": method,
+                      "points": len(xyz), "seconds": result.seconds,
                       "error": result.error, "components": result.params.get("components"),
                       "dropped": result.params.get("dropped"), "profile": result.params.get("profile")}
             if result.ok:
-                m = evaluate_mesh(result.mesh, xyz, None, chosen, result.seconds, config.deviation_sample)
+                m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, config.deviation_sample)
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation, volume=m.volume)
                 record["mean_deviation_kept"] = m.mean_deviation
                 if result.params.get("dropped"):  # the same points without the specks left out
                     kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.spacing_sample), config)[0])
                     record["mean_deviation_kept"] = evaluate_mesh(
-                        result.mesh, xyz[kept], None, chosen, result.seconds, config.deviation_sample
+                        result.mesh, xyz[kept], None, result.method, result.seconds, config.deviation_sample
                     ).mean_deviation
             else:
                 record.update(watertight=False, mean_deviation=None, volume=None, mean_deviation_kept=None)
@@ -179,12 +183,22 @@ def print_table(table):
               f"{r['n']:3d} {100 * r['watertight']:5.0f} {dev:>7s} {vol:>7s} {r['half_seen']:4d} {r['seconds']:6.1f}")
 
 
+def auto_rows(rows):
+    """The rows of ``--methods auto`` when it was run; else sweep for the classes auto
+    sweeps (along or across the axis) and partition for the others."""
+    if any(r.get("requested") == "auto" for r in rows):
+        return [r for r in rows if r.get("requested") == "auto"]
+    swept = SWEEP_CLASSES | ACROSS_CLASSES
+    return [r for r in rows if r.get("requested", r["method"]) == "sweep"
+            or (r.get("requested", r["method"]) == "partition" and r["class"] not in swept)]
+
+
 def overall(details):
     """Targets over the partition/sweep (auto) meshes with true labels."""
     out = {}
     for (preset, inc, labels), _ in sorted({(r["preset"], r["incomplete"], r["labels"]): 0 for r in details}.items()):
-        auto = [r for r in details if r["preset"] == preset and r["incomplete"] == inc and r["labels"] == labels
-                and (r["method"] == "sweep" or (r["method"] == "partition" and r["class"] not in SWEEP_CLASSES))]
+        case = [r for r in details if r["preset"] == preset and r["incomplete"] == inc and r["labels"] == labels]
+        auto = auto_rows(case)
         if not auto:
             continue
         dev = [r["mean_deviation"] for r in auto if r["mean_deviation"] is not None]

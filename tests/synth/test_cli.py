@@ -48,7 +48,7 @@ def test_synth_without_scan_writes_closed_truth_meshes_axis_and_templates(tmp_pa
         assert tm.is_watertight and tm.volume > 0, name
     axis = read_axis_csv(out / "truth" / "axis.csv")
     assert axis.length == __import__("pytest").approx(truth["axis_length"], rel=1e-4)
-    assert len(list((out / "templates").glob("*.json"))) == 12  # one per class; two guardrails, abutment seat and wall, pier and abutment bearings, pier shaft and top
+    assert len(list((out / "templates").glob("*.json"))) == 13  # one per class; two guardrails, abutment seat and wall, pier and abutment bearings, pier shaft and top; the pier bearing in elevation
     assert not (out / "scan.laz").exists()
 
 

@@ -24,12 +24,12 @@ def templates(bridge):
 def test_there_is_one_template_per_class_and_two_for_the_guardrails_the_abutment_and_the_bearings(templates):
     assert sorted(templates) == sorted(
         ["box_girder", "pier", "pier_top", "bearing", "bearing_abutment", "abutment", "abutment_wall",
-         "guardrail_left", "guardrail_right", "road_divider", "pavement", "drain_pipe"]
+         "guardrail_left", "guardrail_right", "road_divider", "pavement", "drain_pipe", "bearing_elevation"]
     )
     classes = {name: t.class_name for name, t in templates.items()}
     assert classes["guardrail_left"] == classes["guardrail_right"] == "guardrail"
     assert classes["abutment_wall"] == "abutment"
-    assert classes["bearing_abutment"] == "bearing" and classes["pier_top"] == "pier"
+    assert classes["bearing_abutment"] == classes["bearing_elevation"] == "bearing" and classes["pier_top"] == "pier"
     assert all(classes[n] == n for n in classes if not n.startswith(("guardrail", "abutment_", "bearing_", "pier_")))
 
 
@@ -47,9 +47,25 @@ def test_the_abutment_wall_template_spans_the_wall_from_the_ground_to_the_road(t
 def test_masks_are_non_empty_inside_the_image_and_cover_outline_pixels(templates):
     for t in templates.values():
         assert t.mask.shape == t.image.shape and t.mask.any(), t.name
-        assert t.pixel_size == 0.10 and t.view == "cross"
+        assert t.pixel_size == 0.10 and t.view == ("longitudinal" if t.name.endswith("_elevation") else "cross")
         assert (t.image[t.mask] == 255).sum() >= 10, t.name  # the element's outline is in its mask
         assert set(np.unique(t.image)) <= {0, 255}
+
+
+def test_the_bearing_elevation_shows_the_bearing_side_face_between_girder_and_pier_top(templates, bridge):
+    p = bridge.params
+    t = templates["bearing_elevation"]
+    assert t.view == "longitudinal" and t.offset < 0  # drawn at the left bearing line
+    rows = np.flatnonzero(t.mask.any(axis=1))
+    cols = np.flatnonzero(t.mask.any(axis=0))
+    # the filled side face, grown by one pixel: bearing height and (skewed) plan size
+    assert abs((len(rows) - 2) * 0.10 - p.bearing_height) <= 0.1 + 1e-6  # one row more where cut by the grid
+    assert p.bearing_size - 0.1 <= (len(cols) - 2) * 0.10 <= p.bearing_size * 1.5
+    assert t.image[t.mask].mean() > 200  # the side face is seen filled, not as an outline
+    above, below = t.image[: rows[0]], t.image[rows[-1] + 1 :]
+    assert above.mean() > 200 and below[:, cols].mean() > 200  # girder web above, pier top below
+    top = t.anchor[1] - rows[0] * 0.10
+    assert abs(top - (-p.girder_depth + 0.1)) < 0.15  # its top row is the girder soffit's
 
 
 def test_small_elements_carry_context_outside_their_mask(templates):

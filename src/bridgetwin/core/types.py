@@ -245,6 +245,10 @@ class Template:
     rotation_range : allowed rotation, degrees (min, max); (0, 0) = none
     scale_range : allowed scale (min, max); (1, 1) = none
     anchor : (t, h) of the template's top-left corner in the design section, when known
+        (a longitudinal template: (station, h))
+    offset : a longitudinal template's slab offset t, metres (the elevation it was drawn
+        in); the segmentation cuts a longitudinal section there and at its mirror. None =
+        the configured offsets
     """
 
     image: np.ndarray
@@ -257,6 +261,7 @@ class Template:
     rotation_range: tuple[float, float] = (0.0, 0.0)
     scale_range: tuple[float, float] = (1.0, 1.0)
     anchor: tuple[float, float] | None = None
+    offset: float | None = None
 
     def __post_init__(self) -> None:
         from bridgetwin.core.errors import TemplateError

@@ -4,7 +4,8 @@ mask, non-zero = element) and ``NAME.json`` (the sidecar).
 Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``view``
 ("cross" | "longitudinal", default "cross"), ``mask`` (file name, default NAME.mask.png),
 ``expected_count`` (int or null), ``rotation_deg`` ([min, max], default [0, 0]),
-``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null).
+``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null),
+``offset`` (a longitudinal template's slab offset t in metres, or null).
 """
 
 from __future__ import annotations
@@ -62,6 +63,7 @@ def read_template(sidecar: str | Path) -> Template:
             rotation_range=tuple(float(v) for v in meta.get("rotation_deg", (0.0, 0.0))),
             scale_range=tuple(float(v) for v in meta.get("scale", (1.0, 1.0))),
             anchor=None if meta.get("anchor") is None else tuple(float(v) for v in meta["anchor"]),
+            offset=None if meta.get("offset") is None else float(meta["offset"]),
         )
     except (TypeError, ValueError) as error:
         raise TemplateError(f"{sidecar}: a sidecar value has the wrong type ({error})") from None
@@ -94,6 +96,7 @@ def write_template(template: Template, folder: str | Path) -> Path:
         "rotation_deg": list(template.rotation_range),
         "scale": list(template.scale_range),
         "anchor": None if template.anchor is None else list(template.anchor),
+        "offset": template.offset,
     }
     for suffix, image in ((".png", template.image), (".mask.png", template.mask.astype(np.uint8) * 255)):
         with atomic_path(folder / f"{stem}{suffix}") as tmp:

@@ -1,9 +1,23 @@
-"""mesh stage: partition-based reconstruction, profile sweep, simplification, baselines."""
+"""mesh stage: partition-based reconstruction, profile sweep (along the axis, and across it
+for abutments), simplification, baselines."""
 
-from bridgetwin.mesh.config import AXIS_CLASSES, METHODS, SWEEP_CLASSES, MeshConfig
-from bridgetwin.mesh.stage import MeshResult, SweepHint, instances, mesh_cloud, mesh_instance
+from bridgetwin.mesh.config import (
+    ACROSS_CLASSES,
+    AXIS_CLASSES,
+    METHODS,
+    SWEEP_CLASSES,
+    MeshConfig,
+)
+from bridgetwin.mesh.stage import (
+    MeshResult,
+    SweepHint,
+    instances,
+    mesh_cloud,
+    mesh_instance,
+)
 
 __all__ = [
+    "ACROSS_CLASSES",
     "AXIS_CLASSES",
     "METHODS",
     "SWEEP_CLASSES",

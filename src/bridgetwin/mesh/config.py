@@ -24,6 +24,21 @@ SWEEP_CLASSES: frozenset[str] = frozenset({"box_girder", "guardrail", "road_divi
 #: points (:mod:`bridgetwin.mesh.circle`); otherwise the profile comes from the points.
 POINT_PROFILE_CLASSES: frozenset[str] = frozenset({"drain_pipe"})
 
+#: Classes that are prisms ACROSS the bridge: a section in (distance along the axis,
+#: height) carried straight across the deck. An abutment (seat in front, back wall behind
+#: the girder end) and a back wall span the deck width; a wing wall parallel to the axis is
+#: its side view carried over its thickness. With a known axis, ``auto`` (and ``sweep``)
+#: mesh them by sweeping their point-based section across the bridge along the axis's
+#: ``right`` vector (:mod:`bridgetwin.mesh.across`); without an axis they are partitioned.
+ACROSS_CLASSES: frozenset[str] = frozenset({"abutment", "back_wall", "wing_wall"})
+
+#: Across classes whose section never rises towards the span (an abutment's seat lies in
+#: front of, and lower than, its back wall; a back wall is a rectangle). When no side face
+#: shows their section, it is taken as the region behind and below their front faces and
+#: top (:func:`bridgetwin.mesh.profile.stepped_profiles_from_points`); the other across
+#: classes are then partitioned.
+STEPPED_CLASSES: frozenset[str] = frozenset({"abutment", "back_wall"})
+
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
 
 
@@ -112,6 +127,25 @@ class MeshConfig:
         sweep_station_step : spacing of the sweep stations along the axis, metres
         sweep_sample : points of an instance (random subset) used for its station range and
             profile; the sweep needs the section, not every point
+
+    Sweep across the bridge (:mod:`bridgetwin.mesh.across`, classes in ACROSS_CLASSES)
+        across_side_band : points within this distance of either end of the element's
+            extent across the bridge are its side faces, metres
+        across_side_pixel : pixel of the (t, h) occupancy of a side face's points, metres
+        across_side_share : a side face shows the section when its occupancy covers at
+            least this share of the convex hull of all the points' (t, h); the section is
+            then the occupancy of the side faces' points (points of neighbouring elements in
+            the instance, such as the girder end in front of a back wall, are not there);
+            with neither side face showing it, the section is the stepped one
+            (STEPPED_CLASSES) or the element is partitioned
+        across_fill_down : the section is filled from its top down to the lowest point (an
+            element standing in the ground goes on below the ground line that was seen)
+        across_pixel_spacings : pixel of the section's occupancy image, in point spacings of
+            the points it is drawn from, when coarser than ``sweep_pixel`` (a face scanned
+            at 10 cm still closes into one section)
+        across_max_height : points more than this above the bridge axis (the deck top) are
+            another element's (a guardrail, the pavement edge): an element across the bridge
+            lies under the road, metres
 
     Round profiles (:mod:`bridgetwin.mesh.circle`): a template whose mask is a disk
         disk_min_pixels : a mask narrower than this (pixels) is too coarse to be told a disk
@@ -213,6 +247,13 @@ class MeshConfig:
     template_misfit: float = 0.25
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
+
+    across_side_band: float = 0.1
+    across_side_pixel: float = 0.1
+    across_side_share: float = 0.5
+    across_fill_down: bool = True
+    across_max_height: float = 0.15
+    across_pixel_spacings: float = 0.4
 
     disk_min_pixels: int = 4
     disk_min_iou: float = 0.9

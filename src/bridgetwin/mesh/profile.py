@@ -124,7 +124,44 @@ def profiles_from_template(template: Template, epsilon: float, anchor=None, shri
     return profiles_from_mask(template.mask, template.pixel_size, anchor, epsilon, shrink)
 
 
-def profiles_from_points(sth: np.ndarray, config: MeshConfig) -> list[Profile]:
+def stepped_profiles_from_points(sth: np.ndarray, config: MeshConfig, back: int) -> list[Profile]:
+    """The section under a staircase that never rises towards the front: every pixel
+    behind and below a point's (t, h) pixel is filled.
+
+    sth : (N, 3) float64 station/offset/height, metres (the station is not used).
+    back : +1 when the back of the section lies at larger t, -1 at smaller t.
+    For a section such as an abutment's (a seat in front, a taller back wall behind,
+    both standing in the ground) seen only by its front faces, its top and its back
+    face, with no side face showing the section itself, this gives the whole section
+    from its outline alone. The filling stops at the points' largest t behind and at
+    their lowest h.
+    """
+    if back not in (1, -1):
+        raise ParameterError(f"profile: back must be +1 or -1, got {back}")
+    px = config.sweep_pixel
+    margin = 2
+    t = sth[:, 1] * back  # the back at larger values
+    h = sth[:, 2]
+    t0 = np.floor(t.min() / px) * px - margin * px
+    h0 = np.ceil(h.max() / px) * px + margin * px
+    cols = np.floor((t - t0) / px).astype(int)
+    rows = np.floor((h0 - h) / px).astype(int)
+    mask = np.zeros((rows.max() + margin + 1, cols.max() + margin + 1), dtype=bool)
+    mask[rows, cols] = True
+    mask = np.logical_or.accumulate(np.logical_or.accumulate(mask, axis=1), axis=0)
+    mask[rows.max() + 1 :, :] = False
+    mask[:, cols.max() + 1 :] = False
+    profiles = profiles_from_mask(mask, px, (t0, h0), config.profile_epsilon)
+    profiles = [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
+    if back == 1:
+        return profiles
+    # mirrored back to the true t; the mirror turns the ring, so it is reversed (counter-clockwise)
+    return [Profile(p.outer[::-1] * np.array([-1.0, 1.0])) for p in profiles]
+
+
+def profiles_from_points(
+    sth: np.ndarray, config: MeshConfig, fill_down: float | None = None, overhangs: bool = True
+) -> list[Profile]:
     """Filled outline of the points' (t, h) occupancy: the section as seen by the scanner.
 
     sth : (N, 3) float64 station/offset/height, metres. Only the connected part of the
@@ -132,6 +169,13 @@ def profiles_from_points(sth: np.ndarray, config: MeshConfig) -> list[Profile]:
     Voids cannot be seen from outside, so the outline is filled (a hollow element comes
     out solid), and each row of the image is filled between its outermost points, which
     closes outlines left open by faces in contact with another element.
+    fill_down : a height h, metres: also fill each column from its lowest point down to
+        it (at least to the lowest of ``sth``). An element standing in the ground (an
+        abutment) goes on below the ground line the scanner saw; None = no such filling.
+    overhangs : False keeps, in each column, only its longest run of pixels (before the
+        filling down): a section solid from its bottom up (an abutment) loses what lies
+        above empty space (the girder end over the seat, lent to it by labeling) and a
+        stray speck below it.
     """
     px = config.sweep_pixel
     t, h = sth[:, 1], sth[:, 2]
@@ -140,7 +184,8 @@ def profiles_from_points(sth: np.ndarray, config: MeshConfig) -> list[Profile]:
     h0 = np.ceil(h.max() / px) * px + margin * px
     cols = np.floor((t - t0) / px).astype(int)
     rows = np.floor((h0 - h) / px).astype(int)
-    image = np.zeros((rows.max() + margin + 1, cols.max() + margin + 1), dtype=np.uint8)
+    bottom = rows.max() if fill_down is None else max(rows.max(), int(np.floor((h0 - fill_down) / px)))
+    image = np.zeros((bottom + margin + 1, cols.max() + margin + 1), dtype=np.uint8)
     image[rows, cols] = 255
     size = 2 * config.sweep_close_pixels + 1
     image = cv2.morphologyEx(image, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
@@ -163,9 +208,30 @@ def profiles_from_points(sth: np.ndarray, config: MeshConfig) -> list[Profile]:
     cols = np.arange(occupied.shape[1])
     rows_fill = any_row[:, None] & (cols[None, :] >= first[:, None]) & (cols[None, :] <= last[:, None])
     mask = (filled > 0) | rows_fill
+    if not overhangs:
+        # short gaps up a column (a pixel left empty on the outline) do not split its run
+        column = np.ones((2 * config.sweep_close_pixels + 1, 1), dtype=np.uint8)
+        closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, column) > 0
+        mask = _longest_runs(closed)
+    if fill_down is not None:
+        lowest = mask.shape[0] - 1 - np.argmax(mask[::-1, :], axis=0)
+        bottom = max(bottom, int(np.flatnonzero(mask.any(axis=1)).max()))
+        row_index = np.arange(mask.shape[0])[:, None]
+        mask |= mask.any(axis=0)[None, :] & (row_index >= lowest[None, :]) & (row_index <= bottom)
     # the occupied pixels straddle the surface: trace their centres, not their outer edges
     profiles = profiles_from_mask(mask, px, (t0, h0), config.profile_epsilon)
     return [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
+
+
+def _longest_runs(mask: np.ndarray) -> np.ndarray:
+    """(H, W) bool ``mask`` with, in each column, only its longest run of set pixels."""
+    height, width = mask.shape
+    starts = mask & ~np.vstack([np.zeros((1, width), dtype=bool), mask[:-1]])
+    run = np.cumsum(starts, axis=0)  # 1, 2, ... for the runs of each column
+    rows, cols = np.nonzero(mask)
+    counts = np.bincount(cols * (height + 1) + run[rows, cols], minlength=width * (height + 1))
+    best = counts.reshape(width, height + 1).argmax(axis=1)
+    return mask & (run == best[None, :])
 
 
 def _shrink(profile: Profile, distance: float) -> Profile:

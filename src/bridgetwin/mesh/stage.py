@@ -15,6 +15,7 @@ import numpy as np
 from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import BridgetwinError, MeshError, ParameterError
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
+from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.circle import (
     circle_profile,
@@ -23,6 +24,7 @@ from bridgetwin.mesh.circle import (
     template_disk,
 )
 from bridgetwin.mesh.config import (
+    ACROSS_CLASSES,
     AXIS_CLASSES,
     METHODS,
     POINT_PROFILE_CLASSES,
@@ -88,12 +90,15 @@ class MeshResult:
 
 
 def resolve_method(method: str, class_name: str, axis: AxisFrame | None) -> str:
-    """The concrete method: ``auto`` sweeps prismatic classes along a known axis."""
+    """The concrete method: with a known axis, ``auto`` sweeps prismatic classes along it
+    (SWEEP_CLASSES) and prisms across the bridge across it (ACROSS_CLASSES); it
+    partitions the other classes, and every class when the axis is unknown."""
     if method not in METHODS:
         raise ParameterError(f"mesh: unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if method != "auto":
         return method
-    return "sweep" if class_name in SWEEP_CLASSES and axis is not None else "partition"
+    sweeps = class_name in SWEEP_CLASSES or class_name in ACROSS_CLASSES
+    return "sweep" if sweeps and axis is not None else "partition"
 
 
 def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig):
@@ -159,6 +164,14 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     return mesh, params
 
 
+def _across(xyz, class_name, instance, axis, config: MeshConfig):
+    """An element that is a prism across the bridge: its section swept across it."""
+    if axis is None:
+        raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
+    check_instance_points(xyz, f"{class_name}_{instance}")
+    return across_sweep(xyz, class_name, instance, axis, config)
+
+
 def mesh_instance(
     xyz: np.ndarray,
     class_name: str,
@@ -180,13 +193,18 @@ def mesh_instance(
     start = time.perf_counter()
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     try:
+        params = {}
+        if chosen == "sweep" and class_name in ACROSS_CLASSES:
+            mesh, params = _across(xyz, class_name, instance, axis, config)
+            if mesh is None:  # the section cannot be told from the points
+                chosen, params = "partition", {"across": params}
+        elif chosen == "sweep":
+            mesh, params = _sweep(xyz, class_name, instance, axis, hint, config)
         if chosen == "partition":
             frame = element_frame(xyz, class_name, axis, AXIS_CLASSES) if len(xyz) else None
             mesh, p = partition_mesh(xyz, frame, class_name, instance, config, cells, overlap)
-            params = {"frame": frame.kind, **p.to_dict()}
-        elif chosen == "sweep":
-            mesh, params = _sweep(xyz, class_name, instance, axis, hint, config)
-        else:
+            params = {**params, "frame": frame.kind, **p.to_dict()}
+        elif chosen != "sweep":
             check_instance_points(xyz, f"{class_name}_{instance}")
             build = {"alpha": alpha_shape_mesh, "bpa": ball_pivoting_mesh, "poisson": poisson_mesh}[chosen]
             mesh, params = build(xyz, class_name, instance, config), {}

@@ -11,12 +11,13 @@ from bridgetwin.core.errors import ParameterError
 #: options that must be > 0 (None, where allowed, turns the option off)
 _POSITIVE = (
     "pixel_size", "thickness", "rotation_step", "scale_step", "ring_reach", "ground_cell", "ground_reach",
-    "deck_width", "continue_reach", "instance_gap",
+    "deck_width", "continue_reach", "instance_gap", "foot_reach", "ground_step",
 )
 #: options that must be >= 0 (None, where allowed, turns the option off)
 _NON_NEGATIVE = (
     "extent_margin", "offset_reach", "blur_sigma", "support_reach", "element_reach", "refine_reach",
     "mask_dilation", "spread", "instance_merge_gap", "instance_merge_reach", "ground_slope", "ground_clearance",
+    "foot_tolerance", "depth_tolerance",
 )
 
 
@@ -129,6 +130,19 @@ class SegmentConfig:
         it from the line on the element's side (the side of the element's other points:
         a bearing's top just under the soffit) go to the element even where the line
         held the pixel
+    foot_reach : metres below a small element's mask searched for the surface it stands on
+        (a road divider or a guardrail kerb on the pavement: the template may draw the
+        pavement where the scan holds the element's foot); the pixels from the mask down to
+        that surface are split point by point against the surface's fitted plane
+        (:func:`bridgetwin.segment.refine.split_feet`); None = by pixel only
+    foot_tolerance : metres; in that split, points more than this above the surface's
+        plane go to the element, those within it to the surface
+    depth_tolerance : metres across the slab; a larger element whose mask fills a slice's
+        image face-on (an abutment wall in the slice where the girder ends) ends at its
+        face: its points farther than this beyond that face (fitted to its other points in
+        the slice, which must lie within this of it) take the class the neighbouring slice
+        on that side holds in their pixel (:func:`bridgetwin.segment.refine.split_depth`);
+        None = by pixel only
     ground_classes : classes of elements founded on the ground (their masks reach it)
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
@@ -137,6 +151,10 @@ class SegmentConfig:
     ground_reach, ground_slope : a cell is terrain only where its lowest point lies at
         most ``ground_slope * ground_reach`` metres above every cell within
         ``ground_reach`` metres (a pier top with nothing scanned under it is not terrain)
+    ground_step : from those cells the terrain grows over every cell whose lowest point is
+        at most this many metres above a neighbouring terrain cell's (the ground rising
+        steeply to an abutment is terrain all the way up; a support top, behind a vertical
+        face, is not); None = no growing
     instance_gap : voxel edge (metres) of the 26-connected components that make a class's
         points into instances; parts closer than about this join one instance
     instance_merge_gap, instance_merge_reach : components of one class at most
@@ -188,11 +206,15 @@ class SegmentConfig:
     uncertain: Literal["accept", "reject", "ask"] = "accept"
     line_tolerance: float | None = 0.015
     line_reclaim: bool = True
+    foot_reach: float | None = 0.2
+    foot_tolerance: float = 0.01
+    depth_tolerance: float | None = 0.05
     ground_classes: tuple[str, ...] = ("abutment", "pier")
     ground_clearance: float | None = 0.1
     ground_cell: float = 0.25
     ground_reach: float = 3.0
     ground_slope: float = 0.5
+    ground_step: float | None = 0.3
     instance_gap: float = 0.5
     instance_merge_gap: float = 6.0
     instance_merge_reach: float = 1.0

@@ -5,7 +5,9 @@ still takes the ground points in the pixel row where an abutment or a pier stand
 :func:`ground_points` finds the terrain from the lowest points of the cloud and
 :func:`drop_ground` gives those points back (unlabeled). Likewise a small element's mask
 shares pixels with the lines it touches; :func:`split_lines` gives the line back the
-points that lie on it.
+points that lie on it, and :func:`split_feet` gives an element standing on a surface the
+points of its foot above that surface. :func:`split_depth` splits across the slab where a
+wall's mask fills the image of the slice in which the girder ends.
 """
 
 from __future__ import annotations
@@ -52,10 +54,34 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     finite = np.where(np.isfinite(lowest), lowest, np.inf)
     around = ndimage.minimum_filter(finite, size=2 * reach + 1, mode="constant", cval=np.inf)
     terrain = np.isfinite(finite) & (finite <= around + config.ground_slope * config.ground_reach)
+    terrain = grow_terrain(finite, terrain, config.ground_step)
     level = np.where(terrain, finite, -np.inf).ravel()
     chosen = np.flatnonzero(candidates)
     out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground_clearance
     return out
+
+
+def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) -> np.ndarray:
+    """(rows, cols) bool: ``terrain`` cells grown over every cell whose lowest point lies at
+    most ``step`` metres above an 8-neighbouring terrain cell's, repeatedly: the ground
+    rising steeply towards an abutment (an embankment) is terrain all the way up, while a
+    support top stays apart (its vertical faces rise more than a step within one cell).
+    lowest : (rows, cols) float64 lowest height per cell, metres (+inf = empty);
+    terrain : (rows, cols) bool seed cells; step : None = no growing."""
+    if step is None:
+        return terrain
+    grown = terrain.copy()
+    ring = np.ones((3, 3), dtype=bool)
+    while True:
+        edge = ndimage.binary_dilation(grown, ring) & ~grown & np.isfinite(lowest)
+        if not edge.any():
+            return grown
+        highest = ndimage.maximum_filter(np.where(grown, lowest, -np.inf), footprint=ring, mode="constant",
+                                         cval=-np.inf)
+        new = edge & (lowest <= highest + step)
+        if not new.any():
+            return grown
+        grown |= new
 
 
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
@@ -150,7 +176,7 @@ def split_lines(
         if thin:
             _split_run(label, uh, depth, points, flat[~inside], flat[inside], mask_flat, axis, element, config)
         else:
-            _split_face(label, uh, depth, points, flat[~inside], flat[inside], element, config)
+            _split_face(label, uh, depth, points, flat[~inside], flat[inside], mask_flat, element, config)
 
 
 def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
@@ -171,9 +197,14 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
     # once more without the outside points off the first fit (a web foot, a wall edge in the run)
     near = np.abs(_line_distance(coef, uh[out_points, along], uh[out_points, across], dig(out_points)))
     near = near <= max(2.0 * config.line_tolerance, float(np.median(near)))
+    kept = out_points
     if 3 <= near.sum() < len(out_points):
         kept = out_points[near]
         coef = _fit_line(uh[kept, along], uh[kept, across], dig(kept))
+    residual = _line_distance(coef, uh[kept, along], uh[kept, across], dig(kept))
+    if np.sqrt(np.mean(residual**2)) > config.line_tolerance and depth is not None:
+        _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
+        return
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
     off = _line_distance(coef, uh[movable, along], uh[movable, across], dig(movable))
@@ -187,13 +218,36 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
     label[movable[on]] = owner
 
 
+def _split_nearest(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, points: PixelPoints,
+                   out_points: np.ndarray, in_points: np.ndarray, mask_flat: np.ndarray, inside: np.ndarray,
+                   element: int) -> None:
+    """A run of :func:`split_lines` that is no line but the edge row of a face seen side-on
+    (a pier head or a girder web in an elevation): each point of the shared pixels goes to
+    whichever lies nearer in 3D, the run's points outside the mask (the face) or the
+    element's points in the rest of its mask."""
+    rest = points.of(np.setdiff1d(mask_flat, inside))
+    rest = rest[label[rest] == element]
+    movable = in_points[np.isin(label[in_points], (element, 0))]
+    if len(rest) == 0 or len(movable) == 0:
+        return
+    xyz = np.column_stack([uh, depth])
+    to_face, _ = cKDTree(xyz[out_points]).query(xyz[movable])
+    to_element, _ = cKDTree(xyz[rest]).query(xyz[movable])
+    owner = int(np.bincount(label[out_points]).argmax())
+    label[movable[to_face < to_element]] = owner
+    label[movable[to_face >= to_element]] = element
+
+
 def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
-                outside: np.ndarray, inside: np.ndarray, element: int, config: SegmentConfig) -> None:
+                outside: np.ndarray, inside: np.ndarray, mask_flat: np.ndarray, element: int,
+                config: SegmentConfig) -> None:
     """A run of :func:`split_lines` across a filled area (a pier-head or wall face seen in
     a thick slice): when the run's points outside the mask lie on one plane (rms distance
     at most ``line_tolerance``), the points of the shared pixels within ``line_tolerance``
     of that plane go to it (the face); the rest keep their label (the element in front
-    of the face). When they do not, every point of the shared pixels goes to the area. ``outside`` / ``inside`` : flat pixels of the run out of and in the mask."""
+    of the face). When they do not, each shared point goes to the nearer of the two
+    (:func:`_split_nearest`). ``outside`` / ``inside`` : flat pixels of the run out of and
+    in the mask; ``mask_flat`` : every occupied pixel of the mask."""
     if depth is None:
         return
     out_points = points.of(outside)
@@ -206,7 +260,9 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0))]
     if np.sqrt(max(values[0], 0.0)) > config.line_tolerance:
-        label[movable] = owner  # not one plane: the shared pixels stay the area's
+        # not one plane (a column through a girder web, a bearing and the pier head under
+        # it in an elevation): each shared point goes to the nearer of the two
+        _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
         return
     normal = vectors[:, 0]
     near = np.abs((np.column_stack([uh[movable], depth[movable]]) - centre) @ normal) <= config.line_tolerance
@@ -242,3 +298,164 @@ def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: fl
     distance, index = cKDTree(xyz[core]).query(xyz[chosen], k=1, distance_upper_bound=reach)
     found = np.isfinite(distance)
     label[chosen[found]] = label[core[index[found]]]
+
+
+def foot_band(mask: np.ndarray, reach: int) -> np.ndarray:
+    """(h, w) bool: the ``reach`` pixels straight below the lowest pixel of every column of
+    ``mask`` (h, w) bool, where an element standing on a surface meets it (a divider's
+    foot on the pavement: its template drew the pavement there, the scan may not)."""
+    band = np.zeros_like(mask)
+    cols = np.flatnonzero(mask.any(axis=0))
+    if len(cols) == 0 or reach <= 0:
+        return band
+    bottom = mask.shape[0] - 1 - np.argmax(mask[::-1, cols], axis=0)
+    for step in range(1, reach + 1):
+        rows = bottom + step
+        inside = rows < mask.shape[0]
+        band[rows[inside], cols[inside]] = True
+    return band & ~mask
+
+
+def split_feet(
+    label: np.ndarray, uh: np.ndarray, occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int],
+    section: int, shape: tuple[int, int], points: PixelPoints, element: int, config: SegmentConfig,
+    depth: np.ndarray | None = None,
+) -> None:
+    """Where a small element stands on a surface (a road divider or a guardrail kerb on the
+    pavement), split the pixels between its mask and that surface point by point. The
+    surface is a thin straight row run of the section (:func:`line_runs`) through the
+    ``foot_reach`` metres below the mask (:func:`foot_band`) or ending within that reach
+    of it, the highest such run, fitted as a plane (across the slab with ``depth``) to its
+    points away from the element; it must be one plane (rms distance at most
+    ``foot_tolerance``). In the band's pixels from the mask down to that run, points more
+    than ``foot_tolerance`` above the plane and within ``foot_reach`` of the element's own
+    points (in 3D) go to the element; those within ``foot_tolerance`` of it, over the run
+    (or within ``foot_reach`` of its ends: the foot may overhang where the element hides
+    the surface), go to the surface (its most common label among the fitted points).
+    Points below the plane, and points of other classes, keep their label. Changes
+    ``label`` in place.
+
+    Arguments as in :func:`split_lines`; ``match_mask`` is the element's labeling mask.
+    """
+    if config.foot_reach is None:
+        return
+    height, width = shape
+    h, w = match_mask.shape
+    r0, c0 = origin
+    rows = np.arange(max(r0, 0), min(r0 + h, height))
+    cols = np.arange(max(c0, 0), min(c0 + w, width))
+    if len(rows) == 0 or len(cols) == 0:
+        return
+    window = occupied[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
+    mask = match_mask[rows[0] - r0 : rows[-1] - r0 + 1, cols[0] - c0 : cols[-1] - c0 + 1]
+    reach = config.pixels(config.foot_reach)
+    band = foot_band(mask, reach)
+    # runs through the band or ending within reach of it (the foot overhangs the run's end)
+    wide = ndimage.binary_dilation(band, np.ones((1, 2 * reach + 1), dtype=bool)) & ~mask
+    runs = [(line, start, stop) for axis, line, start, stop, thin in line_runs(window, wide) if axis == 0 and thin]
+    if not runs:
+        return
+    line = min(run[0] for run in runs)  # the surface right under the element: the highest run
+    on_line = np.zeros_like(band)
+    over = np.zeros(band.shape[1], dtype=bool)
+    for _, start, stop in (run for run in runs if run[0] == line):
+        on_line[line, start:stop] = True
+        over[max(start - reach, 0) : stop + reach] = True  # the foot may overhang the run's end
+    flat = section * height * width + (rows[:, None] * width + cols[None, :])
+    surface = points.of(flat[on_line & ~wide])
+    shared = band & window
+    shared[line + 1 :] = False  # from the mask down to the surface
+    own = points.of(flat[mask & window])
+    own = own[label[own] == element]
+    if len(surface) >= 3 and len(own) and shared.any():
+        on_run, off_run = points.of(flat[shared & over[None, :]]), points.of(flat[shared & ~over[None, :]])
+        moving = np.concatenate([on_run, off_run])
+        _stand_on(label, uh, depth, surface, own, moving, np.arange(len(moving)) < len(on_run), element, config)
+
+
+def _stand_on(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, surface: np.ndarray, own: np.ndarray,
+              moving: np.ndarray, over: np.ndarray, element: int, config: SegmentConfig) -> None:
+    """The split of :func:`split_feet`: ``surface`` indices of the surface's points away
+    from the element, ``own`` of the element's points in its mask, ``moving`` of the
+    points of the shared pixels, ``over`` (len(moving),) bool: over the surface itself
+    (only those may go to it). A point goes up to the element only within ``foot_reach``
+    of one of its own points, in 3D: a foot is part of the element above it (a pier face
+    under a bearing's misplaced mask is not)."""
+    if len(moving) == 0:
+        return
+
+    def dig(index):
+        return None if depth is None else depth[index]
+
+    coef = _fit_line(uh[surface, 0], uh[surface, 1], dig(surface))
+    # once more without the surface points off the first fit (a kerb face in the run)
+    near = np.abs(_line_distance(coef, uh[surface, 0], uh[surface, 1], dig(surface)))
+    near = near <= max(2.0 * config.foot_tolerance, float(np.median(near)))
+    if 3 <= near.sum() < len(surface):
+        surface = surface[near]
+        coef = _fit_line(uh[surface, 0], uh[surface, 1], dig(surface))
+    residual = _line_distance(coef, uh[surface, 0], uh[surface, 1], dig(surface))
+    if np.sqrt(np.mean(residual**2)) > config.foot_tolerance:
+        return  # not one plane (a pier top seen with its faces in a thick slice): no surface
+    owner = int(np.bincount(label[surface]).argmax())
+    keep = np.isin(label[moving], (element, 0, owner))
+    movable, over = moving[keep], over[keep]
+    off = _line_distance(coef, uh[movable, 0], uh[movable, 1], dig(movable))
+    up = movable[off > config.foot_tolerance]
+    if len(up):
+        def xyz(index):
+            return np.column_stack([uh[index], np.zeros(len(index)) if depth is None else depth[index]])
+
+        distance, _ = cKDTree(xyz(own)).query(xyz(up), k=1, distance_upper_bound=config.foot_reach)
+        label[up[np.isfinite(distance)]] = element
+    if owner != 0:
+        label[movable[(np.abs(off) <= config.foot_tolerance) & over]] = owner
+
+
+def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: np.ndarray, own: np.ndarray,
+                beyond: np.ndarray, side: int, config: SegmentConfig) -> None:
+    """A larger element whose mask fills a slice's image face-on (an abutment wall in the
+    slice where the girder ends) ends at its face: when its other points in the slice lie
+    on one face across the slab (within ``depth_tolerance``, rms, of a plane
+    depth = a + b u + c h fitted to them), its points more than ``depth_tolerance``
+    beyond that face towards the neighbouring slice on ``side`` take the class that
+    slice holds in their pixel (the girder, the pavement, the guardrail beyond the wall).
+    Changes ``label`` in place.
+
+    uh : (N, 2) float64 image coordinates (offset or station, height), metres; depth :
+    (N,) float64 coordinate across the slab, metres; section : (N,) int slice of each
+    point (-1 = none); own : (N,) bool point in a pixel won by a larger element's own
+    match; beyond : (N,) uint8 class of the point's pixel in the neighbouring slice on
+    ``side`` (+1 the next slice, higher depth; -1 the previous one; 0 = none).
+    """
+    if config.depth_tolerance is None:
+        return
+    chosen = np.flatnonzero(own & (beyond > 0) & (label > 0) & (beyond != label) & (section >= 0))
+    if len(chosen) == 0:
+        return
+    for k, winner in np.unique(np.column_stack([section[chosen], label[chosen]]), axis=0):
+        mine = chosen[(section[chosen] == k) & (label[chosen] == winner)]
+        rest = np.flatnonzero((section == k) & (label == winner) & own & ((beyond == 0) | (beyond == winner)))
+        plane = _face_plane(uh, depth, rest, config.depth_tolerance)
+        if plane is None:
+            continue
+        off = depth[mine] - (plane[0] + plane[1] * uh[mine, 0] + plane[2] * uh[mine, 1])
+        moved = mine[off * side > config.depth_tolerance]
+        label[moved] = beyond[moved]
+
+
+def _face_plane(uh: np.ndarray, depth: np.ndarray, index: np.ndarray, tolerance: float) -> np.ndarray | None:
+    """(3,) coefficients (a, b, c) of depth = a + b u + c h fitted to the points ``index``,
+    once more without those off the first fit; None when fewer than 3 points or when
+    they are not one face (rms distance above ``tolerance``)."""
+    if len(index) < 3:
+        return None
+    coef = _fit_line(uh[index, 0], depth[index], uh[index, 1])
+    near = np.abs(_line_distance(coef, uh[index, 0], depth[index], uh[index, 1]))
+    near = near <= max(2.0 * tolerance, float(np.median(near)))
+    if near.sum() < 3:
+        return None
+    kept = index[near]
+    coef = _fit_line(uh[kept, 0], depth[kept], uh[kept, 1])
+    residual = _line_distance(coef, uh[kept, 0], depth[kept], uh[kept, 1])
+    return coef if np.sqrt(np.mean(residual**2)) <= tolerance else None

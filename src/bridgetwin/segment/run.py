@@ -21,7 +21,9 @@ from bridgetwin.segment.label import claim_image, mapping_image
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_lines
+from bridgetwin.segment.refine import (
+    PixelPoints, drop_ground, nearest_core, split_depth, split_feet, split_lines,
+)
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -98,6 +100,18 @@ def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: Seg
     half = 0.5 * slicing.thickness
     lo, hi = extent[0] - config.extent_margin, extent[1] + config.extent_margin
     return (slicing.centres + half >= lo) & (slicing.centres - half <= hi)
+
+
+def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tuple[float, ...]:
+    """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
+    offset of every longitudinal template and, with ``mirror``, its mirror across the axis
+    (the bearings right of the axis); else the axis itself."""
+    if config.longitudinal_offsets:
+        return tuple(config.longitudinal_offsets)
+    offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
+    if config.mirror:
+        offsets |= {-o for o in offsets}
+    return tuple(sorted(offsets)) or (0.0,)
 
 
 def _match_view(
@@ -185,7 +199,9 @@ def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids
                  config: SegmentConfig, flat: np.ndarray, uh: np.ndarray, label: np.ndarray,
                  depth: np.ndarray | None = None) -> None:
     """Sub-pixel split of the pixels a small element shares with a line of its section
-    (:func:`bridgetwin.segment.refine.split_lines`), for every small element's own match."""
+    (:func:`bridgetwin.segment.refine.split_lines`) and of those between it and the surface
+    it stands on (:func:`bridgetwin.segment.refine.split_feet`), for every small element's
+    own match."""
     points = None
     for k, section_matches in by_section.items():
         for match in section_matches:
@@ -196,6 +212,8 @@ def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids
             element = class_ids[match.class_name]
             split_lines(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
                         slicing.shape, points, element, config, depth)
+            split_feet(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
+                       slicing.shape, points, element, config, depth)
 
 
 def _label_view(
@@ -216,11 +234,14 @@ def _label_view(
     by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)),
                          config.spread_small)
     rings = np.zeros(slicing.stack.shape, dtype=bool)
+    large = np.zeros(slicing.stack.shape, dtype=bool)  # pixels won by a larger element (own match or lent)
     for k, section_matches in by_section.items():
-        stack[k], scores[k], _ = claim_image(
+        stack[k], scores[k], owner = claim_image(
             slicing.shape, section_matches, class_ids, config.pixels(config.mask_dilation), slicing.stack[k],
             config.tie_margin, rings[k],
         )
+        wide = np.array([not is_small(m.mask) for m in section_matches] + [False])
+        large[k] = wide[owner]  # (owner -1 = none: the appended False)
     flat = slicing.flat_index()
     inside = flat >= 0
     label = np.zeros(len(flat), dtype=np.uint8)
@@ -231,12 +252,45 @@ def _label_view(
         ring = np.zeros(len(flat), dtype=bool)
         ring[inside] = rings.ravel()[flat[inside]]
         nearest_core(sth, label, ring, config.ring_reach)
+    if config.depth_tolerance is not None and depth is not None and slicing.view == "cross":  # contiguous slabs
+        own = np.zeros(len(flat), dtype=bool)  # won by a larger element's own match
+        own[inside] = large.ravel()[flat[inside]] & (score[inside] >= 0)
+        for side in (1, -1):  # the larger element the next or the previous slice holds in the same pixel
+            beyond = np.zeros(len(flat), dtype=np.uint8)
+            there = inside & (slicing.section + side >= 0) & (slicing.section + side < len(stack))
+            there[there] = large.ravel()[flat[there] + side * stack[0].size]
+            beyond[there] = stack.ravel()[flat[there] + side * stack[0].size]
+            split_depth(label, uh, depth, slicing.section, own, beyond, side, config)
     if config.line_tolerance is not None:
         _split_lines(slicing, by_section, class_ids, config, flat, uh, label, depth)
     better = (label > 0) & (score > point_score)
     point_label[better] = label[better]
     point_score[better] = score[better]
     return stack
+
+
+def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
+    """(256,) bool over class ids: the classes all of whose templates are small elements
+    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings."""
+    small = np.zeros(256, dtype=bool)
+    for name, key in class_ids.items():
+        own = [t for t in templates if t.class_name == name]
+        small[key] = bool(own) and all(is_small(t.mask) for t in own)
+    return small
+
+
+def merge_view(label: np.ndarray, score: np.ndarray, view_label: np.ndarray, view_score: np.ndarray,
+               small: np.ndarray) -> None:
+    """Merge one view's point labels into ``label``/``score`` in place. A small element's
+    own match (score >= 0, not lent) wins over a larger element's label from another view:
+    a bearing seen side-on in an elevation is a more specific match than the girder mask
+    around it in the cross-section; otherwise the higher score wins."""
+    new = view_label > 0
+    rank_new = small[view_label] & (view_score >= 0)
+    rank_old = small[label] & (score >= 0)
+    wins = new & ((rank_new & ~rank_old) | ((rank_new == rank_old) & (view_score > score)))
+    label[wins] = view_label[wins]
+    score[wins] = view_score[wins]
 
 
 def segment_cloud(
@@ -280,8 +334,10 @@ def segment_cloud(
     if cross:
         slicings["cross"] = cross_sections(sth, auto_thickness(frame, config), config)
     if longitudinal:
-        offsets = config.longitudinal_offsets or (0.0,)
-        slicings["longitudinal"] = longitudinal_sections(sth, offsets, config)
+        span = (float(frame.stations[0]), float(frame.stations[-1]))
+        slicings["longitudinal"] = longitudinal_sections(
+            sth, longitudinal_offsets(longitudinal, config), config, span
+        )
     lap("sections")
 
     matches: list[Match] = []
@@ -303,13 +359,19 @@ def segment_cloud(
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     point_label = np.zeros(len(cloud), dtype=np.uint8)
     point_score = np.full(len(cloud), -1.0, dtype=np.float32)
-    labels = {
-        view: _label_view(
-            slicing, matches, kept, class_ids, config, point_label, point_score,
+    small = small_classes(templates, class_ids)
+    labels = {}
+    for view, slicing in slicings.items():
+        view_label = np.zeros(len(cloud), dtype=np.uint8)
+        view_score = np.full(len(cloud), -1.0, dtype=np.float32)
+        # an elevation mask is an element's side face: grown, it would only reach into the
+        # faces around it (a pier head, a girder web) that the cross-sections label
+        view_config = config if view == "cross" else replace(config, mask_dilation=0.0)
+        labels[view] = _label_view(
+            slicing, matches, kept, class_ids, view_config, view_label, view_score,
             sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1], sth,
         )
-        for view, slicing in slicings.items()
-    }
+        merge_view(point_label, point_score, view_label, view_score, small)
     lap("labeling")
 
     ground = drop_ground(sth, point_label, classes, config)

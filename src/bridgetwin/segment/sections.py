@@ -95,13 +95,16 @@ def _rasterize(
     h: np.ndarray,
     count: int,
     config: SegmentConfig,
+    u_range: tuple[float, float] | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
-    """Pixels of (u, h) on a grid shared by ``count`` slices; returns row, col, stack, u0, h0."""
+    """Pixels of (u, h) on a grid shared by ``count`` slices; returns row, col, stack, u0, h0.
+    u_range : (min, max) of u the images cover, metres; None = the points' extent, within
+    ``max_image_side``."""
     px = config.pixel_size
     chosen = section >= 0
     if not chosen.any():
         raise SegmentationError("segment: no point lies in any section; check the axis")
-    u_lo, u_hi = _extent(u[chosen], px, config.max_image_side)
+    u_lo, u_hi = _extent(u[chosen], px, config.max_image_side) if u_range is None else u_range
     h_lo, h_hi = _extent(h[chosen], px, config.max_image_side)
     u0 = np.floor(u_lo / px) * px
     h0 = np.ceil(h_hi / px) * px
@@ -138,12 +141,15 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     return Slicing("cross", centres, thickness, section.astype(np.int32), row, col, stack, images)
 
 
-def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig) -> Slicing:
+def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig,
+                          stations: tuple[float, float] | None = None) -> Slicing:
     """Unrolled elevations: for each offset, the points within half the slab width of it.
 
     Columns are stations (``SectionImage.t0`` holds the station of column 0 and
     ``SectionImage.station`` the slab's offset). A point near two offsets goes to the
     nearer one; a point near none is in no slice (section -1).
+    stations : (first, last) station the elevations span, metres (the whole bridge, however
+        long: ``max_image_side`` limits only their height); None = the points' extent
     """
     offsets = np.asarray(sorted(float(o) for o in offsets), dtype=np.float64)
     if len(offsets) == 0:
@@ -152,7 +158,9 @@ def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig) -> Sl
     distance = np.abs(sth[:, 1:2] - offsets[None, :])
     nearest = np.argmin(distance, axis=1)
     section = np.where(distance[np.arange(len(sth)), nearest] < half, nearest, -1)
-    row, col, stack, s0, h0 = _rasterize(section, sth[:, 0], sth[:, 2], len(offsets), config)
+    if stations is not None:
+        section = np.where((sth[:, 0] >= stations[0]) & (sth[:, 0] <= stations[1]), section, -1)
+    row, col, stack, s0, h0 = _rasterize(section, sth[:, 0], sth[:, 2], len(offsets), config, stations)
     images = tuple(
         SectionImage(
             stack[k], config.pixel_size, s0, h0, float(offsets[k]), config.longitudinal_thickness,

@@ -1,10 +1,13 @@
-"""Cross-section templates drawn from the design geometry of a synthetic bridge.
+"""Templates drawn from the design geometry of a synthetic bridge.
 
-A template is what a user would draw: the section outlines of every element (and the
-ground) inside a window around the target element, rasterised with the section-image
-convention of :func:`bridgetwin.segment.raster.occupancy_image`, and a mask that is the
-filled section of the target element, dilated by one pixel. Small elements get a window
-reaching well beyond them, so the girder, pier or deck around them is in the template.
+A cross-section template is what a user would draw: the section outlines of every element
+(and the ground) inside a window around the target element, rasterised with the
+section-image convention of :func:`bridgetwin.segment.raster.occupancy_image`, and a mask
+that is the filled section of the target element, dilated by one pixel. Small elements get
+a window reaching well beyond them, so the girder, pier or deck around them is in the
+template. A longitudinal template is an elevation: every surface within the slab around
+its offset, seen from the side (a bearing's side face between the girder web above and the
+pier head below, which is all a scanner on the ground sees of it).
 """
 
 from __future__ import annotations
@@ -40,6 +43,10 @@ class TemplateConfig:
         pier (its head, on circular piers) with the bearings and the girder soffit above
         it as context, down to this far below the top of the shaft template
     abutment_above_seat : the abutment window reaches this far above the seat top
+    elevations : also draw a longitudinal (elevation) template of a bearing on a pier
+    elevation_thickness : width across the axis of the slab a longitudinal (elevation)
+        template shows; the segmentation's ``longitudinal_thickness`` should match it
+    elevation_density : surface samples per square pixel when an elevation is drawn
     outline_step : outline sampling step as a share of the pixel size
     mask_dilation : pixels by which the filled element section is grown
     """
@@ -52,6 +59,9 @@ class TemplateConfig:
     pier_top_clearance: float = 0.5
     pier_head_shaft: float = 3.0
     abutment_above_seat: float = 1.0
+    elevations: bool = True
+    elevation_thickness: float = 2.0
+    elevation_density: float = 16.0
     outline_step: float = 0.25
     mask_dilation: int = 1
 
@@ -223,6 +233,50 @@ def _ground_level(section: _Section, t_min: float, t_max: float) -> float | None
     return float(points[near, 1].max()) if near.any() else None
 
 
+def _surface_samples(mesh: ElementMesh, frame: AxisFrame, box: np.ndarray, count_per_m2: float,
+                     seed: int) -> np.ndarray:
+    """(M, 3) station, offset, height of points spread over the faces of ``mesh`` that
+    reach into ``box`` ((3, 2) min/max of s, t, h, metres)."""
+    import trimesh
+
+    corners = frame.to_sth(mesh.vertices)[mesh.faces]  # (F, 3 corners, 3)
+    near = np.all((corners.max(axis=1) >= box[:, 0]) & (corners.min(axis=1) <= box[:, 1]), axis=1)
+    if not near.any():
+        return np.zeros((0, 3))
+    part = trimesh.Trimesh(mesh.vertices, mesh.faces[near], process=False)
+    count = max(int(np.ceil(part.area * count_per_m2)), 1)
+    points, _ = trimesh.sample.sample_surface(part, count, seed=seed)
+    return frame.to_sth(points)
+
+
+def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name: str, pixel: float,
+               config: TemplateConfig) -> Template:
+    """Longitudinal template of ``element`` (a bearing): every surface within the slab of
+    ``elevation_thickness`` around the element's offset, projected along the offset onto
+    (station, height), in a window ``context_margin`` beyond the element."""
+    own = frame.to_sth(element.vertices)
+    offset = float(own[:, 1].mean())
+    lo, hi = own.min(axis=0) - config.context_margin, own.max(axis=0) + config.context_margin
+    window = _window(lo[0], hi[0], lo[2], hi[2], pixel)
+    half = 0.5 * config.elevation_thickness
+    box = np.array([[lo[0], hi[0]], [offset - half, offset + half], [lo[2], hi[2]]])
+    density = config.elevation_density / pixel**2
+    image = np.zeros(window.shape, dtype=np.uint8)
+    mask = np.zeros(window.shape, dtype=np.uint8)
+    for seed, mesh in enumerate([*bridge.elements, bridge.terrain]):
+        sth = _surface_samples(mesh, frame, box, density, seed)
+        inside = np.abs(sth[:, 1] - offset) <= half
+        seen = occupancy_image(sth[inside, 0], sth[inside, 2], pixel, window.t0, window.h0, window.shape)
+        image |= seen
+        if mesh is element:
+            mask |= seen
+    if config.mask_dilation > 0:
+        size = 2 * config.mask_dilation + 1
+        mask = cv2.dilate(mask, np.ones((size, size), np.uint8))
+    return Template(image, mask > 0, element.class_name, pixel, view="longitudinal", name=name,
+                    anchor=(window.t0, window.h0), offset=offset)
+
+
 def design_templates(
     bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
 ) -> list[Template]:
@@ -282,4 +336,9 @@ def design_templates(
                 anchor=(window.t0, window.h0),
             )
         )
+    bearings = bridge.of_class("bearing")
+    if config.elevations and len(bearings) > 4:
+        # on an abutment the cross-section sees the bearing well; in an elevation its
+        # window would hold little more than the girder soffit
+        templates.append(_elevation(bridge, frame, bearings[2], "bearing_elevation", pixel_size, config))
     return templates

@@ -1,0 +1,97 @@
+"""Splits across the slab where a wall's mask fills the image of the slice in which the
+girder ends, and the terrain grown up a steep embankment."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.core.errors import ParameterError
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.refine import ground_points, split_depth
+
+WALL, GIRDER = 4, 1
+
+
+def _slab(rng):
+    """A slice 1 m thick holding an abutment wall's face at depth 0.22 m and a girder end
+    from 0.32 m on (the abutment gap), both in the same pixels of the section image.
+    Returns uh (N, 2), depth (N,), truth (N,) and in_girder (N,): points in pixels where the
+    next slice holds the girder."""
+    face = np.column_stack([rng.uniform(-6, 6, 20000), rng.uniform(-4, 0, 20000)])
+    face_depth = 0.22 + rng.normal(0, 0.003, 20000)
+    n = 6000
+    side = rng.integers(0, 3, n)  # the girder's two webs and its bottom slab, seen along the axis
+    u = np.where(side == 0, -2.0, np.where(side == 1, 2.0, rng.uniform(-2, 2, n)))
+    h = np.where(side == 2, -2.0, rng.uniform(-2, -0.3, n))
+    girder = np.column_stack([u, h])
+    girder_depth = rng.uniform(0.32, 1.0, n)
+    uh = np.concatenate([face, girder])
+    depth = np.concatenate([face_depth, girder_depth])
+    truth = np.repeat([WALL, GIRDER], [len(face), n]).astype(np.uint8)
+    in_girder = ((np.abs(np.abs(uh[:, 0]) - 2.0) < 0.1) & (uh[:, 1] > -2.1) & (uh[:, 1] < -0.3)) | (
+        (np.abs(uh[:, 1] + 2.0) < 0.1) & (np.abs(uh[:, 0]) <= 2.1))
+    return uh, depth, truth, in_girder
+
+
+def test_a_girder_end_behind_an_abutment_wall_face_goes_back_to_the_girder(rng):
+    uh, depth, truth, in_girder = _slab(rng)
+    assert in_girder[truth == WALL].sum() > 50  # the wall's face shares the girder's pixels
+    section = np.zeros(len(uh), np.int32)
+    own = np.ones(len(uh), bool)  # the wall's own mask won every pixel
+    beyond = np.where(in_girder, GIRDER, 0).astype(np.uint8)
+    label = np.full(len(uh), WALL, np.uint8)
+    split_depth(label, uh, depth, section, own, beyond, 1, SegmentConfig())
+    assert (label[truth == GIRDER] == GIRDER).mean() > 0.99
+    assert (label[truth == WALL] == WALL).all()  # the face in the shared pixels stays the wall's
+    before = np.full(len(uh), WALL, np.uint8)
+    split_depth(before, uh, depth, section, own, beyond, -1, SegmentConfig())
+    assert (before == WALL).all()  # the slice before the face: nothing of the wall lies beyond it there
+    off = np.full(len(uh), WALL, np.uint8)
+    split_depth(off, uh, depth, section, own, beyond, 1, SegmentConfig(depth_tolerance=None))
+    assert (off == WALL).all()
+    lent = np.full(len(uh), WALL, np.uint8)
+    split_depth(lent, uh, depth, section, np.zeros(len(uh), bool), beyond, 1, SegmentConfig())
+    assert (lent == WALL).all()  # pixels not won by a larger element's own match are left alone
+
+
+def test_a_winner_that_is_no_face_across_the_slab_keeps_its_points(rng):
+    uh, depth, truth, in_girder = _slab(rng)
+    depth = np.where(truth == WALL, rng.uniform(0.0, 1.0, len(uh)), depth)  # a body filling the slab
+    label = np.full(len(uh), WALL, np.uint8)
+    split_depth(label, uh, depth, np.zeros(len(uh), np.int32), np.ones(len(uh), bool),
+                np.where(in_girder, GIRDER, 0).astype(np.uint8), 1, SegmentConfig())
+    assert (label == WALL).all()
+
+
+def _embankment(rng):
+    """Flat ground for 8 m, then rising at 0.8 (steeper than ``ground_slope``) to 3.2 m,
+    then flat; an abutment seat top 1.5 m above that ground from station 14 to 16, behind a
+    vertical face. Returns sth (N, 3) and the part of every point (0 ground, 1 face, 2 seat top)."""
+    s = rng.uniform(0, 20, 40000)
+    s = s[(s < 14) | (s > 16)]
+    t = rng.uniform(-4, 4, len(s))
+    ground = np.column_stack([s, t, np.clip(0.8 * (s - 8), 0.0, 3.2) + rng.normal(0, 0.003, len(s))])
+    face = np.column_stack([np.full(3000, 14.0), rng.uniform(-4, 4, 3000), rng.uniform(3.2, 4.7, 3000)])
+    top = np.column_stack([rng.uniform(14, 16, 4000), rng.uniform(-4, 4, 4000), np.full(4000, 4.7)])
+    sth = np.concatenate([ground, face, top])
+    return sth, np.repeat([0, 1, 2], [len(ground), len(face), len(top)])
+
+
+def test_the_terrain_grows_up_a_steep_embankment_but_not_onto_a_seat_top(rng):
+    sth, part = _embankment(rng)
+    everything = np.ones(len(sth), bool)
+    on = ground_points(sth, everything, SegmentConfig())
+    stiff = ground_points(sth, everything, SegmentConfig(ground_step=None))
+    upper = (part == 0) & (sth[:, 0] > 12)  # the ground at the top of the rise
+    rise = (part == 0) & (sth[:, 0] > 11.5) & (sth[:, 0] < 12)
+    assert on[upper].mean() > 0.99 and stiff[upper].mean() < 0.9  # the slope test alone stops partway up
+    assert on[rise].mean() > 0.4 and not stiff[rise].any()  # (a 0.25 m cell there rises 0.2 m)
+    assert on[(part == 0) & (sth[:, 0] < 8)].all()
+    assert not on[part == 2].any()  # the seat top behind its vertical face is no terrain
+    assert not on[(part == 1) & (sth[:, 2] > 3.35)].any()
+
+
+def test_ground_step_and_depth_tolerance_are_checked():
+    with pytest.raises(ParameterError, match="ground_step"):
+        SegmentConfig(ground_step=0.0)
+    with pytest.raises(ParameterError, match="depth_tolerance"):
+        SegmentConfig(depth_tolerance=-0.05)

@@ -1,0 +1,82 @@
+"""Longitudinal (elevation) views beside the cross-sections: where their slabs lie, how
+their labels merge with the cross-sections', and how an elevation's face rows are split."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.core.types import Template
+from bridgetwin.io.templates import read_template, write_template
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.refine import PixelPoints, split_lines
+from bridgetwin.segment.run import longitudinal_offsets, merge_view
+from bridgetwin.segment.sections import longitudinal_sections
+
+PX = 0.1
+
+
+def _elevation_template(offset: float | None) -> Template:
+    image = np.zeros((20, 20), np.uint8)
+    image[:8] = 255
+    image[11:] = 255
+    mask = np.zeros((20, 20), bool)
+    mask[8:11, 8:12] = True
+    return Template(image, mask, "bearing", PX, view="longitudinal", name="bearing_elevation",
+                    anchor=(0.0, 1.0), offset=offset)
+
+
+def test_a_longitudinal_template_keeps_its_slab_offset_through_its_sidecar(tmp_path):
+    write_template(_elevation_template(-3.05), tmp_path)
+    back = read_template(tmp_path / "bearing_elevation.json")
+    assert back.view == "longitudinal" and back.offset == pytest.approx(-3.05)
+
+
+def test_elevations_are_cut_at_each_template_offset_and_its_mirror_unless_offsets_are_given():
+    templates = [_elevation_template(-3.05), _elevation_template(-3.05), _elevation_template(None)]
+    assert longitudinal_offsets(templates, SegmentConfig()) == (-3.05, 3.05)
+    assert longitudinal_offsets(templates, SegmentConfig(mirror=False)) == (-3.05,)
+    assert longitudinal_offsets(templates, SegmentConfig(longitudinal_offsets=(1.0,))) == (1.0,)
+    assert longitudinal_offsets([_elevation_template(None)], SegmentConfig()) == (0.0,)
+
+
+def test_a_small_elements_own_match_in_an_elevation_wins_over_the_girder_around_it():
+    small = np.zeros(256, bool)
+    small[3] = True  # bearing; 1 = box girder, 2 = pier
+    label = np.array([1, 1, 1, 3, 2, 0], np.uint8)  # the cross-sections' labels
+    score = np.array([0.9, 0.9, 0.6, 0.8, 0.7, -1.0], np.float32)
+    view_label = np.array([3, 3, 1, 1, 0, 2], np.uint8)
+    view_score = np.array([0.6, -0.4, 0.7, 0.95, 0.9, 0.5], np.float32)
+    merge_view(label, score, view_label, view_score, small)
+    assert label.tolist() == [
+        3,  # the bearing's own match wins over the girder's higher score
+        1,  # a lent bearing (score - 1) does not
+        1,  # same rank: the higher score keeps its label
+        3,  # a larger element does not take a bearing's point, whatever its score
+        2,  # no label in the elevation: the cross-section's stays
+        2,  # an unlabeled point takes the elevation's label
+    ]
+
+
+def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(rng):
+    """In an elevation, the bearing's side face stands on the pier head's side face 10 cm
+    behind it; their shared pixel row is the edge of a face, not a line."""
+    n = 20000
+    head = np.column_stack([rng.uniform(-2, 2, n), np.full(n, 3.55), rng.uniform(-1.5, -0.3, n)])
+    bearing = np.column_stack([rng.uniform(-0.4, 0.4, 2000), np.full(2000, 3.45), rng.uniform(-0.3, 0.0, 2000)])
+    sth = np.concatenate([head, bearing])
+    config = SegmentConfig(pixel_size=PX)
+    slicing = longitudinal_sections(sth, [3.5], config)
+    is_bearing = np.arange(len(sth)) >= n
+    rows, cols = slicing.row[is_bearing], slicing.col[is_bearing]
+    r0, c0 = rows.min() - 6, cols.min() - 6
+    mask = np.zeros((rows.max() - r0 + 8, cols.max() - c0 + 7), bool)
+    mask[rows.min() - r0 : rows.max() - r0 + 2, cols.min() - c0 : cols.max() - c0 + 1] = True  # one row into the head
+    inside = np.zeros(len(sth), bool)
+    inside[:] = mask[np.clip(slicing.row - r0, 0, mask.shape[0] - 1), np.clip(slicing.col - c0, 0, mask.shape[1] - 1)]
+    inside &= (slicing.row >= r0) & (slicing.col >= c0)
+    head_in_mask = inside[:n]
+    assert head_in_mask.sum() > 50
+    label = np.where(is_bearing | inside, 3, 0).astype(np.uint8)  # the elevation labels only the bearing
+    split_lines(label, sth[:, [0, 2]], slicing.stack[0] > 0, mask, (int(r0), int(c0)), 0, slicing.shape,
+                PixelPoints(slicing.flat_index()), 3, config, sth[:, 1])
+    assert (label[:n][head_in_mask] == 0).mean() > 0.95  # the head's edge row is the head's
+    assert (label[n:] == 3).mean() > 0.95  # the bearing kept its own points
