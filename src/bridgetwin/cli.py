@@ -235,7 +235,7 @@ def review_command(
 
 @template_app.command("cut")
 def template_cut_command(
-    image: Path = typer.Argument(..., help="Section image (PNG), e.g. OUT/sections/cross_0012.png."),
+    image: Path = typer.Argument(..., help="Section image (PNG), e.g. OUT/sections/cross_0012.png or longitudinal_0001.png (its view and offset are read from index.json beside it)."),
     rect: str = typer.Option(..., "--rect", help="Window col,row,width,height in pixels."),
     class_name: str = typer.Option(..., "--class", help="Element class of the template."),
     output: Path = typer.Option(..., "-o", "--output", help="Templates folder."),
@@ -267,16 +267,17 @@ def template_cut_command(
         raise ParameterError("template cut: --rect needs col,row,width,height and --colour R,G,B integers") from None
     if len(box) != 4 or (rgb is not None and len(rgb) != 3):
         raise ParameterError("template cut: --rect needs 4 integers, --colour 3")
-    origin, size = None, pixel_size
+    origin, size, view, offset = None, pixel_size, "cross", None
     index = image.parent / "index.json"
     if index.is_file():
         for entry in json.loads(index.read_text()):
             if entry.get("file") == image.name:
                 origin, size = (entry["t0"], entry["h0"]), size or entry["pixel_size"]
+                view, offset = entry.get("view", "cross"), entry.get("station")
     template = cut_template(
         load(image), box, class_name, size or 0.10, name or class_name,
         mask_image=None if mask is None else load(mask), colour=rgb, origin=origin,
-        expected_count=expected_count,
+        expected_count=expected_count, view=view, offset=offset,
     )
     console.print(f"wrote {write_template(template, output)}")
 

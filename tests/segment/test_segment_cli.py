@@ -123,6 +123,30 @@ def test_template_cut_takes_a_rectangle_and_a_mask_image(segmented, tmp_path):
     assert cv2.imread(str(tmp_path / "cut" / "kerb.mask.png"), 0).shape == (20, 30)
 
 
+def test_template_cut_from_an_elevation_keeps_its_view_and_slab_offset(tmp_path):
+    import cv2
+
+    sections = tmp_path / "sections"
+    sections.mkdir()
+    image = np.zeros((40, 300), np.uint8)
+    image[5:15] = 255  # a girder web
+    image[18:30, 100:140] = 255  # a pier head
+    image[15:18, 115:123] = 255  # a bearing's side face between them
+    cv2.imwrite(str(sections / "longitudinal_0000.png"), image)
+    index = [{"file": "longitudinal_0000.png", "view": "longitudinal", "section": 0, "pixel_size": 0.1,
+              "t0": 40.0, "h0": -1.0, "station": -3.05, "thickness": 2.0}]
+    (sections / "index.json").write_text(json.dumps(index))
+    mask = np.zeros_like(image)
+    mask[15:18, 115:123] = 255
+    cv2.imwrite(str(tmp_path / "mask.png"), mask)
+    done = run("template", "cut", sections / "longitudinal_0000.png", "--rect", "100,2,40,30", "--class", "bearing",
+               "--mask", tmp_path / "mask.png", "-o", tmp_path / "cut")
+    assert done.returncode == 0, done.stderr
+    meta = json.loads((tmp_path / "cut" / "bearing.json").read_text())
+    assert meta["view"] == "longitudinal" and meta["offset"] == -3.05
+    assert meta["anchor"] == [50.0, pytest.approx(-1.2)]  # station and height of the window's corner
+
+
 def _bad(done, word):
     lines = done.stderr.strip().splitlines()
     assert done.returncode == 2 and len(lines) == 1 and word in lines[0], done.stderr

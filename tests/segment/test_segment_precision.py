@@ -180,3 +180,21 @@ def test_the_rotation_search_leaves_deck_wide_elements_square_to_the_section():
     config = SegmentConfig(search=True)
     assert len(variants(Template(image, wide, "box_girder", 0.1), 0.1, config)) == 1
     assert len(variants(Template(image, narrow, "pier", 0.1), 0.1, config)) > 1
+
+
+def test_a_bearing_seen_by_a_few_dozen_points_is_still_an_instance_but_a_speck_of_pier_is_not():
+    rng = np.random.default_rng(6)
+
+    def blob(s, t, h, n):
+        return np.column_stack([rng.normal(s, 0.1, n), rng.normal(t, 0.05, n), rng.normal(h, 0.05, n)])
+
+    sth = np.concatenate([blob(20, -3.4, -3.2, 30), blob(20, 3.4, -3.2, 25), blob(20, 0, -8, 400), blob(60, 0, -8, 30)])
+    label = np.repeat(np.array([3, 3, 2, 2], np.uint8), [30, 25, 400, 30])
+    classes = {2: "pier", 3: "bearing"}
+    small = np.zeros(256, bool)
+    small[3] = True
+    instance, infos = number_instances(sth, label, classes, SegmentConfig(), small)
+    assert sorted(i.class_name for i in infos) == ["bearing", "bearing", "pier"]
+    assert (instance[label == 3] > 0).all() and (instance[-30:] == 0).all()  # the 30-point pier speck has none
+    without = number_instances(sth, label, classes, SegmentConfig())[1]
+    assert [i.class_name for i in without] == ["pier"]

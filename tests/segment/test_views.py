@@ -80,3 +80,13 @@ def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(r
                 PixelPoints(slicing.flat_index()), 3, config, sth[:, 1])
     assert (label[:n][head_in_mask] == 0).mean() > 0.95  # the head's edge row is the head's
     assert (label[n:] == 3).mean() > 0.95  # the bearing kept its own points
+
+
+def test_an_elevation_spans_the_whole_bridge_however_long(rng):
+    n = 30000
+    sth = np.column_stack([rng.uniform(0, 300, n), rng.uniform(2.5, 3.5, n), rng.uniform(-3, 0, n)])
+    config = SegmentConfig(pixel_size=PX, max_image_side=2000)
+    clipped = longitudinal_sections(sth, [3.0], config)
+    whole = longitudinal_sections(sth, [3.0], config, stations=(0.0, 300.0))
+    assert clipped.stack.shape[2] <= 2000 and (clipped.col < 0).sum() > 0.2 * n  # 3000 columns needed
+    assert whole.stack.shape[2] >= 3000 and (whole.col >= 0).all()

@@ -161,6 +161,8 @@ class SegmentConfig:
         ``instance_merge_gap`` metres apart along the axis whose mean offsets and heights
         differ by at most ``instance_merge_reach`` metres are fragments of one instance
     min_instance_points : smaller components keep their class but get no instance
+    min_small_instance_points : the same for small elements (bearings), whose every
+        component of this many points is an element instance
     """
 
     pixel_size: float = 0.10
@@ -219,6 +221,7 @@ class SegmentConfig:
     instance_merge_gap: float = 6.0
     instance_merge_reach: float = 1.0
     min_instance_points: int = 50
+    min_small_instance_points: int = 10
 
     def __post_init__(self) -> None:
         for name in _POSITIVE:
@@ -229,6 +232,9 @@ class SegmentConfig:
             value = getattr(self, name)
             if value is not None and value < 0:
                 raise ParameterError(f"segment: {name} must be >= 0, got {value}")
+        for name in ("min_instance_points", "min_small_instance_points"):
+            if getattr(self, name) < 1:
+                raise ParameterError(f"segment: {name} must be >= 1 point, got {getattr(self, name)}")
         if not 0.0 <= self.t2 <= self.t1 <= 1.0:
             raise ParameterError(
                 f"segment: thresholds need 0 <= t2 <= t1 <= 1, got t1={self.t1}, t2={self.t2}"

@@ -85,12 +85,15 @@ def _merge_fragments(
 
 
 def number_instances(
-    sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig
+    sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig,
+    small: np.ndarray | None = None,
 ) -> tuple[np.ndarray, list[InstanceInfo]]:
     """(N,) int32 instance number within its class (0 = none) and the instance list.
 
-    sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids.
-    Components of fewer than ``min_instance_points`` points get instance 0.
+    sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
+    small : (256,) bool over class ids, the small elements (bearings), or None.
+    Components of fewer than ``min_instance_points`` points (``min_small_instance_points``
+    for a small element: a bearing on a tall pier is seen by a few dozen) get instance 0.
     """
     instance = np.zeros(len(label), dtype=np.int32)
     infos: list[InstanceInfo] = []
@@ -102,7 +105,8 @@ def number_instances(
         members = np.flatnonzero(label == class_id)
         component = _components(sth[members], config)
         counts = np.bincount(component)
-        big = np.flatnonzero(counts >= config.min_instance_points)
+        is_small = small is not None and bool(small[class_id])
+        big = np.flatnonzero(counts >= (config.min_small_instance_points if is_small else config.min_instance_points))
         if len(big) == 0:
             continue
         component, big = _merge_fragments(sth[members], component, big, config)

@@ -203,7 +203,8 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
         coef = _fit_line(uh[kept, along], uh[kept, across], dig(kept))
     residual = _line_distance(coef, uh[kept, along], uh[kept, across], dig(kept))
     if np.sqrt(np.mean(residual**2)) > config.line_tolerance and depth is not None:
-        _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
+        # not a line but the edge row of a face seen side-on (a pier head in an elevation)
+        _split_face(label, uh, depth, points, outside, inside, mask_flat, element, config)
         return
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
@@ -227,7 +228,7 @@ def _split_nearest(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, points:
     element's points in the rest of its mask."""
     rest = points.of(np.setdiff1d(mask_flat, inside))
     rest = rest[label[rest] == element]
-    movable = in_points[np.isin(label[in_points], (element, 0))]
+    movable = in_points[label[in_points] == element]  # points an earlier run gave away stay so
     if len(rest) == 0 or len(movable) == 0:
         return
     xyz = np.column_stack([uh, depth])
@@ -255,18 +256,37 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
     if len(out_points) < 3 or len(in_points) == 0:
         return
     xyz = np.column_stack([uh[out_points], depth[out_points]])
-    centre = xyz.mean(axis=0)
-    values, vectors = np.linalg.eigh(np.cov((xyz - centre).T))
+    plane = _robust_plane(xyz, config.line_tolerance)
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0))]
-    if np.sqrt(max(values[0], 0.0)) > config.line_tolerance:
+    if plane is None:
         # not one plane (a column through a girder web, a bearing and the pier head under
         # it in an elevation): each shared point goes to the nearer of the two
         _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
         return
-    normal = vectors[:, 0]
+    centre, normal = plane
     near = np.abs((np.column_stack([uh[movable], depth[movable]]) - centre) @ normal) <= config.line_tolerance
     label[movable[near]] = owner
+
+
+def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
+    """(centre, unit normal) of the plane through most of ``xyz`` (n, 3): fitted, refitted
+    without the points beyond twice ``tolerance`` of it (a few points of another surface in
+    the run); None when the rms distance of the kept points exceeds ``tolerance`` or they
+    are fewer than half."""
+    def fit(points):
+        centre = points.mean(axis=0)
+        values, vectors = np.linalg.eigh(np.cov((points - centre).T))
+        return centre, vectors[:, 0]
+
+    centre, normal = fit(xyz)
+    distance = np.abs((xyz - centre) @ normal)
+    kept = distance <= max(2.0 * tolerance, float(np.median(distance)))
+    if kept.sum() < max(3, len(xyz) // 2):
+        return None
+    centre, normal = fit(xyz[kept])
+    rms = np.sqrt(np.mean(((xyz[kept] - centre) @ normal) ** 2))
+    return (centre, normal) if rms <= tolerance else None
 
 
 def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: float) -> None:
@@ -425,8 +445,9 @@ def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: n
     uh : (N, 2) float64 image coordinates (offset or station, height), metres; depth :
     (N,) float64 coordinate across the slab, metres; section : (N,) int slice of each
     point (-1 = none); own : (N,) bool point in a pixel won by a larger element's own
-    match; beyond : (N,) uint8 class of the point's pixel in the neighbouring slice on
-    ``side`` (+1 the next slice, higher depth; -1 the previous one; 0 = none).
+    match; beyond : (N,) uint8 class of the larger element (own match or lent) that wins
+    the point's pixel in the neighbouring slice on ``side`` (+1 the next slice, higher
+    depth; -1 the previous one); 0 = none.
     """
     if config.depth_tolerance is None:
         return

@@ -21,9 +21,7 @@ from bridgetwin.segment.label import claim_image, mapping_image
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import (
-    PixelPoints, drop_ground, nearest_core, split_depth, split_feet, split_lines,
-)
+from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_depth, split_feet, split_lines
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -379,7 +377,7 @@ def segment_cloud(
     point_score[ground] = -1.0
     lap("refinement")
 
-    instance, infos = number_instances(sth, point_label, classes, config)
+    instance, infos = number_instances(sth, point_label, classes, config, small)
     lap("instances")
     labeled = cloud.with_labels(point_label, instance, classes)
     return SegmentationResult(

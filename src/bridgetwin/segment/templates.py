@@ -38,6 +38,8 @@ def cut_template(
     colour: tuple[int, int, int] | None = None,
     origin: tuple[float, float] | None = None,
     expected_count: int | None = None,
+    view: str = "cross",
+    offset: float | None = None,
 ) -> Template:
     """A template cut from a section image.
 
@@ -46,6 +48,8 @@ def cut_template(
     mask_image : (H, W) image whose non-zero pixels in the window are the element, or
     colour : (R, G, B) of the pixels of ``image`` painted as the element
     origin : (t0, h0) of the image's top-left corner, metres, to record the anchor
+        (station and height in a longitudinal section)
+    view : "cross" or "longitudinal"; offset : a longitudinal section's slab offset, metres
     """
     col, row, width, height = rect
     if width <= 0 or height <= 0 or col < 0 or row < 0 or row + height > image.shape[0] or col + width > image.shape[1]:
@@ -75,7 +79,8 @@ def cut_template(
     anchor = None
     if origin is not None:
         anchor = (origin[0] + col * pixel_size, origin[1] - row * pixel_size)
-    return Template(occupied, mask, class_name, pixel_size, name=name, expected_count=expected_count, anchor=anchor)
+    return Template(occupied, mask, class_name, pixel_size, view=view, name=name, expected_count=expected_count,
+                    anchor=anchor, offset=offset if view == "longitudinal" else None)
 
 
 def derive_templates(

@@ -47,6 +47,8 @@ class TemplateConfig:
     elevation_thickness : width across the axis of the slab a longitudinal (elevation)
         template shows; the segmentation's ``longitudinal_thickness`` should match it
     elevation_density : surface samples per square pixel when an elevation is drawn
+    elevation_mask_dilation : pixels by which an elevation's element mask is grown (its
+        side face is drawn filled already; grown, it reaches into the girder and pier head)
     outline_step : outline sampling step as a share of the pixel size
     mask_dilation : pixels by which the filled element section is grown
     """
@@ -62,6 +64,7 @@ class TemplateConfig:
     elevations: bool = True
     elevation_thickness: float = 2.0
     elevation_density: float = 16.0
+    elevation_mask_dilation: int = 0
     outline_step: float = 0.25
     mask_dilation: int = 1
 
@@ -270,8 +273,8 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
         image |= seen
         if mesh is element:
             mask |= seen
-    if config.mask_dilation > 0:
-        size = 2 * config.mask_dilation + 1
+    if config.elevation_mask_dilation > 0:
+        size = 2 * config.elevation_mask_dilation + 1
         mask = cv2.dilate(mask, np.ones((size, size), np.uint8))
     return Template(image, mask > 0, element.class_name, pixel, view="longitudinal", name=name,
                     anchor=(window.t0, window.h0), offset=offset)
