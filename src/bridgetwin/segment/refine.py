@@ -231,9 +231,11 @@ def _split_nearest(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, points:
     movable = in_points[label[in_points] == element]  # points an earlier run gave away stay so
     if len(rest) == 0 or len(movable) == 0:
         return
-    xyz = np.column_stack([uh, depth])
-    to_face, _ = cKDTree(xyz[out_points]).query(xyz[movable])
-    to_element, _ = cKDTree(xyz[rest]).query(xyz[movable])
+    def xyz(index: np.ndarray) -> np.ndarray:
+        return np.column_stack([uh[index], depth[index]])
+
+    to_face, _ = cKDTree(xyz(out_points)).query(xyz(movable))
+    to_element, _ = cKDTree(xyz(rest)).query(xyz(movable))
     owner = int(np.bincount(label[out_points]).argmax())
     label[movable[to_face < to_element]] = owner
     label[movable[to_face >= to_element]] = element
