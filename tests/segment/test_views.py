@@ -90,3 +90,29 @@ def test_an_elevation_spans_the_whole_bridge_however_long(rng):
     whole = longitudinal_sections(sth, [3.0], config, stations=(0.0, 300.0))
     assert clipped.stack.shape[2] <= 2000 and (clipped.col < 0).sum() > 0.2 * n  # 3000 columns needed
     assert whole.stack.shape[2] >= 3000 and (whole.col >= 0).all()
+
+
+def test_an_elevation_finds_the_bearings_of_every_pier_not_only_the_first_eight():
+    from bridgetwin.core.types import SectionImage
+    from bridgetwin.segment.match import match_section, prepare_section, section_pad, variants
+
+    piers = 12
+    image = np.zeros((30, 100 * piers), np.uint8)
+    image[2:10] = 255  # the girder web along the whole bridge
+    for k in range(piers):
+        c = 40 + 100 * k
+        image[13:25, c : c + 24] = 255  # pier head
+        image[10:13, c + 8 : c + 14] = 255  # the bearing's side face between them
+    template_image = image[0:25, 40 - 10 : 40 + 34].copy()
+    mask = np.zeros_like(template_image, bool)
+    mask[10:13, 18:24] = True
+    template = Template(template_image, mask, "bearing", PX, view="longitudinal", name="bearing_elevation",
+                        offset=-3.0)
+    config = SegmentConfig()
+    found = variants(template, PX, config)
+    pad = section_pad([found])
+    section = prepare_section(image, pad, config.blur_pixels, config.pixels(config.support_reach))
+    elevation = SectionImage(image, PX, 0.0, 0.0, -3.0, 2.0, "longitudinal")
+    matches = match_section(section, elevation, 0, found, config)
+    assert len(matches) == piers > config.max_matches
+    assert sorted(m.col for m in matches) == [30 + 100 * k for k in range(piers)]

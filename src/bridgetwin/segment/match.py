@@ -623,10 +623,13 @@ def match_section(
     over: the context fits, but that is not a match of the element.
     Candidates of all variants are merged best first; one closer than ``nms_overlap``
     template sizes to a better one (by centre) is dropped. At most ``expected_count``
-    (or ``max_matches``) are kept. Rows and columns are in image coordinates.
+    (or ``max_matches``; in an elevation, which holds every pier of the bridge, at least one
+    per template width) are kept. Rows and columns are in image coordinates.
     """
     template = template_variants[0].template
     cap = template.expected_count or config.max_matches
+    if template.expected_count is None and image.view == "longitudinal":
+        cap = max(cap, image.image.shape[1] // template.image.shape[1])
     pad = section.pad
     candidates = []
     base = [v for v in template_variants if v.rotation == 0.0 and v.scale == 1.0]

@@ -284,7 +284,8 @@ def design_templates(
     bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
 ) -> list[Template]:
     """One cross-section template per element class (guardrails: left and right;
-    abutment: its seat and its back wall; bearing: on a pier and on an abutment).
+    abutment: its seat and its back wall; bearing: on a pier and on an abutment), and an
+    elevation of a bearing on a pier (``elevations``).
 
     pixel_size : metres per pixel, > 0
     Each template's image is the occupancy of all section outlines (elements and ground) in
