@@ -131,6 +131,21 @@ def _line_distance(coef: np.ndarray, along: np.ndarray, across: np.ndarray, dept
     return across - fitted
 
 
+def _clip_window(occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int]):
+    """A match's window clipped to its (H, W) section: (rows, cols) of the section it
+    covers, its occupancy and its mask there; None when it lies outside."""
+    height, width = occupied.shape
+    h, w = match_mask.shape
+    r0, c0 = origin
+    rows = np.arange(max(r0, 0), min(r0 + h, height))
+    cols = np.arange(max(c0, 0), min(c0 + w, width))
+    if len(rows) == 0 or len(cols) == 0:
+        return None
+    window = occupied[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
+    mask = match_mask[rows[0] - r0 : rows[-1] - r0 + 1, cols[0] - c0 : cols[-1] - c0 + 1]
+    return rows, cols, window, mask
+
+
 def split_lines(
     label: np.ndarray, uh: np.ndarray, occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int],
     section: int, shape: tuple[int, int], points: PixelPoints, element: int, config: SegmentConfig,
@@ -154,14 +169,10 @@ def split_lines(
         or offset), metres, so the line is a plane; None = a line in the section
     """
     height, width = shape
-    h, w = match_mask.shape
-    r0, c0 = origin
-    rows = np.arange(max(r0, 0), min(r0 + h, height))
-    cols = np.arange(max(c0, 0), min(c0 + w, width))
-    if len(rows) == 0 or len(cols) == 0:
+    clipped = _clip_window(occupied, match_mask, origin)
+    if clipped is None:
         return
-    window = occupied[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-    mask = match_mask[rows[0] - r0 : rows[-1] - r0 + 1, cols[0] - c0 : cols[-1] - c0 + 1]
+    rows, cols, window, mask = clipped
     base = section * height * width
     mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
     for axis, line, start, stop, thin in line_runs(window, mask):  # axis 0: rows, 1: columns
@@ -362,14 +373,10 @@ def split_feet(
     if config.foot_reach is None:
         return
     height, width = shape
-    h, w = match_mask.shape
-    r0, c0 = origin
-    rows = np.arange(max(r0, 0), min(r0 + h, height))
-    cols = np.arange(max(c0, 0), min(c0 + w, width))
-    if len(rows) == 0 or len(cols) == 0:
+    clipped = _clip_window(occupied, match_mask, origin)
+    if clipped is None:
         return
-    window = occupied[rows[0] : rows[-1] + 1, cols[0] : cols[-1] + 1]
-    mask = match_mask[rows[0] - r0 : rows[-1] - r0 + 1, cols[0] - c0 : cols[-1] - c0 + 1]
+    rows, cols, window, mask = clipped
     reach = config.pixels(config.foot_reach)
     band = foot_band(mask, reach)
     # runs through the band or ending within reach of it (the foot overhangs the run's end)
