@@ -137,7 +137,7 @@ def test_fragments_of_one_element_join_one_instance_and_separate_elements_stay_a
     count = {name: sum(i.class_name == name for i in infos) for name in classes.values()}
     assert count == {"drain_pipe": 1, "pier": 2, "bearing": 2}
     assert len(np.unique(instance[label == 8])) == 1
-    apart = number_instances(sth, label, classes, SegmentConfig(instance_merge_gap=1.0))[1]
+    apart = number_instances(sth, label, classes, SegmentConfig(instance_merge_gap=1.0, instance_hole_ratio=0.1, instance_along_ratio=1e3))[1]
     assert sum(i.class_name == "drain_pipe" for i in apart) == 2
 
 

@@ -17,7 +17,8 @@ _POSITIVE = (
 _NON_NEGATIVE = (
     "extent_margin", "offset_reach", "blur_sigma", "support_reach", "element_reach", "refine_reach",
     "mask_dilation", "spread", "instance_merge_gap", "instance_merge_reach", "ground_slope", "ground_clearance",
-    "foot_tolerance", "depth_tolerance",
+    "foot_tolerance", "depth_tolerance", "instance_hole_ratio", "instance_across_ratio",
+    "instance_along_ratio",
 )
 
 
@@ -160,6 +161,19 @@ class SegmentConfig:
     instance_merge_gap, instance_merge_reach : components of one class at most
         ``instance_merge_gap`` metres apart along the axis whose mean offsets and heights
         differ by at most ``instance_merge_reach`` metres are fragments of one instance
+    instance_hole_ratio : such components also join across a longer hole along the axis,
+        up to this many times the shorter one's length (a girder whose matches miss a few
+        slices); piers and bearings in a row are many times their length apart
+    instance_across_ratio : components whose station and height ranges overlap and whose
+        offset ranges are at most this many times the larger one's section (its width
+        across or its height, metres) apart are the parts of one element across the
+        bridge (an abutment with its middle hidden); two bearings, guardrails or drain
+        pipes lie farther apart than that (:func:`bridgetwin.segment.instances._merge_fragments`)
+    instance_along_ratio : a component at least this many times longer along the axis
+        than its section (width across or height) runs along the bridge (a pier or a
+        bearing is not; a section is taken as at least ``instance_gap``): the components
+        within its offset and height ranges join it, however far along (a road divider
+        whose middle was missed)
     min_instance_points : smaller components keep their class but get no instance
     min_small_instance_points : the same for small elements (bearings), whose every
         component of this many points is an element instance
@@ -220,6 +234,9 @@ class SegmentConfig:
     instance_gap: float = 0.5
     instance_merge_gap: float = 6.0
     instance_merge_reach: float = 1.0
+    instance_hole_ratio: float = 1.0
+    instance_across_ratio: float = 2.0
+    instance_along_ratio: float = 20.0
     min_instance_points: int = 50
     min_small_instance_points: int = 10
 

@@ -1,7 +1,9 @@
 """Element instances: connected components in 3D of each class's labeled points.
 
 Components are found on a voxel grid in the axis frame (station, offset, height) with
-voxels of edge ``instance_gap``, 26-connected. Instances of a class are numbered by station
+voxels of edge ``instance_gap``, 26-connected; the fragments an occlusion leaves of one
+element (the two ends of an abutment with its middle hidden, the pieces of a guardrail)
+are joined again (:func:`_merge_fragments`). Instances of a class are numbered by station
 (pier 1 nearest the start of the axis); a class whose components each run along most of
 the bridge (guardrails, road dividers) is numbered by offset instead, left (negative
 offset) first, so guardrail 1 is the left one and guardrail 2 the right one.
@@ -13,6 +15,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import ndimage
+from scipy.sparse import csr_matrix
+from scipy.sparse.csgraph import connected_components
 
 from bridgetwin.segment.config import SegmentConfig
 
@@ -47,41 +51,129 @@ def _components(sth: np.ndarray, config: SegmentConfig) -> np.ndarray:
     return labels[ijk[:, 0], ijk[:, 1], ijk[:, 2]].astype(np.int32) - 1
 
 
+def _fragment_boxes(
+    sth: np.ndarray, component: np.ndarray, ids: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per component of ``ids``: (K, 3) minimum and maximum of station, offset, height,
+    (K, 2) mean offset and height (metres) and (K,) point count, in one pass over the points."""
+    n = int(component.max()) + 1
+    low = np.full((n, 3), np.inf)
+    high = np.full((n, 3), -np.inf)
+    for k in range(3):
+        np.minimum.at(low[:, k], component, sth[:, k])
+        np.maximum.at(high[:, k], component, sth[:, k])
+    count = np.bincount(component, minlength=n).astype(np.float64)
+    mean = np.column_stack([np.bincount(component, sth[:, k], minlength=n) for k in (1, 2)])
+    mean /= np.maximum(count, 1.0)[:, None]
+    return low[ids], high[ids], mean[ids], count[ids]
+
+
+def _join_boxes(
+    group: np.ndarray, low: np.ndarray, high: np.ndarray, mean: np.ndarray, count: np.ndarray,
+    section: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Boxes, means, counts and sections (as :func:`_fragment_boxes`, plus (K,) sections) of
+    the groups ``group`` (K,) int of K fragments: the union box, the point-weighted mean
+    and the largest section of each group."""
+    g = int(group.max()) + 1
+    new_low = np.full((g, 3), np.inf)
+    new_high = np.full((g, 3), -np.inf)
+    np.minimum.at(new_low, group, low)
+    np.maximum.at(new_high, group, high)
+    new_count = np.bincount(group, count, minlength=g)
+    new_mean = np.column_stack([np.bincount(group, mean[:, k] * count, minlength=g) for k in range(2)])
+    new_mean /= new_count[:, None]
+    new_section = np.zeros(g)
+    np.maximum.at(new_section, group, section)
+    return new_low, new_high, new_mean, new_count, new_section
+
+
+def _range_gap(low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    """(K, K) gap in metres between the intervals [low, high] of K fragments (< 0: overlap)."""
+    return np.maximum(low[None, :] - high[:, None], low[:, None] - high[None, :])
+
+
+def _joins(
+    low: np.ndarray, high: np.ndarray, mean: np.ndarray, section: np.ndarray, span: float,
+    config: SegmentConfig,
+) -> np.ndarray:
+    """(K, K) bool: fragments (boxes ``low``/``high`` in station, offset, height and mean
+    offset/height ``mean``, metres) that are parts of one element, by the rules of
+    :func:`_merge_fragments`; ``section`` (K,) is each one's section size, metres."""
+    gap = [_range_gap(low[:, k], high[:, k]) for k in range(3)]
+    extent = high - low
+    length = extent[:, 0]
+    # a hole along the axis: the mean offset and height agree and the gap is no longer
+    # than the shorter fragment (or than instance_merge_gap)
+    shorter = np.minimum(length[:, None], length[None, :])
+    hole = np.maximum(config.instance_merge_gap, config.instance_hole_ratio * shorter)
+    same_line = (
+        (np.abs(mean[:, None, 0] - mean[None, :, 0]) <= config.instance_merge_reach)
+        & (np.abs(mean[:, None, 1] - mean[None, :, 1]) <= config.instance_merge_reach)
+    )
+    along_hole = same_line & (gap[0] <= hole)
+    # an element running along the bridge collects the pieces on its line, however far
+    # (a section is at least one voxel: a speck of points is no line)
+    thick = np.maximum(np.maximum(extent[:, 1], extent[:, 2]), config.instance_gap)
+    long = (length > _ALONG_FRACTION * span) | (length >= config.instance_along_ratio * thick)
+    inside = (gap[1] <= config.instance_gap) & (gap[2] <= config.instance_gap)
+    on_line = inside & (long[:, None] | long[None, :])
+    # side by side across the bridge: a gap across no wider than a few times the larger
+    # fragment's section
+    reach = config.instance_across_ratio * np.maximum(section[:, None], section[None, :])
+    across = (
+        (gap[0] <= config.instance_gap) & (gap[2] <= config.instance_gap) & (gap[1] <= reach)
+        & ~long[:, None] & ~long[None, :]
+    )
+    return along_hole | on_line | across
+
+
 def _merge_fragments(
-    sth: np.ndarray, component: np.ndarray, big: np.ndarray, config: SegmentConfig
+    sth: np.ndarray, component: np.ndarray, big: np.ndarray, span: float, config: SegmentConfig
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Join fragments of one element: components (ids ``big``) whose mean offset and
-    height differ by at most ``instance_merge_reach`` and whose station ranges are at
-    most ``instance_merge_gap`` apart (a drain pipe interrupted where the scan missed it,
-    a bearing cut by a slice). Piers along the bridge stay apart (their gap is a span);
-    the two bearings of a pier stay apart (their offsets differ). Returns the relabeled
-    (M,) component ids and the ids of the big components left."""
+    """Join fragments of one element: the parts an occlusion or a gap in the matches left
+    of it. Two components (ids ``big``) of one class join when
+
+    * they lie on one line along the axis (mean offsets and heights within
+      ``instance_merge_reach``) with a hole between them no longer than
+      ``instance_merge_gap`` or than ``instance_hole_ratio`` times the shorter one's length
+      (a drain pipe or a girder interrupted where the scan or the matching missed it);
+    * one runs along the bridge (more than half the labeled stations, or at least
+      ``instance_along_ratio`` times longer than its section, width across or height: a
+      guardrail, a road divider, never a pier or a bearing) and the other lies within its
+      offset and height ranges, grown by ``instance_gap``, however far along (the far end
+      of a road divider whose middle the scan or the matching missed);
+    * neither runs along the bridge, their station and height ranges overlap within
+      ``instance_gap``, and the gap between their offset ranges is at most
+      ``instance_across_ratio`` times the larger section (width across or height, of the
+      components as found) of the two: the left and right parts of an abutment or a pier
+      wall across the bridge, with a hidden middle.
+
+    Piers along the bridge stay apart (their gap is a span, many times their length); the
+    two bearings of a pier, the two guardrails and the two drain pipes stay apart (the gap
+    across between them is many times their small section). Joining repeats with the
+    joined boxes until nothing changes. ``span`` is the station range of all labeled
+    points, metres. Returns the relabeled (M,) component ids and the ids of the big
+    components left."""
     if len(big) < 2:
         return component, big
-    s_min = np.asarray(ndimage.minimum(sth[:, 0], component, big))
-    s_max = np.asarray(ndimage.maximum(sth[:, 0], component, big))
-    t_mean = np.asarray(ndimage.mean(sth[:, 1], component, big))
-    h_mean = np.asarray(ndimage.mean(sth[:, 2], component, big))
-    parent = np.arange(len(big))
-
-    def root(i: int) -> int:
-        while parent[i] != i:
-            parent[i] = parent[parent[i]]
-            i = parent[i]
-        return i
-
-    gap = np.maximum(s_min[None, :] - s_max[:, None], s_min[:, None] - s_max[None, :])
-    close = (
-        (gap <= config.instance_merge_gap)
-        & (np.abs(t_mean[:, None] - t_mean[None, :]) <= config.instance_merge_reach)
-        & (np.abs(h_mean[:, None] - h_mean[None, :]) <= config.instance_merge_reach)
-    )
-    for i, j in zip(*np.nonzero(np.triu(close, 1))):
-        parent[root(int(i))] = root(int(j))
-    roots = np.array([root(i) for i in range(len(big))])
+    low, high, mean, count = _fragment_boxes(sth, component, big)
+    # the section of each component as found: a joined group keeps its largest one, so
+    # the reach across does not grow with the group
+    section = np.maximum(high[:, 1] - low[:, 1], high[:, 2] - low[:, 2])
+    owner = np.arange(len(big))  # the group of each component of ``big``
+    while len(low) >= 2:
+        close = np.triu(_joins(low, high, mean, section, span, config), 1)
+        if not close.any():
+            break
+        _, group = connected_components(csr_matrix(close), directed=False)
+        owner = group[owner]
+        low, high, mean, count, section = _join_boxes(group, low, high, mean, count, section)
+    first = np.full(owner.max() + 1, np.iinfo(np.int64).max)
+    np.minimum.at(first, owner, big)
     target = np.arange(int(component.max()) + 1)
-    target[big] = big[roots]
-    return target[component], np.unique(big[roots])
+    target[big] = first[owner]
+    return target[component], np.unique(first)
 
 
 def number_instances(
@@ -109,7 +201,7 @@ def number_instances(
         big = np.flatnonzero(counts >= (config.min_small_instance_points if is_small else config.min_instance_points))
         if len(big) == 0:
             continue
-        component, big = _merge_fragments(sth[members], component, big, config)
+        component, big = _merge_fragments(sth[members], component, big, span_all, config)
         counts = np.bincount(component)
         s_min = ndimage.minimum(sth[members, 0], component, big)
         s_max = ndimage.maximum(sth[members, 0], component, big)
