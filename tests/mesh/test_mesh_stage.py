@@ -57,3 +57,15 @@ def trimesh_mesh_of(box: trimesh.Trimesh):
 
     fine = box.subdivide().subdivide()
     return ElementMesh(fine.vertices, fine.faces, "pier", 1)
+
+
+def test_a_negative_or_nan_mesh_parameter_is_refused_by_name():
+    from bridgetwin.core.errors import ParameterError
+    from bridgetwin.mesh.config import MeshConfig
+
+    with pytest.raises(ParameterError, match="across_side_band"):
+        MeshConfig(across_side_band=-0.1)
+    with pytest.raises(ParameterError, match="overlap_spacings"):
+        MeshConfig(overlap_spacings=float("nan"))
+    with pytest.raises(ParameterError, match="bpa_radii_spacings"):
+        MeshConfig(bpa_radii_spacings=(1.0, -2.0))

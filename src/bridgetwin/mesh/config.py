@@ -6,7 +6,10 @@ density of the cloud, so the same configuration works on 1 cm and on 10 cm data.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
+
+from bridgetwin.core.errors import ParameterError
 
 #: Classes that follow the bridge axis: partitioned in the station/offset/height frame, so
 #: a curved element stays curved. Other classes use a principal-axes frame.
@@ -291,3 +294,11 @@ class MeshConfig:
     baseline_max_points: int = 60000
 
     deviation_sample: int = 20000
+
+    def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            values = value if isinstance(value, tuple) else (value,)
+            for v in values:
+                if isinstance(v, (int, float)) and not isinstance(v, bool) and (math.isnan(v) or v < 0):
+                    raise ParameterError(f"mesh: {field.name} must be a number >= 0, got {value}")
