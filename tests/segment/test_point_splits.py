@@ -134,3 +134,13 @@ def test_ring_reach_must_be_positive():
     with pytest.raises(ParameterError, match="ring_reach"):
         SegmentConfig(ring_reach=0.0)
     assert SegmentConfig(ring_reach=None).ring_reach is None
+
+
+def test_a_soffit_row_with_holes_is_still_one_line_for_the_split():
+    occupied = np.zeros((10, 30), bool)
+    occupied[3, :] = True
+    occupied[3, [19, 23]] = False  # a soffit on a pixel edge: its points left single holes
+    mask = np.zeros((10, 30), bool)
+    mask[2:7, 8:18] = True
+    assert not any(axis == 0 and line == 3 for axis, line, *_ in line_runs(occupied, mask))
+    assert (0, 3, 0, 30, True) in line_runs(occupied, mask, bridge=True)

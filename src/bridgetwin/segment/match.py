@@ -181,19 +181,22 @@ def _inner(grid: np.ndarray) -> np.ndarray:
     return grid & up & down
 
 
-def line_runs(occupied: np.ndarray, mask: np.ndarray) -> list[tuple[int, int, int, int, bool]]:
+def line_runs(occupied: np.ndarray, mask: np.ndarray, bridge: bool = False) -> list[tuple[int, int, int, int, bool]]:
     """The straight row or column runs of occupied pixels through a mask that belong to
     the context: ``(axis, index, start, stop, thin)`` with axis 0 = row ``index``, 1 =
     column ``index``, the run covering ``start:stop`` along it. Such a run lies mostly
     outside the mask (at least ``_LINE_OUTSIDE`` pixels and as many as inside). ``thin``:
     its part outside is mostly one or two pixels thick, a line (a girder soffit); else
     it crosses a filled area (a pier-head face seen in a thick slice, under a bearing).
-    occupied, mask : (h, w) bool."""
+    occupied, mask : (h, w) bool; ``bridge``: a run with single empty pixels is one run
+    (a scanned soffit on a pixel edge, its points split over two rows with holes)."""
     out = []
     for axis, (grid, grid_mask) in enumerate(((occupied, mask), (occupied.T, mask.T))):
         inner = _inner(grid)
         for r in np.flatnonzero((grid & grid_mask).any(axis=1)):
-            line = grid[r]
+            line = grid[r].copy()
+            if bridge:
+                line[1:-1] |= grid[r, :-2] & grid[r, 2:]
             edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
             for start, stop in zip(edges[::2].tolist(), edges[1::2].tolist()):
                 run_mask = grid_mask[r, start:stop]

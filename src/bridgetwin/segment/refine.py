@@ -175,7 +175,7 @@ def split_lines(
     rows, cols, window, mask = clipped
     base = section * height * width
     mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
-    for axis, line, start, stop, thin in line_runs(window, mask):  # axis 0: rows, 1: columns
+    for axis, line, start, stop, thin in line_runs(window, mask, bridge=True):  # axis 0: rows, 1: columns
         grid_mask = mask if axis == 0 else mask.T
         inside = grid_mask[line, start:stop]
         cells = np.arange(start, stop)
