@@ -144,3 +144,24 @@ def test_a_soffit_row_with_holes_is_still_one_line_for_the_split():
     mask[2:7, 8:18] = True
     assert not any(axis == 0 and line == 3 for axis, line, *_ in line_runs(occupied, mask))
     assert (0, 3, 0, 30, True) in line_runs(occupied, mask, bridge=True)
+
+
+def test_a_pipe_top_in_the_soffit_row_its_labeling_mask_leaves_out_comes_back_to_the_pipe(rng):
+    n = 20000
+    soffit = np.column_stack([rng.uniform(0, 1, n), rng.uniform(-7, -3, n), np.full(n, -0.46) + rng.normal(0, 0.002, n)])
+    angle = rng.uniform(0, 2 * np.pi, 3000)
+    pipe = np.column_stack([rng.uniform(0, 1, 3000), -5.0 + 0.1 * np.cos(angle), -0.59 + 0.1 * np.sin(angle)])
+    sth = np.concatenate([soffit, pipe])  # the pipe's top is 3 cm under the soffit
+    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    slicing = cross_sections(sth, 1.0, config)
+    is_pipe = np.arange(len(sth)) >= n
+    soffit_rows = np.unique(slicing.row[:n])
+    in_soffit_row = np.isin(slicing.row, soffit_rows)
+    mask, origin = _mask_over(slicing, is_pipe & ~in_soffit_row)  # the labeling mask stops under the soffit row
+    top = is_pipe & in_soffit_row
+    assert top.sum() > 50
+    label = np.where(is_pipe & ~top, 8, 1).astype(np.uint8)  # the soffit row is the girder's
+    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
+                PixelPoints(slicing.flat_index()), 8, config, sth[:, 0])
+    assert (label[top] == 8).mean() > 0.95  # the pipe's top came back to it
+    assert (label[:n] == 1).all()  # the soffit stayed girder

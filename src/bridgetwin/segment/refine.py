@@ -175,8 +175,13 @@ def split_lines(
     rows, cols, window, mask = clipped
     base = section * height * width
     mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
-    for axis, line, start, stop, thin in line_runs(window, mask, bridge=True):  # axis 0: rows, 1: columns
-        grid_mask = mask if axis == 0 else mask.T
+    # a row line touching the mask's top or bottom is shared too: the labeling mask leaves
+    # out the soffit row that a drain pipe's top reaches into
+    tall = ndimage.binary_dilation(mask, structure=np.ones((3, 1), dtype=bool))
+    runs = [run for run in line_runs(window, tall, bridge=True) if run[0] == 0]
+    runs += [run for run in line_runs(window, mask, bridge=True) if run[0] == 1]
+    for axis, line, start, stop, thin in runs:  # axis 0: rows, 1: columns
+        grid_mask = tall if axis == 0 else mask.T
         inside = grid_mask[line, start:stop]
         cells = np.arange(start, stop)
         if axis == 0:
@@ -213,19 +218,31 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
         kept = out_points[near]
         coef = _fit_line(uh[kept, along], uh[kept, across], dig(kept))
     residual = _line_distance(coef, uh[kept, along], uh[kept, across], dig(kept))
+
+    def distance(index: np.ndarray) -> np.ndarray:
+        return _line_distance(coef, uh[index, along], uh[index, across], dig(index))
+
     if np.sqrt(np.mean(residual**2)) > config.line_tolerance and depth is not None:
-        # not a line but the edge row of a face seen side-on (a pier head in an elevation)
-        _split_face(label, uh, depth, points, outside, inside, mask_flat, element, config)
-        return
+        # not a line in the section but a plane in 3D (the edge row of a face seen side-on,
+        # a pier head in an elevation; a soffit sloping within the slab), or neither
+        plane = _robust_plane(np.column_stack([uh[out_points], depth[out_points]]), config.line_tolerance)
+        if plane is None:
+            _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
+            return
+        centre, normal = plane
+
+        def distance(index: np.ndarray) -> np.ndarray:
+            return (np.column_stack([uh[index], depth[index]]) - centre) @ normal
+
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
-    off = _line_distance(coef, uh[movable, along], uh[movable, across], dig(movable))
+    off = distance(movable)
     on = np.abs(off) <= config.line_tolerance
     if config.line_reclaim and owner != element:
         rest = points.of(np.setdiff1d(mask_flat, inside))
         rest = rest[label[rest] == element]
         if len(rest):
-            side = np.sign(np.median(_line_distance(coef, uh[rest, along], uh[rest, across], dig(rest))))
+            side = np.sign(np.median(distance(rest)))
             label[movable[~on & (np.sign(off) == side) & (side != 0)]] = element
     label[movable[on]] = owner
 
