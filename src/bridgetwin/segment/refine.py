@@ -131,6 +131,28 @@ def _line_distance(coef: np.ndarray, along: np.ndarray, across: np.ndarray, dept
     return across - fitted
 
 
+def _points3d(uh: np.ndarray, depth: np.ndarray | None, index: np.ndarray) -> np.ndarray:
+    """(n, 3) float64 image coordinates and depth across the slab of the points ``index``,
+    metres (depth 0 without one): the points in 3D, for planes and neighbours."""
+    return np.column_stack([uh[index], np.zeros(len(index)) if depth is None else depth[index]])
+
+
+def _refit_line(along: np.ndarray, across: np.ndarray, depth: np.ndarray | None, tolerance: float):
+    """:func:`_fit_line` once more without the points off the first fit by more than
+    twice ``tolerance`` (or the median distance): a web foot, a kerb face or a wall edge in
+    the run. Returns the coefficients, (n,) bool of the points near the first fit and
+    (n,) bool of those the final fit used, and the rms distance of the latter from it."""
+    coef = _fit_line(along, across, depth)
+    near = np.abs(_line_distance(coef, along, across, depth))
+    near = near <= max(2.0 * tolerance, float(np.median(near)))
+    kept = np.ones(len(along), dtype=bool)
+    if 3 <= near.sum() < len(along):
+        kept = near
+        coef = _fit_line(along[kept], across[kept], None if depth is None else depth[kept])
+    residual = _line_distance(coef, along[kept], across[kept], None if depth is None else depth[kept])
+    return coef, near, kept, float(np.sqrt(np.mean(residual**2)))
+
+
 def _clip_window(occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int]):
     """A match's window clipped to its (H, W) section: (rows, cols) of the section it
     covers, its occupancy and its mask there; None when it lies outside."""
@@ -209,30 +231,20 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
     def dig(index):
         return None if depth is None else depth[index]
 
-    coef = _fit_line(uh[out_points, along], uh[out_points, across], dig(out_points))
-    # once more without the outside points off the first fit (a web foot, a wall edge in the run)
-    near = np.abs(_line_distance(coef, uh[out_points, along], uh[out_points, across], dig(out_points)))
-    near = near <= max(2.0 * config.line_tolerance, float(np.median(near)))
-    kept = out_points
-    if 3 <= near.sum() < len(out_points):
-        kept = out_points[near]
-        coef = _fit_line(uh[kept, along], uh[kept, across], dig(kept))
-    residual = _line_distance(coef, uh[kept, along], uh[kept, across], dig(kept))
-
-    def distance(index: np.ndarray) -> np.ndarray:
-        return _line_distance(coef, uh[index, along], uh[index, across], dig(index))
-
-    if np.sqrt(np.mean(residual**2)) > config.line_tolerance and depth is not None:
+    coef, _, _, rms = _refit_line(uh[out_points, along], uh[out_points, across], dig(out_points), config.line_tolerance)
+    plane = None
+    if rms > config.line_tolerance and depth is not None:
         # not a line in the section but a plane in 3D (the edge row of a face seen side-on,
         # a pier head in an elevation; a soffit sloping within the slab), or neither
-        plane = _robust_plane(np.column_stack([uh[out_points], depth[out_points]]), config.line_tolerance)
+        plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
         if plane is None:
             _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
             return
-        centre, normal = plane
 
-        def distance(index: np.ndarray) -> np.ndarray:
-            return (np.column_stack([uh[index], depth[index]]) - centre) @ normal
+    def distance(index: np.ndarray) -> np.ndarray:
+        if plane is None:
+            return _line_distance(coef, uh[index, along], uh[index, across], dig(index))
+        return (_points3d(uh, depth, index) - plane[0]) @ plane[1]
 
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
@@ -259,11 +271,8 @@ def _split_nearest(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, points:
     movable = in_points[label[in_points] == element]  # points an earlier run gave away stay so
     if len(rest) == 0 or len(movable) == 0:
         return
-    def xyz(index: np.ndarray) -> np.ndarray:
-        return np.column_stack([uh[index], depth[index]])
-
-    to_face, _ = cKDTree(xyz(out_points)).query(xyz(movable))
-    to_element, _ = cKDTree(xyz(rest)).query(xyz(movable))
+    to_face, _ = cKDTree(_points3d(uh, depth, out_points)).query(_points3d(uh, depth, movable))
+    to_element, _ = cKDTree(_points3d(uh, depth, rest)).query(_points3d(uh, depth, movable))
     owner = int(np.bincount(label[out_points]).argmax())
     label[movable[to_face < to_element]] = owner
     label[movable[to_face >= to_element]] = element
@@ -285,8 +294,7 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
     in_points = points.of(inside)
     if len(out_points) < 3 or len(in_points) == 0:
         return
-    xyz = np.column_stack([uh[out_points], depth[out_points]])
-    plane = _robust_plane(xyz, config.line_tolerance)
+    plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0))]
     if plane is None:
@@ -295,7 +303,7 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
         _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
         return
     centre, normal = plane
-    near = np.abs((np.column_stack([uh[movable], depth[movable]]) - centre) @ normal) <= config.line_tolerance
+    near = np.abs((_points3d(uh, depth, movable) - centre) @ normal) <= config.line_tolerance
     label[movable[near]] = owner
 
 
@@ -433,15 +441,9 @@ def _stand_on(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, surfa
     def dig(index):
         return None if depth is None else depth[index]
 
-    coef = _fit_line(uh[surface, 0], uh[surface, 1], dig(surface))
-    # once more without the surface points off the first fit (a kerb face in the run)
-    near = np.abs(_line_distance(coef, uh[surface, 0], uh[surface, 1], dig(surface)))
-    near = near <= max(2.0 * config.foot_tolerance, float(np.median(near)))
-    if 3 <= near.sum() < len(surface):
-        surface = surface[near]
-        coef = _fit_line(uh[surface, 0], uh[surface, 1], dig(surface))
-    residual = _line_distance(coef, uh[surface, 0], uh[surface, 1], dig(surface))
-    if np.sqrt(np.mean(residual**2)) > config.foot_tolerance:
+    coef, _, kept, rms = _refit_line(uh[surface, 0], uh[surface, 1], dig(surface), config.foot_tolerance)
+    surface = surface[kept]
+    if rms > config.foot_tolerance:
         return  # not one plane (a pier top seen with its faces in a thick slice): no surface
     owner = int(np.bincount(label[surface]).argmax())
     keep = np.isin(label[moving], (element, 0, owner))
@@ -449,10 +451,9 @@ def _stand_on(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, surfa
     off = _line_distance(coef, uh[movable, 0], uh[movable, 1], dig(movable))
     up = movable[off > config.foot_tolerance]
     if len(up):
-        def xyz(index):
-            return np.column_stack([uh[index], np.zeros(len(index)) if depth is None else depth[index]])
-
-        distance, _ = cKDTree(xyz(own)).query(xyz(up), k=1, distance_upper_bound=config.foot_reach)
+        distance, _ = cKDTree(_points3d(uh, depth, own)).query(
+            _points3d(uh, depth, up), k=1, distance_upper_bound=config.foot_reach
+        )
         label[up[np.isfinite(distance)]] = element
     if owner != 0:
         label[movable[(np.abs(off) <= config.foot_tolerance) & over]] = owner
@@ -497,12 +498,7 @@ def _face_plane(uh: np.ndarray, depth: np.ndarray, index: np.ndarray, tolerance:
     they are not one face (rms distance above ``tolerance``)."""
     if len(index) < 3:
         return None
-    coef = _fit_line(uh[index, 0], depth[index], uh[index, 1])
-    near = np.abs(_line_distance(coef, uh[index, 0], depth[index], uh[index, 1]))
-    near = near <= max(2.0 * tolerance, float(np.median(near)))
+    coef, near, _, rms = _refit_line(uh[index, 0], depth[index], uh[index, 1], tolerance)
     if near.sum() < 3:
         return None
-    kept = index[near]
-    coef = _fit_line(uh[kept, 0], depth[kept], uh[kept, 1])
-    residual = _line_distance(coef, uh[kept, 0], depth[kept], uh[kept, 1])
-    return coef if np.sqrt(np.mean(residual**2)) <= tolerance else None
+    return coef if rms <= tolerance else None
