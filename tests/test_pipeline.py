@@ -88,7 +88,7 @@ def test_a_bad_project_file_is_refused_before_any_work(small_bridge, tmp_path, s
     values.setdefault(section, {})[key] = value
     path = write_project_file(tmp_path / "project.toml", values)
     with pytest.raises(BridgetwinError, match=message):
-        load_project(path)
+        load_project(path, allow_outside=True)
     assert not (tmp_path / "out").exists()
 
 
@@ -100,8 +100,8 @@ def test_an_ontology_with_an_unknown_ifc_class_is_refused_by_the_cli_in_one_line
     values["project"].update(cloud=str(small_bridge / "synth/scan.laz"), templates=str(small_bridge / "synth/templates"),
                              truth=None, ontology=str(broken), output=str(tmp_path / "out"))
     path = write_project_file(tmp_path / "project.toml", values)
-    result = subprocess.run([sys.executable, "-c", "from bridgetwin.cli import main; main()", "run", str(path)],
-                            capture_output=True, text=True)
+    result = subprocess.run([sys.executable, "-c", "from bridgetwin.cli import main; main()", "run", str(path),
+                             "--allow-outside"], capture_output=True, text=True)
     assert result.returncode == 2
     assert len(result.stderr.strip().splitlines()) == 1 and "IfcColumnn" in result.stderr
     assert not (tmp_path / "out").exists()

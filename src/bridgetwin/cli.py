@@ -246,12 +246,12 @@ def template_cut_command(
     expected_count: int | None = typer.Option(None, "--expected-count", help="Times it appears per section."),
 ) -> None:
     """Cut a template from a section image and a rectangle."""
-    import json
-
     import cv2
 
     from bridgetwin.core.errors import ParameterError, TemplateError
+    from bridgetwin.core.names import check_name
     from bridgetwin.io.templates import write_template
+    from bridgetwin.segment.files import read_section_index
     from bridgetwin.segment.templates import cut_template
 
     def load(path: Path):
@@ -267,11 +267,12 @@ def template_cut_command(
         raise ParameterError("template cut: --rect needs col,row,width,height and --colour R,G,B integers") from None
     if len(box) != 4 or (rgb is not None and len(rgb) != 3):
         raise ParameterError("template cut: --rect needs 4 integers, --colour 3")
+    check_name(class_name, "template cut: --class")
+    check_name(name or class_name, "template cut: --name")
     origin, size, view, offset = None, pixel_size, "cross", None
-    index = image.parent / "index.json"
-    if index.is_file():
-        for entry in json.loads(index.read_text()):
-            if entry.get("file") == image.name:
+    if (image.parent / "index.json").is_file():
+        for entry in read_section_index(image.parent):
+            if entry["file"] == image.name:
                 origin, size = (entry["t0"], entry["h0"]), size or entry["pixel_size"]
                 view, offset = entry.get("view", "cross"), entry.get("station")
     template = cut_template(
@@ -279,36 +280,23 @@ def template_cut_command(
         mask_image=None if mask is None else load(mask), colour=rgb, origin=origin,
         expected_count=expected_count, view=view, offset=offset,
     )
-    console.print(f"wrote {write_template(template, output)}")
+    console.print(f"wrote {write_template(template, output, overwrite=False)}")
 
 
 @template_app.command("derive")
 def template_derive_command(
-    labeled: Path = typer.Argument(..., help="Labeled point cloud."),
-    station: float = typer.Option(..., "--station", help="Station of the labeled cross-section, metres."),
-    output: Path = typer.Option(..., "-o", "--output", help="Templates folder."),
-    axis: Path | None = typer.Option(None, "--axis", help="Axis CSV/IFC (default: axis.csv beside the cloud, else estimated)."),
+    labeled: list[Path] = typer.Argument(..., help="Labeled point cloud(s); each is used where it labels a station."),
+    stations: list[float] = typer.Option(..., "--station", help="Station of a labeled cross-section, metres (repeatable)."),
+    output: Path = typer.Option(..., "-o", "--output", help="Templates folder (existing templates are never overwritten)."),
+    axis: Path | None = typer.Option(None, "--axis", help="Axis CSV/IFC (default: axis.csv beside the first cloud, else estimated)."),
     thickness: float = typer.Option(1.0, "--thickness", help="Slice thickness, metres."),
 ) -> None:
-    """Make a template for every class present at one station of a labeled cloud."""
-    from bridgetwin.axis.estimate import estimate_axis
-    from bridgetwin.axis.read import read_alignment
-    from bridgetwin.io import read_cloud
-    from bridgetwin.io.templates import write_template
-    from bridgetwin.segment.templates import DeriveConfig, derive_templates
+    """Make a template for every element labeled at each station, uniquely named."""
+    from bridgetwin.segment.templates import DeriveConfig
+    from bridgetwin.segment.workflow import derive_files
 
-    cloud = read_cloud(labeled)
-    beside = labeled.parent / "axis.csv"
-    if axis is not None:
-        alignment = read_alignment(axis)
-    elif beside.is_file():
-        alignment = read_alignment(beside)
-    else:
-        alignment = estimate_axis(cloud)
-    templates = derive_templates(cloud, alignment, station, DeriveConfig(thickness=thickness))
-    for template in templates:
-        write_template(template, output)
-    console.print(f"wrote {len(templates)} templates to {output}: {', '.join(t.name for t in templates)}")
+    written = derive_files(labeled, stations, output, axis, DeriveConfig(thickness=thickness))
+    console.print(f"wrote {len(written)} templates to {output}: {', '.join(t.name for t in written)}")
 
 
 @evaluate_app.command("segmentation")
@@ -342,6 +330,9 @@ def mesh_command(
     cells: str = typer.Option(None, "--cells", help="Override the partition: cells along,cross,cross (e.g. 20,2,1)."),
     overlap: float = typer.Option(None, "--overlap", help="Override the partition overlap, metres."),
     no_simplify: bool = typer.Option(False, "--no-simplify", help="Keep the meshes unsimplified."),
+    allow_partial: bool = typer.Option(
+        False, "--allow-partial", help="Exit 0 when some instances fail (default: exit 3; none made: exit 2)."
+    ),
 ) -> None:
     """One closed mesh per labeled element instance (partition-based or profile sweep)."""
     from bridgetwin.core.errors import ParameterError
@@ -354,7 +345,8 @@ def mesh_command(
         except ValueError:
             raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
     results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
-                         simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"))
+                         simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"),
+                         allow_partial=allow_partial)
     failed = [r for r in results if not r.ok]
     console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
     for result in failed:
@@ -431,11 +423,14 @@ def build_command(
 def run_command(
     project_file: Path = typer.Argument(..., metavar="PROJECT", help="project.toml naming inputs, options and outputs."),
     force: bool = typer.Option(False, "--force", help="Rerun every stage even if its inputs did not change."),
+    allow_outside: bool = typer.Option(
+        False, "--allow-outside", help="Let the project's paths (output, templates, ...) lie outside its folder."
+    ),
 ) -> None:
     """Run prepare -> segment -> mesh -> build; only the stages whose inputs changed."""
     from bridgetwin.pipeline import load_project, run_project
 
-    result = run_project(load_project(project_file), console.log, force=force)
+    result = run_project(load_project(project_file, allow_outside), console.log, force=force)
     console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
 
 
@@ -459,7 +454,7 @@ def main() -> None:
         app(standalone_mode=False)
     except BridgetwinError as error:
         print(f"bridgetwin: error: {error}", file=sys.stderr)
-        sys.exit(2)
+        sys.exit(error.exit_code)
     except KeyboardInterrupt:
         print("bridgetwin: interrupted", file=sys.stderr)
         sys.exit(130)

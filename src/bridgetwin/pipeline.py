@@ -41,6 +41,7 @@ from typing import Any
 
 from bridgetwin.core.config import config_from_table
 from bridgetwin.core.errors import BridgetwinError, ProjectError
+from bridgetwin.core.schema import check_object, read_json_file
 from bridgetwin.evaluate.timing import StepTimes
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.prepare.config import PrepareConfig
@@ -66,12 +67,14 @@ class ProjectPaths:
 @dataclass(frozen=True)
 class MeshOptions:
     """The ``[mesh]`` section: method (partition | sweep | auto | alpha | bpa | poisson),
-    simplification, and optional overrides of the automatic partition."""
+    simplification, optional overrides of the automatic partition, and whether a run in
+    which some instances fail to mesh goes on to build (``allow_partial``)."""
 
     method: str = "auto"
     simplify: bool = True
     cells: tuple[int, int, int] | None = None
     overlap: float | None = None
+    allow_partial: bool = False
 
 
 @dataclass(frozen=True)
@@ -139,9 +142,14 @@ SECTIONS: dict[str, type] = {
 }
 
 
-def load_project(path: str | Path) -> Project:
+def load_project(path: str | Path, allow_outside: bool = False) -> Project:
     """Read and check ``project.toml``: every option, every input file, the ontology and
-    the EPSG code, before any point is read."""
+    the EPSG code, before any point is read.
+
+    Every path but the cloud's must resolve inside the project file's folder, so a project
+    file cannot make a run write (or read templates, axis, ontology, truth) elsewhere on
+    disk; ``allow_outside`` lifts this. The cloud may lie anywhere: it is only read.
+    """
     path = Path(path)
     if not path.is_file():
         raise ProjectError(f"{path}: project file not found")
@@ -159,19 +167,28 @@ def load_project(path: str | Path) -> Project:
         configs = {name: config_from_table(cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
     except BridgetwinError as error:
         raise ProjectError(str(error)) from None
-    return _resolve(path, configs)
+    return _resolve(path, configs, allow_outside)
 
 
-def _resolve(path: Path, configs: dict[str, Any]) -> Project:
+def _resolve(path: Path, configs: dict[str, Any], allow_outside: bool) -> Project:
     paths: ProjectPaths = configs["project"]
-    base = path.parent
+    base = path.parent.resolve()
+
+    def inside(key: str, value: str) -> Path:
+        resolved = (base / value).resolve()
+        if key != "cloud" and not allow_outside and not resolved.is_relative_to(base):
+            raise ProjectError(
+                f"{path}: [project] {key} = '{value}' lies outside the project folder {base}; "
+                "keep it inside, or run with --allow-outside to use it there"
+            )
+        return resolved
 
     def existing(key: str, value: str | None, required: bool) -> Path | None:
         if not value:
             if required:
                 raise ProjectError(f"{path}: [project] {key} is required")
             return None
-        resolved = (base / value).resolve()
+        resolved = inside(key, value)
         if not resolved.exists():
             raise ProjectError(f"{path}: [project] {key} = '{value}': {resolved} not found")
         return resolved
@@ -184,13 +201,15 @@ def _resolve(path: Path, configs: dict[str, Any]) -> Project:
         axis=existing("axis", paths.axis, False),
         ontology=existing("ontology", paths.ontology, False),
         epsg=paths.epsg,
-        output=(base / paths.output).resolve(),
+        output=inside("output", paths.output or "."),
         truth=existing("truth", paths.truth, False),
         prepare=configs["prepare"],
         segment=configs["segment"],
         mesh=configs["mesh"],
         report_options=configs["report"],
     )
+    if project.output == project.cloud or project.cloud.is_relative_to(project.output / "segment"):
+        raise ProjectError(f"{path}: [project] output = '{paths.output}' would overwrite the cloud; choose another folder")
     _check_model_inputs(project)
     return project
 
@@ -246,7 +265,10 @@ def _prepare(project: Project, say: Callable[[str], None]) -> dict:
 def _segment(project: Project, say: Callable[[str], None]) -> dict:
     from bridgetwin.segment.workflow import segment_files
 
-    result = segment_files(project.prepared, project.templates, project.segmented, project.axis, project.segment)
+    result = segment_files(
+        project.prepared, project.templates, project.segmented, project.axis, project.segment,
+        ontology_path=project.ontology,
+    )
     kept = int(result.kept.sum())
     say(f"segment: {result.operations} matching operations, {kept} matches kept, {len(result.uncertain())} uncertain")
     return {"operations": result.operations, "kept": kept, "uncertain": len(result.uncertain()), "timings": result.timings}
@@ -258,7 +280,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     options = project.mesh
     results = mesh_files(
         project.labeled, project.meshes, options.method, project.axis_used, project.templates,
-        options.cells, options.overlap, options.simplify,
+        options.cells, options.overlap, options.simplify, allow_partial=options.allow_partial,
     )
     failed = [r.name for r in results if not r.ok]
     say(f"mesh: {len(results) - len(failed)} of {len(results)} instances meshed" + (f"; failed: {', '.join(failed)}" if failed else ""))
@@ -304,18 +326,40 @@ class RunResult:
     times: StepTimes
 
 
-def _read_state(path: Path) -> dict:
-    try:
-        return json.loads(path.read_text())
-    except (FileNotFoundError, json.JSONDecodeError):
+#: what ``state.json`` holds per stage
+STATE_SPEC = {"fingerprint": str, "seconds": float, "summary": dict}
+
+
+def _read_state(path: Path, say: Callable[[str], None]) -> dict:
+    """The stage fingerprints of the last run; {} when there is none. The state is only a
+    cache: one that is broken or of another shape makes every stage run again."""
+    if not path.is_file():
         return {}
+    try:
+        state = check_object(read_json_file(path, "run state", ""), {}, str(path), "")
+        for stage in PIPELINE:
+            if stage.name in state:
+                check_object(state[stage.name], STATE_SPEC, f"{path}: {stage.name}", "")
+    except BridgetwinError as error:
+        say(f"{str(error).rstrip('; ')}; running every stage again")
+        return {}
+    return state
 
 
 def run_project(project: Project, say: Callable[[str], None] = lambda _: None, force: bool = False) -> RunResult:
-    """Run the stages of ``project`` whose inputs changed, then write the report."""
-    project.output.mkdir(parents=True, exist_ok=True)
+    """Run the stages of ``project`` whose inputs changed, then write the report.
+
+    The output folder is locked for the run: a second run into it is refused at once
+    (:class:`OutputBusyError`), and what a killed run left half-written is removed."""
+    from bridgetwin.io.lock import output_lock
+
+    with output_lock(project.output, folder=True):
+        return _run_stages(project, say, force)
+
+
+def _run_stages(project: Project, say: Callable[[str], None], force: bool) -> RunResult:
     state_path = project.output / "state.json"
-    state = _read_state(state_path)
+    state = _read_state(state_path, say)
     times = StepTimes()
     ran, reused, summaries = [], [], {}
     upstream = ""

@@ -33,7 +33,9 @@ def labeled(tmp_path, rng):
 def test_mesh_and_evaluate_mesh_write_a_folder_and_a_json_table(tmp_path, labeled):
     path, volume = labeled
     out = tmp_path / "meshes"
-    done = run("mesh", str(path), "-o", str(out), "--method", "partition")
+    partial = run("mesh", str(path), "-o", str(out), "--method", "partition")
+    assert partial.returncode == 3 and "1 of 2 instances failed" in partial.stderr
+    done = run("mesh", str(path), "-o", str(out), "--method", "partition", "--allow-partial")
     assert done.returncode == 0, done.stderr
     index = json.loads((out / "meshes.json").read_text())
     by_name = {f"{r['class']}_{r['instance']}": r for r in index}

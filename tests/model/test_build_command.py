@@ -18,7 +18,7 @@ def inputs(meshes, tmp_path_factory):
     for mesh in meshes:
         write_mesh(mesh, mesh_dir / f"{mesh.name}.ply")
     records = [
-        {"class": m.class_name, "instance": m.instance, "method": "partition", "watertight": True,
+        {"class": m.class_name, "instance": m.instance, "status": "ok", "method": "partition", "watertight": True,
          "file": f"{m.name}.ply", "mean_deviation": 0.012}
         for m in meshes
     ]

@@ -99,7 +99,8 @@ def test_template_derive_makes_templates_that_segment_the_bridge_again(segmented
                "--axis", inputs / "axis.csv")
     assert done.returncode == 0, done.stderr
     names = sorted(p.stem for p in (tmp_path / "derived").glob("*.json"))
-    assert {"box_girder", "pier"} <= set(names) and "guardrail_1" in names and "guardrail_2" in names
+    assert {"box_girder_s20.0", "pier_s20.0"} <= set(names)
+    assert "guardrail_s20.0_1" in names and "guardrail_s20.0_2" in names
     out = tmp_path / "again"
     done = run("segment", inputs / "scan.laz", "--templates", tmp_path / "derived", "-o", out, "--axis", inputs / "axis.csv")
     assert done.returncode == 0, done.stderr

@@ -8,6 +8,9 @@ Every message names the file or parameter at fault and says what to do. The CLI 
 class BridgetwinError(Exception):
     """Base of every error bridgetwin raises on purpose."""
 
+    #: the CLI's exit code for this error
+    exit_code = 2
+
 
 class InputFileError(BridgetwinError):
     """A file is missing, unreadable, truncated, corrupt or of an unknown format."""
@@ -55,3 +58,15 @@ class ProjectError(BridgetwinError):
 
 class DefectError(BridgetwinError):
     """The defect database or a defect document is invalid."""
+
+
+class PartialResultError(BridgetwinError):
+    """A stage made part of its result: what succeeded is written, the rest failed.
+
+    The CLI exits with code 3, so scripts can tell it from a run that made nothing."""
+
+    exit_code = 3
+
+
+class OutputBusyError(BridgetwinError):
+    """Another bridgetwin run is writing the same output folder or file."""

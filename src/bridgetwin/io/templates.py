@@ -17,6 +17,7 @@ import cv2
 import numpy as np
 
 from bridgetwin.core.errors import TemplateError
+from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Template
 from bridgetwin.io.atomic import atomic_path
 
@@ -82,9 +83,23 @@ def read_templates(folder: str | Path) -> list[Template]:
     return [read_template(path) for path in sidecars]
 
 
-def write_template(template: Template, folder: str | Path) -> Path:
-    """Write ``template`` as NAME.png, NAME.mask.png and NAME.json into ``folder``."""
+def template_paths(folder: str | Path, name: str) -> tuple[Path, Path, Path]:
+    """The files of template ``name`` in ``folder``: image, mask and sidecar. ``name``
+    must be a safe file name (:func:`bridgetwin.core.names.check_name`)."""
+    check_name(name, "template name", TemplateError)
+    return tuple(Path(folder) / f"{name}{suffix}" for suffix in (".png", ".mask.png", ".json"))
+
+
+def write_template(template: Template, folder: str | Path, overwrite: bool = True) -> Path:
+    """Write ``template`` as NAME.png, NAME.mask.png and NAME.json into ``folder``.
+
+    With ``overwrite`` False an existing template of that name raises
+    :class:`TemplateError` and nothing is written.
+    """
     folder = Path(folder)
+    existing = [path for path in template_paths(folder, template.name) if path.exists()]
+    if existing and not overwrite:
+        raise TemplateError(f"{existing[0]}: a template of this name exists; remove it or write to another folder")
     folder.mkdir(parents=True, exist_ok=True)
     stem = template.name
     meta = {

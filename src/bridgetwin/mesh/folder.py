@@ -7,6 +7,8 @@ import json
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.names import child_path, is_safe_name
+from bridgetwin.core.schema import check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.mesh import write_mesh
 from bridgetwin.mesh.geometry import is_watertight
@@ -33,27 +35,48 @@ def result_record(result: MeshResult) -> dict:
 
 
 def write_results(results: list[MeshResult], folder: str | Path) -> Path:
-    """Write each mesh as ``<class>_<instance>.ply`` and the index ``meshes.json``."""
+    """Write each mesh as ``<class>_<instance>.ply`` and the index ``meshes.json``.
+
+    Meshes that the folder's previous index listed and this run did not make are removed,
+    so the folder holds exactly what the new index lists.
+    """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
+    previous = _listed_files(folder)
+    written = set()
     for result in results:
         if result.ok:
-            write_mesh(result.mesh, folder / f"{result.name}.ply")
+            path = child_path(folder, result.name, ".ply", "mesh instance")
+            write_mesh(result.mesh, path)
+            written.add(path.name)
     index = folder / INDEX
     with atomic_path(index) as tmp:
         tmp.write_text(json.dumps([result_record(r) for r in results], indent=2))
+    for stale in previous - written:
+        (folder / stale).unlink(missing_ok=True)
     return index
 
 
-def read_index(folder: str | Path) -> list[dict]:
-    """The records of ``meshes.json`` in ``folder``."""
-    path = Path(folder) / INDEX
-    if not path.is_file():
-        raise InputFileError(f"{path}: not found; write the meshes with `bridgetwin mesh LABELED -o {folder}`")
+def _listed_files(folder: Path) -> set[str]:
+    """File names the folder's current index lists (none when it is missing or broken)."""
     try:
-        records = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise InputFileError(f"{path}: broken JSON ({error}); rerun `bridgetwin mesh`") from None
-    if not isinstance(records, list):
-        raise InputFileError(f"{path}: expected a JSON list of instances; rerun `bridgetwin mesh`")
+        return {r["file"] for r in read_index(folder) if r["file"]}
+    except InputFileError:
+        return set()
+
+
+#: what every record of ``meshes.json`` must hold
+RECORD_SPEC = {"class": str, "instance": int, "status": str, "file": (str, None), "method?": (str, None),
+               "watertight?": bool, "error?": (str, None), "params?": dict}
+
+
+def read_index(folder: str | Path) -> list[dict]:
+    """The records of ``meshes.json`` in ``folder``, checked against :data:`RECORD_SPEC`;
+    the file of an ``ok`` record must be a safe name inside the folder."""
+    path = Path(folder) / INDEX
+    fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
+    records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)
+    for record in records:
+        if record["status"] == "ok" and not is_safe_name(record["file"]):
+            raise InputFileError(f"{path}: mesh file {record['file']!r} is not a plain file name in the folder; {fix}")
     return records

@@ -13,7 +13,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
-from bridgetwin.core.errors import BridgetwinError, MeshError, ParameterError
+from bridgetwin.core.errors import BridgetwinError, InputFileError, MeshError, ParameterError
+from bridgetwin.core.names import check_name
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
@@ -293,6 +294,8 @@ def mesh_cloud(
     found = instances(cloud)
     if not found:
         raise MeshError(f"{cloud.source}: no labeled element instances to mesh")
+    for name in sorted({name for name, _, _ in found}):
+        check_name(name, f"{cloud.source}: class", InputFileError)  # it names the mesh files
     hints = hints or {}
     results = []
     for name, number, members in found:
@@ -305,5 +308,10 @@ def mesh_cloud(
             )
         except BridgetwinError as error:  # an instance-level failure of another kind
             result = MeshResult(name, number, method, None, len(members), 0.0, {}, str(error))
+        except Exception as error:  # noqa: BLE001 - a library failing on one instance's points
+            # (shapely, scipy's qhull, manifold) must not abort the others; it is recorded
+            # in meshes.json and makes the stage exit non-zero
+            result = MeshResult(name, number, method, None, len(members), 0.0, {},
+                                f"{type(error).__name__}: {error}")
         results.append(result)
     return results

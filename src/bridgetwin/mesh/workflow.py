@@ -2,10 +2,18 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
-from bridgetwin.core.errors import ParameterError
+from bridgetwin.core.errors import MeshError, ParameterError, PartialResultError
 from bridgetwin.mesh.stage import MeshResult, hints_from_templates, mesh_cloud, resolve_method
+
+
+#: an explicit partition finer than this many cells per instance (each one a convex hull
+#: and a boolean union) would run for hours
+MAX_PARTITION_CELLS = 20_000
+#: cells overlapping by more than this are no partition any more
+MAX_OVERLAP = 100.0
 
 
 def mesh_files(
@@ -18,24 +26,34 @@ def mesh_files(
     overlap: float | None = None,
     simplify: bool = True,
     progress=None,
+    allow_partial: bool = False,
 ) -> list[MeshResult]:
     """Mesh every instance of the labeled cloud file into folder ``output``.
 
     axis : axis CSV, needed by the sweep and by elements that follow the axis
     templates : template folder; the matched masks give the sweep profiles
-    Every option is checked before the cloud is read.
+    allow_partial : when some instances fail, return instead of raising
+        :class:`PartialResultError` (the meshes made are written either way)
+    Every option is checked before the cloud is read. When every instance fails the index
+    is written (it says why) and :class:`MeshError` is raised.
     """
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.io.axis import read_axis_csv
     from bridgetwin.io.registry import read_cloud
+    from bridgetwin.io.lock import output_lock
     from bridgetwin.io.templates import read_templates
     from bridgetwin.mesh.folder import write_results
 
     resolve_method(method, "", None)
     if cells is not None and (len(cells) != 3 or min(cells) < 1):
         raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
-    if overlap is not None and overlap < 0:
-        raise ParameterError(f"overlap: must be >= 0 metres, got {overlap}")
+    if cells is not None and math.prod(cells) > MAX_PARTITION_CELLS:
+        raise ParameterError(
+            f"cells: {','.join(map(str, cells))} makes {math.prod(cells):,} partition cells per instance, "
+            f"more than {MAX_PARTITION_CELLS:,} can be meshed in reasonable time; give fewer cells"
+        )
+    if overlap is not None and not (0 <= overlap <= MAX_OVERLAP):
+        raise ParameterError(f"overlap: must be a length from 0 to {MAX_OVERLAP:g} metres, got {overlap}")
     if templates is not None and axis is None:
         raise ParameterError("templates: the sweep needs the axis as well; give the axis CSV")
     frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
@@ -45,5 +63,23 @@ def mesh_files(
     results = mesh_cloud(
         cloud, method, frame, hints, cells=cells, overlap=overlap, simplify=simplify, progress=progress
     )
-    write_results(results, output)
+    with output_lock(output, folder=True):
+        write_results(results, output)
+    check_failures(results, output, allow_partial)
     return results
+
+
+def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
+    """Raise when every instance failed, or some did and ``allow_partial`` is False."""
+    failed = [r for r in results if not r.ok]
+    if not failed:
+        return
+    reasons = "; ".join(f"{r.name}: {r.error}" for r in failed[:3]) + ("; ..." if len(failed) > 3 else "")
+    index = Path(output) / "meshes.json"
+    if len(failed) == len(results):
+        raise MeshError(f"{index}: every one of {len(results)} instances failed to mesh ({reasons})")
+    if not allow_partial:
+        raise PartialResultError(
+            f"{index}: {len(failed)} of {len(results)} instances failed to mesh ({reasons}); the other "
+            f"{len(results) - len(failed)} are written; pass --allow-partial to accept this"
+        )

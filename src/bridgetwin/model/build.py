@@ -12,6 +12,7 @@ from pathlib import Path
 from bridgetwin.core.errors import InputFileError, ParameterError
 from bridgetwin.model.config import ModelSettings, parse_epsg
 from bridgetwin.model.crs import epsg_of
+from bridgetwin.io.lock import output_lock
 from bridgetwin.model.ifc import build_model, check_inputs, write_ifc
 from bridgetwin.model.inputs import cloud_crs, read_mesh_folder
 from bridgetwin.model.ontology import Ontology, load_ontology
@@ -93,7 +94,8 @@ def build_ifc_file(
     ontology, settings = prepare_build(cloud, meshes, ontology_path, settings, epsg)
     element_meshes, records = read_mesh_folder(meshes)
     model = build_model(element_meshes, ontology, settings, records)
-    path = write_ifc(model, output)
+    with output_lock(output, folder=False):
+        path = write_ifc(model, output)
     counts: dict[str, int] = {}
     for mesh in element_meshes:
         counts[mesh.class_name] = counts.get(mesh.class_name, 0) + 1

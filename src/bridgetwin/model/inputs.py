@@ -3,7 +3,6 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError
@@ -15,52 +14,31 @@ _DEVIATION_KEYS = ("mean_deviation", "deviation_mean", "mean_distance", "deviati
 
 
 def read_mesh_folder(folder: str | Path) -> tuple[list[ElementMesh], dict[tuple[str, int], MeshRecord]]:
-    """Every ``*.ply`` mesh in ``folder`` (class and instance from the PLY comment or the
-    file name ``<class>_<instance>.ply``), sorted by (class, instance), and the records
-    of ``meshes.json`` keyed by (class, instance) when that file is present.
+    """Exactly the meshes that ``folder``/meshes.json lists as made, sorted by (class,
+    instance), and their records keyed by (class, instance). Other ``*.ply`` files in the
+    folder (a stale mesh of an instance that failed, a copy) are not part of the model.
 
-    Raises :class:`InputFileError` naming the folder when it is missing or holds no mesh.
+    Raises :class:`InputFileError` naming the folder when it is missing, has no index or
+    lists no mesh.
     """
     from bridgetwin.io.mesh import read_mesh
+    from bridgetwin.mesh.folder import read_index
 
     folder = Path(folder)
     if not folder.is_dir():
         raise InputFileError(f"{folder}: mesh folder not found; give the mesh stage's output folder")
-    files = sorted(folder.glob("*.ply"))
-    if not files:
-        raise InputFileError(f"{folder}: no .ply meshes in this folder; run `bridgetwin mesh` first")
-    meshes = sorted((read_mesh(path) for path in files), key=lambda m: (m.class_name, m.instance))
-    return meshes, read_mesh_records(folder / RECORDS_FILE)
-
-
-def read_mesh_records(path: str | Path) -> dict[tuple[str, int], MeshRecord]:
-    """Records of a ``meshes.json`` (a list of objects with class, instance, method,
-    watertight, file and a mean deviation in metres); {} when the file does not exist."""
-    path = Path(path)
-    if not path.is_file():
-        return {}
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as error:
-        raise InputFileError(f"{path}: not readable JSON ({error}); re-run the mesh stage") from None
-    if isinstance(data, dict):
-        data = data.get("meshes", data.get("records", []))
-    if not isinstance(data, list):
-        raise InputFileError(f"{path}: expected a list of mesh records")
+    made = [item for item in read_index(folder) if item["status"] == "ok"]
+    if not made:
+        raise InputFileError(f"{folder / RECORDS_FILE}: lists no mesh that was made; run `bridgetwin mesh` first")
     records = {}
-    for item in data:
-        record = _record(item, path)
+    for item in made:
+        record = _record(item)
         records[(record.class_name, record.instance)] = record
-    return records
+    meshes = sorted((read_mesh(folder / item["file"]) for item in made), key=lambda m: (m.class_name, m.instance))
+    return meshes, records
 
 
-def _record(item, path: Path) -> MeshRecord:
-    if not isinstance(item, dict):
-        raise InputFileError(f"{path}: every mesh record must be a JSON object")
-    class_name = item.get("class", item.get("class_name"))
-    instance = item.get("instance")
-    if not isinstance(class_name, str) or not isinstance(instance, int):
-        raise InputFileError(f"{path}: a mesh record lacks 'class' (text) or 'instance' (integer)")
+def _record(item: dict) -> MeshRecord:
     deviation = None
     for key in _DEVIATION_KEYS:
         value = item.get(key)
@@ -69,16 +47,14 @@ def _record(item, path: Path) -> MeshRecord:
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             deviation = float(value)
             break
-    watertight = item.get("watertight")
     method = item.get("method")
-    file = item.get("file")
     return MeshRecord(
-        class_name=class_name,
-        instance=instance,
+        class_name=item["class"],
+        instance=item["instance"],
         method=str(method) if method is not None else None,
-        watertight=bool(watertight) if isinstance(watertight, bool) else None,
+        watertight=item.get("watertight"),
         mean_deviation=deviation,
-        file=str(file) if file is not None else None,
+        file=item["file"],
     )
 
 

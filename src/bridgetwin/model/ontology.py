@@ -101,6 +101,8 @@ class ElementClass:
     material_category : IfcMaterial category, e.g. "concrete", or None
     colour : (3,) float RGB in [0, 1]
     property_sets : property sets written on each element
+    structural : False for what is segmented but is no part of the bridge (ground,
+        vegetation): no template is derived for it and no structural model uses it
     """
 
     key: str
@@ -114,6 +116,7 @@ class ElementClass:
     material_category: str | None
     colour: tuple[float, float, float]
     property_sets: tuple[PropertySetSpec, ...]
+    structural: bool = True
 
     def element_name(self, instance: int) -> str:
         """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
@@ -386,6 +389,7 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 material_category=reader.text(subject, "materialCategory"),
                 colour=_colour(reader, subject),
                 property_sets=_property_sets(reader, subject, ifc_class, predefined),
+                structural=_flag(reader, subject, "structural", default=True),
             )
         )
     if not elements:
@@ -394,6 +398,15 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
             "'bt:Pier rdfs:subClassOf bt:Element'"
         )
     return tuple(sorted(elements, key=lambda e: e.key))
+
+
+def _flag(reader: _Reader, subject, predicate: str, default: bool) -> bool:
+    value = reader.one(subject, predicate, required=False)
+    if value is None:
+        return default
+    if str(value).lower() not in ("true", "false"):
+        raise reader.fail(subject, predicate, value, "the object must be true or false")
+    return str(value).lower() == "true"
 
 
 def _colour(reader: _Reader, subject) -> tuple[float, float, float]:

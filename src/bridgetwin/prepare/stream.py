@@ -28,7 +28,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from bridgetwin.core.errors import EmptyCloudError, ParameterError
+from bridgetwin.core.errors import EmptyCloudError, InputFileError, ParameterError
+from bridgetwin.io.atomic import remove_leftovers, tiles_prefix
+from bridgetwin.io.lock import output_lock
 from bridgetwin.core.types import PointCloud
 from bridgetwin.prepare.config import PrepareConfig
 from bridgetwin.prepare.crop import crop_mask
@@ -87,14 +89,18 @@ def prepare_file(
         raise ParameterError(f"{out_path}: output would overwrite the input; give another name")
     if stream is None:
         stream = should_stream(in_path, config)
-    if not stream:
-        return _prepare_in_memory(in_path, out_path, config, progress)
-    for path, what in ((in_path, "input"), (out_path, "output")):
-        if path.suffix.lower() not in LAS_SUFFIXES:
-            raise ParameterError(
-                f"{path}: streaming needs a .las/.laz {what}; convert it or use --no-stream"
-            )
-    return _prepare_streamed(in_path, out_path, config, progress, work_dir)
+    if stream:
+        for path, what in ((in_path, "input"), (out_path, "output")):
+            if path.suffix.lower() not in LAS_SUFFIXES:
+                raise ParameterError(
+                    f"{path}: streaming needs a .las/.laz {what}; convert it or use --no-stream"
+                )
+    if not in_path.is_file():
+        raise InputFileError(f"{in_path}: point cloud not found; check the path")
+    with output_lock(out_path, folder=False):
+        if not stream:
+            return _prepare_in_memory(in_path, out_path, config, progress)
+        return _prepare_streamed(in_path, out_path, config, progress, work_dir)
 
 
 def should_stream(path: str | Path, config: PrepareConfig = PrepareConfig()) -> bool:
@@ -235,7 +241,9 @@ def _prepare_streamed(
     attributes = tuple(name for name in _ATTRIBUTE_FIELDS if name in info.attributes)
     folder = Path(work_dir) if work_dir is not None else out_path.parent
     folder.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".bridgetwin-tiles-", dir=folder) as tmp:
+    if work_dir is not None:
+        remove_leftovers(folder, out_path.stem)
+    with tempfile.TemporaryDirectory(prefix=tiles_prefix(out_path), dir=folder) as tmp:
         tmp = Path(tmp)
         meta, cropped, tiles, layout = _distribute(in_path, info, attributes, config, tmp, progress)
         if cropped == 0:

@@ -18,7 +18,9 @@ import cv2
 import numpy as np
 
 from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.schema import check_object, check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.lock import output_lock
 from bridgetwin.segment.match import Match
 from bridgetwin.segment.run import SegmentationResult
 
@@ -78,13 +80,20 @@ def write_outputs(
     result: SegmentationResult, out: str | Path, inputs: dict, decisions: dict[str, bool] | None = None
 ) -> Path:
     """Write the whole output folder; ``inputs`` (cloud, templates, axis paths, options)
-    goes into matching.json. Returns ``out``."""
+    goes into matching.json. Returns ``out``. A second run writing the same folder at once
+    is refused (:class:`OutputBusyError`)."""
+    out = Path(out)
+    with output_lock(out, folder=True):
+        _write_folder(result, out, inputs, decisions or {})
+    return out
+
+
+def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions: dict[str, bool]) -> None:
     from bridgetwin.io import write_cloud
     from bridgetwin.io.axis import write_axis_csv
 
-    out = Path(out)
     (out / "sections").mkdir(parents=True, exist_ok=True)
-    decisions = decisions or {}
+    written: set[str] = set()
     index = []
     for view, slicing in result.slicings.items():
         occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1)
@@ -94,6 +103,7 @@ def write_outputs(
             stem = f"{view}_{k:04d}"
             _write_png(out / "sections" / f"{stem}.png", image.image)
             _write_png(out / "sections" / f"{stem}_mapping.png", result.mapping_image(view, k))
+            written |= {f"sections/{stem}.png", f"sections/{stem}_mapping.png"}
             index.append({
                 "file": f"{stem}.png", "view": view, "section": k, "pixel_size": image.pixel_size,
                 "t0": image.t0, "h0": image.h0, "station": image.station, "thickness": image.thickness,
@@ -103,6 +113,7 @@ def write_outputs(
     for match in result.uncertain():
         name = f"thumbnails/{match.key.replace(':', '_')}.png"
         _write_png(out / name, thumbnail(result, match))
+        written.add(name)
         record = _match_record(result, match, True)
         decision = decisions.get(match.key)
         record["thumbnail"] = name
@@ -134,34 +145,67 @@ def write_outputs(
     _write_json(out / "matching.json", matching)
     write_axis_csv(result.alignment, out / "axis.csv")
     write_cloud(result.cloud, out / "labeled.laz")
-    return out
+    _remove_stale_images(out, written)
+
+
+def _remove_stale_images(out: Path, written: set[str]) -> None:
+    """Remove section images and thumbnails of an earlier run that this one did not write
+    (fewer sections, other uncertain matches), so the folder shows this run only."""
+    for sub in ("sections", "thumbnails"):
+        for path in (out / sub).glob("*.png"):
+            if f"{sub}/{path.name}" not in written:
+                path.unlink(missing_ok=True)
 
 
 def read_json(path: Path, what: str) -> dict:
-    """Read a JSON file of the output folder; :class:`InputFileError` naming it if broken."""
-    if not path.is_file():
-        raise InputFileError(f"{path}: {what} not found; run `bridgetwin segment` into this folder first")
-    try:
-        return json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise InputFileError(f"{path}: broken {what} ({error}); re-run `bridgetwin segment`") from None
+    """Read a JSON object of the output folder; :class:`InputFileError` naming it if it is
+    missing, broken or not an object."""
+    fix = "re-run `bridgetwin segment` into this folder"
+    return check_object(read_json_file(path, what, fix), {}, str(path), fix)
+
+
+#: an uncertain match in ``review.json``
+REVIEW_ITEM_SPEC = {"key": str, "decision": (str, None), "template": str, "class": str, "view": str,
+                    "section": int, "station": float, "score": float, "bbox": list, "thumbnail": str}
+#: an image in ``sections/index.json``
+SECTION_SPEC = {"file": str, "view": str, "section": int, "pixel_size": float, "t0": float, "h0": float,
+                "station": float}
+
+
+def read_review(out: str | Path) -> dict:
+    """``OUT/review.json``, checked: an object whose ``items`` are uncertain matches, each
+    with a decision that is null, "accept" or "reject"."""
+    path = Path(out) / "review.json"
+    fix = "re-run `bridgetwin segment` into this folder"
+    review = check_object(read_json(path, "review file"), {"items": list}, str(path), fix)
+    check_records(review["items"], REVIEW_ITEM_SPEC, f"{path}: items", fix)
+    for item in review["items"]:
+        if item["decision"] not in (None, "accept", "reject"):
+            raise InputFileError(f"{path}: decision {item['decision']!r} of {item['key']} must be null, accept or reject")
+    return review
+
+
+def read_section_index(folder: str | Path) -> list[dict]:
+    """``sections/index.json`` of a segment output: pixel size, origin and station of
+    every section image."""
+    path = Path(folder) / "index.json"
+    fix = "re-run `bridgetwin segment` to rewrite the sections"
+    return check_records(read_json_file(path, "section index", fix), SECTION_SPEC, str(path), fix)
 
 
 def read_decisions(out: str | Path) -> dict[str, bool]:
     """Decisions already taken in ``OUT/review.json``: match key -> accepted."""
-    path = Path(out) / "review.json"
-    if not path.is_file():
+    if not (Path(out) / "review.json").is_file():
         return {}
-    items = read_json(path, "review file").get("items", [])
-    return {item["key"]: item["decision"] == "accept" for item in items if item.get("decision")}
+    items = read_review(out)["items"]
+    return {item["key"]: item["decision"] == "accept" for item in items if item["decision"]}
 
 
 def record_decision(out: str | Path, key: str, accept: bool) -> None:
     """Store one decision in ``OUT/review.json`` at once (atomically), so an interrupted
     review keeps every decision taken so far."""
-    path = Path(out) / "review.json"
-    review = read_json(path, "review file")
-    for item in review.get("items", []):
+    review = read_review(out)
+    for item in review["items"]:
         if item["key"] == key:
             item["decision"] = "accept" if accept else "reject"
-    _write_json(path, review)
+    _write_json(Path(out) / "review.json", review)

@@ -9,13 +9,12 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from bridgetwin.segment.files import read_json, record_decision
+from bridgetwin.segment.files import read_review, record_decision
 
 
 def pending(out: str | Path) -> list[dict]:
     """The uncertain matches of ``OUT/review.json`` without a decision yet."""
-    review = read_json(Path(out) / "review.json", "review file")
-    return [item for item in review.get("items", []) if not item.get("decision")]
+    return [item for item in read_review(out)["items"] if not item["decision"]]
 
 
 def run_review(out: str | Path, ask: Callable[[dict], str]) -> tuple[int, int]:

@@ -3,13 +3,14 @@ one station (what a user does after labelling a single cross-section by hand).""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
 
 from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.errors import ParameterError, TemplateError
+from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.raster import occupancy_image
 
@@ -84,12 +85,22 @@ def cut_template(
 
 
 def derive_templates(
-    cloud: PointCloud, alignment: Alignment, station: float, config: DeriveConfig = DeriveConfig()
+    cloud: PointCloud,
+    alignment: Alignment,
+    station: float,
+    config: DeriveConfig = DeriveConfig(),
+    skip: frozenset[str] = frozenset(),
 ) -> list[Template]:
     """One template per labeled element (connected part of a class) in the slice at
     ``station``: the occupancy of every point in a window around it (its context), the
     mask its own filled pixels, the anchor its design place. Several parts of one class
-    (left and right guardrail) give one template each."""
+    (left and right guardrail) give one template each, named ``<class>_<part>``.
+
+    skip : classes that get no template (ground, vegetation: what the ontology marks as no
+        part of the bridge); their points still are context
+    Raises :class:`ParameterError` naming the station when it holds no labeled point, or
+    labeled points of skipped classes only.
+    """
     if cloud.label is None or not (cloud.label > 0).any():
         raise ParameterError(f"{cloud.source}: the cloud has no labels; derive templates from a labeled cloud")
     frame = axis_frame(alignment)
@@ -101,10 +112,21 @@ def derive_templates(
             f"within 0-{frame.length:.1f} m where the bridge was scanned"
         )
     t, h, label = sth[inside, 1], sth[inside, 2], cloud.label[inside]
+    present = {cloud.classes.get(int(k), f"class_{k}") for k in np.unique(label).tolist() if k != 0}
+    if not present:
+        raise ParameterError(f"template derive: {cloud.source} has no labeled point at station {station} m")
+    if present <= skip:
+        raise ParameterError(
+            f"template derive: at station {station} m {cloud.source} labels only {', '.join(sorted(present))}, "
+            "which are no part of the bridge; label the bridge's elements in that section"
+        )
     px = config.pixel_size
     templates: list[Template] = []
     for class_id in sorted(set(np.unique(label).tolist()) - {0}):
         name = cloud.classes.get(int(class_id), f"class_{class_id}")
+        if name in skip:
+            continue
+        check_name(name, f"{cloud.source}: class", TemplateError)
         members = label == class_id
         if members.sum() < config.min_points:
             continue
@@ -139,3 +161,61 @@ def derive_templates(
     if not templates:
         raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
     return templates
+
+
+def derive_at_stations(
+    clouds: list[PointCloud],
+    alignment: Alignment,
+    stations: list[float],
+    config: DeriveConfig = DeriveConfig(),
+    skip: frozenset[str] = frozenset(),
+) -> list[Template]:
+    """Templates of every labeled element at every station of every labeled cloud, each
+    named uniquely ``<class>_s<station, 0.1 m>[_<part>]`` (a suffix ``_2``, ``_3`` when two
+    clouds label the same station).
+
+    A cloud is used at a station where it holds labeled points of the bridge there. A
+    station no cloud labels, and a cloud whose labeled points lie nowhere along the axis,
+    raise :class:`ParameterError` naming it.
+    """
+    frame = axis_frame(alignment)
+    for cloud in clouds:
+        _check_overlap(cloud, frame)
+    templates: list[Template] = []
+    taken: set[str] = set()
+    for station in stations:
+        found, reasons = [], []
+        for cloud in clouds:
+            try:
+                found.extend(derive_templates(cloud, alignment, station, config, skip))
+            except ParameterError as error:
+                reasons.append(str(error))
+        if not found:
+            raise ParameterError(reasons[0] if len(clouds) == 1 else
+                                 f"template derive: no labeled cloud labels the bridge at station {station} m ({reasons[0]})")
+        for template in found:
+            base = f"{template.class_name}_s{station:.1f}"
+            part = template.name[len(template.class_name):]
+            name = f"{base}{part}"
+            unique, k = name, 2
+            while unique in taken:
+                unique, k = f"{name}_{k}", k + 1
+            taken.add(unique)
+            templates.append(replace(template, name=unique))
+    return templates
+
+
+def _check_overlap(cloud: PointCloud, frame) -> None:
+    """A labeled cloud whose labeled points lie beyond both ends of the axis, or far from
+    it, was labeled on another bridge or in another frame."""
+    if cloud.label is None or not (cloud.label > 0).any():
+        raise ParameterError(f"{cloud.source}: the cloud has no labels; derive templates from a labeled cloud")
+    labeled = cloud.xyz[cloud.label > 0]
+    sth = frame.to_sth(labeled[:: max(len(labeled) // 20000, 1)])
+    along = (sth[:, 0] >= -frame.length * 0.05) & (sth[:, 0] <= frame.length * 1.05)
+    near = np.abs(sth[:, 1]) <= max(50.0, 0.5 * frame.length)
+    if not (along & near).any():
+        raise ParameterError(
+            f"template derive: the labeled points of {cloud.source} do not overlap the bridge axis "
+            f"(0-{frame.length:.1f} m); label the scan the axis was found on, in the same frame"
+        )
