@@ -200,3 +200,78 @@ def test_bad_inputs_give_one_line_exit_2_and_write_nothing(inputs, tmp_path):
          "does not overlap")
     for k in range(1, 9):
         assert not (tmp_path / f"o{k}").exists()
+
+
+def _labeled_copy(cloud, path, keep=None, classes=None, shift=(0.0, 0.0, 0.0)):
+    """``cloud`` written to ``path`` with labels only where ``keep`` (else all), another
+    class table, or moved by ``shift`` metres."""
+    from dataclasses import replace
+
+    label = cloud.label.copy()
+    if keep is not None:
+        label[~keep] = 0
+    write_cloud(replace(cloud, xyz=cloud.xyz + shift, label=label, classes=classes or cloud.classes), path)
+    return path
+
+
+def test_derive_takes_several_stations_names_each_template_uniquely_and_never_overwrites(inputs, tmp_path):
+    out = tmp_path / "derived"
+    done = run("template", "derive", inputs / "scan.laz", "--station", "20.0", "--station", "30.0",
+               "-o", out, "--axis", inputs / "axis.csv")
+    assert done.returncode == 0, done.stderr
+    names = sorted(p.stem for p in out.glob("*.json"))
+    assert "pier_s20.0" in names and "box_girder_s20.0" in names and "box_girder_s30.0" in names
+    assert not any(name.startswith(("ground", "vegetation")) for name in names)
+    before = {p.name: p.stat().st_mtime_ns for p in out.iterdir()}
+    _bad(run("template", "derive", inputs / "scan.laz", "--station", "20.0", "-o", out, "--axis", inputs / "axis.csv"),
+         "exists")
+    assert {p.name: p.stat().st_mtime_ns for p in out.iterdir()} == before
+
+
+def test_derive_refuses_stations_and_files_it_cannot_use(inputs, straight_bridge, tmp_path):
+    import numpy as np
+
+    cloud, alignment = straight_bridge
+    from bridgetwin.axis.frame import axis_frame
+
+    s = axis_frame(alignment).to_sth(cloud.xyz)[:, 0]
+    axis = inputs / "axis.csv"
+    one_section = _labeled_copy(cloud, tmp_path / "one.laz", keep=np.abs(s - 20.0) < 1.0)
+    _bad(run("template", "derive", one_section, "--station", "30.0", "-o", tmp_path / "t1", "--axis", axis),
+         "no labeled point at station 30")
+    pier_id = next(k for k, v in cloud.classes.items() if v == "pier")
+    only_ground = _labeled_copy(cloud, tmp_path / "ground.laz", keep=cloud.label == pier_id,
+                                classes={**cloud.classes, pier_id: "ground"})
+    _bad(run("template", "derive", only_ground, "--station", "20.0", "-o", tmp_path / "t2", "--axis", axis),
+         "no part of the bridge")
+    far = _labeled_copy(cloud, tmp_path / "far.laz", shift=(10_000.0, 0.0, 0.0))
+    _bad(run("template", "derive", far, "--station", "20.0", "-o", tmp_path / "t3", "--axis", axis), "do not overlap")
+    hostile = _labeled_copy(cloud, tmp_path / "hostile.laz", classes={k: "../../evil" for k in cloud.classes})
+    _bad(run("template", "derive", hostile, "--station", "20.0", "-o", tmp_path / "t4", "--axis", axis),
+         "cannot be used as a file name")
+    assert not list(tmp_path.parent.glob("evil*")) and not any((tmp_path / f"t{k}").exists() for k in range(1, 5))
+
+
+def test_segment_refuses_a_template_class_the_ontology_lacks_and_sizes_it_cannot_hold(inputs, tmp_path):
+    templates = tmp_path / "templates"
+    shutil.copytree(inputs / "templates", templates)
+    meta = json.loads((templates / "pier.json").read_text())
+    (templates / "pier.json").write_text(json.dumps({**meta, "class": "kerb"}))
+    scan, axis = inputs / "scan.laz", inputs / "axis.csv"
+    _bad(run("segment", scan, "--templates", templates, "-o", tmp_path / "o1", "--axis", axis), "does not know")
+    good = inputs / "templates"
+    _bad(run("segment", scan, "--templates", good, "-o", tmp_path / "o2", "--axis", axis, "--pixel-size", "1e-4"),
+         "max_template_pixels")
+    _bad(run("segment", scan, "--templates", good, "-o", tmp_path / "o3", "--axis", axis, "--thickness", "1e-6"),
+         "GiB")
+    _bad(run("segment", scan, "--templates", good, "-o", tmp_path / "o4", "--t1", "nan"), "t1")
+    assert not any((tmp_path / f"o{k}").exists() for k in range(1, 5))
+
+
+def test_template_cut_refuses_a_name_that_leaves_the_folder(segmented, tmp_path):
+    section = segmented / "sections" / "cross_0030.png"
+    (tmp_path / "cut").mkdir()
+    for name in ("../../x", "/tmp/x", "a/b"):
+        _bad(run("template", "cut", section, "--rect", "95,5,30,20", "--class", "pier", "--name", name,
+                 "-o", tmp_path / "cut"), "cannot be used as a file name")
+    assert not list(tmp_path.rglob("x.png")) and not list(tmp_path.parent.glob("x.*"))

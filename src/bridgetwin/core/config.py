@@ -99,6 +99,8 @@ def coerce(value: Any, hint: Any, name: str) -> Any:
             raise ParameterError(f"{name}: expected a number, got {value!r}") from None
         if not isinstance(number, (int, float)):
             raise ParameterError(f"{name}: expected a number, got {value!r}")
+        if number != number:
+            raise ParameterError(f"{name}: expected a number, got NaN")
         if hint is int:
             if isinstance(number, float) and not number.is_integer():
                 raise ParameterError(f"{name}: expected an integer, got {value!r}")

@@ -87,6 +87,11 @@ class PrepareConfig:
 
     def __post_init__(self) -> None:
         _positive("spacing", self.spacing)
+        if not MIN_SPACING <= self.spacing <= MAX_SPACING:
+            raise ParameterError(
+                f"spacing: {self.spacing!r} m is outside {MIN_SPACING:g}-{MAX_SPACING:g} m; no scanner resolves "
+                "finer and no bridge element keeps its shape coarser; give a voxel edge in that range (e.g. 0.05)"
+            )
         if self.crop_box is not None:
             box = tuple(float(v) for v in self.crop_box)
             if len(box) != 6 or not all(math.isfinite(v) for v in box):
@@ -134,6 +139,11 @@ class PrepareConfig:
         if self.ror_min_neighbours > 0:
             reach = max(reach, self.radius)
         return reach
+
+
+#: bounds of the voxel edge, metres: finer than a scanner resolves, coarser than elements keep their shape
+MIN_SPACING = 0.0005
+MAX_SPACING = 5.0
 
 
 def _positive(name: str, value: float) -> None:

@@ -117,6 +117,12 @@ def prepare_cloud(
         else float("nan")
     )
     keep = inlier_mask(scores, threshold)
+    if not keep.any():
+        raise EmptyCloudError(
+            f"{cloud.source}: the outlier tests removed all {len(sub):,} points left after subsampling "
+            "(a cloud this sparse or small has no neighbours to test against); raise sor_std_ratio or "
+            "the radius, or turn the tests off with sor_k = 0 and ror_min_neighbours = 0"
+        )
     out = sub.subset(keep)
     report = PrepareReport(
         points_in=len(cloud),

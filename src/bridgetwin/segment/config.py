@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 from typing import Literal
 
 from bridgetwin.core.errors import ParameterError
@@ -37,6 +38,10 @@ class SegmentConfig:
     longitudinal_offsets : offsets t (metres) of longitudinal sections (unrolled
         elevations); empty = none. Used by templates whose view is "longitudinal"
     longitudinal_thickness : width of a longitudinal slab across the axis, metres
+    max_stack_bytes : the section images of one view may take at most this many bytes
+        (one per pixel); finer pixels or thinner slices are refused before allocating
+    max_template_pixels : a template larger than this (height x width) is refused; it
+        would match for minutes and is no element's neighbourhood any more
     max_image_side : longest image side in pixels; the extent is clipped to the
         0.1-99.9 % quantiles of the points when the full extent would be larger
     extent_margin : only sections within this many metres of the deck's extent along the
@@ -186,6 +191,8 @@ class SegmentConfig:
     longitudinal_offsets: tuple[float, ...] = ()
     longitudinal_thickness: float = 2.0
     max_image_side: int = 2000
+    max_stack_bytes: int = 2**30
+    max_template_pixels: int = 1_000_000
     extent_margin: float | None = 2.0
     deck_band: tuple[float, float] = (3.0, 0.5)
     t1: float = 0.75
@@ -241,13 +248,18 @@ class SegmentConfig:
     min_small_instance_points: int = 10
 
     def __post_init__(self) -> None:
+        for field in fields(self):
+            value = getattr(self, field.name)
+            for number in value if isinstance(value, tuple) else (value,):
+                if isinstance(number, float) and not math.isfinite(number):
+                    raise ParameterError(f"segment: {field.name} must be a finite number, got {value}")
         for name in _POSITIVE:
             value = getattr(self, name)
-            if value is not None and value <= 0:
+            if value is not None and not value > 0:
                 raise ParameterError(f"segment: {name} must be > 0 metres, got {value}")
         for name in _NON_NEGATIVE:
             value = getattr(self, name)
-            if value is not None and value < 0:
+            if value is not None and not value >= 0:
                 raise ParameterError(f"segment: {name} must be >= 0, got {value}")
         for name in ("min_instance_points", "min_small_instance_points"):
             if getattr(self, name) < 1:

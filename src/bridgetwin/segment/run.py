@@ -291,6 +291,20 @@ def merge_view(label: np.ndarray, score: np.ndarray, view_label: np.ndarray, vie
     score[wins] = view_score[wins]
 
 
+def check_template_size(template: Template, config: SegmentConfig) -> None:
+    """Refuse a template that, at the section pixel size, would be larger than
+    ``config.max_template_pixels``, before it is rescaled."""
+    h, w = template.image.shape
+    scale = template.pixel_size / config.pixel_size
+    scaled = float(h) * float(w) * scale * scale
+    if scaled > config.max_template_pixels:
+        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.pixel_size:g} m,"
+        raise TemplateError(
+            f"template {template.name}: {h} x {w} px{at} is more than max_template_pixels "
+            f"({config.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
+        )
+
+
 def segment_cloud(
     cloud: PointCloud,
     templates: list[Template],
@@ -309,6 +323,8 @@ def segment_cloud(
     cloud.require_points("segmentation")
     if not templates:
         raise TemplateError("segment: no templates given; cut some with `bridgetwin template cut`")
+    for template in templates:
+        check_template_size(template, config)
     timings: dict[str, float] = {}
     clock = time.perf_counter()
 

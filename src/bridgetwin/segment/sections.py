@@ -15,7 +15,7 @@ from typing import Literal
 import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
-from bridgetwin.core.errors import SegmentationError
+from bridgetwin.core.errors import ParameterError, SegmentationError
 from bridgetwin.core.types import SectionImage
 from bridgetwin.segment.config import SegmentConfig
 
@@ -89,6 +89,18 @@ def _extent(values: np.ndarray, pixel_size: float, max_side: int) -> tuple[float
     return lo, hi
 
 
+def check_stack_size(count: int, height: int, width: int, config: SegmentConfig) -> None:
+    """Refuse ``count`` section images of ``height`` x ``width`` pixels before they are
+    allocated when they would take more than ``config.max_stack_bytes``."""
+    size = float(count) * float(height) * float(width)
+    if size > config.max_stack_bytes:
+        raise ParameterError(
+            f"segment: {count:,} sections of {height:,} x {width:,} px would take {size / 2**30:,.1f} GiB, "
+            f"more than max_stack_bytes ({config.max_stack_bytes / 2**30:g} GiB); raise pixel_size "
+            f"(now {config.pixel_size:g} m) or the section thickness"
+        )
+
+
 def _rasterize(
     section: np.ndarray,
     u: np.ndarray,
@@ -115,6 +127,7 @@ def _rasterize(
     col = np.floor((u - u0) / px).astype(np.int64)
     row = np.floor((h0 - h) / px).astype(np.int64)
     inside = chosen & (row >= 0) & (row < height) & (col >= 0) & (col < width)
+    check_stack_size(count, height, width, config)
     stack = np.zeros((count, height, width), dtype=np.uint8)
     stack[section[inside], row[inside], col[inside]] = 255
     row = np.where(inside, row, -1).astype(np.int32)
@@ -130,8 +143,9 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     """
     s = sth[:, 0]
     start = np.floor(s.min() / thickness) * thickness
+    count = int(np.floor((s.max() - start) / thickness)) + 1
+    check_stack_size(count, 1, 1, config)
     section = np.floor((s - start) / thickness).astype(np.int64)
-    count = int(section.max()) + 1
     centres = start + (np.arange(count) + 0.5) * thickness
     row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config)
     images = tuple(

@@ -14,7 +14,7 @@ from bridgetwin.core.schema import check_object
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.files import read_decisions, read_json, write_outputs
-from bridgetwin.segment.run import SegmentationResult, segment_cloud
+from bridgetwin.segment.run import SegmentationResult, check_template_size, segment_cloud
 from bridgetwin.segment.templates import DeriveConfig, derive_at_stations
 
 
@@ -79,6 +79,8 @@ def segment_files(
     check_sidecars(templates_dir)
     templates = read_templates(templates_dir)
     check_template_classes(templates, load_ontology(ontology_path), str(templates_dir))
+    for template in templates:  # before the (long) read of the cloud
+        check_template_size(template, config)
     alignment = None if axis_path is None else read_alignment(axis_path)
     cloud = read_cloud(cloud_path)
     known = {**read_decisions(out), **(decisions or {})}

@@ -1,0 +1,155 @@
+"""Inputs written by an attacker or by accident: names that point outside their folder,
+NaN and absurd sizes, results that come out empty. Each ends in one line, a non-zero exit
+and nothing written outside the output folder."""
+
+import contextlib
+import io
+import json
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from bridgetwin.cli import main
+from bridgetwin.core.errors import ProjectError
+from bridgetwin.core.types import PointCloud
+from bridgetwin.io import write_cloud
+from bridgetwin.io.mesh import write_mesh
+from bridgetwin.core.types import ElementMesh
+from bridgetwin.pipeline import load_project, write_project_file
+
+
+def run(*args):
+    """(exit code, stderr) of `bridgetwin ARGS` run in this process."""
+    err = io.StringIO()
+    argv, sys.argv = sys.argv, ["bridgetwin", *map(str, args)]
+    code = 0
+    try:
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(io.StringIO()):
+            main()
+    except SystemExit as stop:
+        code = stop.code
+    finally:
+        sys.argv = argv
+    return code, err.getvalue()
+
+
+def one_line(code, err, word, exit_code=2):
+    """The exit code, and one error line (after any progress lines) that says ``word``."""
+    errors = [line for line in err.strip().splitlines() if line.startswith("bridgetwin:")]
+    assert code == exit_code and len(errors) == 1 and word in errors[0] and "Traceback" not in err, err
+
+
+def box_cloud(rng, classes, centre=(2_600_000.0, 1_200_000.0, 450.0)):
+    points = trimesh.sample.sample_surface(trimesh.creation.box((3.0, 1.0, 2.0)), 4000, seed=1)[0]
+    label = np.full(len(points), 2, np.uint8)
+    return PointCloud(points + centre, label=label, instance=np.ones(len(points), np.int32), classes=classes)
+
+
+@pytest.mark.parametrize("hostile", ["../../evil", "/tmp/evil_abs", "sub/evil"])
+def test_a_class_name_that_points_outside_never_becomes_a_mesh_file(tmp_path, rng, hostile):
+    work = tmp_path / "work"
+    work.mkdir()
+    write_cloud(box_cloud(rng, {2: hostile}), work / "labeled.laz")
+    code, err = run("mesh", work / "labeled.laz", "-o", work / "meshes", "--method", "partition")
+    one_line(code, err, "cannot be used as a file name")
+    assert not list(tmp_path.rglob("*evil*")) and not list((tmp_path.parent).glob("evil*"))
+
+
+def test_a_mesh_index_that_points_outside_is_refused_and_an_unlisted_mesh_is_not_built(tmp_path):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    box = trimesh.creation.box((2.0, 2.0, 2.0))
+    mesh = ElementMesh(np.asarray(box.vertices) + [2_600_000.0, 1_200_000.0, 450.0], np.asarray(box.faces), "pier", 1)
+    write_mesh(mesh, meshes / "pier_1.ply")
+    write_mesh(ElementMesh(mesh.vertices + 10, mesh.faces, "pier", 2), meshes / "pier_2.ply")  # stale
+    cloud = tmp_path / "labeled.xyz"
+    cloud.write_text("2600000 1200000 450\n")
+    record = {"class": "pier", "instance": 1, "status": "ok", "file": "../pier_1.ply"}
+    (meshes / "meshes.json").write_text(json.dumps([record]))
+    code, err = run("build", cloud, meshes, "-o", tmp_path / "bridge.ifc", "--epsg", "2056")
+    one_line(code, err, "not a plain file name")
+    assert not (tmp_path / "bridge.ifc").exists()
+
+    (meshes / "meshes.json").write_text(json.dumps([{**record, "file": "pier_1.ply"}]))
+    code, err = run("build", cloud, meshes, "-o", tmp_path / "bridge.ifc", "--epsg", "2056")
+    assert code == 0, err
+    import ifcopenshell
+
+    assert len(ifcopenshell.open(str(tmp_path / "bridge.ifc")).by_type("IfcColumn")) == 1
+
+
+@pytest.mark.parametrize("shape", [[1, 2], {"class": "pier"}, [{"class": 5, "instance": 1, "status": "ok", "file": "a.ply"}]])
+def test_a_mesh_index_of_another_shape_is_one_clear_error(tmp_path, shape):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    (meshes / "meshes.json").write_text(json.dumps(shape))
+    cloud = tmp_path / "labeled.xyz"
+    cloud.write_text("2600000 1200000 450\n")
+    one_line(*run("build", cloud, meshes, "-o", tmp_path / "bridge.ifc", "--epsg", "2056"), "meshes.json")
+
+
+@pytest.mark.parametrize(
+    "options, word",
+    [(["--overlap", "nan"], "overlap"), (["--overlap", "-1"], "overlap"),
+     (["--cells", "100000,100,100"], "partition cells"), (["--cells", "0,1,1"], "cells")],
+)
+def test_mesh_options_that_cannot_work_are_refused_before_the_cloud_is_read(tmp_path, options, word):
+    code, err = run("mesh", tmp_path / "not-read.laz", "-o", tmp_path / "m", *options)
+    one_line(code, err, word)
+    assert not (tmp_path / "m").exists()
+
+
+def test_every_instance_failing_is_an_error_not_an_empty_success(tmp_path):
+    three = np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]) + [2_600_000.0, 1_200_000.0, 450.0]
+    cloud = PointCloud(three, label=np.full(3, 2, np.uint8), instance=np.ones(3, np.int32))
+    write_cloud(cloud, tmp_path / "labeled.laz")
+    one_line(*run("mesh", tmp_path / "labeled.laz", "-o", tmp_path / "m"), "every one of 1 instances failed")
+
+
+@pytest.mark.parametrize(
+    "xyz",
+    [np.array([[0.0, 0, 0], [1, 0, 0], [0, 1, 0]]),  # three points: no neighbours to test
+     np.zeros((500, 3)) + 5.0],  # identical points: one voxel, one point
+    ids=["three-points", "identical-points"],
+)
+def test_prepare_that_would_keep_no_point_fails_and_writes_nothing(tmp_path, xyz):
+    write_cloud(PointCloud(xyz), tmp_path / "in.laz")
+    one_line(*run("prepare", tmp_path / "in.laz", "-o", tmp_path / "out.laz"), "removed all")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.laz"]
+
+
+@pytest.mark.parametrize("spacing", ["1e-6", "1e300", "nan", "0"])
+def test_prepare_refuses_an_absurd_spacing(tmp_path, spacing):
+    write_cloud(PointCloud(np.random.default_rng(0).uniform(0, 10, (100, 3))), tmp_path / "in.laz")
+    one_line(*run("prepare", tmp_path / "in.laz", "-o", tmp_path / "out.laz", "--spacing", spacing), "spacing")
+    assert not (tmp_path / "out.laz").exists()
+
+
+def _project(folder, **paths):
+    values = {"project": {"name": "x", "cloud": "scan.laz", "templates": "templates", "output": "out", **paths}}
+    return write_project_file(folder / "project.toml", values)
+
+
+@pytest.mark.parametrize("key, value", [("output", "../../elsewhere"), ("output", "/tmp/bridgetwin-elsewhere"),
+                                        ("templates", "../templates"), ("ontology", "/etc/passwd")])
+def test_project_paths_must_stay_inside_the_project_folder(tmp_path, key, value):
+    folder = tmp_path / "project"
+    (folder / "templates").mkdir(parents=True)
+    (tmp_path / "templates").mkdir()
+    (folder / "scan.laz").write_bytes(b"")
+    with pytest.raises(ProjectError, match=f"{key} = .*outside the project folder.*--allow-outside"):
+        load_project(_project(folder, **{key: value}))
+
+
+def test_the_cloud_may_lie_anywhere_and_an_explicit_option_lets_the_output_out(tmp_path):
+    folder = tmp_path / "project"
+    (folder / "templates").mkdir(parents=True)
+    (tmp_path / "scans").mkdir()
+    (tmp_path / "scans" / "scan.laz").write_bytes(b"")
+    project = load_project(_project(folder, cloud="../scans/scan.laz"))
+    assert project.cloud == (tmp_path / "scans" / "scan.laz").resolve()
+    assert project.output == (folder / "out").resolve()
+    outside = load_project(_project(folder, cloud="../scans/scan.laz", output="../results"), allow_outside=True)
+    assert outside.output == (tmp_path / "results").resolve()
