@@ -222,5 +222,24 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
     )
     return evaluate_segmentation(
         section, labeled.label, labeled.classes, labeled.instance,
-        truth.label, truth.classes, truth.instance, searched, config,
+        truth.label, truth.classes, truth.instance, searched + bridge_classes_of(truth, config), config,
     )
+
+
+def bridge_classes_of(truth, config: SegmentationEvalConfig = SegmentationEvalConfig()) -> list[str]:
+    """The classes of the truth cloud with at least ``min_points`` points that are part of
+    the bridge: a class with no template still counts (IoU 0: its points are what the
+    user does not get); classes the ontology marks as no part of the bridge (ground,
+    vegetation) count only when they were searched."""
+    from bridgetwin.model.ontology import load_ontology
+
+    ontology = load_ontology()
+    counts = np.bincount(truth.label.astype(np.int64), minlength=256)
+    names = []
+    for key, name in truth.classes.items():
+        if int(key) == 0 or counts[int(key)] < config.min_points:
+            continue
+        if ontology.has_element(name) and not ontology.element(name).structural:
+            continue
+        names.append(name)
+    return names

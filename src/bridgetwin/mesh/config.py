@@ -10,37 +10,42 @@ import math
 from dataclasses import dataclass, fields
 
 from bridgetwin.core.errors import ParameterError
+from bridgetwin.model.ontology import class_kinds
 
-#: Classes that follow the bridge axis: partitioned in the station/offset/height frame, so
-#: a curved element stays curved. Other classes use a principal-axes frame.
-AXIS_CLASSES: frozenset[str] = frozenset(
-    {"box_girder", "guardrail", "road_divider", "pavement", "drain_pipe"}
-)
+# What a class is comes from the ontology (``bt:shape``, ``bt:round``, ``bt:stepped``), so a
+# class added there alone is meshed by the rule of its kind.
+_KINDS = class_kinds()
+
+#: Classes that follow the bridge axis (shape "along"): partitioned in the
+#: station/offset/height frame, so a curved element stays curved. Other classes use a
+#: principal-axes frame.
+AXIS_CLASSES: frozenset[str] = _KINDS.along
 
 #: Prismatic classes that ``auto`` meshes by sweeping their cross-section along the axis
-#: (the box girder is hollow: partitioning cannot see its inner cell).
-SWEEP_CLASSES: frozenset[str] = frozenset({"box_girder", "guardrail", "road_divider", "pavement", "drain_pipe"})
+#: (a box girder is hollow: partitioning cannot see its inner cell).
+SWEEP_CLASSES: frozenset[str] = _KINDS.along
 
-#: Swept classes whose profile never is their template's polygon: a drain pipe is a few
-#: template pixels across (too coarse for its 0.2 m section), while the scanners see most
-#: of its circumference along the bridge. A disk template gives a circle fitted to the
+#: Swept classes whose profile never is their template's polygon (round ones): a pipe is
+#: a few template pixels across (too coarse for its 0.2 m section), while the scanners see
+#: most of its circumference along the bridge. A disk template gives a circle fitted to the
 #: points (:mod:`bridgetwin.mesh.circle`); otherwise the profile comes from the points.
-POINT_PROFILE_CLASSES: frozenset[str] = frozenset({"drain_pipe"})
+POINT_PROFILE_CLASSES: frozenset[str] = _KINDS.round
 
-#: Classes that are prisms ACROSS the bridge: a section in (distance along the axis,
-#: height) carried straight across the deck. An abutment (seat in front, back wall behind
-#: the girder end) and a back wall span the deck width; a wing wall parallel to the axis is
-#: its side view carried over its thickness. With a known axis, ``auto`` (and ``sweep``)
-#: mesh them by sweeping their point-based section across the bridge along the axis's
-#: ``right`` vector (:mod:`bridgetwin.mesh.across`); without an axis they are partitioned.
-ACROSS_CLASSES: frozenset[str] = frozenset({"abutment", "back_wall", "wing_wall"})
+#: Classes that are prisms ACROSS the bridge (shape "across"): a section in (distance along
+#: the axis, height) carried straight across the deck. An abutment (seat in front, back
+#: wall behind the girder end) and a back wall span the deck width; a wing wall parallel to
+#: the axis is its side view carried over its thickness. With a known axis, ``auto`` (and
+#: ``sweep``) mesh them by sweeping their point-based section across the bridge along the
+#: axis's ``right`` vector (:mod:`bridgetwin.mesh.across`); without an axis they are
+#: partitioned.
+ACROSS_CLASSES: frozenset[str] = _KINDS.across
 
-#: Across classes whose section never rises towards the span (an abutment's seat lies in
-#: front of, and lower than, its back wall; a back wall is a rectangle). When no side face
-#: shows their section, it is taken as the region behind and below their front faces and
-#: top (:func:`bridgetwin.mesh.profile.stepped_profiles_from_points`); the other across
-#: classes are then partitioned.
-STEPPED_CLASSES: frozenset[str] = frozenset({"abutment", "back_wall"})
+#: Across classes whose section never rises towards the span ("stepped": an abutment's seat
+#: lies in front of, and lower than, its back wall; a back wall is a rectangle). When no
+#: side face shows their section, it is taken as the region behind and below their front
+#: faces and top (:func:`bridgetwin.mesh.profile.stepped_profiles_from_points`); the other
+#: across classes are then partitioned.
+STEPPED_CLASSES: frozenset[str] = _KINDS.stepped
 
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
 

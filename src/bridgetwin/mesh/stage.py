@@ -14,6 +14,7 @@ import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import BridgetwinError, InputFileError, MeshError, ParameterError
+from bridgetwin.core.classes import DEFAULT_CLASSES, UNLABELED
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.across import across_sweep
@@ -43,9 +44,10 @@ from bridgetwin.mesh.profile import (
     sweep_stations,
 )
 from bridgetwin.mesh.simplify import simplify_mesh
+from bridgetwin.model.ontology import class_kinds
 
 #: Labeled classes that are not bridge elements and are never meshed.
-NOT_ELEMENTS: frozenset[str] = frozenset({"unlabeled", "ground", "vegetation"})
+NOT_ELEMENTS: frozenset[str] = frozenset({DEFAULT_CLASSES[UNLABELED]}) | class_kinds().not_structural
 
 
 @dataclass(frozen=True, eq=False)

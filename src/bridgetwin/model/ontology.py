@@ -21,6 +21,8 @@ from typing import Any
 from bridgetwin.core.errors import OntologyError
 
 NAMESPACE = "https://bridgetwin.org/ontology#"
+#: values of ``bt:shape``: what segment and mesh need to know of a class's form
+SHAPES = ("along", "across", "vertical", "small", "free")
 SCHEMA = "IFC4X3_ADD2"
 USERDEFINED = "USERDEFINED"
 NOTDEFINED = "NOTDEFINED"
@@ -103,6 +105,10 @@ class ElementClass:
     property_sets : property sets written on each element
     structural : False for what is segmented but is no part of the bridge (ground,
         vegetation): no template is derived for it and no structural model uses it
+    shape : how segment and mesh treat it (:data:`SHAPES`): "along" the axis, "across"
+        the bridge, "vertical", "small" or "free"
+    round : its section is a circle; stepped : an "across" section that never rises
+        towards the span; on_ground : it stands on the ground, its labels stop there
     """
 
     key: str
@@ -117,6 +123,10 @@ class ElementClass:
     colour: tuple[float, float, float]
     property_sets: tuple[PropertySetSpec, ...]
     structural: bool = True
+    shape: str = "free"
+    round: bool = False
+    stepped: bool = False
+    on_ground: bool = False
 
     def element_name(self, instance: int) -> str:
         """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
@@ -390,6 +400,10 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 colour=_colour(reader, subject),
                 property_sets=_property_sets(reader, subject, ifc_class, predefined),
                 structural=_flag(reader, subject, "structural", default=True),
+                shape=_shape(reader, subject),
+                round=_flag(reader, subject, "round", default=False),
+                stepped=_flag(reader, subject, "stepped", default=False),
+                on_ground=_flag(reader, subject, "onGround", default=False),
             )
         )
     if not elements:
@@ -398,6 +412,13 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
             "'bt:Pier rdfs:subClassOf bt:Element'"
         )
     return tuple(sorted(elements, key=lambda e: e.key))
+
+
+def _shape(reader: _Reader, subject) -> str:
+    value = reader.text(subject, "shape") or "free"
+    if value not in SHAPES:
+        raise reader.fail(subject, "shape", f'"{value}"', f"the shape must be one of {', '.join(SHAPES)}")
+    return value
 
 
 def _flag(reader: _Reader, subject, predicate: str, default: bool) -> bool:
@@ -608,3 +629,40 @@ def standard_property_types(pset_name: str) -> dict[str, str]:
     if template is None:
         return {}
     return {prop.Name: prop.TemplateType for prop in template.HasPropertyTemplates}
+
+
+@dataclass(frozen=True)
+class ClassKinds:
+    """Element classes grouped by what segment and mesh need to know (from the ontology,
+    so a class added there alone is handled): names of classes per property."""
+
+    along: frozenset[str]
+    across: frozenset[str]
+    vertical: frozenset[str]
+    small: frozenset[str]
+    round: frozenset[str]
+    stepped: frozenset[str]
+    on_ground: frozenset[str]
+    not_structural: frozenset[str]
+
+    @classmethod
+    def of(cls, ontology: "Ontology") -> "ClassKinds":
+        def where(test) -> frozenset[str]:
+            return frozenset(e.key for e in ontology.elements if test(e))
+
+        return cls(
+            along=where(lambda e: e.shape == "along"),
+            across=where(lambda e: e.shape == "across"),
+            vertical=where(lambda e: e.shape == "vertical"),
+            small=where(lambda e: e.shape == "small"),
+            round=where(lambda e: e.round),
+            stepped=where(lambda e: e.stepped),
+            on_ground=where(lambda e: e.on_ground),
+            not_structural=where(lambda e: not e.structural),
+        )
+
+
+@cache
+def class_kinds(path: str | None = None) -> ClassKinds:
+    """The :class:`ClassKinds` of the ontology at ``path`` (None = the default one)."""
+    return ClassKinds.of(load_ontology(path))

@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass, field, fields
 from typing import Literal
 
 from bridgetwin.core.errors import ParameterError
+from bridgetwin.model.ontology import class_kinds
 
 
 #: options that must be > 0 (None, where allowed, turns the option off)
@@ -149,7 +150,8 @@ class SegmentConfig:
         the slice, which must lie within this of it) take the class the neighbouring slice
         on that side holds in their pixel (:func:`bridgetwin.segment.refine.split_depth`);
         None = by pixel only
-    ground_classes : classes of elements founded on the ground (their masks reach it)
+    ground_classes : classes of elements founded on the ground (their masks reach it);
+        default: those the ontology marks bt:onGround
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
@@ -232,7 +234,7 @@ class SegmentConfig:
     foot_reach: float | None = 0.2
     foot_tolerance: float = 0.01
     depth_tolerance: float | None = 0.05
-    ground_classes: tuple[str, ...] = ("abutment", "pier")
+    ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
     ground_clearance: float | None = 0.1
     ground_cell: float = 0.25
     ground_reach: float = 3.0

@@ -12,6 +12,7 @@ from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
+from bridgetwin.segment.match import is_small
 from bridgetwin.segment.raster import occupancy_image
 
 
@@ -137,10 +138,9 @@ def derive_templates(
         closed = ndimage.binary_closing(np.pad(own, config.close), np.ones((3, 3)), iterations=config.close)
         filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
         parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
-        for part in range(1, count + 1):
-            rows, cols = np.nonzero((parts == part) & filled)
-            if len(rows) == 0:
-                continue
+        groups = element_groups(parts, count, filled, t0, px)
+        for number, group in enumerate(groups, start=1):
+            rows, cols = np.nonzero(group)
             # the context reaches ``context`` metres around the element, but not beyond
             # the slice's points (a template wider than every section matches nowhere)
             margin = int(round(config.context / px))
@@ -151,16 +151,56 @@ def derive_templates(
             wt0 = t0 + c_lo * px
             wh0 = h0 - r_lo * px
             wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
-            image = occupancy_image(t, h, px, wt0, wh0, wshape)
             mask = np.zeros(wshape, dtype=bool)
             mask[rows - r_lo, cols - c_lo] = True
-            suffix = f"_{part}" if count > 1 else ""
+            image = occupancy_image(t, h, px, wt0, wh0, wshape)
+            if not is_small(mask):
+                image = _context_above(image, occupancy_image(t[members], h[members], px, wt0, wh0, wshape), mask)
+            suffix = f"_{number}" if len(groups) > 1 else ""
             templates.append(
                 Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1, anchor=(float(wt0), float(wh0)))
             )
     if not templates:
         raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
     return templates
+
+
+def _context_above(image: np.ndarray, own: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """The template image of a large element: its own points, and of its context only what
+    lies above it. Context only where it discriminates: what an element carries, or what
+    stands on it (the deck over a pier, the railing on a deck), is there wherever the
+    element is; what lies below or beside it (the pier under the deck at a pier station,
+    the ground at a pier's foot) differs from one section to the next, and a template that
+    keeps it matches only where it was derived.
+
+    image, own : (H, W) uint8 occupancy of all points / of the element's points
+    mask : (H, W) bool element pixels
+    """
+    top = int(np.flatnonzero(mask.any(axis=1))[0])
+    kept = own.copy()
+    kept[:top] = np.maximum(kept[:top], image[:top])
+    return kept
+
+
+def element_groups(parts: np.ndarray, count: int, filled: np.ndarray, t0: float, px: float) -> list[np.ndarray]:
+    """The elements of one class in a slice, as (H, W) bool masks over ``filled``.
+
+    parts : (H, W) int labels of the class's connected parts (``count`` of them). When a
+    part straddles the axis (offset 0), the class is one element across the bridge (a
+    deck whose soffit and girders the scan shows apart, a pier with its cap): all parts
+    make one element. Otherwise each part is an element of its own (the railing on each
+    side, the bearings of a row).
+    """
+    masks = [(parts == k) & filled for k in range(1, count + 1)]
+    masks = [m for m in masks if m.any()]
+
+    def straddles(mask: np.ndarray) -> bool:
+        cols = np.flatnonzero(mask.any(axis=0))
+        return t0 + cols[0] * px < 0.0 < t0 + (cols[-1] + 1) * px
+
+    if len(masks) > 1 and any(straddles(m) for m in masks):
+        return [np.logical_or.reduce(masks)]
+    return masks
 
 
 def derive_at_stations(
