@@ -36,6 +36,15 @@ class AxisConfig:
     min_bin_fill : a bin with fewer deck cells than this fraction of the median bin is
         skipped (partial bins at the deck ends)
     edge_quantile : quantile of deck-cell offsets taken as the deck edges (robust to spill)
+    min_width_share : a bin whose deck cells span less than this share of the median
+        deck width is skipped: it saw one side only (where the deck meets the embankment,
+        a scan shadow), and its centre would pull the axis aside
+    max_extension : how far the axis may be carried beyond the deck that stands clear of
+        the terrain, metres, at each end: the approach slabs, wing walls and back walls
+        lie where the deck meets the embankment
+    extension_height : a bin beyond the deck continues the structure while its top surface
+        lies within this of the axis height carried on at the end grade, metres
+    extension_cover : ... and covers at least this share of the deck width
     """
 
     cell: float = 0.5
@@ -48,10 +57,14 @@ class AxisConfig:
     iterations: int = 2
     edge_quantile: float = 0.02
     min_bin_fill: float = 0.6
+    min_width_share: float = 0.9
+    max_extension: float = 25.0
+    extension_height: float = 0.5
+    extension_cover: float = 0.3
 
     def __post_init__(self) -> None:
-        for name in ("cell", "terrain_window", "bin_length", "min_length"):
-            if getattr(self, name) <= 0:
+        for name in ("cell", "terrain_window", "bin_length", "min_length", "extension_height"):
+            if not getattr(self, name) > 0:
                 raise ParameterError(f"axis: {name} must be > 0 metres, got {getattr(self, name)}")
 
 
@@ -120,10 +133,14 @@ def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConf
         if flat.sum() < 3:
             continue
         left, right = np.quantile(tt[flat], [q, 1 - q])
-        rows.append((ss.mean(), 0.5 * (left + right), level))
-    if len(rows) < 2:
+        rows.append((ss.mean(), 0.5 * (left + right), level, right - left))
+    out = np.array(rows).reshape(-1, 4)
+    # a bin that does not see the whole deck width (where the deck meets the embankment,
+    # a scan shadow) has its centre off to the side it saw: only full-width bins count
+    full = out[:, 3] >= config.min_width_share * np.median(out[:, 3]) if len(out) else out[:, 3] > 0
+    out = out[full, :3]
+    if len(out) < 2:
         raise AxisError("axis: the deck is too short to fit an axis; give the axis with --axis")
-    out = np.array(rows)
     sigma = config.smooth_bins
     out[:, 1] = ndimage.gaussian_filter1d(out[:, 1], sigma, mode="nearest")
     out[:, 2] = ndimage.gaussian_filter1d(out[:, 2], sigma, mode="nearest")
@@ -134,7 +151,10 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
     """The bridge axis of ``cloud``: deck-top centreline in plan, z = deck-top height.
 
     Returns an :class:`Alignment` in the project CRS, ordered along the principal direction
-    of the deck. Raises :class:`AxisError` when no deck can be found.
+    of the deck. It covers the deck that stands clear of the
+    terrain and is carried on at each end while the top surface goes on at the deck's
+    height (:func:`extend_ends`), so sections reach the abutments, wing walls and approach
+    slabs. Raises :class:`AxisError` when no deck can be found.
     """
     cloud.require_points("axis estimation")
     cells = deck_top_cells(cloud.xyz, config)
@@ -161,7 +181,72 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
         samples = _binned_centre(sth[:, 0], sth[:, 1], cells[:, 2], config)
         points = frame.from_sth(np.column_stack([samples[:, 0], samples[:, 1], np.zeros(len(samples))]))
         alignment = Alignment(np.column_stack([points[:, :2], samples[:, 2]]))
-    return alignment
+    half_width = _half_width(cells, alignment, config)
+    return extend_ends(alignment, cloud.xyz, half_width, config)
+
+
+def _half_width(cells: np.ndarray, alignment: Alignment, config: AxisConfig) -> float:
+    """Half the deck width, metres: the edge quantiles of the deck cells' offsets."""
+    t = axis_frame(alignment).to_sth(cells)[:, 1]
+    left, right = np.quantile(t, [config.edge_quantile, 1 - config.edge_quantile])
+    return 0.5 * float(right - left)
+
+
+def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config: AxisConfig) -> Alignment:
+    """``alignment`` carried on straight at each end, at its end grade, bin by bin while
+    the top surface of the points goes on there: within ``extension_height`` of the
+    carried-on axis height over at least ``extension_cover`` of the deck width; at most
+    ``max_extension`` metres. This is where the deck meets the embankment: the abutment,
+    its back and wing walls and the approach slab.
+
+    xyz : (N, 3) float64, metres, project CRS; half_width : metres
+    """
+    if config.max_extension <= 0 or len(alignment.points) < 2:
+        return alignment
+    points = alignment.points
+    pieces = [points]
+    for end, inner, before in ((points[0], points[1], True), (points[-1], points[-2], False)):
+        direction = end - inner
+        norm = float(np.linalg.norm(direction[:2]))
+        if norm < 1e-9:
+            continue
+        direction = direction / norm  # (x, y) unit in plan, z: rise per metre
+        length = _extension(end, direction, xyz, half_width, config)
+        if length <= 0:
+            continue
+        steps = np.append(np.arange(config.bin_length, length, config.bin_length), length)
+        added = end + steps[:, None] * direction
+        pieces = [added[::-1], *pieces] if before else [*pieces, added]
+    return Alignment(np.vstack(pieces))
+
+
+def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_width: float,
+               config: AxisConfig) -> float:
+    """Metres the structure goes on beyond ``end`` along unit ``direction`` (x, y, dz per
+    metre in plan)."""
+    plan = direction[:2]
+    right = np.array([plan[1], -plan[0]])
+    d = xyz[:, :2] - end[:2]
+    along = d @ plan
+    near = (along > 0) & (along <= config.max_extension) & (np.abs(d @ right) <= half_width)
+    if not near.any():
+        return 0.0
+    along, across = along[near], (d @ right)[near]
+    height = xyz[near, 2] - (end[2] + along * direction[2])
+    on_top = np.abs(height) <= config.extension_height
+    cells = max(int(np.ceil(2 * half_width / config.cell)), 1)
+    reached = 0.0
+    misses = 0
+    for start in np.arange(0.0, config.max_extension, config.bin_length):
+        inside = on_top & (along > start) & (along <= start + config.bin_length)
+        columns = np.unique(np.floor((across[inside] + half_width) / config.cell))
+        if len(columns) >= config.extension_cover * cells:
+            reached, misses = start + config.bin_length, 0
+        else:
+            misses += 1
+            if misses >= 2:  # one bin may be a gap in the scan; two are the end
+                break
+    return min(reached, config.max_extension)
 
 
 def check_axis_overlap(alignment: Alignment, xyz: np.ndarray, source: str, min_fraction: float = 0.2) -> None:
