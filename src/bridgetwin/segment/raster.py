@@ -24,3 +24,19 @@ def occupancy_image(
     image = np.zeros(shape, dtype=np.uint8)
     image[rows[inside], cols[inside]] = 255
     return image
+
+
+def point_counts(
+    t: np.ndarray,
+    h: np.ndarray,
+    pixel_size: float,
+    t0: float,
+    h0: float,
+    shape: tuple[int, int],
+) -> np.ndarray:
+    """(H, W) int64 number of points in each pixel, same grid as :func:`occupancy_image`."""
+    rows = np.floor((h0 - np.asarray(h)) / pixel_size).astype(np.int64)
+    cols = np.floor((np.asarray(t) - t0) / pixel_size).astype(np.int64)
+    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
+    flat = rows[inside] * shape[1] + cols[inside]
+    return np.bincount(flat, minlength=shape[0] * shape[1]).reshape(shape)

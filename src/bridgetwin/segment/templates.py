@@ -13,7 +13,7 @@ from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.match import is_small
-from bridgetwin.segment.raster import occupancy_image
+from bridgetwin.segment.raster import occupancy_image, point_counts
 
 
 @dataclass(frozen=True)
@@ -134,9 +134,14 @@ def derive_templates(
         t0 = np.floor(t[members].min() / px) * px
         h0 = np.ceil(h[members].max() / px) * px
         shape = (int(np.ceil((h0 - h[members].min()) / px)) + 1, int(np.ceil((t[members].max() - t0) / px)) + 1)
-        own = occupancy_image(t[members], h[members], px, t0, h0, shape) > 0
+        mine = point_counts(t[members], h[members], px, t0, h0, shape)
+        others = point_counts(t[(label > 0) & ~members], h[(label > 0) & ~members], px, t0, h0, shape)
+        # a pixel is the element's where its points are the most: the row a pier head
+        # shares with the girder soffit above it is the girder's
+        own = (mine > 0) & (mine >= others)
         closed = ndimage.binary_closing(np.pad(own, config.close), np.ones((3, 3)), iterations=config.close)
         filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
+        filled &= mine >= others
         parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
         groups = element_groups(parts, count, filled, t0, px)
         for number, group in enumerate(groups, start=1):
