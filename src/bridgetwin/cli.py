@@ -131,7 +131,7 @@ def prepare_command(
 
 @app.command("synth")
 def synth_command(
-    preset_name: str = typer.Argument(..., metavar="PRESET", help="Bridge preset: demo, curved-350, skewed."),
+    preset_name: str = typer.Argument(..., metavar="PRESET", help="Bridge preset: demo, curved-350, skewed (box girders); beam-slab, box-2cell, slab-wall, composite-curved, box-column; random (drawn from the family with --seed)."),
     output: Path = typer.Option(..., "-o", "--output", help="Folder to write scan, truth and templates to."),
     overrides: list[str] = typer.Option([], "--set", help="Override a bridge parameter, key=value (repeatable)."),
     seed: int = typer.Option(0, "--seed", help="Seed of terrain, vegetation and scan noise."),

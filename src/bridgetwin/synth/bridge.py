@@ -9,7 +9,7 @@ pavement, the drain pipes hang a few centimetres under the cantilevers.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -32,6 +32,8 @@ class SynthBridge:
     params : the parameters it was made from
     pier_stations : station of every pier axis, metres, increasing (pier 1 first)
     support_stations : stations of all bearing lines (abutment, piers, abutment), metres
+    design_stations : named stations design templates are cut at (family bridges: "span",
+        "pier", "seat", "back_wall", "wing"), metres; empty for the box-girder presets
     """
 
     params: object
@@ -40,6 +42,7 @@ class SynthBridge:
     terrain: ElementMesh
     pier_stations: tuple[float, ...] = ()
     support_stations: tuple[float, ...] = ()
+    design_stations: dict[str, float] = field(default_factory=dict)
 
     def frame(self, step: float = 0.5) -> AxisFrame:
         """The station / offset / height frame of the axis."""
@@ -349,13 +352,19 @@ def _abutment(p: BridgeParams, frame: AxisFrame, terrain: Terrain, end: int, sea
     return sweep_profile(local, profile, [], np.array([0.0, p.deck_width]))
 
 
-def build_bridge(params: BridgeParams, rng: np.random.Generator | None = None) -> SynthBridge:
+def build_bridge(params: BridgeParams | FamilyParams, rng: np.random.Generator | None = None) -> SynthBridge:
     """Build every element mesh of the bridge described by ``params``.
 
     rng : draws the terrain undulation; None = a fixed seed (the same bridge every time).
     Instances are numbered along the stations (pier 1 nearest the start); left before
     right where two share a station (guardrail 1 and drain pipe 1 are on the left, t < 0).
     """
+    from bridgetwin.synth.family import FamilyParams
+
+    if isinstance(params, FamilyParams):
+        from bridgetwin.synth.family_bridge import build_family_bridge
+
+        return build_family_bridge(params, rng)
     p = params
     rng = np.random.default_rng(0) if rng is None else rng
     alignment = make_alignment(p)

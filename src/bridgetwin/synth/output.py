@@ -44,6 +44,10 @@ def _jsonable(value):
         return str(value)  # "inf": JSON has no infinity
     if isinstance(value, (np.floating, np.integer)):
         return value.item()
+    if isinstance(value, dict):  # a family bridge's parts
+        return {k: _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
     return value
 
 
@@ -51,6 +55,9 @@ def truth_record(bridge: SynthBridge, cloud: PointCloud | None = None) -> dict:
     """The content of ``truth.json``: class table, counts per class, parameters, CRS,
     support and pier stations (metres), and points per class when a scan is given."""
     params = {k: _jsonable(v) for k, v in asdict(bridge.params).items()}
+    for part in ("geometry", "deck", "pier", "abutment", "barrier"):  # which type each part is
+        if part in params:
+            params[part] = {"type": type(getattr(bridge.params, part)).__name__, **params[part]}
     record = {
         "version": TRUTH_VERSION,
         "crs": getattr(bridge.params, "crs", None),
@@ -62,6 +69,8 @@ def truth_record(bridge: SynthBridge, cloud: PointCloud | None = None) -> dict:
         "axis_length": bridge.alignment.length,
         "params": params,
     }
+    if bridge.design_stations:
+        record["design_stations"] = dict(bridge.design_stations)
     if cloud is not None and cloud.label is not None:
         ids, number = np.unique(cloud.label, return_counts=True)
         record["points"] = int(len(cloud))

@@ -255,18 +255,42 @@ PRESETS: dict[str, BridgeParams] = {
 }
 
 
-def preset(name: str) -> BridgeParams:
-    """The preset ``name``; :class:`ParameterError` listing the presets if unknown."""
-    if name not in PRESETS:
-        raise ParameterError(f"unknown bridge preset '{name}'; choose one of {', '.join(PRESETS)}")
-    return PRESETS[name]
+#: The name that draws a bridge from the whole family (with the seed).
+RANDOM = "random"
 
 
-def apply_overrides(params: BridgeParams, overrides: list[str] | dict[str, str]) -> BridgeParams:
+def preset_names() -> list[str]:
+    """Every preset name: the box-girder presets, the family types and ``random``."""
+    from bridgetwin.synth.family import FAMILY_PRESETS
+
+    return [*PRESETS, *FAMILY_PRESETS, RANDOM]
+
+
+def preset(name: str, seed: int = 0):
+    """The preset ``name`` (a :class:`BridgeParams` or a family type's
+    :class:`~bridgetwin.synth.family.FamilyParams`); ``random`` draws one from the family
+    with ``seed``. :class:`ParameterError` listing the presets if unknown."""
+    from bridgetwin.synth.family import FAMILY_PRESETS, random_params
+
+    if name in PRESETS:
+        return PRESETS[name]
+    if name in FAMILY_PRESETS:
+        return FAMILY_PRESETS[name]
+    if name == RANDOM:
+        return random_params(seed)
+    raise ParameterError(f"unknown bridge preset '{name}'; choose one of {', '.join(preset_names())}")
+
+
+def apply_overrides(params, overrides: list[str] | dict[str, str]):
     """``params`` with ``key=value`` overrides (strings parsed by the field types).
 
-    overrides : ["radius=500", "spans=5"] or {"radius": "500"}; an unknown key raises
+    overrides : ["radius=500", "spans=5"] or {"radius": "500"}; family bridges take
+    ``part.field=value`` ("deck.girders=5"). An unknown key raises
     :class:`ParameterError` naming it.
     """
+    from bridgetwin.synth.family import FamilyParams, apply_family_overrides
+
+    if isinstance(params, FamilyParams):
+        return apply_family_overrides(params, overrides)
     table = overrides if isinstance(overrides, dict) else parse_assignments(list(overrides), "--set")
     return override_config(params, table, "bridge parameter")

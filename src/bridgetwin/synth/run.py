@@ -36,7 +36,9 @@ class Synthetic:
 
 def scan_config_for(preset_name: str, options: dict[str, object], seed: int) -> ScanConfig:
     """The preset's scan options with ``options`` (ScanConfig field -> value) on top."""
-    known = set(DEFAULT_CLASSES.values())
+    from bridgetwin.synth.family import ontology_keys
+
+    known = set(DEFAULT_CLASSES.values()) | ontology_keys()
     chosen = options.get("incomplete_classes")
     if isinstance(chosen, str):
         chosen = tuple(c.strip() for c in chosen.split(",") if c.strip())
@@ -62,9 +64,10 @@ def synthesize(
 ) -> Synthetic:
     """Build preset ``preset_name`` with bridge ``overrides``, scan it, make templates.
 
-    All options are checked before anything is built.
+    ``random`` draws the bridge from the whole family with ``seed`` (which also seeds the
+    terrain and the scan). All options are checked before anything is built.
     """
-    params = apply_overrides(preset(preset_name), overrides)
+    params = apply_overrides(preset(preset_name, seed), overrides)
     scan_config = scan_config_for(preset_name, dict(scan_options or {}), seed)
     if pixel_size <= 0:
         raise ParameterError(f"pixel_size: must be > 0 metres, got {pixel_size}")

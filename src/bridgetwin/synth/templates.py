@@ -171,6 +171,7 @@ class _Spec:
     margin: float
     expected_count: int | None
     clip: tuple[float | None, float | None] = (None, None)  # (h_min, h_max) of the window
+    above_ground: bool = False  # window starts above the lowest ground beside the element
 
 
 def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
@@ -225,6 +226,104 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
             clip = (top - config.pier_top_clearance - config.pier_head_shaft, seat_top + config.big_margin)
             specs.append(_Spec("pier_top", piers[tallest], station, config.context_margin, 1, clip))
     return specs
+
+
+def _bounds_within(section: _Section, name: str, clip, default) -> tuple[float, float]:
+    """Offsets (t_min, t_max) of the element's outline between heights clip (low, high)."""
+    segments = section.segments[name]
+    low = -np.inf if clip[0] is None else clip[0]
+    high = np.inf if clip[1] is None else clip[1]
+    h = segments[..., 1]
+    keep = (h.max(axis=1) >= low) & (h.min(axis=1) <= high)
+    if not keep.any():
+        return default
+    t = segments[keep][..., 0]
+    return float(t.min()), float(t.max())
+
+
+def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
+    """Templates of a family bridge at its design stations: at a span, through a pier,
+    through the abutment seat, the back wall and the wing walls. At each station, one
+    template per class of the parts that meet there, cut round the leftmost instance the
+    section cuts (the segmentation also looks for the mirror image), expected as often as
+    the section cuts that class. Barriers get a left and a right template; a pier column
+    a shaft piece (fits any height) and its top under the cap."""
+    from bridgetwin.synth.family import deck_classes, part_classes
+
+    p = bridge.params
+    parts = part_classes(p)
+    deck = deck_classes(p)
+    roles = {
+        "span": [*deck, *parts["barrier"]],
+        "pier": [*parts["pier"], *deck],
+        "seat": [parts["abutment"][0], *deck],
+        "back_wall": [parts["abutment"][1]],
+        "wing": parts["abutment"][2:],
+    }
+    head = bridge_head_depth(p)
+    specs: list[_Spec] = []
+    for kind, classes in roles.items():
+        if kind not in bridge.design_stations:
+            continue
+        station = bridge.design_stations[kind]
+        cut = _cut_at(frame, bridge, station)
+        for class_name in dict.fromkeys(classes):
+            found = [(t, e) for t, e in cut if e.class_name == class_name]
+            if not found:
+                continue
+            found.sort(key=lambda te: te[0])
+            element = found[0][1]
+            size = _extent(frame, element, station)
+            margin = config.context_margin if max(size) < 1.5 else config.big_margin
+            name = class_name if kind == "span" or kind in class_name else f"{class_name}_{kind}"
+            if class_name in parts["barrier"]:
+                specs.append(_Spec(f"{name}_left", element, station, margin, 1))
+                specs.append(_Spec(f"{name}_right", found[-1][1], station, margin, 1))
+                continue
+            is_column = kind == "pier" and class_name == parts["pier"][0]
+            if is_column and config.pier_window == "shaft":
+                top = -p.deck.depth - head
+                clip = (top - config.pier_top_clearance - config.pier_shaft_height, top - config.pier_top_clearance)
+                specs.append(_Spec(class_name, element, station, margin, None, clip, True))
+                clip = (top - config.pier_top_clearance - config.pier_head_shaft, -p.deck.depth + config.big_margin)
+                specs.append(_Spec(f"{class_name}_top", element, station, config.context_margin, len(found), clip, True))
+                continue
+            specs.append(_Spec(name, element, station, margin, len(found), (None, None), True))
+    return specs
+
+
+def bridge_head_depth(p) -> float:
+    """Height of a family pier's cap or head under the superstructure, metres."""
+    from bridgetwin.synth.family import _head_depth
+
+    return _head_depth(p.pier)
+
+
+def _cut_at(frame: AxisFrame, bridge: SynthBridge, station: float) -> list[tuple[float, ElementMesh]]:
+    """(mean offset, element) of every element the section at ``station`` cuts."""
+    section = section_outlines(frame, list(bridge.elements), station)
+    out = []
+    for element in bridge.elements:
+        if element.name in section.segments:
+            out.append((float(section.segments[element.name][..., 0].mean()), element))
+    return out
+
+
+def _extent(frame: AxisFrame, element: ElementMesh, station: float) -> tuple[float, float]:
+    section = section_outlines(frame, [element], station)
+    points = section.segments[element.name].reshape(-1, 2)
+    return float(np.ptp(points[:, 0])), float(np.ptp(points[:, 1]))
+
+
+def _ground_beside(section: _Section, t_min: float, t_max: float) -> float | None:
+    """The lowest ground within 0.5 m outside the element's offsets [t_min, t_max]."""
+    lines = section.segments.get("ground_1")
+    if lines is None:
+        return None
+    points = lines.reshape(-1, 2)
+    near = ((points[:, 0] >= t_min - 0.5) & (points[:, 0] <= t_min)) | (
+        (points[:, 0] <= t_max + 0.5) & (points[:, 0] >= t_max))
+    return float(points[near, 1].min()) if near.any() else None
 
 
 def _ground_level(section: _Section, t_min: float, t_max: float) -> float | None:
@@ -303,7 +402,8 @@ def design_templates(
     names = [m.name for m in meshes]
     sections: dict[float, _Section] = {}
     templates = []
-    for spec in _specs(bridge, frame, config):
+    specs = _family_specs(bridge, frame, config) if bridge.design_stations else _specs(bridge, frame, config)
+    for spec in specs:
         if spec.station not in sections:
             sections[spec.station] = section_outlines(frame, meshes, spec.station)
         section = sections[spec.station]
@@ -312,12 +412,18 @@ def design_templates(
                 f"design templates: {spec.element.name} is not cut at station {spec.station:.2f} m"
             )
         t_min, t_max, h_min, h_max = _bounds(section, spec.element.name)
+        if spec.above_ground and spec.clip != (None, None):
+            # a piece of a family pier: its own offsets within the clipped heights
+            t_min, t_max = _bounds_within(section, spec.element.name, spec.clip, (t_min, t_max))
+        beside = _ground_beside(section, t_min, t_max) if spec.above_ground else None
         t_min, t_max = t_min - spec.margin, t_max + spec.margin
         h_min, h_max = h_min - spec.margin, h_max + spec.margin
         low, high = spec.clip
         ground = _ground_level(section, t_min, t_max)
         if ground is not None and spec.element.class_name in ("abutment", "pier"):
             h_min = max(h_min, ground + pixel_size)  # buried parts are never scanned
+        if beside is not None:
+            h_min = max(h_min, beside + pixel_size)
         h_min = h_min if low is None else max(h_min, low)
         h_max = h_max if high is None else min(h_max, high)
         if h_max - h_min < 2 * pixel_size:
@@ -328,6 +434,11 @@ def design_templates(
         window = _window(t_min, t_max, h_min, h_max, pixel_size)
         image = _outline_image(section, names, window, pixel_size, config.outline_step)
         mask = _filled_mask(frame, section, spec.element, window, pixel_size, config)
+        if spec.above_ground and any(
+            t.class_name == spec.element.class_name and t.image.shape == image.shape
+            and np.array_equal(t.image, image) and np.array_equal(t.mask, mask) for t in templates
+        ):
+            continue  # a family variant that looks the same as one already made
         templates.append(
             Template(
                 image=image,
