@@ -670,8 +670,8 @@ def apply_family_overrides(params: FamilyParams, overrides: list[str] | dict[str
 
     for key, value in table.items():
         part, _, name = key.replace("-", "_").rpartition(".")
-        owner = getattr(params, part) if part else params
-        if part and (not hasattr(params, part) or not is_dataclass(owner)):
+        owner = getattr(params, part, None) if part else params
+        if part and not is_dataclass(owner):
             raise ParameterError(f"bridge parameter '{key}': no part '{part}'; parts: geometry, deck, pier, "
                                  "abutment, barrier")
         known = {f.name for f in fields(owner)}
@@ -734,7 +734,8 @@ def random_params(seed: int) -> FamilyParams:
         cells = int(rng.integers(1, 4))
         width = float(np.round(rng.uniform(10.0, 16.0), 1))
         bottom = float(np.round(min(width - 4.0, rng.uniform(4.5, 3.5 + 2.2 * cells)), 1))
-        while cells > 1 and BoxDeck(width=width, bottom_width=bottom, cells=1).cell_width / cells < 1.6:
+        tw = BoxDeck.web_thickness
+        while cells > 1 and (bottom - (cells + 1) * tw) / cells < 1.6:
             cells -= 1
         deck = BoxDeck(width=width, bottom_width=bottom, cells=cells, depth=float(np.round(rng.uniform(1.8, 3.0), 2)),
                        web_flare=float(np.round(rng.uniform(0.0, 0.8), 2)))

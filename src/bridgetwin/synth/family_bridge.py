@@ -590,11 +590,16 @@ def build_family_bridge(p: FamilyParams, rng: np.random.Generator | None = None)
     a = p.abutment
     d0 = -(a.gap + a.back_thickness)
     first_span = 0.5 * (supports[0] + supports[1])
+    theta = math.radians(a.wing_flare_deg)
+    wing_t = -(p.deck.width / 2 + 0.5 * a.wing_thickness / math.cos(theta) + 0.5 * a.wing_length * math.sin(theta))
     stations = {
         "span": first_span,
         "seat": supports[0] * 0.5 + 0.5 * min(a.seat_front, supports[0] + 0.3),
         "back_wall": d0 + 0.5 * a.back_thickness,
-        "wing": d0 - 0.5 * min(a.wing_length * math.cos(math.radians(a.wing_flare_deg)), a.approach_length),
+        # through the middle of the left wing wall of the first abutment (a skewed
+        # abutment moves it along the axis)
+        "wing": d0 - 0.5 * a.wing_length * math.cos(theta) + wing_t * tan,
+        "approach": d0 - 0.5 * a.approach_length,
     }
     if len(supports) > 2:
         stations["pier"] = supports[1]

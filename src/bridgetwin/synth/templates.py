@@ -243,7 +243,7 @@ def _bounds_within(section: _Section, name: str, clip, default) -> tuple[float, 
 
 def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
     """Templates of a family bridge at its design stations: at a span, through a pier,
-    through the abutment seat, the back wall and the wing walls. At each station, one
+    through the abutment seat, the back wall, a wing wall and the approach slab. At each station, one
     template per class of the parts that meet there, cut round the leftmost instance the
     section cuts (the segmentation also looks for the mirror image), expected as often as
     the section cuts that class. Barriers get a left and a right template; a pier column
@@ -258,7 +258,8 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
         "pier": [*parts["pier"], *deck],
         "seat": [parts["abutment"][0], *deck],
         "back_wall": [parts["abutment"][1]],
-        "wing": parts["abutment"][2:],
+        "wing": [parts["abutment"][2]],
+        "approach": [parts["abutment"][3]],
     }
     head = bridge_head_depth(p)
     specs: list[_Spec] = []
@@ -275,7 +276,7 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
             element = found[0][1]
             size = _extent(frame, element, station)
             margin = config.context_margin if max(size) < 1.5 else config.big_margin
-            name = class_name if kind == "span" or kind in class_name else f"{class_name}_{kind}"
+            name = class_name if kind in ("span", "approach") or kind in class_name else f"{class_name}_{kind}"
             if class_name in parts["barrier"]:
                 specs.append(_Spec(f"{name}_left", element, station, margin, 1))
                 specs.append(_Spec(f"{name}_right", found[-1][1], station, margin, 1))
@@ -426,6 +427,8 @@ def design_templates(
             h_min = max(h_min, beside + pixel_size)
         h_min = h_min if low is None else max(h_min, low)
         h_max = h_max if high is None else min(h_max, high)
+        if spec.above_ground and spec.expected_count is None and h_max - h_min < 1.0:
+            continue  # a family pier too short for a shaft piece: its top template covers it
         if h_max - h_min < 2 * pixel_size:
             raise ParameterError(
                 f"design templates: the window of {spec.name} is empty above the ground; "
