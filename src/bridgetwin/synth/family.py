@@ -620,7 +620,8 @@ def _head_depth(pier) -> float:
 
 
 #: The named bridge types. ``beam-slab`` and ``box-2cell`` are the two types of the
-#: third-party check (THIRD-PARTY-CHECK.md); the others cover the rest of the family.
+#: third-party check (THIRD-PARTY-CHECK.md), ``*-check`` the same labelled with its
+#: classes; the others cover the rest of the family.
 FAMILY_PRESETS: dict[str, FamilyParams] = {
     "beam-slab": FamilyParams(),
     "box-2cell": FamilyParams(
@@ -654,6 +655,22 @@ FAMILY_PRESETS: dict[str, FamilyParams] = {
         deck=BoxDeck(cells=1, width=11.0, bottom_width=5.5, depth=2.6),
         pier=ColumnPier(shape="round", size=3.0),
         barrier=Parapet(),
+    ),
+    # the two types of the third-party check, labelled as it labels them: girders are part
+    # of the deck slab, a cap or head part of the pier, the seat part of the back wall
+    "beam-slab-check": FamilyParams(
+        name="beam-slab-check",
+        geometry=Geometry(spans=(28.0, 34.0, 28.0)),
+        deck=BeamSlabDeck(girder_class="deck_slab"),
+        pier=BentPier(cap_class="pier"),
+        abutment=Abutment(seat_class="back_wall"),
+    ),
+    "box-2cell-check": FamilyParams(
+        name="box-2cell-check",
+        geometry=Geometry(spans=(30.0, 38.0, 30.0), height=11.0, heading_deg=-35.0, grade_percent=-1.5),
+        deck=BoxDeck(),
+        pier=HammerheadPier(),
+        abutment=Abutment(seat_class="back_wall"),
     ),
 }
 

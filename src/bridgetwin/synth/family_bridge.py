@@ -182,10 +182,11 @@ def girder_offsets(deck: BeamSlabDeck) -> np.ndarray:
     return first + deck.spacing * np.arange(deck.girders)
 
 
-def girder_profile(p: FamilyParams, deck: BeamSlabDeck, t0: float) -> np.ndarray:
+def girder_profile(p: FamilyParams, deck: BeamSlabDeck, t0: float, into_slab: float = 0.0) -> np.ndarray:
     """Outline (P, 2) of the girder at offset t0: web (and flanges) from the slab soffit
-    (crowned, so the top follows it) down to the common bottom h = -depth."""
-    soffit = lambda t: float(deck_top(p, t)) - deck.slab_thickness  # noqa: E731
+    (crowned, so the top follows it; ``into_slab`` metres higher) down to the common
+    bottom h = -depth."""
+    soffit = lambda t: float(deck_top(p, t)) - deck.slab_thickness + into_slab  # noqa: E731
     bottom = -deck.depth
     w = deck.web_width / 2
     (tf_w, tf_t), (bf_w, bf_t) = deck.top_flange, deck.bottom_flange
@@ -505,10 +506,12 @@ def _deck_solids(p: FamilyParams) -> list[tuple[str, object]]:
     deck, length = p.deck, p.length
     if isinstance(deck, BeamSlabDeck):
         slab = along(_crowned(p, deck.width / 2, deck.slab_thickness), 0.0, length)
-        parts = [(deck.slab_class, slab)]
-        parts += [(deck.girder_class, along(girder_profile(p, deck, float(t0)), 0.0, length))
-                  for t0 in girder_offsets(deck)]
-        return parts
+        one = deck.girder_class == deck.slab_class  # labelled as one element: slab and girders
+        lap = deck.slab_thickness / 2 if one else 0.0  # reaching into the slab, the union is one solid
+        girders = [along(girder_profile(p, deck, float(t0), lap), 0.0, length) for t0 in girder_offsets(deck)]
+        if one:
+            return [(deck.slab_class, _union([slab, *girders]))]
+        return [(deck.slab_class, slab), *((deck.girder_class, g) for g in girders)]
     if isinstance(deck, BoxDeck):
         outer, cells = box_profile(p, deck)
         return [(deck.box_class, along(outer, 0.0, length, cells))]

@@ -21,6 +21,9 @@ from bridgetwin.synth.templates import design_templates
 PRESET_SCAN: dict[str, dict[str, object]] = {
     "demo": {"ground_margin": 5.0},
     "skewed": {"ground_margin": 5.0},
+    # like the third-party check's scans: 6-8 stations, none under the deck
+    "beam-slab-check": {"ground_station_spacing": 60.0, "under_station_spacing": 0.0, "deck_station_spacing": 60.0},
+    "box-2cell-check": {"ground_station_spacing": 60.0, "under_station_spacing": 0.0, "deck_station_spacing": 60.0},
 }
 
 

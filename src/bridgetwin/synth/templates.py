@@ -228,6 +228,31 @@ def _specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> lis
     return specs
 
 
+def _ground_outside(frame: AxisFrame, section: _Section, bridge: SynthBridge) -> _Section:
+    """``section`` without the ground outline inside elements: a family bridge's ground
+    steps up to the embankment inside its wing walls, where no scanner sees it."""
+    import trimesh
+
+    lines = section.segments.get(bridge.terrain.name)
+    if lines is None or not len(lines):
+        return section
+    middle = lines.mean(axis=1)
+    xyz = frame.from_sth(np.column_stack([np.full(len(middle), section.station), middle]))
+    inside = np.zeros(len(middle), dtype=bool)
+    for element in bridge.elements:
+        if element.name not in section.segments:
+            continue
+        origin = element.vertices.mean(axis=0)
+        mesh = trimesh.Trimesh(element.vertices - origin, element.faces, process=False)
+        low, high = mesh.bounds
+        near = np.all((xyz - origin >= low - 0.01) & (xyz - origin <= high + 0.01), axis=1) & ~inside
+        if near.any():
+            inside[np.flatnonzero(near)[mesh.contains(xyz[near] - origin)]] = True
+    segments = dict(section.segments)
+    segments[bridge.terrain.name] = lines[~inside]
+    return _Section(section.station, segments)
+
+
 def _bounds_within(section: _Section, name: str, clip, default) -> tuple[float, float]:
     """Offsets (t_min, t_max) of the element's outline between heights clip (low, high)."""
     segments = section.segments[name]
@@ -407,6 +432,8 @@ def design_templates(
     for spec in specs:
         if spec.station not in sections:
             sections[spec.station] = section_outlines(frame, meshes, spec.station)
+            if bridge.design_stations:
+                sections[spec.station] = _ground_outside(frame, sections[spec.station], bridge)
         section = sections[spec.station]
         if spec.element.name not in section.segments:
             raise ParameterError(

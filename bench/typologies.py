@@ -1,0 +1,272 @@
+"""Segmentation across the family of bridge types, with design templates and with templates
+derived from three labeled sections (the protocol of the third-party check).
+
+    .venv/bin/python bench/typologies.py [--presets beam-slab box-2cell ...] [--random 10]
+        [--seed 0] [--spacing 0.1] [--work DIR]
+
+For every type preset (default: every family type of ``bridgetwin.synth.family``) and
+``--random`` bridges drawn from the whole family (``bridgetwin synth random --seed N`` for
+N = seed .. seed + random - 1), the bench
+
+1. synthesizes the bridge and its scan (``synthesize`` + ``write_synth``, as
+   ``bridgetwin synth`` does) at ``--spacing`` metres: 0.1 m keeps a bridge's run to a
+   minute or two on two cores (the paper's 5 cm scans hold four times the points);
+2. segments the scan with the bridge's design templates (``segment_files`` with
+   ``--uncertain accept``, the CLI defaults) and evaluates it (``evaluate_files``);
+3. derives templates from three labeled sections: with the axis the first segmentation
+   estimated (its ``axis.csv``), it picks from the truth labels the station with most pier
+   points, the one with most back-wall and wing-wall points (abutment points when there
+   are none), and a span station with no pier or abutment point within 3 m (the one
+   nearest the middle of the longest such stretch); runs ``derive_templates`` at each;
+   drops ground and vegetation templates; writes the rest into one folder under unique
+   names (``<station kind>_<template name>``);
+4. segments and evaluates again with the derived templates.
+
+Each segmentation runs in a fresh process (its time and memory are its own). A crash is
+recorded with the last line of its traceback and the bench goes on. Prints one table
+(Table 1 success, mIoU, IoU per class, instances right, time) and writes
+bench/results/typologies.json with every figure.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+from rich.table import Table
+
+from bridgetwin.io.atomic import atomic_path
+
+RESULTS = Path(__file__).resolve().parent / "results"
+
+#: truth classes that mark a pier section and an abutment section (the protocol's words)
+PIER_CLASSES = ("pier", "pier_cap")
+WALL_CLASSES = ("back_wall", "wing_wall")
+ABUTMENT_CLASSES = ("abutment", "back_wall", "wing_wall", "approach_slab")
+DROPPED = ("ground", "vegetation")
+SPAN_CLEARANCE = 3.0  # metres: no pier or abutment point this near the span station
+
+RUN = r"""
+import json, resource, sys, time
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.workflow import segment_files
+from bridgetwin.evaluate.segmentation import evaluate_files
+scan, templates, out = sys.argv[1], sys.argv[2], sys.argv[3]
+start = time.perf_counter()
+result = segment_files(scan, templates, out, None, SegmentConfig(uncertain="accept"))
+total = time.perf_counter() - start
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+report = evaluate_files(f"{out}/labeled.laz", scan).to_dict()
+print(json.dumps({"points": len(result.cloud), "steps_s": result.timings, "total_s": total,
+                  "peak_mb": peak, "report": report}))
+"""
+
+
+def synth(name: str, seed: int, spacing: float, folder: Path) -> dict:
+    """Write bridge ``name`` (a preset, or ``random`` with ``seed``) unless it is there."""
+    from bridgetwin.synth.output import read_truth, write_synth
+    from bridgetwin.synth.run import synthesize
+
+    if not (folder / "scan.laz").is_file():
+        start = time.perf_counter()
+        made = synthesize(name, [], {"spacing": spacing}, seed)
+        write_synth(made.bridge, folder, made.cloud, made.templates)
+        (folder / "synth_s.txt").write_text(f"{time.perf_counter() - start:.3f}")
+    truth = read_truth(folder)
+    return {"synth_s": float((folder / "synth_s.txt").read_text()) if (folder / "synth_s.txt").is_file() else None,
+            "axis_length_m": truth["axis_length"],
+            "instances": truth["instances"], "points": truth.get("points"),
+            "types": {k: truth["params"][k]["type"] for k in ("deck", "pier", "barrier") if isinstance(truth["params"].get(k), dict)}}
+
+
+def segment(scan: Path, templates: Path, out: Path) -> dict:
+    """Segment and evaluate in a fresh process; {"error": ...} if it fails."""
+    done = subprocess.run([sys.executable, "-c", RUN, str(scan), str(templates), str(out)],
+                          capture_output=True, text=True)
+    if done.returncode != 0:
+        lines = done.stderr.strip().splitlines()
+        return {"error": lines[-1] if lines else f"exit {done.returncode}", "traceback": lines[-12:]}
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def choose_stations(s: np.ndarray, names: np.ndarray, length: float, thickness: float = 1.0) -> dict[str, float]:
+    """The protocol's three stations from truth labels.
+
+    s : (N,) station of every point on the estimated axis, metres
+    names : (N,) truth class name of every point
+    Returns {"pier": s, "abutment": s, "span": s} (a kind is missing when the bridge has
+    no such section, e.g. a single span has no pier).
+    """
+    centres = np.arange(0.0, length + 1e-9, 0.5)
+    order = np.argsort(s)
+    s_sorted = s[order]
+
+    def counts(classes) -> np.ndarray:
+        mine = np.sort(s[np.isin(names, classes)])
+        return np.searchsorted(mine, centres + thickness / 2) - np.searchsorted(mine, centres - thickness / 2)
+
+    chosen: dict[str, float] = {}
+    pier = counts(PIER_CLASSES)
+    if pier.max() > 0:
+        chosen["pier"] = float(centres[int(np.argmax(pier))])
+    walls = counts(WALL_CLASSES)
+    if walls.max() == 0:
+        walls = counts(("abutment",))
+    if walls.max() > 0:
+        chosen["abutment"] = float(centres[int(np.argmax(walls))])
+    busy = np.sort(s[np.isin(names, (*PIER_CLASSES, *ABUTMENT_CLASSES))])
+    reach = SPAN_CLEARANCE + thickness / 2
+    near = np.searchsorted(busy, centres + reach) - np.searchsorted(busy, centres - reach)
+    occupied = np.searchsorted(s_sorted, centres + thickness / 2) - np.searchsorted(s_sorted, centres - thickness / 2)
+    free = (near == 0) & (occupied > 0)
+    if free.any():
+        # the middle of the longest run of free candidates
+        edges = np.diff(np.concatenate([[0], free.astype(np.int8), [0]]))
+        starts, stops = np.flatnonzero(edges == 1), np.flatnonzero(edges == -1)
+        k = int(np.argmax(stops - starts))
+        chosen["span"] = float(centres[(starts[k] + stops[k] - 1) // 2])
+    return chosen
+
+
+def derive(scan: Path, axis_csv: Path, folder: Path) -> dict:
+    """Templates from three labeled sections into ``folder``; returns the stations and
+    the template names (or {"error": ...})."""
+    from bridgetwin.axis.estimate import AxisConfig, estimate_axis
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.axis.read import read_alignment
+    from bridgetwin.core.errors import BridgetwinError
+    from bridgetwin.core.types import Alignment
+    from bridgetwin.io import read_cloud
+    from bridgetwin.io.templates import write_template
+    from bridgetwin.segment.templates import DeriveConfig, derive_templates
+
+    cloud = read_cloud(scan)
+    if axis_csv.is_file():
+        alignment = read_alignment(axis_csv)
+    else:  # the design run crashed before writing its axis: estimate it the same way
+        alignment = Alignment(np.round(estimate_axis(cloud, AxisConfig()).points, 4))
+    frame = axis_frame(alignment)
+    s = frame.to_sth(cloud.xyz)[:, 0]
+    lookup = np.array([cloud.classes.get(k, "unlabeled") for k in range(256)], dtype=object)
+    names = lookup[cloud.label.astype(np.int64)]
+    stations = choose_stations(s, names, frame.length)
+    written, errors = [], {}
+    for kind, station in stations.items():
+        try:
+            templates = derive_templates(cloud, alignment, station, DeriveConfig())
+        except BridgetwinError as error:
+            errors[kind] = str(error)
+            continue
+        for template in templates:
+            if template.class_name in DROPPED:
+                continue
+            unique = replace(template, name=f"{kind}_{template.name}")
+            write_template(unique, folder)
+            written.append(unique.name)
+    if not written:
+        return {"error": f"no templates derived: {errors}", "stations": stations}
+    return {"stations": stations, "templates": written, "errors": errors}
+
+
+def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console) -> dict:
+    label = name if name != "random" else f"random-{seed}"
+    folder = work / label
+    console.log(f"{label}: synth")
+    result: dict = {"bridge": label, "seed": seed, **synth(name, seed, spacing, folder)}
+    console.log(f"{label}: segment with design templates")
+    result["design"] = segment(folder / "scan.laz", folder / "templates", folder / "segment-design")
+    console.log(f"{label}: derive templates from three labeled sections")
+    derived, record_path = folder / "templates-derived", folder / "derive.json"
+    if not record_path.is_file():
+        import shutil
+
+        shutil.rmtree(derived, ignore_errors=True)
+        record = derive(folder / "scan.laz", folder / "segment-design" / "axis.csv", derived)
+        record_path.write_text(json.dumps(record))
+    record = json.loads(record_path.read_text())
+    result["derive"] = record
+    if "error" in record:
+        result["derived"] = {"error": record["error"]}
+    else:
+        console.log(f"{label}: segment with derived templates")
+        result["derived"] = segment(folder / "scan.laz", derived, folder / "segment-derived")
+    return result
+
+
+def _row(result: dict, mode: str, classes: list[str]) -> list[str]:
+    figures = result[mode]
+    if "error" in figures:
+        return [result["bridge"], mode, "crashed", "", *["" for _ in classes], "", figures["error"][:60]]
+    report = figures["report"]
+    iou = report["iou"]
+    right = sum(1 for c, (found, true) in report["instances"].items() if found == true)
+    cells = [f"{iou[c]:.2f}" if c in iou else "" for c in classes]
+    return [result["bridge"], mode, f"{100 * report['success_rate']:.1f}", f"{report['miou']:.3f}", *cells,
+            f"{right}/{len(report['instances'])}", f"{figures['total_s']:.0f}"]
+
+
+def table(results: list[dict]) -> Table:
+    classes = sorted({c for r in results for m in ("design", "derived") if "report" in r.get(m, {})
+                      for c in r[m]["report"]["iou"]})
+    t = Table(title="segmentation across bridge types: design templates vs three labeled sections")
+    for column in ("bridge", "templates", "Table 1 %", "mIoU", *classes, "instances right", "time s"):
+        t.add_column(column, justify="left" if column in ("bridge", "templates") else "right")
+    for result in results:
+        for mode in ("design", "derived"):
+            t.add_row(*_row(result, mode, classes))
+    return t
+
+
+def summary(results: list[dict]) -> dict:
+    out = {}
+    for mode in ("design", "derived"):
+        ok = [r[mode]["report"] for r in results if "report" in r.get(mode, {})]
+        if ok:
+            out[mode] = {"bridges": len(ok), "crashed": len(results) - len(ok),
+                         "miou_mean": float(np.mean([r["miou"] for r in ok])),
+                         "miou_min": float(np.min([r["miou"] for r in ok])),
+                         "success_mean": float(np.mean([r["success_rate"] for r in ok]))}
+    return out
+
+
+def main() -> None:
+    from bridgetwin.synth.family import FAMILY_PRESETS
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--presets", nargs="*", default=list(FAMILY_PRESETS))
+    parser.add_argument("--random", type=int, default=10, help="random bridges from the family")
+    parser.add_argument("--seed", type=int, default=0, help="first random seed; presets use it for the scan")
+    parser.add_argument("--spacing", type=float, default=0.1, help="scan point spacing, metres")
+    parser.add_argument("--work", type=Path, default=Path("/tmp/bridgetwin-bench-typologies"))
+    args = parser.parse_args()
+    console = Console(width=max(Console().width, 200))  # one wide table, also into a file
+    bridges = [(name, args.seed) for name in args.presets]
+    bridges += [("random", args.seed + k) for k in range(args.random)]
+    results = []
+    for name, seed in bridges:
+        start = time.perf_counter()
+        result = run_bridge(name, seed, args.spacing, args.work, console)
+        result["wall_s"] = time.perf_counter() - start
+        results.append(result)
+    console.print(table(results))
+    figures = summary(results)
+    for mode, f in figures.items():
+        console.print(f"{mode}: mIoU mean {f['miou_mean']:.3f} (min {f['miou_min']:.3f}), Table 1 success "
+                      f"{100 * f['success_mean']:.1f} %, {f['bridges']} bridges, {f['crashed']} crashed")
+    RESULTS.mkdir(exist_ok=True)
+    out = RESULTS / "typologies.json"
+    with atomic_path(out) as tmp:
+        tmp.write_text(json.dumps({"spacing": args.spacing, "seed": args.seed, "summary": figures,
+                                   "results": results}, indent=1))
+    console.print(f"wrote {out}")
+
+
+if __name__ == "__main__":
+    main()
