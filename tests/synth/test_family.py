@@ -20,6 +20,7 @@ from bridgetwin.synth.family import (
     BeamSlabDeck,
     FamilyParams,
     Geometry,
+    Guardrail,
     apply_family_overrides,
     ontology_keys,
     random_params,
@@ -185,3 +186,23 @@ def test_a_coarse_scan_of_each_type_sees_every_element_class(name):
     seen = {cloud.classes[int(k)] for k in np.unique(cloud.label)}
     assert set(bridge.counts()) <= seen, set(bridge.counts()) - seen
     assert "ground" in seen
+
+
+def test_a_voided_slab_is_one_closed_solid_lighter_by_its_voids():
+    solid = preset("slab-wall")
+    voided = apply_overrides(solid, ["deck.voids=6", "deck.void_diameter=0.45"])
+    volumes = []
+    for p in (solid, voided):
+        slab = build_bridge(p).of_class("deck_slab")[0]
+        assert _closed(slab)
+        volumes.append(trimesh.Trimesh(slab.vertices - slab.vertices.mean(axis=0), slab.faces).volume)
+    d = voided.deck
+    expected = d.voids * math.pi * (d.void_diameter / 2) ** 2 * (voided.length - 2 * d.void_end)
+    assert volumes[0] - volumes[1] == pytest.approx(expected, rel=0.02)
+
+
+def test_a_steel_guardrail_is_one_closed_element_per_deck_edge():
+    p = apply_overrides(preset("box-column"), [])
+    p = FamilyParams(**{**{f: getattr(p, f) for f in p.__dataclass_fields__}, "barrier": Guardrail()})
+    rails = build_bridge(p).of_class("guardrail")
+    assert len(rails) == 2 and all(_closed(r) for r in rails)

@@ -5,7 +5,7 @@ A :class:`FamilyParams` is one bridge: its :class:`Geometry` (spans, plan radius
 grade, cross-fall), one deck (:class:`BeamSlabDeck`, :class:`BoxDeck` or
 :class:`SlabDeck`), one pier type for every pier (:class:`BentPier`,
 :class:`HammerheadPier`, :class:`ColumnPier` or :class:`WallPier`), the
-:class:`Abutment` at both ends and one barrier (:class:`Railing` or :class:`Parapet`) on
+:class:`Abutment` at both ends and one barrier (:class:`Railing`, :class:`Parapet` or :class:`Guardrail`) on
 both deck edges. Every part names the ontology class (``bt:key``) its elements are
 labelled with, so which element is which is data, not code. Metres, degrees, percent.
 
@@ -255,16 +255,22 @@ class BoxDeck:
 
 @dataclass(frozen=True)
 class SlabDeck:
-    """A solid concrete slab with chamfered cantilever edges.
+    """A solid or voided concrete slab with chamfered cantilever edges.
 
     width : top width; depth : crown to soffit; edge_thickness : depth at the edges;
-    cantilever : horizontal reach of the edge cantilevers beyond the soffit; slab_class
+    cantilever : horizontal reach of the edge cantilevers beyond the soffit
+    voids : round voids along the slab (0 = solid), evenly across the soffit width, ending
+    ``void_end`` before the slab ends (closed inside); void_diameter : metres
+    slab_class : ontology class
     """
 
     width: float = 10.0
     depth: float = 0.9
     edge_thickness: float = 0.35
     cantilever: float = 1.2
+    voids: int = 0
+    void_diameter: float = 0.5
+    void_end: float = 1.5
     slab_class: str = "deck_slab"
 
     def __post_init__(self) -> None:
@@ -273,6 +279,13 @@ class SlabDeck:
         _check(w, "depth", self.depth, 0.4, 2.0)
         _check(w, "edge_thickness", self.edge_thickness, 0.2, self.depth)
         _check(w, "cantilever", self.cantilever, 0.0, self.width / 2 - 1.5)
+        _check(w, "voids", self.voids, 0, 20, integer=True)
+        if self.voids:
+            _check(w, "void_diameter", self.void_diameter, 0.2, self.depth - 0.25)
+            _check(w, "void_end", self.void_end, 0.5, 5.0)
+        if self.voids and self.voids * (self.void_diameter + 0.15) > 2 * self.bottom_half_width - 0.3:
+            raise ParameterError(f"bridge parameter 'deck.voids': {self.voids} voids of {self.void_diameter} m "
+                                 "do not fit across the slab; use fewer or smaller voids")
         _class(w, "slab_class", self.slab_class)
 
     @property
@@ -509,7 +522,38 @@ class Parapet:
         _class(w, "barrier_class", self.barrier_class)
 
 
-Barrier = Railing | Parapet
+@dataclass(frozen=True)
+class Guardrail:
+    """A steel guardrail on each deck edge: posts every ``post_spacing`` with a beam on
+    their road side.
+
+    height : post top above the deck; post_size : square post edge; beam_height,
+    beam_depth : the beam's height and its depth across; beam_top : beam top below the
+    post top; inset : post axis inside the deck edge; barrier_class
+    """
+
+    height: float = 0.75
+    post_spacing: float = 2.0
+    post_size: float = 0.14
+    beam_height: float = 0.31
+    beam_depth: float = 0.08
+    beam_top: float = 0.0
+    inset: float = 0.4
+    barrier_class: str = "guardrail"
+
+    def __post_init__(self) -> None:
+        w = "barrier"
+        _check(w, "height", self.height, 0.5, 1.2)
+        _check(w, "post_spacing", self.post_spacing, 1.0, 4.0)
+        _check(w, "post_size", self.post_size, 0.08, 0.3)
+        _check(w, "beam_height", self.beam_height, 0.1, self.height - 0.1)
+        _check(w, "beam_depth", self.beam_depth, 0.03, 0.3)
+        _check(w, "beam_top", self.beam_top, 0.0, self.height - self.beam_height)
+        _check(w, "inset", self.inset, self.post_size / 2 + self.beam_depth + 0.05, 1.5)
+        _class(w, "barrier_class", self.barrier_class)
+
+
+Barrier = Railing | Parapet | Guardrail
 
 
 # --- the bridge ---------------------------------------------------------------------------
@@ -758,8 +802,14 @@ def random_params(seed: int) -> FamilyParams:
                        web_flare=float(np.round(rng.uniform(0.0, 0.8), 2)))
     else:
         width = float(np.round(rng.uniform(7.0, 14.0), 1))
-        deck = SlabDeck(width=width, depth=float(np.round(rng.uniform(0.6, 1.2), 2)),
-                        cantilever=float(np.round(rng.uniform(0.5, 1.8), 2)))
+        depth = float(np.round(rng.uniform(0.6, 1.2), 2))
+        cantilever = float(np.round(rng.uniform(0.5, 1.8), 2))
+        voids, diameter = 0, 0.5
+        if rng.random() < 0.5:  # a voided slab
+            diameter = float(np.round(min(depth - 0.3, rng.uniform(0.35, 0.6)), 2))
+            voids = int((width - 2 * cantilever - 0.6) // (diameter + 0.35))
+        deck = SlabDeck(width=width, depth=depth, cantilever=cantilever, voids=max(voids, 0),
+                        void_diameter=max(diameter, 0.2))
     depth = deck.depth
     # piers that suit the deck
     if isinstance(deck, BeamSlabDeck):
@@ -803,10 +853,13 @@ def random_params(seed: int) -> FamilyParams:
     geometry = Geometry(**geometry_args)
     if math.isfinite(geometry.radius) and abs(geometry.radius) < 3 * (deck.width + abutment.wing_length):
         geometry = replace(geometry, radius=math.copysign(3.5 * (deck.width + abutment.wing_length), geometry.radius))
-    if rng.random() < 0.6:
+    pick = rng.random()
+    if pick < 0.5:
         barrier = Railing(post_spacing=float(rng.choice([2.0, 2.5, 3.0])), rails=int(rng.integers(1, 4)))
-    else:
+    elif pick < 0.8:
         barrier = Parapet(height=float(np.round(rng.uniform(0.8, 1.1), 2)))
+    else:
+        barrier = Guardrail(post_spacing=float(rng.choice([1.33, 2.0, 4.0])))
     return FamilyParams(name=f"random-{seed}", geometry=geometry, deck=deck, pier=pier, abutment=abutment,
                         barrier=barrier, origin_e=2_600_000.0 + float(np.round(rng.uniform(-5000, 5000))),
                         origin_n=1_200_000.0 + float(np.round(rng.uniform(-5000, 5000))))

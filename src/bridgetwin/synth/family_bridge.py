@@ -28,6 +28,7 @@ from bridgetwin.synth.family import (
     BoxDeck,
     ColumnPier,
     FamilyParams,
+    Guardrail,
     HammerheadPier,
     Parapet,
     Railing,
@@ -516,7 +517,16 @@ def _deck_solids(p: FamilyParams) -> list[tuple[str, object]]:
         outer, cells = box_profile(p, deck)
         return [(deck.box_class, along(outer, 0.0, length, cells))]
     if isinstance(deck, SlabDeck):
-        return [(deck.slab_class, along(slab_profile(p, deck), 0.0, length))]
+        slab = along(slab_profile(p, deck), 0.0, length)
+        if deck.voids:
+            r = deck.void_diameter / 2
+            centre_h = -deck.depth / 2 - 0.05
+            reach = deck.bottom_half_width - 0.3 - r
+            offsets = np.linspace(-reach, reach, deck.voids) if deck.voids > 1 else np.zeros(1)
+            voids = [along(circle(r, p.circle_segments, (float(t), centre_h)), deck.void_end, length - deck.void_end)
+                     for t in offsets]
+            slab = slab - _union(voids)
+        return [(deck.slab_class, slab)]
     raise ParameterError(f"family bridge: unknown deck type {type(deck).__name__}")
 
 
@@ -548,6 +558,19 @@ def _barrier_solids(p: FamilyParams, side: int):
             posts.append(Manifold.cube((b.post_size, b.post_size, b.height), center=False).translate(
                 (s - b.post_size / 2, t0 - b.post_size / 2, base)))
         return _union([*rails, *posts])
+    if isinstance(b, Guardrail):
+        t0 = side * (half - b.inset)
+        base = float(deck_top(p, abs(t0) - b.post_size / 2))
+        count = int(math.floor((length - 0.3) / b.post_spacing)) + 1
+        first = (length - (count - 1) * b.post_spacing) / 2
+        posts = [Manifold.cube((b.post_size, b.post_size, b.height)).translate(
+            (first + k * b.post_spacing - b.post_size / 2, t0 - b.post_size / 2, base)) for k in range(count)]
+        face = t0 - side * (b.post_size / 2 - 0.01)  # the beam reaches 1 cm into the posts
+        road = face - side * b.beam_depth
+        top = base + b.height - b.beam_top
+        beam = along(np.array([[face, top - b.beam_height], [road, top - b.beam_height], [road, top], [face, top]]),
+                     0.05, length - 0.05)
+        return _union([beam, *posts])
     raise ParameterError(f"family bridge: unknown barrier type {type(b).__name__}")
 
 
