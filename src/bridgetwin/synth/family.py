@@ -602,12 +602,10 @@ class FamilyParams:
             raise ParameterError("bridge parameter 'geometry.height': the piers would be shorter than 2 m; "
                                  "raise the deck")
         if len(g.spans) > 1:
-            top = g.height - depth - _head_depth(self.pier)
+            top = g.height - depth - head_depth(self.pier)
             if top < 2.0 + self.abutment.ground_drop:
                 raise ParameterError("bridge parameter 'geometry.height': the pier columns would be shorter "
                                      "than 2 m under their cap; raise the deck or lower the cap")
-        if isinstance(self.pier, (BentPier, HammerheadPier)) and isinstance(self.deck, SlabDeck) is False:
-            pass
         if isinstance(self.pier, ColumnPier) and isinstance(self.deck, BeamSlabDeck):
             raise ParameterError("bridge parameter 'pier': girders need a cap or head; use a bent or a hammerhead")
         if isinstance(self.pier, BentPier) and self.pier.columns > 1:
@@ -655,7 +653,8 @@ def part_classes(p: FamilyParams) -> dict[str, list[str]]:
     }
 
 
-def _head_depth(pier) -> float:
+def head_depth(pier) -> float:
+    """Height of a pier's cap or head under the superstructure (0 without), metres."""
     if isinstance(pier, BentPier):
         return pier.cap_depth
     if isinstance(pier, HammerheadPier):
@@ -752,8 +751,7 @@ def apply_family_overrides(params: FamilyParams, overrides: list[str] | dict[str
 
 def _spans(rng: np.random.Generator) -> tuple[float, ...]:
     count = int(rng.integers(1, 9))
-    low, high = (20.0, 45.0) if count > 1 else (20.0, 45.0)
-    spans = np.round(rng.uniform(low, high, count), 1)
+    spans = np.round(rng.uniform(20.0, 45.0, count), 1)
     if count >= 3:  # end spans shorter, as designed
         spans[0] = spans[-1] = round(0.8 * spans[1], 1)
     while spans.sum() > 400.0:
@@ -839,7 +837,7 @@ def random_params(seed: int) -> FamilyParams:
         pier = ColumnPier(shape=shape, size=size, thickness=float(np.round(min(size, rng.uniform(1.2, 2.0)), 2)))
     else:
         pier = WallPier(width=0.0, thickness=float(np.round(rng.uniform(0.7, 1.3), 2)), rounded=bool(rng.random() < 0.5))
-    head = _head_depth(pier)
+    head = head_depth(pier)
     abutment = Abutment(
         seat_class=str(rng.choice(["abutment", "back_wall"])),
         back_thickness=float(np.round(rng.uniform(0.3, 0.6), 2)),

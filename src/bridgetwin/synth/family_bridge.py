@@ -396,9 +396,8 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
     reach = reach / math.cos(math.radians(skew))
     out: list[tuple[str, object]] = []
 
-    def column(plan):
-        bottom = _footprint_ground(terrain, plan, station, skew) - embed
-        return plan, bottom
+    def foot(plan) -> float:  # embedded below the lowest ground under the column
+        return _footprint_ground(terrain, plan, station, skew) - embed
 
     if isinstance(pier, BentPier):
         half = reach + pier.cap_overhang
@@ -409,7 +408,7 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
         columns = []
         for v in offsets:
             plan = _column_plan(pier.column_shape, pier.column_size, pier.column_thickness, segments, float(v))
-            _, bottom = column(plan)
+            bottom = foot(plan)
             into = 0.05 if pier.cap_class == pier.column_class else 0.0  # one solid when one element
             columns.append(_placed(vertical(plan, bottom, cap_bottom + into), station, skew))
         if pier.cap_class == pier.column_class:
@@ -432,7 +431,7 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
             np.array([[0.0, 0.0, 1.0, -pier.head_width / 2], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]))
         head = _placed(head, station, skew)
         plan = _column_plan(pier.column_shape, pier.column_size, pier.column_thickness, segments)
-        _, bottom = column(plan)
+        bottom = foot(plan)
         one = pier.head_class == pier.column_class
         shaft = _placed(vertical(plan, bottom, head_bottom + (0.05 if one else 0.0)), station, skew)
         if one:
@@ -440,13 +439,13 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
         return [(pier.column_class, shaft), (pier.head_class, head)]
     if isinstance(pier, ColumnPier):
         plan = _column_plan(pier.shape, pier.size, pier.thickness, segments)
-        _, bottom = column(plan)
+        bottom = foot(plan)
         return [(pier.column_class, _placed(vertical(plan, bottom, top), station, skew))]
     if isinstance(pier, WallPier):
         width = pier.width if pier.width > 0 else 2 * deck.bottom_half_width - 0.2
         r = pier.thickness / 2
         plan = stadium(width / 2 - r, r, segments) if pier.rounded else rectangle(r, width / 2)
-        _, bottom = column(plan)
+        bottom = foot(plan)
         return [(pier.column_class, _placed(vertical(plan, bottom, top), station, skew))]
     raise ParameterError(f"family bridge: unknown pier type {type(pier).__name__}")
 

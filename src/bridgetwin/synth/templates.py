@@ -273,7 +273,7 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
     section cuts (the segmentation also looks for the mirror image), expected as often as
     the section cuts that class. Barriers get a left and a right template; a pier column
     a shaft piece (fits any height) and its top under the cap."""
-    from bridgetwin.synth.family import deck_classes, part_classes
+    from bridgetwin.synth.family import deck_classes, head_depth, part_classes
 
     p = bridge.params
     parts = part_classes(p)
@@ -286,7 +286,7 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
         "wing": [parts["abutment"][2]],
         "approach": [parts["abutment"][3]],
     }
-    head = bridge_head_depth(p)
+    head = head_depth(p.pier)
     specs: list[_Spec] = []
     for kind, classes in roles.items():
         if kind not in bridge.design_stations:
@@ -316,13 +316,6 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
                 continue
             specs.append(_Spec(name, element, station, margin, len(found), (None, None), True))
     return specs
-
-
-def bridge_head_depth(p) -> float:
-    """Height of a family pier's cap or head under the superstructure, metres."""
-    from bridgetwin.synth.family import _head_depth
-
-    return _head_depth(p.pier)
 
 
 def _cut_at(frame: AxisFrame, bridge: SynthBridge, station: float) -> list[tuple[float, ElementMesh]]:
