@@ -13,7 +13,8 @@ N = seed .. seed + random - 1), the bench
    minute or two on two cores (the paper's 5 cm scans hold four times the points);
 2. segments the scan with the bridge's design templates (``segment_files`` with
    ``--uncertain accept``, the CLI defaults) and evaluates it (``evaluate_files``);
-3. derives templates from three labeled sections: with the axis the first segmentation
+3. derives templates from three labeled sections (and records the share of each class's
+   points within the estimated axis, ``axis_coverage``): with the axis the first segmentation
    estimated (its ``axis.csv``), it picks from the truth labels the station with most pier
    points, the one with most back-wall and wing-wall points (abutment points when there
    are none), and a span station with no pier or abutment point within 3 m (the one
@@ -24,8 +25,10 @@ N = seed .. seed + random - 1), the bench
 
 Each segmentation runs in a fresh process (its time and memory are its own). A crash is
 recorded with the last line of its traceback and the bench goes on. Prints one table
-(Table 1 success, mIoU, IoU per class, instances right, time) and writes
-bench/results/typologies.json with every figure.
+(Table 1 success, mIoU, IoU per class, instances right = classes whose instances found
+equal the true ones, axis covers = the class with the smallest share of points within the
+estimated axis, segmentation time) and writes bench/results/typologies.json with every
+figure (instances found / true per class among them).
 """
 
 from __future__ import annotations
@@ -157,6 +160,10 @@ def derive(scan: Path, axis_csv: Path, folder: Path) -> dict:
     lookup = np.array([cloud.classes.get(k, "unlabeled") for k in range(256)], dtype=object)
     names = lookup[cloud.label.astype(np.int64)]
     stations = choose_stations(s, names, frame.length)
+    # how much of each element class lies within the estimated axis (sections exist there)
+    within = (s >= 0) & (s <= frame.length)
+    coverage = {str(c): float(within[names == c].mean()) for c in np.unique(names)
+                if c not in (*DROPPED, "unlabeled")}
     written, errors = [], {}
     for kind, station in stations.items():
         try:
@@ -171,8 +178,9 @@ def derive(scan: Path, axis_csv: Path, folder: Path) -> dict:
             write_template(unique, folder)
             written.append(unique.name)
     if not written:
-        return {"error": f"no templates derived: {errors}", "stations": stations}
-    return {"stations": stations, "templates": written, "errors": errors}
+        return {"error": f"no templates derived: {errors}", "stations": stations, "axis_coverage": coverage}
+    return {"stations": stations, "templates": written, "errors": errors, "axis_coverage": coverage,
+            "axis_length_m": frame.length}
 
 
 def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console) -> dict:
@@ -200,23 +208,31 @@ def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Consol
     return result
 
 
+def _axis_cell(result: dict) -> str:
+    coverage = result.get("derive", {}).get("axis_coverage")
+    if not coverage:
+        return ""
+    worst = min(coverage, key=coverage.get)
+    return f"{100 * coverage[worst]:.0f} {worst}" if coverage[worst] < 0.995 else "100"
+
+
 def _row(result: dict, mode: str, classes: list[str]) -> list[str]:
     figures = result[mode]
     if "error" in figures:
-        return [result["bridge"], mode, "crashed", "", *["" for _ in classes], "", figures["error"][:60]]
+        return [result["bridge"], mode, "crashed", "", *["" for _ in classes], "", "", figures["error"][:60]]
     report = figures["report"]
     iou = report["iou"]
     right = sum(1 for c, (found, true) in report["instances"].items() if found == true)
     cells = [f"{iou[c]:.2f}" if c in iou else "" for c in classes]
     return [result["bridge"], mode, f"{100 * report['success_rate']:.1f}", f"{report['miou']:.3f}", *cells,
-            f"{right}/{len(report['instances'])}", f"{figures['total_s']:.0f}"]
+            f"{right}/{len(report['instances'])}", _axis_cell(result), f"{figures['total_s']:.0f}"]
 
 
 def table(results: list[dict]) -> Table:
     classes = sorted({c for r in results for m in ("design", "derived") if "report" in r.get(m, {})
                       for c in r[m]["report"]["iou"]})
     t = Table(title="segmentation across bridge types: design templates vs three labeled sections")
-    for column in ("bridge", "templates", "Table 1 %", "mIoU", *classes, "instances right", "time s"):
+    for column in ("bridge", "templates", "Table 1 %", "mIoU", *classes, "instances right", "axis covers %", "time s"):
         t.add_column(column, justify="left" if column in ("bridge", "templates") else "right")
     for result in results:
         for mode in ("design", "derived"):
