@@ -33,7 +33,7 @@ class SynthBridge:
     pier_stations : station of every pier axis, metres, increasing (pier 1 first)
     support_stations : stations of all bearing lines (abutment, piers, abutment), metres
     design_stations : named stations design templates are cut at (family bridges: "span",
-        "pier", "seat", "back_wall", "wing", "approach"), metres; empty for the box-girder presets
+        "post", "pier", "seat", "back_wall", "wing", "approach"), metres; empty for the box-girder presets
     """
 
     params: object

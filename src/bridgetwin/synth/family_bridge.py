@@ -529,6 +529,16 @@ def _deck_solids(p: FamilyParams) -> list[tuple[str, object]]:
     raise ParameterError(f"family bridge: unknown deck type {type(deck).__name__}")
 
 
+def post_stations(p: FamilyParams) -> np.ndarray:
+    """(K,) σ of the barrier posts on the (unsheared) deck, metres; empty for a parapet."""
+    b, length = p.barrier, p.length
+    if not isinstance(b, (Railing, Guardrail)):
+        return np.zeros(0)
+    count = int(math.floor((length - 0.3) / b.post_spacing)) + 1
+    first = (length - (count - 1) * b.post_spacing) / 2
+    return first + b.post_spacing * np.arange(count)
+
+
 def _barrier_solids(p: FamilyParams, side: int):
     """The barrier on the left (side -1) or right (+1) deck edge, S frame, unsheared."""
     from manifold3d import Manifold
@@ -549,21 +559,14 @@ def _barrier_solids(p: FamilyParams, side: int):
             r = b.rail_size / 2
             rails.append(along(np.array([[t0 - r, h - 2 * r], [t0 + r, h - 2 * r], [t0 + r, h], [t0 - r, h]]),
                                0.05, length - 0.05))
-        count = int(math.floor((length - 0.3) / b.post_spacing)) + 1
-        first = (length - (count - 1) * b.post_spacing) / 2
-        posts = []
-        for k in range(count):
-            s = first + k * b.post_spacing
-            posts.append(Manifold.cube((b.post_size, b.post_size, b.height), center=False).translate(
-                (s - b.post_size / 2, t0 - b.post_size / 2, base)))
+        posts = [Manifold.cube((b.post_size, b.post_size, b.height)).translate(
+            (s - b.post_size / 2, t0 - b.post_size / 2, base)) for s in post_stations(p)]
         return _union([*rails, *posts])
     if isinstance(b, Guardrail):
         t0 = side * (half - b.inset)
         base = float(deck_top(p, abs(t0) - b.post_size / 2))
-        count = int(math.floor((length - 0.3) / b.post_spacing)) + 1
-        first = (length - (count - 1) * b.post_spacing) / 2
         posts = [Manifold.cube((b.post_size, b.post_size, b.height)).translate(
-            (first + k * b.post_spacing - b.post_size / 2, t0 - b.post_size / 2, base)) for k in range(count)]
+            (s - b.post_size / 2, t0 - b.post_size / 2, base)) for s in post_stations(p)]
         face = t0 - side * (b.post_size / 2 - 0.01)  # the beam reaches 1 cm into the posts
         road = face - side * b.beam_depth
         top = base + b.height - b.beam_top
@@ -628,6 +631,14 @@ def build_family_bridge(p: FamilyParams, rng: np.random.Generator | None = None)
     }
     if len(supports) > 2:
         stations["pier"] = supports[1]
+    posts = post_stations(p)
+    if len(posts):
+        # railing posts stand apart: one section through a post of the left barrier, the
+        # span section midway between two
+        left = -(p.deck.width / 2 - p.barrier.inset)
+        k = int(np.argmin(np.abs(posts - first_span)))
+        stations["post"] = float(posts[k]) + left * tan
+        stations["span"] = stations["post"] + 0.5 * p.barrier.post_spacing
     return SynthBridge(
         params=p,
         alignment=alignment,

@@ -267,7 +267,8 @@ def _bounds_within(section: _Section, name: str, clip, default) -> tuple[float, 
 
 
 def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
-    """Templates of a family bridge at its design stations: at a span, through a pier,
+    """Templates of a family bridge at its design stations: at a span (and through a
+    railing post), through a pier,
     through the abutment seat, the back wall, a wing wall and the approach slab. At each station, one
     template per class of the parts that meet there, cut round the leftmost instance the
     section cuts (the segmentation also looks for the mirror image), expected as often as
@@ -280,6 +281,7 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
     deck = deck_classes(p)
     roles = {
         "span": [*deck, *parts["barrier"]],
+        "post": parts["barrier"],
         "pier": [*parts["pier"], *deck],
         "seat": [parts["abutment"][0], *deck],
         "back_wall": [parts["abutment"][1]],
