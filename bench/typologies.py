@@ -266,21 +266,20 @@ def main() -> None:
     bridges = [(name, args.seed) for name in args.presets]
     bridges += [("random", args.seed + k) for k in range(args.random)]
     results = []
+    RESULTS.mkdir(exist_ok=True)
+    out = RESULTS / "typologies.json"
     for name, seed in bridges:
         start = time.perf_counter()
         result = run_bridge(name, seed, args.spacing, args.work, console)
         result["wall_s"] = time.perf_counter() - start
         results.append(result)
+        with atomic_path(out) as tmp:  # after every bridge, so a stopped run keeps its figures
+            tmp.write_text(json.dumps({"spacing": args.spacing, "seed": args.seed, "summary": summary(results),
+                                       "results": results}, indent=1))
     console.print(table(results))
-    figures = summary(results)
-    for mode, f in figures.items():
+    for mode, f in summary(results).items():
         console.print(f"{mode}: mIoU mean {f['miou_mean']:.3f} (min {f['miou_min']:.3f}), Table 1 success "
                       f"{100 * f['success_mean']:.1f} %, {f['bridges']} bridges, {f['crashed']} crashed")
-    RESULTS.mkdir(exist_ok=True)
-    out = RESULTS / "typologies.json"
-    with atomic_path(out) as tmp:
-        tmp.write_text(json.dumps({"spacing": args.spacing, "seed": args.seed, "summary": figures,
-                                   "results": results}, indent=1))
     console.print(f"wrote {out}")
 
 

@@ -400,7 +400,7 @@ class ColumnPier:
 class WallPier:
     """A wall across the axis with rounded ends.
 
-    width : across the axis (None-like 0 = the superstructure bottom width); thickness :
+    width : across the axis (0 = the superstructure bottom width less 0.2 m); thickness :
     along the axis; rounded : semicircular ends; column_class
     """
 
