@@ -90,13 +90,19 @@ def synth(name: str, seed: int, spacing: float, folder: Path) -> dict:
 
 
 def segment(scan: Path, templates: Path, out: Path) -> dict:
-    """Segment and evaluate in a fresh process; {"error": ...} if it fails."""
+    """Segment and evaluate in a fresh process; {"error": ...} if it fails. The figures
+    are kept in ``out/figures.json`` and reused by a later run (delete the folder to redo)."""
+    kept = out / "figures.json"
+    if kept.is_file():
+        return json.loads(kept.read_text())
     done = subprocess.run([sys.executable, "-c", RUN, str(scan), str(templates), str(out)],
                           capture_output=True, text=True)
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines()
         return {"error": lines[-1] if lines else f"exit {done.returncode}", "traceback": lines[-12:]}
-    return json.loads(done.stdout.strip().splitlines()[-1])
+    figures = json.loads(done.stdout.strip().splitlines()[-1])
+    kept.write_text(json.dumps(figures))
+    return figures
 
 
 def choose_stations(s: np.ndarray, names: np.ndarray, length: float, thickness: float = 1.0) -> dict[str, float]:
