@@ -21,6 +21,9 @@ from bridgetwin.synth.templates import design_templates
 PRESET_SCAN: dict[str, dict[str, object]] = {
     "demo": {"ground_margin": 5.0},
     "skewed": {"ground_margin": 5.0},
+    # like the third-party check's scans: 6-8 stations, none under the deck
+    "beam-slab-check": {"ground_station_spacing": 60.0, "under_station_spacing": 0.0, "deck_station_spacing": 60.0},
+    "box-2cell-check": {"ground_station_spacing": 60.0, "under_station_spacing": 0.0, "deck_station_spacing": 60.0},
 }
 
 
@@ -36,7 +39,9 @@ class Synthetic:
 
 def scan_config_for(preset_name: str, options: dict[str, object], seed: int) -> ScanConfig:
     """The preset's scan options with ``options`` (ScanConfig field -> value) on top."""
-    known = set(DEFAULT_CLASSES.values())
+    from bridgetwin.synth.family import ontology_keys
+
+    known = set(DEFAULT_CLASSES.values()) | ontology_keys()
     chosen = options.get("incomplete_classes")
     if isinstance(chosen, str):
         chosen = tuple(c.strip() for c in chosen.split(",") if c.strip())
@@ -62,9 +67,10 @@ def synthesize(
 ) -> Synthetic:
     """Build preset ``preset_name`` with bridge ``overrides``, scan it, make templates.
 
-    All options are checked before anything is built.
+    ``random`` draws the bridge from the whole family with ``seed`` (which also seeds the
+    terrain and the scan). All options are checked before anything is built.
     """
-    params = apply_overrides(preset(preset_name), overrides)
+    params = apply_overrides(preset(preset_name, seed), overrides)
     scan_config = scan_config_for(preset_name, dict(scan_options or {}), seed)
     if pixel_size <= 0:
         raise ParameterError(f"pixel_size: must be > 0 metres, got {pixel_size}")
