@@ -153,3 +153,15 @@ def test_the_cloud_may_lie_anywhere_and_an_explicit_option_lets_the_output_out(t
     assert project.output == (folder / "out").resolve()
     outside = load_project(_project(folder, cloud="../scans/scan.laz", output="../results"), allow_outside=True)
     assert outside.output == (tmp_path / "results").resolve()
+
+
+@pytest.mark.parametrize("key, value", [("overlap", float("nan")), ("overlap", -1.0), ("cells", [100000, 100, 100])])
+def test_mesh_options_of_a_project_are_checked_before_any_data_is_read(tmp_path, key, value):
+    (tmp_path / "templates").mkdir()
+    (tmp_path / "scan.laz").write_bytes(b"")
+    path = _project(tmp_path)
+    text = path.read_text() + f"\n[mesh]\n{key} = {json.dumps(value) if key == 'cells' else repr(value)}\n"
+    path.write_text(text)
+    with pytest.raises(ProjectError, match=rf"\[mesh\].*{key}"):
+        load_project(path)
+    assert not (tmp_path / "out").exists()

@@ -219,12 +219,15 @@ def _check_model_inputs(project: Project) -> None:
     from bridgetwin.model.config import ModelSettings
     from bridgetwin.model.ifc import check_inputs
     from bridgetwin.model.ontology import load_ontology
-    from bridgetwin.mesh.stage import resolve_method
+    from bridgetwin.mesh.workflow import check_mesh_options
 
     load_ontology(project.ontology)
     if project.epsg is not None:
         check_inputs(ModelSettings(project_name=project.name, epsg=project.epsg))
-    resolve_method(project.mesh.method, "", None)
+    try:
+        check_mesh_options(project.mesh.method, project.mesh.cells, project.mesh.overlap)
+    except BridgetwinError as error:
+        raise ProjectError(f"{project.file}: [mesh] {error}") from None
 
 
 # --- stages --------------------------------------------------------------------------

@@ -44,16 +44,7 @@ def mesh_files(
     from bridgetwin.io.templates import read_templates
     from bridgetwin.mesh.folder import write_results
 
-    resolve_method(method, "", None)
-    if cells is not None and (len(cells) != 3 or min(cells) < 1):
-        raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
-    if cells is not None and math.prod(cells) > MAX_PARTITION_CELLS:
-        raise ParameterError(
-            f"cells: {','.join(map(str, cells))} makes {math.prod(cells):,} partition cells per instance, "
-            f"more than {MAX_PARTITION_CELLS:,} can be meshed in reasonable time; give fewer cells"
-        )
-    if overlap is not None and not (0 <= overlap <= MAX_OVERLAP):
-        raise ParameterError(f"overlap: must be a length from 0 to {MAX_OVERLAP:g} metres, got {overlap}")
+    check_mesh_options(method, cells, overlap)
     if templates is not None and axis is None:
         raise ParameterError("templates: the sweep needs the axis as well; give the axis CSV")
     frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
@@ -67,6 +58,21 @@ def mesh_files(
         write_results(results, output)
     check_failures(results, output, allow_partial)
     return results
+
+
+def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap: float | None) -> None:
+    """Raise :class:`ParameterError` for a method, partition or overlap that cannot work;
+    the pipeline calls it before any data is read."""
+    resolve_method(method, "", None)
+    if cells is not None and (len(cells) != 3 or min(cells) < 1):
+        raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
+    if cells is not None and math.prod(cells) > MAX_PARTITION_CELLS:
+        raise ParameterError(
+            f"cells: {','.join(map(str, cells))} makes {math.prod(cells):,} partition cells per instance, "
+            f"more than {MAX_PARTITION_CELLS:,} can be meshed in reasonable time; give fewer cells"
+        )
+    if overlap is not None and not (0 <= overlap <= MAX_OVERLAP):
+        raise ParameterError(f"overlap: must be a length from 0 to {MAX_OVERLAP:g} metres, got {overlap}")
 
 
 def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
