@@ -18,12 +18,7 @@ def occupancy_image(
 
     t, h : (N,) float64, metres, in the axis frame; points outside the image are ignored.
     """
-    rows = np.floor((h0 - np.asarray(h)) / pixel_size).astype(np.int64)
-    cols = np.floor((np.asarray(t) - t0) / pixel_size).astype(np.int64)
-    inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
-    image = np.zeros(shape, dtype=np.uint8)
-    image[rows[inside], cols[inside]] = 255
-    return image
+    return np.where(point_counts(t, h, pixel_size, t0, h0, shape) > 0, 255, 0).astype(np.uint8)
 
 
 def point_counts(
@@ -34,7 +29,8 @@ def point_counts(
     h0: float,
     shape: tuple[int, int],
 ) -> np.ndarray:
-    """(H, W) int64 number of points in each pixel, same grid as :func:`occupancy_image`."""
+    """(H, W) int64 number of points in each pixel: row 0 at height ``h0``, column 0 at
+    offset ``t0``, pixels of ``pixel_size`` metres."""
     rows = np.floor((h0 - np.asarray(h)) / pixel_size).astype(np.int64)
     cols = np.floor((np.asarray(t) - t0) / pixel_size).astype(np.int64)
     inside = (rows >= 0) & (rows < shape[0]) & (cols >= 0) & (cols < shape[1])
