@@ -275,3 +275,23 @@ def test_template_cut_refuses_a_name_that_leaves_the_folder(segmented, tmp_path)
         _bad(run("template", "cut", section, "--rect", "95,5,30,20", "--class", "pier", "--name", name,
                  "-o", tmp_path / "cut"), "cannot be used as a file name")
     assert not list(tmp_path.rglob("x.png")) and not list(tmp_path.parent.glob("x.*"))
+
+
+def test_templates_derived_with_one_axis_are_found_with_another(inputs, tmp_path):
+    """A design axis 4 m above the estimated one and 1.5 m aside: the derived
+    templates' anchors are re-expressed in its frame, so they are looked for where the
+    elements are."""
+    from bridgetwin.io.axis import read_axis_csv
+
+    derived = tmp_path / "derived"
+    done = run("template", "derive", inputs / "scan.laz", "--station", "20.0", "-o", derived, "--axis", inputs / "axis.csv")
+    assert done.returncode == 0, done.stderr
+    axis = read_axis_csv(inputs / "axis.csv")
+    from dataclasses import replace
+
+    write_axis_csv(replace(axis, points=axis.points + [0.0, 1.5, 4.0]), tmp_path / "design.csv")
+    out = tmp_path / "seg"
+    done = run("segment", inputs / "scan.laz", "--templates", derived, "-o", out, "--axis", tmp_path / "design.csv")
+    assert done.returncode == 0, done.stderr
+    report = json.loads(run("evaluate", "segmentation", out / "labeled.laz", "--truth", inputs / "scan.laz", "--json").stdout)
+    assert report["iou"]["box_girder"] > 0.8 and report["iou"]["pier"] > 0.8

@@ -249,6 +249,10 @@ class Template:
     offset : a longitudinal template's slab offset t, metres (the elevation it was drawn
         in); the segmentation cuts a longitudinal section there and at its mirror. None =
         the configured offsets
+    anchor_xyz : (x, y, z) of the anchor in the project CRS, when the template was derived
+        from a scan: the segmentation re-expresses the anchor in the frame of the axis it
+        uses, so a template derived with one axis is looked for in the right place with
+        another (an estimated axis, then a design axis at another height)
     """
 
     image: np.ndarray
@@ -262,6 +266,7 @@ class Template:
     scale_range: tuple[float, float] = (1.0, 1.0)
     anchor: tuple[float, float] | None = None
     offset: float | None = None
+    anchor_xyz: tuple[float, float, float] | None = None
 
     def __post_init__(self) -> None:
         from bridgetwin.core.errors import TemplateError

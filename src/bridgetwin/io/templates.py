@@ -5,7 +5,8 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 ("cross" | "longitudinal", default "cross"), ``mask`` (file name, default NAME.mask.png),
 ``expected_count`` (int or null), ``rotation_deg`` ([min, max], default [0, 0]),
 ``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null),
-``offset`` (a longitudinal template's slab offset t in metres, or null).
+``offset`` (a longitudinal template's slab offset t in metres, or null), ``anchor_xyz``
+([x, y, z] of the anchor in the project CRS for a derived template, or null).
 """
 
 from __future__ import annotations
@@ -65,9 +66,17 @@ def read_template(sidecar: str | Path) -> Template:
             scale_range=tuple(float(v) for v in meta.get("scale", (1.0, 1.0))),
             anchor=None if meta.get("anchor") is None else tuple(float(v) for v in meta["anchor"]),
             offset=None if meta.get("offset") is None else float(meta["offset"]),
+            anchor_xyz=None if meta.get("anchor_xyz") is None else _point(meta["anchor_xyz"]),
         )
     except (TypeError, ValueError) as error:
         raise TemplateError(f"{sidecar}: a sidecar value has the wrong type ({error})") from None
+
+
+def _point(value) -> tuple[float, float, float]:
+    point = tuple(float(v) for v in value)
+    if len(point) != 3 or not all(np.isfinite(point)):
+        raise ValueError(f"anchor_xyz must be three finite numbers, got {value!r}")
+    return point
 
 
 def read_templates(folder: str | Path) -> list[Template]:
@@ -112,6 +121,7 @@ def write_template(template: Template, folder: str | Path, overwrite: bool = Tru
         "scale": list(template.scale_range),
         "anchor": None if template.anchor is None else list(template.anchor),
         "offset": template.offset,
+        "anchor_xyz": None if template.anchor_xyz is None else list(template.anchor_xyz),
     }
     for suffix, image in ((".png", template.image), (".mask.png", template.mask.astype(np.uint8) * 255)):
         with atomic_path(folder / f"{stem}{suffix}") as tmp:

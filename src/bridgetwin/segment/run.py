@@ -10,7 +10,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from bridgetwin.axis.estimate import AxisConfig, check_axis_overlap, estimate_axis
-from bridgetwin.axis.frame import axis_frame
+from bridgetwin.axis.frame import AxisFrame, axis_frame
 from bridgetwin.core.classes import class_id
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
@@ -291,6 +291,17 @@ def merge_view(label: np.ndarray, score: np.ndarray, view_label: np.ndarray, vie
     score[wins] = view_score[wins]
 
 
+def anchored_in(template: Template, frame: AxisFrame) -> Template:
+    """``template`` with its anchor in the frame of the axis used: a cross-section template
+    derived from a scan knows where its anchor lies in the project CRS, so the axis it was
+    derived with (an estimate) and the one segmenting (a design axis, at another height or
+    a little aside) may differ."""
+    if template.anchor_xyz is None or template.view != "cross":
+        return template
+    _, t, h = frame.to_sth(np.array([template.anchor_xyz]))[0]
+    return replace(template, anchor=(float(t), float(h)))
+
+
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
     ``config.max_template_pixels``, before it is rescaled."""
@@ -340,6 +351,7 @@ def segment_cloud(
         check_axis_overlap(alignment, cloud.xyz, cloud.source)
     frame = axis_frame(alignment)
     sth = frame.to_sth(cloud.xyz)
+    templates = [anchored_in(template, frame) for template in templates]
     lap("axis")
 
     slicings: dict[str, Slicing] = {}

@@ -162,8 +162,10 @@ def derive_templates(
             if not is_small(mask):
                 image = _context_above(image, occupancy_image(t[members], h[members], px, wt0, wh0, wshape), mask)
             suffix = f"_{number}" if len(groups) > 1 else ""
+            place = frame.from_sth(np.array([[station, wt0, wh0]]))[0]
             templates.append(
-                Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1, anchor=(float(wt0), float(wh0)))
+                Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1,
+                         anchor=(float(wt0), float(wh0)), anchor_xyz=tuple(float(v) for v in place))
             )
     if not templates:
         raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
