@@ -453,6 +453,203 @@ def demo_command(
     console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
 
 
+# --- defects, serve -----------------------------------------------------------------------
+
+defects_app = typer.Typer(no_args_is_help=True, help="Inspection database: defects, documents, IFC, BCF.")
+app.add_typer(defects_app, name="defects")
+_PROJECT = typer.Option(Path("."), "--project", "-p", help="Project folder (holds defects.sqlite and documents/).")
+_DB = typer.Option(None, "--db", help="Database URL (postgresql://user@host/db); default: PROJECT/defects.sqlite.")
+_USER = typer.Option(None, "--user", help="Who the change is recorded as (default: $BRIDGETWIN_USER or login).")
+
+
+def _when(text: str | None, end: bool = False):
+    """An ISO date or date-time (UTC); a bare date as an upper bound means its whole day."""
+    import datetime as dt
+
+    from bridgetwin.core.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        value = dt.datetime.fromisoformat(text)
+    except ValueError:
+        raise ParameterError(f"date {text!r}: use YYYY-MM-DD or YYYY-MM-DDTHH:MM[:SS]") from None
+    if value.tzinfo is not None:
+        value = value.astimezone(dt.UTC).replace(tzinfo=None)
+    if end and len(text) == 10:
+        value += dt.timedelta(days=1, microseconds=-1)
+    return value
+
+
+def _triple(text: str | None, name: str):
+    from bridgetwin.core.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ParameterError(f"{name}: give three numbers x,y,z, got {text!r}")
+    return values
+
+
+@defects_app.command("init")
+def defects_init_command(
+    ifc: Path | None = typer.Option(None, "--ifc", help="IFC model whose elements defects are placed on."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Create or migrate the database and record the bridge and elements of a model."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user, create=True) as defects:
+        name, count = defects.init(ifc)
+        console.print(f"database {defects.database.safe_url} ready" + (f"; {name}: {count} elements" if ifc else ""))
+
+
+@defects_app.command("add")
+def defects_add_command(
+    element: str = typer.Option(..., "--element", help="IFC GlobalId of the element."),
+    defect_type: str = typer.Option(..., "--type", help="Defect type from the catalogue (crack, spalling, ...)."),
+    at: str = typer.Option(..., "--at", help="Position x,y,z, metres, project CRS."),
+    radius: float = typer.Option(..., "--radius", help="Radius of influence, metres."),
+    severity: str | None = typer.Option(None, "--severity", help="low, medium or high."),
+    grade: int | None = typer.Option(None, "--grade", help="KUBA condition grade 1-5."),
+    normal: str | None = typer.Option(None, "--normal", help="Surface normal nx,ny,nz (default: from the surface)."),
+    crack_width: float | None = typer.Option(None, "--crack-width", help="Crack width, mm."),
+    crack_length: float | None = typer.Option(None, "--crack-length", help="Crack length, m."),
+    status: str = typer.Option("open", "--status", help="open, monitored or repaired."),
+    notes: str = typer.Option("", "--notes", help="Free text."),
+    ifc: Path | None = typer.Option(None, "--ifc", help="Model to check the position on (default: the one of init)."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Add one defect; prints its GUID."""
+    from bridgetwin.defects import DefectInput, DefectProject
+
+    item = DefectInput(element=element, type=defect_type, position=_triple(at, "--at"), radius=radius,
+                       severity=severity, grade=grade, normal=_triple(normal, "--normal"), crack_width=crack_width,
+                       crack_length=crack_length, status=status, notes=notes)
+    with DefectProject(project, db, user) as defects:
+        print(defects.add(item, ifc)["guid"])
+
+
+@defects_app.command("import")
+def defects_import_command(
+    path: Path = typer.Argument(..., metavar="FILE", help="Defects as CSV or JSON (docs/defects.md)."),
+    ifc: Path | None = typer.Option(None, "--ifc", help="Model to check positions on (default: the one of init)."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Add every defect of a file, all or none."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        console.print(f"imported {len(defects.import_file(path, ifc))} defects from {path}")
+
+
+@defects_app.command("edit")
+def defects_edit_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    version: int = typer.Option(..., "--version", help="The version you edited (from `defects list`)."),
+    status: str | None = typer.Option(None, "--status"), severity: str | None = typer.Option(None, "--severity"),
+    grade: int | None = typer.Option(None, "--grade"), notes: str | None = typer.Option(None, "--notes"),
+    radius: float | None = typer.Option(None, "--radius"),
+    crack_width: float | None = typer.Option(None, "--crack-width"), crack_length: float | None = typer.Option(None, "--crack-length"),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Change a defect; refused if it changed since --version."""
+    from bridgetwin.defects import DefectProject
+
+    given = dict(status=status, severity=severity, grade=grade, notes=notes, radius=radius,
+                 crack_width=crack_width, crack_length=crack_length)
+    with DefectProject(project, db, user) as defects:
+        result = defects.edit(guid, version, {k: v for k, v in given.items() if v is not None})
+        console.print(f"defect {guid} now at version {result['version']}")
+
+
+@defects_app.command("attach")
+def defects_attach_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    path: Path = typer.Argument(..., metavar="FILE", help="File to attach."),
+    document_type: str = typer.Option(..., "--type", help="photo, report, drawing or measurement."),
+    title: str | None = typer.Option(None, "--title", help="Title (default: the file name)."),
+    document: str | None = typer.Option(None, "--document", help="Add the file as a new version of this document GUID."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Attach a document to a defect (content-addressed under PROJECT/documents)."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        result = defects.attach(guid, path, document_type, title, document)
+        print(f"{result['guid']} version {result['version']}")
+
+
+@defects_app.command("list")
+def defects_list_command(
+    defect_type: str | None = typer.Option(None, "--type"), severity: str | None = typer.Option(None, "--severity"),
+    element: str | None = typer.Option(None, "--element", help="IFC GlobalId."), status: str | None = typer.Option(None, "--status"),
+    created_from: str | None = typer.Option(None, "--created-from"), created_to: str | None = typer.Option(None, "--created-to"),
+    modified_from: str | None = typer.Option(None, "--modified-from"), modified_to: str | None = typer.Option(None, "--modified-to"),
+    version: int | None = typer.Option(None, "--version"),
+    at: str | None = typer.Option(None, "--at", help="The state at this date/time, read back from the audit log."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """List defects, filtered."""
+    import json
+
+    from rich.table import Table
+
+    from bridgetwin.defects import DefectFilter, DefectProject
+
+    where = DefectFilter(defect_type, severity, element, status, _when(created_from), _when(created_to, True),
+                         _when(modified_from), _when(modified_to, True), version)
+    with DefectProject(project, db) as defects:
+        rows = defects.list(where, _when(at, True))
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    table = Table(title=f"{len(rows)} defects")
+    for column in ("guid", "element", "type", "severity", "grade", "status", "radius m", "modified", "version"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(row["guid"], row["element"], row["type"], row["severity"], str(row["grade"]), row["status"],
+                      f"{row['radius']:.2f}", row["modified"][:19], str(row["version"]))
+    Console(width=200).print(table)
+
+
+@defects_app.command("docs")
+def defects_docs_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    document_type: str | None = typer.Option(None, "--type", help="photo, report, drawing or measurement."),
+    created_from: str | None = typer.Option(None, "--created-from"), created_to: str | None = typer.Option(None, "--created-to"),
+    modified_from: str | None = typer.Option(None, "--modified-from"), modified_to: str | None = typer.Option(None, "--modified-to"),
+    version: int | None = typer.Option(None, "--version", help="Documents that have at least this many versions."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """List the documents of a defect, filtered."""
+    import json
+
+    from rich.table import Table
+
+    from bridgetwin.defects import DefectProject, DocumentFilter
+
+    where = DocumentFilter(document_type, _when(created_from), _when(created_to, True), _when(modified_from),
+                           _when(modified_to, True), version)
+    with DefectProject(project, db) as defects:
+        rows = defects.docs(guid, where)
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    table = Table(title=f"{len(rows)} documents of {guid}")
+    for column in ("guid", "type", "title", "version", "created", "modified", "file"):
+        table.add_column(column)
+    for row in rows:
+        newest = row["versions"][-1]
+        table.add_row(row["guid"], row["type"], row["title"], str(row["version"]), row["created"][:19],
+                      row["modified"][:19], f"documents/{newest['sha256'][:2]}/{newest['sha256']}")
+    Console(width=200).print(table)
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

@@ -1,0 +1,160 @@
+"""The front door of the defects stage: one :class:`DefectProject` per project folder
+(database URL, document store, model), one method per command, each in one transaction.
+
+>>> project = DefectProject(Path("demo"), who="inspector")           # doctest: +SKIP
+>>> project.init(Path("demo/out/bridge.ifc"))                        # doctest: +SKIP
+>>> project.add(DefectInput(element="...", type="crack", position=(x, y, z), radius=0.2, grade=3))  # doctest: +SKIP
+"""
+
+from __future__ import annotations
+
+import datetime as dt
+import getpass
+import os
+from pathlib import Path
+
+from bridgetwin.core.errors import DefectError
+from bridgetwin.defects import files, store
+from bridgetwin.defects.database import Database, open_database
+from bridgetwin.defects.schema import Element
+from bridgetwin.defects.store import DefectFilter, DefectInput, DocumentFilter
+from bridgetwin.defects.surface import ElementSurfaces
+
+DOCUMENTS_FOLDER = "documents"
+
+
+def default_user() -> str:
+    """Who a CLI change is recorded as: $BRIDGETWIN_USER, else the login name."""
+    return os.environ.get("BRIDGETWIN_USER") or getpass.getuser()
+
+
+class DefectProject:
+    """A project folder: its database (SQLite file inside it unless ``url`` is given) and
+    its document store ``PROJECT/documents``."""
+
+    def __init__(self, folder: Path, url: str | None = None, who: str | None = None, *, create: bool = False):
+        self.folder = Path(folder)
+        self.who = who or default_user()
+        self.database: Database = open_database(self.folder, url, create=create)
+        self.documents = files.DocumentStore(self.folder / DOCUMENTS_FOLDER)
+        self._surfaces: ElementSurfaces | None = None
+
+    def close(self) -> None:
+        self.database.dispose()
+
+    def __enter__(self) -> DefectProject:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # --- model --------------------------------------------------------------------------
+
+    def init(self, ifc: Path | None) -> tuple[str, int]:
+        """Record the bridge and the elements of the IFC ``ifc`` (path kept relative to the
+        project folder when inside it). Returns (bridge name, element count)."""
+        if ifc is None:
+            return "", 0
+        name, elements = files.read_ifc_elements(ifc)
+        with self.database.transaction() as session:
+            store.register_bridge(session, name, self._relative(ifc), elements, self.who)
+        return name, len(elements)
+
+    def _relative(self, path: Path) -> str:
+        path = Path(path).resolve()
+        try:
+            return str(path.relative_to(self.folder.resolve()))
+        except ValueError:
+            return str(path)
+
+    def ifc_path(self, ifc: Path | None = None) -> Path:
+        """The model defects are placed on: ``ifc`` or the one recorded by ``init``."""
+        if ifc is not None:
+            return Path(ifc)
+        with self.database.transaction(write=False) as session:
+            recorded = store.the_bridge(session).ifc_path
+        if not recorded:
+            raise DefectError("database: no IFC model recorded; pass --ifc or run `bridgetwin defects init --ifc`")
+        path = Path(recorded)
+        return path if path.is_absolute() else self.folder / path
+
+    def surfaces(self, ifc: Path | None = None, global_ids: list[str] | None = None) -> ElementSurfaces:
+        """Element surfaces of the model (cached for the whole model when no ids given)."""
+        if global_ids is None and self._surfaces is not None and ifc is None:
+            return self._surfaces
+        model = files.open_ifc(self.ifc_path(ifc))
+        surfaces = ElementSurfaces(files.element_meshes(model, global_ids))
+        if global_ids is None and ifc is None:
+            self._surfaces = surfaces
+        return surfaces
+
+    # --- defects ------------------------------------------------------------------------
+
+    def add(self, item: DefectInput, ifc: Path | None = None) -> dict:
+        """Add one defect; returns it as a dict."""
+        surfaces = self._surfaces or self.surfaces(ifc, self._known_ids([item.element]))
+        with self.database.transaction() as session:
+            return store.defect_dict(store.add_defect(session, item, self.who, surfaces))
+
+    def _known_ids(self, global_ids: list[str]) -> list[str]:
+        # Unknown ids are reported by the store with the right message; here they are
+        # only left out of the geometry that is read.
+        from sqlalchemy import select
+
+        with self.database.transaction(write=False) as session:
+            return list(session.scalars(select(Element.global_id).where(Element.global_id.in_(set(global_ids)))))
+
+    def import_file(self, path: Path, ifc: Path | None = None) -> list[dict]:
+        """Add every defect of a CSV/JSON file, all or none."""
+        rows = files.read_defect_rows(path)
+        items = [DefectInput.from_row(row, f"{path}: row {number}") for number, row in enumerate(rows, 1)]
+        surfaces = self._surfaces or self.surfaces(ifc, self._known_ids([item.element for item in items]))
+        with self.database.transaction() as session:
+            return [
+                store.defect_dict(store.add_defect(session, item, self.who, surfaces, f"{path}: row {number}"))
+                for number, item in enumerate(items, 1)
+            ]
+
+    def edit(self, guid: str, version: int, changes: dict) -> dict:
+        with self.database.transaction() as session:
+            return store.defect_dict(store.edit_defect(session, guid, version, changes, self.who))
+
+    def list(self, where: DefectFilter = DefectFilter(), at: dt.datetime | None = None) -> list[dict]:
+        """Defects matching ``where``; with ``at``, as they were at that time (audit log)."""
+        with self.database.transaction(write=False) as session:
+            if at is None:
+                return [store.defect_dict(d) for d in store.list_defects(session, where)]
+            return [state for state in store.state_at(session, at).values() if _matches(state, where)]
+
+    # --- documents ----------------------------------------------------------------------
+
+    def attach(self, guid: str, path: Path, document_type: str, title: str | None = None,
+               document: str | None = None) -> dict:
+        """Attach the file ``path`` to defect ``guid`` (or as a new version of ``document``)."""
+        return self.attach_bytes(guid, Path(path).name, files.read_document(path), document_type, title, document)
+
+    def attach_bytes(self, guid: str, filename: str, data: bytes, document_type: str, title: str | None = None,
+                     document: str | None = None) -> dict:
+        with self.database.transaction() as session:
+            row = store.attach_document(session, self.documents, guid, filename, data, document_type, self.who, title, document)
+            return store.document_dict(row.document)
+
+    def docs(self, guid: str, where: DocumentFilter = DocumentFilter()) -> list[dict]:
+        with self.database.transaction(write=False) as session:
+            return [store.document_dict(d) for d in store.documents_of(session, guid, where)]
+
+
+def _matches(state: dict, where: DefectFilter) -> bool:
+    """Whether an audit snapshot of a defect passes the filters."""
+    checks = [
+        (where.type, state["type"]), (where.severity, state["severity"]), (where.element, state["element"]),
+        (where.status, state["status"]), (where.version, state["version"]),
+    ]
+    if any(wanted is not None and wanted != value for wanted, value in checks):
+        return False
+    created, modified = dt.datetime.fromisoformat(state["created"]), dt.datetime.fromisoformat(state["modified"])
+    bounds = [
+        (where.created_from, created, 1), (where.created_to, created, -1),
+        (where.modified_from, modified, 1), (where.modified_to, modified, -1),
+    ]
+    return all(b is None or (v >= b if sign > 0 else v <= b) for b, v, sign in bounds)
