@@ -650,6 +650,21 @@ def defects_docs_command(
     Console(width=200).print(table)
 
 
+@defects_app.command("apply")
+def defects_apply_command(
+    ifc: Path = typer.Argument(..., help="IFC model (bridge.ifc, or an earlier output to update in place)."),
+    output: Path = typer.Option(..., "-o", "--output", help="IFC file to write (bridge-inspected.ifc)."),
+    project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """Write every defect into the model: IfcSurfaceFeature / IfcVoidingFeature with documents."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db) as defects:
+        result = defects.apply(ifc, output)
+    console.print(f"wrote {output}: {result.created} defects added, {result.updated} updated, "
+                  f"{result.removed} removed, {result.documents} documents linked")
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

@@ -41,6 +41,14 @@ def defect_type(key: str) -> DefectType:
     return catalogue[key]
 
 
-#: KUBA condition grades (1 good ... 5 alarming) and the severity each maps to.
-GRADE_SEVERITY = {1: "low", 2: "low", 3: "medium", 4: "high", 5: "high"}
-SEVERITY_GRADE = {"low": 2, "medium": 3, "high": 4}
+@functools.cache
+def severity_table() -> dict[str, dict]:
+    """``{severity: {"colour": (r, g, b) 0..1, "grades": [...]}}`` from data/defects/severity.toml."""
+    text = resources.files("bridgetwin.data").joinpath("defects/severity.toml").read_text("utf-8")
+    return tomllib.loads(text)
+
+
+#: KUBA condition grade (1 good ... 5 alarming) -> severity, and severity -> the grade a
+#: defect gets when only its severity is given.
+GRADE_SEVERITY = {grade: name for name, entry in severity_table().items() for grade in entry["grades"]}
+SEVERITY_GRADE = {name: entry["default_grade"] for name, entry in severity_table().items()}

@@ -73,7 +73,8 @@ def local_to_project(model) -> np.ndarray:
 
 def element_meshes(model, global_ids: list[str] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """``{GlobalId: (vertices (V, 3) float64 metres project CRS, faces (F, 3) int64)}`` of
-    the bodies of ``global_ids`` (all elements when None) in an open IFC ``model``."""
+    the bodies of ``global_ids`` (all elements but features when None) in an open IFC
+    ``model``."""
     import ifcopenshell.geom
 
     settings = ifcopenshell.geom.settings()
@@ -82,7 +83,7 @@ def element_meshes(model, global_ids: list[str] | None = None) -> dict[str, tupl
     wanted = model.by_type("IfcElement") if global_ids is None else [model.by_guid(g) for g in global_ids]
     meshes = {}
     for element in wanted:
-        if element is None or element.is_a("IfcFeatureElement") or element.Representation is None:
+        if element is None or element.Representation is None or (global_ids is None and element.is_a("IfcFeatureElement")):
             continue
         # The simple CGAL kernel reads triangulated bodies as they are; OpenCASCADE's
         # sewing of them takes seconds per element and changes nothing.

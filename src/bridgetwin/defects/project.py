@@ -126,6 +126,24 @@ class DefectProject:
                 return [store.defect_dict(d) for d in store.list_defects(session, where)]
             return [state for state in store.state_at(session, at).values() if _matches(state, where)]
 
+    def apply(self, ifc: Path, output: Path):
+        """Write the defects of the database into the model ``ifc`` as features, saved to
+        ``output`` (atomically); applying again to its own output updates in place."""
+        from bridgetwin.defects.ifc import apply_defects, relative_locator
+        from bridgetwin.io.atomic import atomic_path
+
+        model = files.open_ifc(ifc)
+        with self.database.transaction(write=False) as session:
+            defects = store.list_defects(session)
+            rows = [store.defect_dict(d) for d in defects]
+            documents = store.documents_by_defect(session, [d.id for d in defects])
+        result = apply_defects(model, rows, documents, relative_locator(self.documents.root, output))
+        if Path(output).suffix.lower() != ".ifc":
+            raise DefectError(f"{output}: the output must be an .ifc file")
+        with atomic_path(output) as tmp:
+            model.write(str(tmp))
+        return result
+
     # --- documents ----------------------------------------------------------------------
 
     def attach(self, guid: str, path: Path, document_type: str, title: str | None = None,

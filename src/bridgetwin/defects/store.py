@@ -413,6 +413,16 @@ def documents_of(session: Session, defect_guid: str, where: DocumentFilter = Doc
     return list(session.scalars(query))
 
 
+def documents_by_defect(session: Session, defect_ids: list[int]) -> dict[str, list[dict]]:
+    """``{defect guid: [document dicts]}`` of many defects in two queries."""
+    query = (select(Document, Defect.guid).join(Defect).where(Document.defect_id.in_(defect_ids))
+             .options(selectinload(Document.versions)).order_by(Document.id))
+    result: dict[str, list[dict]] = {}
+    for document, guid in session.execute(query):
+        result.setdefault(guid, []).append(document_dict(document))
+    return result
+
+
 def document_version(session: Session, document_guid: str, version: int | None = None) -> DocumentVersion:
     """One version (the newest when None) of a document."""
     document = session.scalar(select(Document).where(Document.guid == document_guid))
