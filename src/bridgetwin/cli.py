@@ -665,6 +665,35 @@ def defects_apply_command(
                   f"{result.removed} removed, {result.documents} documents linked")
 
 
+@defects_app.command("bcf-export")
+def defects_bcf_export_command(
+    output: Path = typer.Argument(..., help="BCF file to write (.bcf)."),
+    version: str = typer.Option("2.1", "--version", help="BCF version: 2.1 or 3.0."),
+    defect_type: str | None = typer.Option(None, "--type"), severity: str | None = typer.Option(None, "--severity"),
+    status: str | None = typer.Option(None, "--status"),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Write defects as BCF topics (one per defect, a viewpoint on it)."""
+    from bridgetwin.defects import DefectFilter, DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        count = defects.export_bcf(output, version, DefectFilter(type=defect_type, severity=severity, status=status))
+    console.print(f"wrote {output}: {count} topics (BCF {version})")
+
+
+@defects_app.command("bcf-import")
+def defects_bcf_import_command(
+    path: Path = typer.Argument(..., metavar="FILE", help="BCF 2.1 or 3.0 file."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Read BCF topics: update known defects, add new ones where their viewpoint looks."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        added, updated = defects.import_bcf(path)
+    console.print(f"{path}: {added} defects added, {updated} updated")
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

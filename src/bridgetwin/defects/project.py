@@ -13,6 +13,8 @@ import getpass
 import os
 from pathlib import Path
 
+import numpy as np
+
 from bridgetwin.core.errors import DefectError
 from bridgetwin.defects import files, store
 from bridgetwin.defects.database import Database, open_database
@@ -144,6 +146,66 @@ class DefectProject:
             model.write(str(tmp))
         return result
 
+    # --- BCF ----------------------------------------------------------------------------
+
+    def export_bcf(self, path: Path, version: str = "2.1", where: DefectFilter = DefectFilter()) -> int:
+        """Write the defects matching ``where`` as BCF topics; returns how many."""
+        from sqlalchemy import select
+
+        from bridgetwin.defects.bcf import export_topics
+
+        model = files.open_ifc(self.ifc_path())
+        to_local = np.linalg.inv(files.local_to_project(model))
+        with self.database.transaction(write=False) as session:
+            rows = [store.defect_dict(d) for d in store.list_defects(session, where)]
+            names = {g: n or g for g, n in session.execute(select(Element.global_id, Element.name))}
+            bridge = store.the_bridge(session).name
+        return export_topics(rows, path, version, bridge, to_local, self.who, names)
+
+    def import_bcf(self, path: Path) -> tuple[int, int]:
+        """Read BCF topics: known defects get the topic's status, severity and notes; new
+        topics become defects on their selected element where the view ray hits it.
+        All or nothing; returns (added, updated)."""
+        from bridgetwin.defects.bcf import DEFAULT_RADIUS, read_topics
+
+        model = files.open_ifc(self.ifc_path())
+        topics = read_topics(path, files.local_to_project(model))
+        added = updated = 0
+        with self.database.transaction() as session:
+            known = {d.guid: d for d in store.list_defects(session)}
+            new = [t for t in topics if t.guid not in known]
+            ids = sorted({t.element for t in new if t.element})
+            surfaces = ElementSurfaces(files.element_meshes(model, [g for g in ids if _in_model(model, g)])) if new else None
+            for topic in topics:
+                where = f"{path}: topic {topic.guid}"
+                defect = known.get(topic.guid)
+                if defect is not None:
+                    changes = {}
+                    if topic.status and topic.status != defect.status:
+                        changes["status"] = topic.status
+                    if topic.severity and topic.severity != defect.severity:
+                        changes["severity"] = topic.severity
+                    if topic.notes != defect.notes:
+                        changes["notes"] = topic.notes
+                    if changes:
+                        store.edit_defect(session, topic.guid, defect.version, changes, self.who)
+                        updated += 1
+                    continue
+                if topic.element is None or topic.camera is None:
+                    raise DefectError(f"{where}: a new defect needs a viewpoint selecting its element")
+                store.element_by_guid(session, topic.element)
+                if topic.element not in surfaces:
+                    raise DefectError(f"{where}: element {topic.element} has no geometry in the model")
+                hit = surfaces.ray_hit(topic.element, *topic.camera)
+                if hit is None:
+                    raise DefectError(f"{where}: the viewpoint does not look at element {topic.element}")
+                item = DefectInput(element=topic.element, type=topic.type, position=tuple(hit.point),
+                                   radius=topic.radius or DEFAULT_RADIUS, severity=topic.severity, grade=topic.grade,
+                                   status=topic.status or "open", notes=topic.notes, guid=topic.guid)
+                store.add_defect(session, item, self.who, surfaces, where)
+                added += 1
+        return added, updated
+
     # --- documents ----------------------------------------------------------------------
 
     def attach(self, guid: str, path: Path, document_type: str, title: str | None = None,
@@ -160,6 +222,14 @@ class DefectProject:
     def docs(self, guid: str, where: DocumentFilter = DocumentFilter()) -> list[dict]:
         with self.database.transaction(write=False) as session:
             return [store.document_dict(d) for d in store.documents_of(session, guid, where)]
+
+
+def _in_model(model, global_id: str) -> bool:
+    try:
+        model.by_guid(global_id)
+        return True
+    except RuntimeError:
+        return False
 
 
 def _matches(state: dict, where: DefectFilter) -> bool:

@@ -42,3 +42,19 @@ class ElementSurfaces:
         query = np.asarray(position, dtype=np.float64).reshape(1, 3) - centre
         points, distances, triangles = tm.nearest.on_surface(query)
         return SurfaceHit(points[0] + centre, np.asarray(tm.face_normals[triangles[0]], dtype=np.float64), float(distances[0]))
+
+    def ray_hit(self, global_id: str, origin: np.ndarray, direction: np.ndarray) -> SurfaceHit | None:
+        """First hit of the ray ``origin + t * direction`` (t > 0) on element
+        ``global_id``, or None when it misses."""
+        tm, centre = self._meshes[global_id]
+        direction = np.asarray(direction, dtype=np.float64)
+        direction = direction / np.linalg.norm(direction)
+        start = np.asarray(origin, dtype=np.float64) - centre
+        points, _, triangles = tm.ray.intersects_location(start.reshape(1, 3), direction.reshape(1, 3), multiple_hits=True)
+        if len(points) == 0:
+            return None
+        t = (points - start) @ direction
+        first = int(np.argmin(np.where(t > 0, t, np.inf)))
+        if t[first] <= 0:
+            return None
+        return SurfaceHit(points[first] + centre, np.asarray(tm.face_normals[triangles[first]], dtype=np.float64), 0.0)
