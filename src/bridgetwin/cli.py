@@ -694,6 +694,21 @@ def defects_bcf_import_command(
     console.print(f"{path}: {added} defects added, {updated} updated")
 
 
+@defects_app.command("user")
+def defects_user_command(
+    name: str = typer.Argument(..., help="User name."),
+    role: str = typer.Option(..., "--role", help="inspector, planner or manager."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Create a web user (or reset one); the password is read from stdin or asked for."""
+    from bridgetwin.defects import DefectProject
+
+    password = sys.stdin.readline().rstrip("\n") if not sys.stdin.isatty() else typer.prompt("password", hide_input=True, confirmation_prompt=True)
+    with DefectProject(project, db, user) as defects:
+        created = defects.add_user(name, password, role)
+    console.print(f"user {created['name']}: {created['role']}")
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

@@ -55,3 +55,7 @@ class ProjectError(BridgetwinError):
 
 class DefectError(BridgetwinError):
     """The defect database or a defect document is invalid."""
+
+
+class StaleVersionError(DefectError):
+    """A record changed since the version an edit was made on (optimistic locking)."""

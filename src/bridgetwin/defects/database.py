@@ -18,7 +18,7 @@ from sqlalchemy.exc import SQLAlchemyError
 from sqlalchemy.orm.exc import StaleDataError
 from sqlalchemy.orm import Session, sessionmaker
 
-from bridgetwin.core.errors import DefectError
+from bridgetwin.core.errors import DefectError, StaleVersionError
 
 DEFAULT_FILE = "defects.sqlite"
 MIGRATIONS = Path(__file__).parent / "migrations"
@@ -76,7 +76,7 @@ class Database:
             with session.begin():
                 yield session
         except StaleDataError as error:
-            raise DefectError(f"database: someone changed this record meanwhile ({error}); reload it and retry") from error
+            raise StaleVersionError(f"database: someone changed this record meanwhile ({error}); reload it and retry") from error
         except SQLAlchemyError as error:
             raise DefectError(f"database {self.safe_url}: {str(error).splitlines()[0]}") from error
         finally:

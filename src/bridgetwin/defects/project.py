@@ -206,6 +206,15 @@ class DefectProject:
                 added += 1
         return added, updated
 
+    # --- users --------------------------------------------------------------------------
+
+    def add_user(self, name: str, password: str, role: str) -> dict:
+        from bridgetwin.defects.accounts import add_user
+
+        with self.database.transaction() as session:
+            user = add_user(session, name, password, role, self.who)
+            return {"name": user.name, "role": user.role}
+
     # --- documents ----------------------------------------------------------------------
 
     def attach(self, guid: str, path: Path, document_type: str, title: str | None = None,

@@ -18,7 +18,7 @@ import numpy as np
 from sqlalchemy import func, select
 from sqlalchemy.orm import Session, selectinload
 
-from bridgetwin.core.errors import DefectError
+from bridgetwin.core.errors import DefectError, StaleVersionError
 from bridgetwin.defects.catalogue import GRADE_SEVERITY, SEVERITY_GRADE, defect_type
 from bridgetwin.defects.files import DocumentStore, IfcElement
 from bridgetwin.defects.schema import (
@@ -259,7 +259,7 @@ def edit_defect(session: Session, guid: str, version: int, changes: dict, who: s
     meanwhile (another version) is refused, nothing is written."""
     defect = defect_by_guid(session, guid)
     if defect.version != version:
-        raise DefectError(f"defect {guid}: is at version {defect.version}, the edit was made on version {version}; reload it and edit again")
+        raise StaleVersionError(f"defect {guid}: is at version {defect.version}, the edit was made on version {version}; reload it and edit again")
     unknown = set(changes) - set(EDITABLE)
     if unknown:
         raise DefectError(f"defect {guid}: cannot edit {', '.join(sorted(unknown))}; editable: {', '.join(EDITABLE)}")
