@@ -709,6 +709,20 @@ def defects_user_command(
     console.print(f"user {created['name']}: {created['role']}")
 
 
+@app.command("serve")
+def serve_command(
+    project: Path = typer.Argument(..., metavar="PROJECT", help="Project folder of `bridgetwin defects init`."),
+    db: str | None = _DB,
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
+    port: int = typer.Option(8000, "--port", help="Port to listen on."),
+) -> None:
+    """Web app: the model with its defects, documents, placing defects; users by role."""
+    from bridgetwin.web.app import serve
+
+    console.print(f"serving {project} on http://{host}:{port}/")
+    serve(project, db, host, port)
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

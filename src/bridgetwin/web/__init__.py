@@ -1,0 +1,1 @@
+"""The web app: FastAPI + uvicorn, a static three.js / web-ifc front end."""
