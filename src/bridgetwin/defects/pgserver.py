@@ -74,8 +74,9 @@ class PostgresServer:
             shutil.rmtree(self.folder, ignore_errors=True)
 
 
-def start_server() -> PostgresServer:
-    """initdb + pg_ctl start; raises RuntimeError naming what is missing."""
+def start_server(durable: bool = False) -> PostgresServer:
+    """initdb + pg_ctl start; raises RuntimeError naming what is missing. ``durable``
+    keeps fsync on (benchmarks); tests run without it."""
     bindir = find_binaries()
     if bindir is None:
         raise RuntimeError("PostgreSQL binaries (initdb, pg_ctl) not found; scripts/bootstrap installs postgresql")
@@ -87,6 +88,6 @@ def start_server() -> PostgresServer:
     server = PostgresServer(folder, _free_port(), bindir, user)
     data = folder / "data"
     server._run("initdb", "-D", str(data), "-U", "postgres", "-A", "trust", "-E", "UTF8", "--no-sync")
-    options = f"-c listen_addresses=127.0.0.1 -p {server.port} -k {folder} -c fsync=off -c max_connections=100"
+    options = f"-c listen_addresses=127.0.0.1 -p {server.port} -k {folder} -c max_connections=100" + ("" if durable else " -c fsync=off")
     server._run("pg_ctl", "-D", str(data), "-o", options, "-l", str(folder / "log"), "-w", "start")
     return server
