@@ -503,6 +503,21 @@ def defects_init_command(
         console.print(f"database {defects.database.safe_url} ready" + (f"; {name}: {count} elements" if ifc else ""))
 
 
+@defects_app.command("inspection")
+def defects_inspection_command(
+    date: str = typer.Option(..., "--date", help="Day of the inspection, YYYY-MM-DD."),
+    inspector: str = typer.Option(..., "--inspector", help="Who inspected."),
+    kind: str = typer.Option("routine", "--kind", help="routine, principal or special."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Record an inspection; prints its id (give it to `add --inspection`)."""
+    from bridgetwin.defects import DefectProject
+
+    day = _when(date)
+    with DefectProject(project, db, user) as defects:
+        print(defects.add_inspection(day.date(), inspector, kind))
+
+
 @defects_app.command("add")
 def defects_add_command(
     element: str = typer.Option(..., "--element", help="IFC GlobalId of the element."),
@@ -516,6 +531,7 @@ def defects_add_command(
     crack_length: float | None = typer.Option(None, "--crack-length", help="Crack length, m."),
     status: str = typer.Option("open", "--status", help="open, monitored or repaired."),
     notes: str = typer.Option("", "--notes", help="Free text."),
+    inspection: int | None = typer.Option(None, "--inspection", help="Id of the inspection that found it."),
     ifc: Path | None = typer.Option(None, "--ifc", help="Model to check the position on (default: the one of init)."),
     project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
 ) -> None:
@@ -524,7 +540,7 @@ def defects_add_command(
 
     item = DefectInput(element=element, type=defect_type, position=_triple(at, "--at"), radius=radius,
                        severity=severity, grade=grade, normal=_triple(normal, "--normal"), crack_width=crack_width,
-                       crack_length=crack_length, status=status, notes=notes)
+                       crack_length=crack_length, status=status, notes=notes, inspection=inspection)
     with DefectProject(project, db, user) as defects:
         print(defects.add(item, ifc)["guid"])
 
@@ -587,6 +603,7 @@ def defects_list_command(
     modified_from: str | None = typer.Option(None, "--modified-from"), modified_to: str | None = typer.Option(None, "--modified-to"),
     version: int | None = typer.Option(None, "--version"),
     at: str | None = typer.Option(None, "--at", help="The state at this date/time, read back from the audit log."),
+    at_inspection: int | None = typer.Option(None, "--at-inspection", help="The state at the date of this inspection."),
     as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
 ) -> None:
     """List defects, filtered."""
@@ -599,7 +616,8 @@ def defects_list_command(
     where = DefectFilter(defect_type, severity, element, status, _when(created_from), _when(created_to, True),
                          _when(modified_from), _when(modified_to, True), version)
     with DefectProject(project, db) as defects:
-        rows = defects.list(where, _when(at, True))
+        when = defects.inspection_end(at_inspection) if at_inspection is not None else _when(at, True)
+        rows = defects.list(where, when)
     if as_json:
         print(json.dumps(rows, indent=2, ensure_ascii=False))
         return

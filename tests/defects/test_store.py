@@ -202,3 +202,24 @@ def test_the_migrations_go_down_and_up_again(project):
     assert not project.database.is_current()
     migrate(project.database)
     assert project.database.is_current()
+
+
+def test_the_state_at_the_date_of_an_inspection(project, small_bridge):
+    from bridgetwin.defects.schema import Defect as DefectRow
+
+    today = dt.datetime.now(dt.UTC).date()
+    first = project.add_inspection(today - dt.timedelta(days=30), "Anna Muster", "principal")
+    guid = project.add(crack(small_bridge, inspection=first))["guid"]
+    # The defect was recorded during the inspection a month ago and repaired since.
+    with project.database.transaction() as session:
+        past = dt.datetime.combine(today - dt.timedelta(days=30), dt.time(10))
+        session.query(Audit).filter(Audit.guid == guid).update({"at": past})
+        session.query(DefectRow).filter(DefectRow.guid == guid).update({"created": past, "modified": past})
+    project.edit(guid, 1, {"status": "repaired"})
+    [then] = project.list(at=project.inspection_end(first))
+    assert (then["status"], then["inspection"]) == ("open", first)
+    assert project.list()[0]["status"] == "repaired"
+    with pytest.raises(DefectError, match="no inspection 999"):
+        project.add(crack(small_bridge, inspection=999))
+    with pytest.raises(DefectError, match="kind"):
+        project.add_inspection(today, "Anna Muster", "casual")

@@ -22,7 +22,8 @@ from bridgetwin.core.errors import DefectError, InputFileError
 
 #: Columns a CSV import must have; the rest are optional (see docs/defects.md).
 REQUIRED_COLUMNS = ("element", "type", "x", "y", "z", "radius")
-OPTIONAL_COLUMNS = ("guid", "severity", "grade", "nx", "ny", "nz", "crack_width", "crack_length", "status", "notes")
+OPTIONAL_COLUMNS = ("guid", "severity", "grade", "nx", "ny", "nz", "crack_width", "crack_length", "status", "notes",
+                    "inspection")
 
 
 @dataclass(frozen=True)

@@ -117,6 +117,15 @@ class DefectProject:
                 for number, item in enumerate(items, 1)
             ]
 
+    def add_inspection(self, date: dt.date, inspector: str, kind: str) -> int:
+        """Record an inspection; returns its id."""
+        with self.database.transaction() as session:
+            return store.add_inspection(session, date, inspector, kind, self.who).id
+
+    def inspection_end(self, inspection_id: int) -> dt.datetime:
+        with self.database.transaction(write=False) as session:
+            return store.inspection_end(session, inspection_id)
+
     def edit(self, guid: str, version: int, changes: dict) -> dict:
         with self.database.transaction() as session:
             return store.defect_dict(store.edit_defect(session, guid, version, changes, self.who))

@@ -31,6 +31,7 @@ from bridgetwin.defects.schema import (
     Document,
     DocumentVersion,
     Element,
+    Inspection,
     utcnow,
 )
 from bridgetwin.defects.surface import ElementSurfaces
@@ -72,6 +73,7 @@ class DefectInput:
     status: str = "open"
     notes: str = ""
     guid: str | None = None
+    inspection: int | None = None
 
     @classmethod
     def from_row(cls, row: dict, where: str) -> DefectInput:
@@ -104,7 +106,7 @@ class DefectInput:
             position=position, radius=radius, severity=row.get("severity") or None,
             grade=number("grade", int), normal=normal, crack_width=number("crack_width"),
             crack_length=number("crack_length"), status=row.get("status") or "open",
-            notes=str(row.get("notes") or ""), guid=row.get("guid") or None,
+            notes=str(row.get("notes") or ""), guid=row.get("guid") or None, inspection=number("inspection", int),
         )
 
 
@@ -182,6 +184,34 @@ def element_by_guid(session: Session, global_id: str) -> Element:
     return element
 
 
+# --- inspections -------------------------------------------------------------------------
+
+
+def add_inspection(session: Session, date: dt.date, inspector: str, kind: str, who: str) -> Inspection:
+    """Record an inspection of the bridge (routine / principal / special)."""
+    from bridgetwin.defects.schema import INSPECTION_KINDS
+
+    if kind not in INSPECTION_KINDS:
+        raise DefectError(f"--kind: {kind!r} is not one of {', '.join(INSPECTION_KINDS)}")
+    if not inspector.strip():
+        raise DefectError("--inspector: name the inspector")
+    inspection = Inspection(bridge_id=the_bridge(session).id, date=date, inspector=inspector.strip(), kind=kind)
+    session.add(inspection)
+    session.flush()
+    _audit(session, who, "inspection", str(inspection.id), "create",
+           {"date": date.isoformat(), "inspector": inspection.inspector, "kind": kind})
+    return inspection
+
+
+def inspection_end(session: Session, inspection_id: int) -> dt.datetime:
+    """The last moment of the day of inspection ``inspection_id`` (UTC): the state of the
+    defects "at the date of the inspection" is the state then."""
+    inspection = session.get(Inspection, inspection_id)
+    if inspection is None:
+        raise DefectError(f"--at-inspection: no inspection {inspection_id}")
+    return dt.datetime.combine(inspection.date, dt.time.max)
+
+
 # --- defects -----------------------------------------------------------------------------
 
 
@@ -232,6 +262,8 @@ def add_defect(session: Session, item: DefectInput, who: str, surfaces: ElementS
     if not length > 0:
         raise DefectError(f"{where}: normal must not be zero")
     normal = normal / length
+    if item.inspection is not None and session.get(Inspection, item.inspection) is None:
+        raise DefectError(f"{where}: no inspection {item.inspection}; `bridgetwin defects inspection` records one")
     guid = item.guid or str(uuid.uuid4())
     if session.scalar(select(Defect.id).where(Defect.guid == guid)) is not None:
         raise DefectError(f"{where}: a defect with guid {guid} exists already")
@@ -241,7 +273,7 @@ def add_defect(session: Session, item: DefectInput, who: str, surfaces: ElementS
         x=float(item.position[0]), y=float(item.position[1]), z=float(item.position[2]),
         nx=float(normal[0]), ny=float(normal[1]), nz=float(normal[2]), radius=float(item.radius),
         crack_width=item.crack_width, crack_length=item.crack_length, status=item.status, notes=item.notes,
-        created=now, modified=now, created_by=who,
+        created=now, modified=now, created_by=who, inspection_id=item.inspection,
     )
     defect.element = element
     session.add(defect)
@@ -328,6 +360,7 @@ def defect_dict(defect: Defect) -> dict:
         "radius": defect.radius, "crack_width": defect.crack_width, "crack_length": defect.crack_length,
         "status": defect.status, "notes": defect.notes, "created": defect.created.isoformat(),
         "modified": defect.modified.isoformat(), "created_by": defect.created_by, "version": defect.version,
+        "inspection": defect.inspection_id,
     }
 
 
