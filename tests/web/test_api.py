@@ -95,6 +95,9 @@ def test_an_oversized_upload_is_refused(client, served_project, monkeypatch, log
     response = client.post(f"/api/defects/{guids['crack']}/documents",
                            files={"file": ("big.png", png + bytes(200_000), "image/png")}, data={"type": "photo"})
     assert response.status_code == 400 and "100000" in response.json()["detail"]
+    huge = client.post(f"/api/defects/{guids['crack']}/documents",
+                       files={"file": ("huge.png", png + bytes(1_300_000), "image/png")}, data={"type": "photo"})
+    assert huge.status_code == 413  # refused before the body is parsed
     assert state(folder) == before
 
 

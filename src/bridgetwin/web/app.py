@@ -107,6 +107,15 @@ def create_app(project_folder: Path, url: str | None = None):
     app = FastAPI(title="bridgetwin", docs_url=None, redoc_url=None, openapi_url=None)
     app.state.project = project
 
+    @app.middleware("http")
+    async def _refuse_oversized(request: Request, call_next):
+        # Refused before the multipart body is read and spooled to disk.
+        length = request.headers.get("content-length", "")
+        if request.method == "POST" and length.isdigit() and int(length) > store.MAX_DOCUMENT_BYTES + 1024 * 1024:
+            return JSONResponse({"detail": f"upload: {length} bytes is more than the {store.MAX_DOCUMENT_BYTES} "
+                                           "a document may have"}, status_code=413)
+        return await call_next(request)
+
     @app.exception_handler(BridgetwinError)
     async def _bridgetwin_error(_request, error: BridgetwinError):
         status = 409 if isinstance(error, StaleVersionError) else 400
@@ -255,13 +264,10 @@ def create_app(project_folder: Path, url: str | None = None):
         return project.docs(guid, where)
 
     @app.post("/api/defects/{guid}/documents", status_code=201)
-    async def upload(guid: str, request: Request, file: UploadFile = File(...), type: str = Form(...),
+    async def upload(guid: str, file: UploadFile = File(...), type: str = Form(...),
                      title: str | None = Form(None), document: str | None = Form(None),
                      session: Session = Depends(writer)):
         limit = store.MAX_DOCUMENT_BYTES
-        length = request.headers.get("content-length")
-        if length and length.isdigit() and int(length) > limit + 64 * 1024:
-            raise DefectError(f"upload: {length} bytes is more than the {limit} a document may have")
         data = await file.read(limit + 1)
         if len(data) > limit:
             raise DefectError(f"{file.filename}: more than the {limit} bytes a document may have")
