@@ -111,3 +111,44 @@ def test_a_planner_is_refused_writing(live_server, page, sample, passwords):
     assert status == 403
     with DefectProject(folder) as project:
         assert project.list() == before
+
+
+def test_an_inspector_edits_a_defect_adds_a_document_version_and_meets_a_stale_edit(live_server, page, passwords):
+    base, folder, guids = live_server
+    open_viewer(page, base, "anna", passwords["anna"])
+    where = look_at_defect(page, folder, guids["crack"])
+    page.mouse.click(where["x"], where["y"])
+    page.wait_for_selector("#edit-form:not([hidden])")
+    page.wait_for_function("document.querySelectorAll('#documents tbody tr').length === 3")
+    page.select_option("#edit-status", "monitored")
+    page.click("#edit-save")
+    page.wait_for_function("document.getElementById('message').textContent.includes('version 2')")
+    page.select_option("#upload-type", "report")
+    page.select_option("#upload-document", guids["report"])
+    page.set_input_files("#upload-file", files=[{"name": "report-3.txt", "mimeType": "text/plain", "buffer": b"crack 0.5 mm\n"}])
+    page.click("#upload-button")
+    page.wait_for_function("[...document.querySelectorAll('#documents tbody tr td:nth-child(3)')].some(td => td.textContent === '3')")
+    # Someone else changes the defect meanwhile: this page's version is stale.
+    with DefectProject(folder, who="bert") as project:
+        project.edit(guids["crack"], 2, {"notes": "seen by bert"})
+        before = [d for d in project.list() if d["guid"] == guids["crack"]]
+    page.select_option("#edit-status", "repaired")
+    page.click("#edit-save")
+    page.wait_for_function("document.getElementById('message').className === 'error'")
+    assert "version 3" in page.text_content("#message")
+    with DefectProject(folder) as project:
+        assert [d for d in project.list() if d["guid"] == guids["crack"]] == before
+        [report] = [d for d in project.docs(guids["crack"]) if d["guid"] == guids["report"]]
+    assert report["version"] == 3 and report["versions"][-1]["author"] == "anna"
+
+
+def test_the_manager_sees_the_users(live_server, page, passwords):
+    base, _, _ = live_server
+    page.goto(base + "/")
+    page.fill("#login-name", "maria")
+    page.fill("#login-password", passwords["maria"])
+    page.click("#login-button")
+    page.wait_for_function("window.bridgetwin && window.bridgetwin.loaded === true")
+    page.click("#users-button")
+    page.wait_for_function("document.querySelectorAll('#users tbody tr').length === 3")
+    assert "newest schema" in page.text_content("#schema-state")

@@ -187,7 +187,9 @@ def create_app(project_folder: Path, url: str | None = None):
     @app.get("/api/frame")
     def model_frame(_session: Session = Depends(reader)):
         """The 4x4 matrix (row-major) from the model's local coordinates to the project CRS."""
-        return {"local_to_project": frame.tolist()}
+        with project.database.transaction(write=False) as db:
+            bridge = store.the_bridge(db).name
+        return {"local_to_project": frame.tolist(), "bridge": bridge}
 
     @app.get("/api/catalogue")
     def catalogue(_session: Session = Depends(reader)):

@@ -221,7 +221,7 @@ api.rendered = () => new Promise((resolve) => requestAnimationFrame(() => reques
 
 // --- panels ----------------------------------------------------------------------------
 function show(panel) {
-  for (const id of ["element-panel", "defect-panel", "new-defect-panel"]) $(id).hidden = id !== panel;
+  for (const id of ["element-panel", "defect-panel", "new-defect-panel", "users-panel"]) $(id).hidden = id !== panel;
 }
 function details(target, rows) {
   target.replaceChildren(...rows.flatMap(([k, v]) => {
@@ -270,7 +270,12 @@ async function selectDefect(guid) {
     ["status", defect.status], ["radius", `${defect.radius} m`], ["element", defect.element],
     ["created", defect.created], ["modified", defect.modified], ["version", defect.version], ["notes", defect.notes]]);
   $("doc-filter").reset();
-  $("upload-form").hidden = state.me.role !== "inspector";
+  const inspector = state.me.role === "inspector";
+  $("upload-form").hidden = !inspector;
+  $("edit-form").hidden = !inspector;
+  $("edit-status").value = defect.status;
+  $("edit-severity").value = defect.severity;
+  $("edit-notes").value = defect.notes;
   show("defect-panel");
   await loadDocuments();
 }
@@ -297,23 +302,76 @@ async function loadDocuments() {
       tr.append(td);
       return tr;
     }));
+    const target = $("upload-document");
+    target.replaceChildren(new Option("a new document", ""),
+      ...documents.map((d) => new Option(`new version of ${d.title} (v${d.version})`, d.guid)));
     message(`${documents.length} documents`);
   } catch (error) { message(error.message, true); }
 }
 $("doc-filter").addEventListener("submit", (e) => { e.preventDefault(); loadDocuments(); });
-async function upload(guid, file, type) {
+async function upload(guid, file, type, documentGuid = "") {
   const form = new FormData();
   form.append("file", file);
   form.append("type", type);
+  if (documentGuid) form.append("document", documentGuid);
   return request(`/api/defects/${guid}/documents`, { method: "POST", body: form });
 }
 $("upload-form").addEventListener("submit", async (e) => {
   e.preventDefault();
   try {
-    await upload($("defect-panel").dataset.guid, $("upload-file").files[0], $("upload-type").value);
+    await upload($("defect-panel").dataset.guid, $("upload-file").files[0], $("upload-type").value,
+                 $("upload-document").value);
     $("upload-form").reset();
     await loadDocuments();
   } catch (error) { message(error.message, true); }
+});
+
+$("edit-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  const guid = $("defect-panel").dataset.guid;
+  const defect = state.defects.get(guid);
+  const changes = {};
+  for (const key of ["status", "severity", "notes"]) {
+    const value = $(`edit-${key}`).value;
+    if (value !== defect[key]) changes[key] = value;
+  }
+  try {
+    const updated = await request(`/api/defects/${guid}`, { method: "PATCH", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ version: defect.version, changes }) });
+    showDefect(updated);
+    render();
+    await selectDefect(guid);
+    message(`defect saved, version ${updated.version}`);
+  } catch (error) { message(error.message, true); }
+});
+
+// --- users and schema (database manager) -----------------------------------------------
+async function showUsers() {
+  try {
+    const [users, schema] = await Promise.all([request("/api/users"), request("/api/schema")]);
+    $("users").tBodies[0].replaceChildren(...users.map((u) => {
+      const tr = document.createElement("tr");
+      for (const value of [u.name, u.role]) { const td = document.createElement("td"); td.textContent = value; tr.append(td); }
+      return tr;
+    }));
+    $("schema-state").textContent = schema.current ? "the database is at the newest schema" : "the database needs an upgrade";
+    show("users-panel");
+  } catch (error) { message(error.message, true); }
+}
+$("users-button").addEventListener("click", showUsers);
+$("user-form").addEventListener("submit", async (e) => {
+  e.preventDefault();
+  try {
+    await request("/api/users", { method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ name: $("user-name").value, password: $("user-password").value, role: $("user-role").value }) });
+    $("user-form").reset();
+    await showUsers();
+    message("user saved");
+  } catch (error) { message(error.message, true); }
+});
+$("schema-upgrade").addEventListener("click", async () => {
+  try { await request("/api/schema/upgrade", { method: "POST" }); await showUsers(); }
+  catch (error) { message(error.message, true); }
 });
 
 // --- placing a defect (inspectors) -----------------------------------------------------
@@ -356,8 +414,10 @@ async function start() {
   $("app").hidden = false;
   $("who").textContent = `${state.me.name} (${state.me.role})`;
   $("place-button").hidden = state.me.role !== "inspector";
+  $("users-button").hidden = state.me.role !== "manager";
   const [frame, catalogue] = await Promise.all([request("/api/frame"), request("/api/catalogue")]);
   state.frame = new THREE.Matrix4().set(...frame.local_to_project.flat());
+  $("bridge-name").textContent = frame.bridge;
   state.toLocal = state.frame.clone().invert();
   state.severities = catalogue.severities;
   state.types = catalogue.types;
