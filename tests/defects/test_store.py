@@ -58,9 +58,11 @@ def test_bad_defects_are_refused_by_name_and_change_nothing(project, small_bridg
     assert counts(project) == before
 
 
-def test_a_position_farther_from_the_surface_than_its_radius_is_refused(project, small_bridge):
+def test_a_position_within_its_radius_is_moved_onto_the_surface_and_a_farther_one_refused(project, small_bridge):
     near = crack(small_bridge, position=small_bridge.on_pier(1.0, out=0.2), radius=0.25)
-    project.add(near)
+    stored = np.array(project.add(near)["position"])
+    axis_distance = np.linalg.norm((stored - small_bridge.pier_centre)[:2])
+    assert axis_distance == pytest.approx(small_bridge.pier_radius, abs=0.003)  # moved onto the mantle
     before = counts(project)
     far = crack(small_bridge, position=small_bridge.on_pier(1.0, out=0.4), radius=0.25)
     with pytest.raises(DefectError, match=r"0\.4\d\d m off the surface"):

@@ -246,7 +246,8 @@ def _checked(item: DefectInput, where: str) -> DefectInput:
 
 def add_defect(session: Session, item: DefectInput, who: str, surfaces: ElementSurfaces, where: str = "defect") -> Defect:
     """Add one defect after checking it against the catalogue and its element's surface:
-    a position farther than its radius from the element's surface is refused."""
+    a position farther than its radius from the element's surface is refused, a nearer one
+    is moved onto the surface (the nearest point), where the defect is."""
     item = _checked(item, where)
     element = element_by_guid(session, item.element)
     if item.element not in surfaces:
@@ -270,7 +271,7 @@ def add_defect(session: Session, item: DefectInput, who: str, surfaces: ElementS
     now = utcnow()
     defect = Defect(
         guid=guid, element_id=element.id, type=item.type, severity=item.severity, grade=item.grade,
-        x=float(item.position[0]), y=float(item.position[1]), z=float(item.position[2]),
+        x=float(hit.point[0]), y=float(hit.point[1]), z=float(hit.point[2]),
         nx=float(normal[0]), ny=float(normal[1]), nz=float(normal[2]), radius=float(item.radius),
         crack_width=item.crack_width, crack_length=item.crack_length, status=item.status, notes=item.notes,
         created=now, modified=now, created_by=who, inspection_id=item.inspection,
