@@ -630,6 +630,25 @@ def defects_list_command(
     Console(width=200).print(table)
 
 
+@defects_app.command("history")
+def defects_history_command(
+    guid: str = typer.Argument(..., help="GUID of a defect or document."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """Every recorded change of a defect or document: who, when, what."""
+    import json
+
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db) as defects:
+        rows = defects.history(guid)
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    for row in rows:
+        print(f"{row['at'][:19]}  {row['who']:<12} {row['action']:<7} {json.dumps(row['data'], ensure_ascii=False)}")
+
+
 @defects_app.command("docs")
 def defects_docs_command(
     guid: str = typer.Argument(..., help="Defect GUID."),

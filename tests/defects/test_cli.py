@@ -47,6 +47,8 @@ def test_add_attach_list_and_docs_as_json(cli_project, small_bridge, tmp_path):
     assert [d["guid"] for d in listed] == [guid] and listed[0]["created_by"] == "carla"
     docs = json.loads(run("defects", "docs", guid, "--json", "--type", "photo", "-p", str(cli_project)).stdout)
     assert docs[0]["versions"][0]["filename"] == "p.png"
+    history = json.loads(run("defects", "history", guid, "--json", "-p", str(cli_project)).stdout)
+    assert [(h["who"], h["action"]) for h in history] == [("carla", "create")]
 
 
 @pytest.mark.parametrize("case", ["unknown element", "off the surface", "unknown type", "missing columns", "stale version"])

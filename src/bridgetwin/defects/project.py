@@ -155,6 +155,12 @@ class DefectProject:
             model.write(str(tmp))
         return result
 
+    def history(self, guid: str) -> list[dict]:
+        """Every recorded change of the defect, document or user ``guid``: who, when, what."""
+        with self.database.transaction(write=False) as session:
+            return [{"at": a.at.isoformat(), "who": a.who, "entity": a.entity, "action": a.action, "data": a.data}
+                    for a in store.history(session, guid)]
+
     # --- BCF ----------------------------------------------------------------------------
 
     def export_bcf(self, path: Path, version: str = "2.1", where: DefectFilter = DefectFilter()) -> int:
