@@ -111,3 +111,24 @@ def test_the_inspected_model_validates(applied):
     *_, second_path, _ = applied
     run = subprocess.run([str(VALIDATE), str(second_path)], capture_output=True, text=True)
     assert run.returncode == 0, run.stdout[-2000:]
+
+
+def test_a_defect_whose_type_now_loses_material_becomes_a_void_with_the_same_globalid(small_bridge, tmp_path):
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(tmp_path / "project", who="anna", create=True) as project:
+        project.init(small_bridge.ifc)
+        defect = project.add(DefectInput(element=small_bridge.guids["pier"], type="delamination",
+                                         position=small_bridge.on_pier(1.0), radius=0.3, grade=3))
+        first = tmp_path / "one.ifc"
+        project.apply(small_bridge.ifc, first)
+        project.edit(defect["guid"], 1, {"type": "spalling"})
+        second = tmp_path / "two.ifc"
+        result = project.apply(first, second)
+    assert (result.created, result.updated) == (1, 0)  # a new entity of the other class ...
+    one, features_one = _features(first)
+    two, features_two = _features(second)
+    assert features_one[defect["guid"]].is_a("IfcSurfaceFeature")
+    assert features_two[defect["guid"]].is_a("IfcVoidingFeature")
+    assert features_two[defect["guid"]].GlobalId == features_one[defect["guid"]].GlobalId  # ... under the same GlobalId
+    assert len(two.by_type("IfcFeatureElement")) == 1 and len(two.by_type("IfcRelAdheresToElement")) == 0

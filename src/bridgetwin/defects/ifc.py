@@ -110,7 +110,7 @@ class _Writer:
         feature = self.file.by_guid(guid) if self._has(guid) else None
         created = feature is None
         if feature is not None and not feature.is_a(ifc_class):
-            self.api.root.remove_product(self.file, product=feature)
+            self.remove(feature)
             feature, created = None, True
         if feature is None:
             predefined = "DEFECT" if ifc_class == "IfcSurfaceFeature" else "USERDEFINED"
@@ -124,6 +124,26 @@ class _Writer:
         self.api.feature.add_feature(self.file, feature=feature, element=element)
         self._properties(feature, defect)
         return feature, created
+
+    def remove(self, feature) -> None:
+        """Remove a feature and its relationship to its element."""
+        import ifcopenshell.util.element
+
+        if not feature.is_a("IfcSurfaceFeature"):
+            self.api.feature.remove_feature(self.file, feature=feature)
+            return
+        # feature.remove_feature looks for an IFC4X3 surface feature's relationship under
+        # ProjectsElements (and fails); it is AdheresToElement, removed here.
+        for rel in list(getattr(feature, "AdheresToElement", None) or []):
+            others = [f for f in rel.RelatedSurfaceFeatures if f != feature]
+            if others:
+                rel.RelatedSurfaceFeatures = others
+                continue
+            history = rel.OwnerHistory
+            self.file.remove(rel)
+            if history:
+                ifcopenshell.util.element.remove_deep2(self.file, history)
+        self.api.root.remove_product(self.file, product=feature)
 
     def _has(self, guid: str) -> bool:
         try:
@@ -206,7 +226,7 @@ class _Writer:
         for feature in list(self.file.by_type("IfcFeatureElement")):
             pset = ifcopenshell.util.element.get_psets(feature).get(DEFECT_PSET)
             if pset and feature.GlobalId not in keep:
-                self.api.root.remove_product(self.file, product=feature)
+                self.remove(feature)
                 removed += 1
         return removed
 
