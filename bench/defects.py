@@ -264,6 +264,8 @@ def main() -> None:
     parser.add_argument("--uploaders", type=int, default=8)
     parser.add_argument("--uploads", type=int, default=1000)
     parser.add_argument("--skip-viewer", action="store_true")
+    parser.add_argument("--parts", default="retrieval,uploads,apply,viewer",
+                        help="comma-separated parts to run (retrieval, uploads, apply, viewer)")
     parser.add_argument("--skip-postgres", action="store_true")
     parser.add_argument("--work", type=Path, default=None)
     args = parser.parse_args()
@@ -281,21 +283,28 @@ def main() -> None:
     if not args.skip_postgres and find_binaries() is not None:
         server = start_server(durable=True)
         backends.append(("postgresql", None))
+    parts = set(args.parts.split(","))
+    if args.skip_viewer:
+        parts.discard("viewer")
     try:
         for name, _ in backends:
-            url = server.create_database(f"bench_{name}") if name == "postgresql" else None
-            folder = work / f"retrieval-{name}"
-            project = make_project(folder, url, sample.ifc)
-            start = time.perf_counter()
-            seed(project, args.defects, args.documents, random.Random(1))
-            seed_s = time.perf_counter() - start
-            results[f"retrieval_{name}"] = {**bench_retrieval(project, args.samples, random.Random(2)), "seed_s": seed_s}
-            project.close()
-            url = server.create_database(f"uploads_{name}") if name == "postgresql" else None
-            results[f"uploads_{name}"] = bench_uploads(work / f"uploads-{name}", url, sample.ifc, args.uploaders,
-                                                      args.uploads, sample)
-        results["apply"] = bench_apply(work / "apply", model, args.apply_defects, 3)
-        if not args.skip_viewer:
+            if "retrieval" in parts:
+                url = server.create_database(f"bench_{name}") if name == "postgresql" else None
+                folder = work / f"retrieval-{name}"
+                project = make_project(folder, url, sample.ifc)
+                start = time.perf_counter()
+                seed(project, args.defects, args.documents, random.Random(1))
+                seed_s = time.perf_counter() - start
+                results[f"retrieval_{name}"] = {**bench_retrieval(project, args.samples, random.Random(2)),
+                                                "seed_s": seed_s}
+                project.close()
+            if "uploads" in parts:
+                url = server.create_database(f"uploads_{name}") if name == "postgresql" else None
+                results[f"uploads_{name}"] = bench_uploads(work / f"uploads-{name}", url, sample.ifc, args.uploaders,
+                                                          args.uploads, sample)
+        if "apply" in parts:
+            results["apply"] = bench_apply(work / "apply", model, args.apply_defects, 3)
+        if "viewer" in parts:
             results["viewer"] = bench_viewer(work / "viewer", model)
     finally:
         if server is not None:
@@ -305,22 +314,27 @@ def main() -> None:
     table.add_column("measure")
     table.add_column("value")
     for name, _ in backends:
-        r = results[f"retrieval_{name}"]
-        table.add_row(f"documents of one defect, {name}", f"p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms "
-                      f"({r['documents_per_defect']:.0f} docs each, {r['n']} samples)")
-        u = results[f"uploads_{name}"]
-        table.add_row(f"{args.uploaders} uploaders, {name}", f"{u['written']}/{u['uploads']} written, lost {u['lost']}, "
-                      f"duplicated {u['duplicated']}, versions gapless {u['versions_gapless']}, {u['uploads_per_s']:.0f}/s")
-    a = results["apply"]
-    table.add_row(f"apply {a['defects']} defects", f"{a['apply_s']:.1f} s (again in place: {a['reapply_s']:.1f} s, "
-                  f"{a['created_on_reapply']} created); import {a['import_s']:.1f} s")
+        if f"retrieval_{name}" in results:
+            r = results[f"retrieval_{name}"]
+            table.add_row(f"documents of one defect, {name}", f"p50 {r['p50_ms']:.2f} ms, p95 {r['p95_ms']:.2f} ms "
+                          f"({r['documents_per_defect']:.0f} docs each, {r['n']} samples)")
+        if f"uploads_{name}" in results:
+            u = results[f"uploads_{name}"]
+            table.add_row(f"{args.uploaders} uploaders, {name}", f"{u['written']}/{u['uploads']} written, lost {u['lost']}, "
+                          f"duplicated {u['duplicated']}, versions gapless {u['versions_gapless']}, "
+                          f"{u['uploads_per_s']:.0f}/s")
+    if "apply" in results:
+        a = results["apply"]
+        table.add_row(f"apply {a['defects']} defects", f"{a['apply_s']:.1f} s (again in place: {a['reapply_s']:.1f} s, "
+                      f"{a['created_on_reapply']} created); import {a['import_s']:.1f} s")
     if "viewer" in results:
         v = results["viewer"]
         table.add_row("viewer first render", f"{v['first_render_s']:.2f} s (model {v['model_mb']:.1f} MB)")
     Console(width=160).print(table)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "defects.json").write_text(json.dumps(results, indent=2))
-    print(f"wrote {RESULTS / 'defects.json'}")
+    name = "defects.json" if parts >= {"retrieval", "uploads", "apply", "viewer"} else f"defects-{'-'.join(sorted(parts))}.json"
+    (RESULTS / name).write_text(json.dumps(results, indent=2))
+    print(f"wrote {RESULTS / name}")
 
 
 if __name__ == "__main__":

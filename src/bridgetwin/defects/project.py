@@ -8,6 +8,7 @@
 
 from __future__ import annotations
 
+import copy
 import datetime as dt
 import getpass
 import os
@@ -43,6 +44,17 @@ class DefectProject:
 
     def close(self) -> None:
         self.database.dispose()
+
+    def acting_as(self, who: str) -> DefectProject:
+        """The same project (database, store, cached surfaces) recording changes as ``who``."""
+        clone = copy.copy(self)
+        clone.who = who
+        return clone
+
+    def load_surfaces(self) -> None:
+        """Read every element's surface once, for many later additions (the web app)."""
+        if self._surfaces is None:
+            self.surfaces()
 
     def __enter__(self) -> DefectProject:
         return self

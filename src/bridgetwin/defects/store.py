@@ -16,7 +16,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 from sqlalchemy import func, select
-from sqlalchemy.orm import Session, selectinload
+from sqlalchemy.orm import Session, joinedload, selectinload
 
 from bridgetwin.core.errors import DefectError, StaleVersionError
 from bridgetwin.defects.catalogue import GRADE_SEVERITY, SEVERITY_GRADE, defect_type
@@ -432,11 +432,10 @@ def attach_document(
 
 
 def documents_of(session: Session, defect_guid: str, where: DocumentFilter = DocumentFilter()) -> list[Document]:
-    """The documents of one defect matching every filter, with their versions."""
-    defect_id = session.scalar(select(Defect.id).where(Defect.guid == defect_guid))
-    if defect_id is None:
-        raise DefectError(f"defect: no defect with guid {defect_guid!r}; `bridgetwin defects list` shows them")
-    query = select(Document).where(Document.defect_id == defect_id).options(selectinload(Document.versions)).order_by(Document.id)
+    """The documents of one defect matching every filter, with their versions (one query;
+    a second only when nothing matched, to tell an unknown defect from one without)."""
+    query = (select(Document).join(Defect, Document.defect_id == Defect.id).where(Defect.guid == defect_guid)
+             .options(joinedload(Document.versions)).order_by(Document.id))
     if where.type is not None:
         if where.type not in DOCUMENT_TYPES:
             raise DefectError(f"--type: {where.type!r} is not one of {', '.join(DOCUMENT_TYPES)}")
@@ -444,7 +443,10 @@ def documents_of(session: Session, defect_guid: str, where: DocumentFilter = Doc
     if where.version is not None:
         query = query.where(Document.version >= where.version)
     query = _dated(query, Document, where)
-    return list(session.scalars(query))
+    documents = list(session.scalars(query).unique())
+    if not documents and session.scalar(select(Defect.id).where(Defect.guid == defect_guid)) is None:
+        raise DefectError(f"defect: no defect with guid {defect_guid!r}; `bridgetwin defects list` shows them")
+    return documents
 
 
 def documents_by_defect(session: Session, defect_ids: list[int]) -> dict[str, list[dict]]:

@@ -145,12 +145,9 @@ def create_app(project_folder: Path, url: str | None = None):
             raise HTTPException(403, f"{session.user} is a {session.role}: only the database manager does this")
         return session
 
-    def as_user(session: Session) -> "DefectProject":
+    def as_user(session: Session):
         """The project recording changes as the session's user."""
-        clone = object.__new__(DefectProject)
-        clone.__dict__.update(project.__dict__)
-        clone.who = session.user
-        return clone
+        return project.acting_as(session.user)
 
     class Login(BaseModel):
         name: str
@@ -242,8 +239,7 @@ def create_app(project_folder: Path, url: str | None = None):
     @app.post("/api/defects", status_code=201)
     def add_defect(body: NewDefect, session: Session = Depends(writer)):
         with surfaces_lock:
-            if project._surfaces is None:
-                project.surfaces()
+            project.load_surfaces()
         item = DefectInput(element=body.element, type=body.type, position=body.position, radius=body.radius,
                            normal=body.normal, severity=body.severity, grade=body.grade, crack_width=body.crack_width,
                            crack_length=body.crack_length, notes=body.notes)
