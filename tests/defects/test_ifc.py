@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.defects import DefectInput
-from bridgetwin.defects.files import element_meshes, local_to_project
+from bridgetwin.defects.files import element_meshes
 from bridgetwin.defects.ifc import DEFECT_PSET
 
 PNG = b"\x89PNG\r\n\x1a\n" + bytes(64)

@@ -12,10 +12,10 @@ import datetime as dt
 import math
 import mimetypes
 import uuid
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
-from sqlalchemy import func, select
+from sqlalchemy import select
 from sqlalchemy.orm import Session, joinedload, selectinload
 
 from bridgetwin.core.errors import DefectError, StaleVersionError
