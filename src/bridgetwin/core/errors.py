@@ -60,6 +60,10 @@ class DefectError(BridgetwinError):
     """The defect database or a defect document is invalid."""
 
 
+class StaleVersionError(DefectError):
+    """A record changed since the version an edit was made on (optimistic locking)."""
+
+
 class PartialResultError(BridgetwinError):
     """A stage made part of its result: what succeeded is written, the rest failed.
 
