@@ -9,7 +9,7 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from bridgetwin.core.errors import OutputBusyError
+from bridgetwin.core.errors import OutputBusyError, ParameterError
 from bridgetwin.io.atomic import remove_leftovers
 
 FOLDER_LOCK = ".bridgetwin.lock"
@@ -28,7 +28,14 @@ def output_lock(target: str | Path, folder: bool) -> Iterator[None]:
     """
     target = Path(target)
     where = target if folder else target.parent
-    where.mkdir(parents=True, exist_ok=True)
+    if folder and target.exists() and not target.is_dir():
+        raise ParameterError(f"{target}: is a file, not an output folder; give a folder")
+    if not folder and target.is_dir():
+        raise ParameterError(f"{target}: is a folder, not an output file; give a file name")
+    try:
+        where.mkdir(parents=True, exist_ok=True)
+    except OSError as error:
+        raise ParameterError(f"{where}: cannot create the output folder ({error.strerror}); choose another") from None
     lock_path = where / (FOLDER_LOCK if folder else f".{target.name}.lock")
     descriptor = _acquire(lock_path, target, "folder" if folder else "file")
     try:
