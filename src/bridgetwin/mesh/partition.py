@@ -222,7 +222,7 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
                 face = _step_face(local, order, bounds, k, previous, (low, high), grows, spacing, width)
                 found.append((face, 1 if grows else -1))
         previous = (size, low, high, k)
-    found = sorted(found)[: config.max_cells_along]
+    found = _one_face_per_step(sorted(found), width / 2)[: config.max_cells_along]
     positions = [f[0] for f in found]
     steps = []
     if len(local) < config.step_min_points:  # too few points to place a step's face
@@ -231,6 +231,25 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
         near = [abs(position - q) < config.step_isolation_slices * width for j, q in enumerate(positions) if j != i]
         steps.append(0 if any(near) else step)
     return tuple(positions), tuple(steps)
+
+
+def _one_face_per_step(found: list[tuple[float, int]], tolerance: float) -> list[tuple[float, int]]:
+    """Changes ``found`` (position in metres, +1/-1, sorted) with those of the same sign
+    whose faces lie within ``tolerance`` metres of the previous one merged into one.
+
+    A step whose face lies near a slice boundary is seen from two neighbouring slices (the
+    first holds part of the wider section, the next all of it); both place the face at the
+    same position, and left as two changes they would count as a gradual taper. The face
+    kept is the one nearer the narrower part.
+    """
+    merged: list[tuple[float, int]] = []
+    for position, step in found:
+        if merged and merged[-1][1] == step and position - merged[-1][0] < tolerance:
+            if step < 0:  # shrinking: the narrower part lies beyond, keep the farther face
+                merged[-1] = (position, step)
+            continue
+        merged.append((position, step))
+    return merged
 
 
 def _step_face(local, order, bounds, k, previous, current, grows, spacing, width) -> float:
