@@ -22,6 +22,8 @@ def read_axis_csv(path: str | Path) -> Alignment:
         raise InputFileError(f"{path}: not an axis CSV with columns x,y,z ({error})") from None
     if points.shape[1] != 3 or len(points) < 2:
         raise AxisError(f"{path}: the axis needs at least 2 rows of x,y,z, got shape {points.shape}")
+    if not np.isfinite(points).all():
+        raise AxisError(f"{path}: the axis has NaN or infinite coordinates; fix those rows")
     return Alignment(points)
 
 

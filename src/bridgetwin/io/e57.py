@@ -26,6 +26,7 @@ from bridgetwin.core.errors import InputFileError, ParameterError
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.registry import describe_error
+from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 EXTENSION_PREFIX = "bridgetwin"
 EXTENSION_URI = "urn:bridgetwin:e57:1.0"
@@ -134,10 +135,28 @@ def _has_extension(image_file) -> bool:
     )
 
 
-def _root_json(e57, name: str) -> dict | None:
+def _root_text(e57, name: str) -> str | None:
+    """The string of the bridgetwin root node ``name``, or None when the file has none."""
     if not _has_extension(e57.image_file) or not e57.root.isDefined(name):
         return None
-    return json.loads(e57.root[name].value())
+    value = e57.root[name].value()
+    return value if isinstance(value, str) else ""
+
+
+def _metadata(e57, path: Path) -> dict:
+    """Class table, origin and CRS from the bridgetwin root nodes, checked (see
+    :mod:`bridgetwin.io.schema`); defaults where the file has none."""
+    remedy = "write the file again with bridgetwin, or remove that node"
+    classes = _root_text(e57, CLASSES_NODE)
+    if classes is not None:
+        classes = parse_value(classes, class_table, where=f"{path}: the E57 node '{CLASSES_NODE}'", remedy=remedy)
+    extra = _root_text(e57, META_NODE)
+    extra = {} if extra is None else parse_metadata(extra, CLOUD_META, where=f"{path}: the E57 node '{META_NODE}'", remedy=remedy)
+    return {
+        "classes": {0: "unlabeled"} if classes is None else classes,
+        "origin": extra.get("origin", (0.0, 0.0, 0.0)),
+        "crs": extra.get("crs"),
+    }
 
 
 def _limits(header, node: str, low: str, high: str) -> tuple[float, float] | None:
@@ -234,13 +253,7 @@ def read_e57(path: str | Path) -> PointCloud:
     pye57 = _pye57()
     try:
         with pye57.E57(str(path), mode="r") as e57:
-            classes = _root_json(e57, CLASSES_NODE)
-            extra = _root_json(e57, META_NODE) or {}
-            meta = {
-                "classes": {0: "unlabeled"} if classes is None else {int(k): v for k, v in classes.items()},
-                "origin": extra.get("origin", (0.0, 0.0, 0.0)),
-                "crs": extra.get("crs"),
-            }
+            meta = _metadata(e57, path)
             parts = [_read_scan(e57, index, path, meta) for index in range(e57.scan_count)]
     except InputFileError:
         raise

@@ -31,6 +31,7 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.registry import describe_error
+from bridgetwin.io.schema import CLOUD_META, parse_metadata
 
 VLR_USER_ID = "bridgetwin"
 VLR_RECORD_ID = 1
@@ -116,13 +117,17 @@ def _crs_id(crs) -> str | None:
     return f"EPSG:{epsg}" if epsg is not None else crs.to_wkt()
 
 
-def _read_meta(header) -> dict | None:
+def _read_meta(path: Path, header) -> dict | None:
+    """The checked bridgetwin VLR of a LAS header (see :data:`schema.CLOUD_META`), or None
+    when the file has none; a VLR of another shape is an InputFileError."""
     for vlr in header.vlrs:
         if vlr.user_id == VLR_USER_ID and vlr.record_id == VLR_RECORD_ID:
-            try:
-                return json.loads(bytes(vlr.record_data).decode("utf-8"))
-            except (UnicodeDecodeError, json.JSONDecodeError):
-                return None
+            return parse_metadata(
+                bytes(vlr.record_data),
+                CLOUD_META,
+                where=f"{path}: the bridgetwin VLR (user id '{VLR_USER_ID}', record {VLR_RECORD_ID})",
+                remedy="write the file again with bridgetwin, or remove that VLR to read it as a plain LAS file",
+            )
     return None
 
 
@@ -396,10 +401,75 @@ class LasChunkWriter:
 # --- reading ----------------------------------------------------------------------------
 
 
+# Fields of the LAS public header block (ASPRS LAS 1.0-1.4): name -> (offset, struct code)
+_HEADER_FIELDS = {
+    "version_minor": (25, "B"),
+    "header_size": (94, "H"),
+    "point_offset": (96, "I"),
+    "vlr_count": (100, "I"),
+    "point_format": (104, "B"),
+    "record_length": (105, "H"),
+    "legacy_count": (107, "I"),
+    "evlr_start": (235, "Q"),
+    "evlr_count": (243, "I"),
+    "count": (247, "Q"),
+}
+_VLR_HEADER_BYTES = 54
+_EVLR_HEADER_BYTES = 60
+# A LAZ point takes well above 1/32 of a byte even in a run of identical points; more
+# points than this per compressed byte is a corrupt count, not a compressed file.
+_LAZ_POINTS_PER_BYTE = 256
+
+
+def _check_header_sizes(path: Path) -> None:
+    """Refuse a LAS/LAZ file whose header announces more VLRs, EVLRs or points than the
+    file can hold, before laspy loops over or allocates for them (a flipped count)."""
+    import struct
+
+    size = path.stat().st_size
+    with open(path, "rb") as handle:
+        head = handle.read(375)
+    if len(head) < 227 or head[:4] != b"LASF":
+        return  # laspy names what is wrong with these
+    field = {
+        name: struct.unpack_from("<" + code, head, offset)[0] if offset + struct.calcsize(code) <= len(head) else 0
+        for name, (offset, code) in _HEADER_FIELDS.items()
+    }
+    fourteen = field["version_minor"] >= 4 and field["header_size"] >= 375
+    count = field["count"] if fourteen else field["legacy_count"]
+    problem = None
+    if not field["header_size"] <= field["point_offset"] <= size:
+        problem = f"the point data starts at byte {field['point_offset']} of a {size}-byte file"
+    elif field["vlr_count"] * _VLR_HEADER_BYTES > field["point_offset"] - field["header_size"]:
+        problem = f"{field['vlr_count']} VLRs do not fit before the point data"
+    elif fourteen and field["evlr_count"] and (
+        field["evlr_start"] > size or field["evlr_count"] * _EVLR_HEADER_BYTES > size - field["evlr_start"]
+    ):
+        problem = f"{field['evlr_count']} extended VLRs at byte {field['evlr_start']} do not fit in the file"
+    else:
+        room = size - field["point_offset"]
+        compressed = bool(field["point_format"] & 0xC0)
+        if compressed:
+            fits = count <= room * _LAZ_POINTS_PER_BYTE
+        else:
+            fits = count * field["record_length"] <= room
+        if not fits:
+            problem = (
+                f"the header announces {count} points of {field['record_length']} bytes, "
+                f"more than its {room} bytes of point data hold"
+            )
+    if problem is not None:
+        raise InputFileError(
+            f"{path}: not a readable LAS/LAZ file ({problem}); the file is truncated or "
+            "its header is corrupt, export it again"
+        )
+
+
 def _open_reader(path: Path):
     """An open laspy reader of ``path``; a missing or unreadable file is an InputFileError."""
     if not path.is_file():
         raise InputFileError(f"{path}: LAS/LAZ file not found; check the path")
+    _check_header_sizes(path)
     try:
         return _laspy().open(path)
     except Exception as error:  # laspy/lazrs raise many types for broken files
@@ -414,13 +484,13 @@ def las_info(path: str | Path) -> LasInfo:
 
 
 def _info_from_header(path: Path, header) -> LasInfo:
-    meta = _read_meta(header)
+    meta = _read_meta(path, header)
     dimensions = tuple(header.point_format.dimension_names)
     if meta is not None:
-        classes = {int(k): str(v) for k, v in meta.get("classes", {}).items()}
+        classes = dict(meta.get("classes", {}))
         origin = np.asarray(meta.get("origin", header.offsets), dtype=np.float64)
         crs = meta.get("crs") or _header_crs(header)
-        attributes = tuple(a for a in meta.get("attributes", []) if a in ATTRIBUTES)
+        attributes = tuple(a for a in meta.get("attributes", ()) if a in ATTRIBUTES)
     else:
         classes = dict(ASPRS_CLASSES)
         origin = np.asarray(header.offsets, dtype=np.float64)

@@ -24,6 +24,7 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.registry import describe_error
+from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 CLASSES_COMMENT = "bridgetwin_classes"
 META_COMMENT = "bridgetwin_meta"
@@ -127,6 +128,11 @@ def _read_records(path: Path, header: PlyHeader) -> np.ndarray:
     if header.encoding == "ascii":
         return _read_ascii(path, header)
     size = header.count * header.dtype.itemsize
+    if header.data_offset + size > path.stat().st_size:  # before allocating for a wrong count
+        held = max(path.stat().st_size - header.data_offset, 0) // max(header.dtype.itemsize, 1)
+        raise _corrupt(
+            path, f"{header.count} vertices announced but the data stops after {held}; the file is truncated"
+        )
     with open(path, "rb") as handle:
         handle.seek(header.data_offset)
         data = handle.read(size)
@@ -140,6 +146,12 @@ def _read_records(path: Path, header: PlyHeader) -> np.ndarray:
 
 def _read_ascii(path: Path, header: PlyHeader) -> np.ndarray:
     width = len(header.dtype.names)
+    room = path.stat().st_size - header.data_offset
+    if header.count * 2 * width > room:  # a value and a separator take 2 bytes at least
+        raise _corrupt(
+            path, f"{header.count} vertices of {width} values announced but the data holds at most "
+            f"{max(room, 0) // (2 * width)}; the file is truncated"
+        )
     with open(path, "rb") as handle:
         handle.seek(header.data_offset)
         with warnings.catch_warnings():
@@ -165,14 +177,24 @@ def _field(records: np.ndarray, key: str):
     return None
 
 
-def _comment_json(comments: tuple[str, ...], key: str) -> dict | None:
+def _comment_text(comments: tuple[str, ...], key: str) -> str | None:
     for comment in comments:
         if comment.startswith(key + " "):
-            try:
-                return json.loads(comment[len(key) + 1 :])
-            except json.JSONDecodeError:
-                return None
+            return comment[len(key) + 1 :]
     return None
+
+
+def _metadata(path: Path, comments: tuple[str, ...]) -> tuple[dict[int, str] | None, dict]:
+    """The class table (None when the file has none) and the checked metadata object
+    (origin, crs) of the ``comment bridgetwin_...`` lines."""
+    remedy = "write the file again with bridgetwin, or delete that comment line"
+    classes = _comment_text(comments, CLASSES_COMMENT)
+    if classes is not None:
+        classes = parse_value(classes, class_table, where=f"{path}: the 'comment {CLASSES_COMMENT}' line", remedy=remedy)
+    meta = _comment_text(comments, META_COMMENT)
+    if meta is not None:
+        meta = parse_metadata(meta, CLOUD_META, where=f"{path}: the 'comment {META_COMMENT}' line", remedy=remedy)
+    return classes, meta or {}
 
 
 def read_ply(path: str | Path, config: CloudIOConfig = DEFAULT_IO) -> PointCloud:
@@ -212,11 +234,8 @@ def _cloud_from_records(records: np.ndarray, header: PlyHeader, path: Path) -> P
     if label is not None:
         label = np.clip(label, 0, 255).astype(np.uint8)
     instance = _field(records, "instance")
-    classes = _comment_json(header.comments, CLASSES_COMMENT)
-    meta = _comment_json(header.comments, META_COMMENT) or {}
-    optional = {}
-    if classes is not None:
-        optional["classes"] = {int(k): str(v) for k, v in classes.items()}
+    classes, meta = _metadata(path, header.comments)
+    optional = {} if classes is None else {"classes": classes}
     return PointCloud(
         xyz,
         intensity=intensity,

@@ -19,6 +19,17 @@ import numpy as np
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Template
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.schema import (
+    Spec,
+    choice,
+    file_name,
+    integer,
+    number,
+    numbers,
+    optional,
+    parse_metadata,
+    text,
+)
 
 
 def _read_png(path: Path) -> np.ndarray:
@@ -30,20 +41,38 @@ def _read_png(path: Path) -> np.ndarray:
     return image
 
 
+#: What each sidecar key may hold (see the module docstring); checked before use.
+SIDECAR: Spec = {
+    "class": text,
+    "pixel_size": number(above=0.0),
+    "view": choice("cross", "longitudinal"),
+    "image": file_name,
+    "mask": file_name,
+    "expected_count": optional(integer(low=1, high=10_000)),
+    "rotation_deg": numbers(2, ordered=True, low=-180.0, high=180.0),
+    "scale": numbers(2, ordered=True, above=0.0),
+    "anchor": optional(numbers(2)),
+    "offset": optional(number()),
+}
+
+
 def read_template(sidecar: str | Path) -> Template:
     """Read a template from its JSON sidecar (the PNG and mask lie beside it)."""
     sidecar = Path(sidecar)
     if not sidecar.is_file():
         raise TemplateError(f"{sidecar}: template sidecar not found")
     try:
-        meta = json.loads(sidecar.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise TemplateError(f"{sidecar}: broken JSON sidecar ({error}); fix or regenerate it") from None
-    if not isinstance(meta, dict):
-        raise TemplateError(f"{sidecar}: the sidecar must be a JSON object")
-    for key in ("class", "pixel_size"):
-        if key not in meta:
-            raise TemplateError(f"{sidecar}: sidecar lacks the required key '{key}'")
+        data = sidecar.read_bytes()
+    except OSError as error:
+        raise TemplateError(f"{sidecar}: cannot read the sidecar ({error.strerror}); check its permissions") from None
+    meta = parse_metadata(
+        data,
+        SIDECAR,
+        where=f"{sidecar}: the template sidecar",
+        remedy="fix it or cut the template again (bridgetwin template cut)",
+        required=("class", "pixel_size"),
+        error=TemplateError,
+    )
     stem = sidecar.name[: -len(".json")]
     image = _read_png(sidecar.with_name(meta.get("image", f"{stem}.png")))
     mask = _read_png(sidecar.with_name(meta.get("mask", f"{stem}.mask.png"))) > 0
@@ -51,22 +80,21 @@ def read_template(sidecar: str | Path) -> Template:
         raise TemplateError(
             f"{sidecar}: mask {mask.shape} and image {image.shape} differ in size; redraw the mask"
         )
-    try:
-        return Template(
-            image=image,
-            mask=mask,
-            class_name=str(meta["class"]),
-            pixel_size=float(meta["pixel_size"]),
-            view=meta.get("view", "cross"),
-            name=stem,
-            expected_count=meta.get("expected_count"),
-            rotation_range=tuple(float(v) for v in meta.get("rotation_deg", (0.0, 0.0))),
-            scale_range=tuple(float(v) for v in meta.get("scale", (1.0, 1.0))),
-            anchor=None if meta.get("anchor") is None else tuple(float(v) for v in meta["anchor"]),
-            offset=None if meta.get("offset") is None else float(meta["offset"]),
-        )
-    except (TypeError, ValueError) as error:
-        raise TemplateError(f"{sidecar}: a sidecar value has the wrong type ({error})") from None
+    if not mask.any():
+        raise TemplateError(f"{sidecar}: the element mask is empty; mark the element's pixels in the mask")
+    return Template(
+        image=image,
+        mask=mask,
+        class_name=meta["class"],
+        pixel_size=meta["pixel_size"],
+        view=meta.get("view", "cross"),
+        name=stem,
+        expected_count=meta.get("expected_count"),
+        rotation_range=meta.get("rotation_deg", (0.0, 0.0)),
+        scale_range=meta.get("scale", (1.0, 1.0)),
+        anchor=meta.get("anchor"),
+        offset=meta.get("offset"),
+    )
 
 
 def read_templates(folder: str | Path) -> list[Template]:

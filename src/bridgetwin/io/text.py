@@ -30,6 +30,7 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.registry import describe_error
+from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 CLASSES_COMMENT = "bridgetwin_classes"
 META_COMMENT = "bridgetwin_meta"
@@ -79,14 +80,18 @@ class _Layout:
         self.comments: dict[str, dict] = {}
 
 
-def _comment(line: str, layout: _Layout) -> None:
+def _comment(path: Path, line: str, layout: _Layout) -> None:
+    """Keep the checked class table or metadata object of a ``# bridgetwin_...`` line."""
     body = line.lstrip("#/").strip()
-    for key in (CLASSES_COMMENT, META_COMMENT):
-        if body.startswith(key + " "):
-            try:
-                layout.comments[key] = json.loads(body[len(key) + 1 :])
-            except json.JSONDecodeError:
-                continue
+    remedy = "write the file again with bridgetwin, or delete that comment line"
+    if body.startswith(CLASSES_COMMENT + " "):
+        layout.comments[CLASSES_COMMENT] = parse_value(
+            body[len(CLASSES_COMMENT) + 1 :], class_table, where=f"{path}: the '# {CLASSES_COMMENT}' line", remedy=remedy
+        )
+    elif body.startswith(META_COMMENT + " "):
+        layout.comments[META_COMMENT] = parse_metadata(
+            body[len(META_COMMENT) + 1 :], CLOUD_META, where=f"{path}: the '# {META_COMMENT}' line", remedy=remedy
+        )
 
 
 def _layout(path: Path, config: CloudIOConfig) -> _Layout:
@@ -104,7 +109,7 @@ def _layout(path: Path, config: CloudIOConfig) -> _Layout:
             layout.skip = number + 1
             continue
         if line.startswith("#") or (line.startswith("//") and not _named(line[2:])):
-            _comment(line, layout)
+            _comment(path, line, layout)
             body = line.lstrip("#/")
             if layout.names is None and _named(body):  # "# x y z intensity" header
                 layout.names = tuple(_COLUMN_NAMES.get(w.lower(), w.lower()) for w in _words(body))
@@ -113,7 +118,7 @@ def _layout(path: Path, config: CloudIOConfig) -> _Layout:
         words = _words(line.lstrip("/"))
         if all(_is_number(word) for word in words):
             if len(words) == 1 and layout.count is None and layout.width == 0:
-                layout.count = int(float(words[0]))
+                layout.count = _point_count(path, words[0], number)
                 layout.skip = number + 1
                 continue
             layout.delimiter = _delimiter(line)
@@ -128,6 +133,17 @@ def _layout(path: Path, config: CloudIOConfig) -> _Layout:
             f"({line[:40]!r}); expected columns x y z [intensity] [r g b]"
         )
     return layout  # no data line: an empty cloud
+
+
+def _point_count(path: Path, word: str, number: int) -> int:
+    """The PTS point count of line ``number`` (0-based): a whole number >= 0."""
+    value = float(word)
+    if not np.isfinite(value) or value < 0 or value != int(value):
+        raise InputFileError(
+            f"{path}: line {number + 1} holds one value, {word[:40]!r}, where a PTS file has its "
+            "point count (a whole number); fix or remove that line"
+        )
+    return int(value)
 
 
 def _named(line: str) -> bool:
@@ -221,7 +237,7 @@ def _cloud(values: np.ndarray, names: tuple[str, ...], layout: _Layout, path: Pa
     instance = column["instance"].astype(np.int32) if "instance" in column else None
     optional = {}
     if CLASSES_COMMENT in layout.comments:
-        optional["classes"] = {int(k): str(v) for k, v in layout.comments[CLASSES_COMMENT].items()}
+        optional["classes"] = layout.comments[CLASSES_COMMENT]
     return PointCloud(
         np.column_stack([column["x"], column["y"], column["z"]]),
         intensity=intensity,
