@@ -75,7 +75,8 @@ def test_template_derive_with_a_broken_axis_prints_one_line_and_exits_2(tmp_path
 
     rng = np.random.default_rng(3)
     write_cloud(PointCloud(rng.uniform(0, 10, (200, 3)), label=np.ones(200, np.uint8)), cloud)
-    monkeypatch.setattr(sys, "argv", ["bridgetwin", "template", "derive", str(cloud), "--station", "5", "--axis", str(path), "-o", str(tmp_path / "t")])
+    command = ["template", "derive", str(cloud), "--station", "5", "--axis", str(path), "-o", str(tmp_path / "t")]
+    monkeypatch.setattr(sys, "argv", ["bridgetwin", *command])
     with pytest.raises(SystemExit) as exit_:
         main()
     err = capsys.readouterr().err

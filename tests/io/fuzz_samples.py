@@ -29,7 +29,8 @@ WRONG_CLASSES = [
 ]
 WRONG_META = [
     '{"origin": [1, 2]}', '{"origin": "abc"}', '{"origin": [NaN, 0, 0]}', '{"origin": [1e400, 0, 0]}',
-    '{"origin": [true, 0, 0]}', '{"origin": {"x": 1}}', '{"origin": [[1], 2, 3]}', f'{{"origin": [{HUGE_NUMBER}, 0, 0]}}',
+    '{"origin": [true, 0, 0]}', '{"origin": {"x": 1}}', '{"origin": [[1], 2, 3]}',
+    f'{{"origin": [{HUGE_NUMBER}, 0, 0]}}',
     '{"crs": 5}', '{"crs": ["EPSG:2056"]}', '{"crs": {"epsg": 2056}}',
     '{"rgb_bits": "8"}', '{"rgb_bits": 7}', '{"rgb_bits": NaN}',
     '{"attributes": "label"}', '{"attributes": [5]}', '{"attributes": {"label": 1}}',

@@ -153,7 +153,8 @@ def test_metadata_of_the_right_shape_still_reads(samples, tmp_path):
     cloud = read_cloud(fs.las_with_vlr(samples[".las"], payload.encode(), tmp_path / "m.las"))
     assert cloud.origin.tolist() == [1.0, 2.0, 3.0] and cloud.crs == "EPSG:2056"  # the WKT VLR
     assert cloud.attributes() == ["label"]
-    cloud = read_cloud(fs.ply_with_comment(samples[".ply"], "bridgetwin_classes", '{"0": "a", "255": "b"}', tmp_path / "m.ply"))
+    path = fs.ply_with_comment(samples[".ply"], "bridgetwin_classes", '{"0": "a", "255": "b"}', tmp_path / "m.ply")
+    cloud = read_cloud(path)
     assert cloud.classes == {0: "a", 255: "b"}
 
 

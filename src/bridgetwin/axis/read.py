@@ -103,7 +103,8 @@ def read_alignment_ifc(path: str | Path) -> Alignment:
             points = _geometry_points(model, alignments[0])
     except (ifcopenshell.Error, *_GRAPH_ERRORS) as error:
         raise AxisError(
-            f"{path}: the IfcAlignment cannot be read ({describe_error(error)}); export the axis again or as CSV (x,y,z)"
+            f"{path}: the IfcAlignment cannot be read ({describe_error(error)}); "
+            "export the axis again or as CSV (x,y,z)"
         ) from None
     if points is None:
         raise AxisError(

@@ -2,7 +2,9 @@
 
 The front door for point clouds is :func:`read_cloud` / :func:`write_cloud`, which pick
 the format from the extension (.las .laz .e57 .ply .xyz .pts .txt). LAS/LAZ files can also
-be streamed with :func:`iter_las_chunks` and :class:`LasChunkWriter`.
+be streamed with :func:`iter_las_chunks` and :class:`LasChunkWriter`. The JSON metadata that
+files carry (class tables, origin, CRS, template sidecars) is checked in one place,
+:mod:`bridgetwin.io.schema`, by every reader.
 """
 
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig

@@ -151,7 +151,9 @@ def _metadata(e57, path: Path) -> dict:
     if classes is not None:
         classes = parse_value(classes, class_table, where=f"{path}: the E57 node '{CLASSES_NODE}'", remedy=remedy)
     extra = _root_text(e57, META_NODE)
-    extra = {} if extra is None else parse_metadata(extra, CLOUD_META, where=f"{path}: the E57 node '{META_NODE}'", remedy=remedy)
+    if extra is not None:
+        extra = parse_metadata(extra, CLOUD_META, where=f"{path}: the E57 node '{META_NODE}'", remedy=remedy)
+    extra = extra or {}
     return {
         "classes": {0: "unlabeled"} if classes is None else classes,
         "origin": extra.get("origin", (0.0, 0.0, 0.0)),

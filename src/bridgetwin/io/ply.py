@@ -190,7 +190,8 @@ def _metadata(path: Path, comments: tuple[str, ...]) -> tuple[dict[int, str] | N
     remedy = "write the file again with bridgetwin, or delete that comment line"
     classes = _comment_text(comments, CLASSES_COMMENT)
     if classes is not None:
-        classes = parse_value(classes, class_table, where=f"{path}: the 'comment {CLASSES_COMMENT}' line", remedy=remedy)
+        where = f"{path}: the 'comment {CLASSES_COMMENT}' line"
+        classes = parse_value(classes, class_table, where=where, remedy=remedy)
     meta = _comment_text(comments, META_COMMENT)
     if meta is not None:
         meta = parse_metadata(meta, CLOUD_META, where=f"{path}: the 'comment {META_COMMENT}' line", remedy=remedy)

@@ -92,7 +92,8 @@ def number(*, low: float | None = None, high: float | None = None, above: float 
 
 def integer(*, low: int | None = None, high: int | None = None) -> Check:
     """A whole number (not true/false, not 2.5) within [low, high]."""
-    expected = "a whole number" + (f" >= {low}" if low is not None else "") + (f" <= {high}" if high is not None else "")
+    expected = "a whole number"
+    expected += (f" >= {low}" if low is not None else "") + (f" <= {high}" if high is not None else "")
 
     def check(value: object) -> int:
         if isinstance(value, bool) or not isinstance(value, int):

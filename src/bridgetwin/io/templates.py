@@ -5,7 +5,8 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 ("cross" | "longitudinal", default "cross"), ``mask`` (file name, default NAME.mask.png),
 ``expected_count`` (int or null), ``rotation_deg`` ([min, max], default [0, 0]),
 ``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null),
-``offset`` (a longitudinal template's slab offset t in metres, or null).
+``offset`` (a longitudinal template's slab offset t in metres, or null). :data:`SIDECAR`
+checks each; a sidecar of another shape is a TemplateError naming the key.
 """
 
 from __future__ import annotations

@@ -86,7 +86,10 @@ def _comment(path: Path, line: str, layout: _Layout) -> None:
     remedy = "write the file again with bridgetwin, or delete that comment line"
     if body.startswith(CLASSES_COMMENT + " "):
         layout.comments[CLASSES_COMMENT] = parse_value(
-            body[len(CLASSES_COMMENT) + 1 :], class_table, where=f"{path}: the '# {CLASSES_COMMENT}' line", remedy=remedy
+            body[len(CLASSES_COMMENT) + 1 :],
+            class_table,
+            where=f"{path}: the '# {CLASSES_COMMENT}' line",
+            remedy=remedy,
         )
     elif body.startswith(META_COMMENT + " "):
         layout.comments[META_COMMENT] = parse_metadata(
