@@ -219,3 +219,15 @@ def test_a_pts_count_that_is_no_count_is_refused_by_name(samples, tmp_path, coun
     path.write_text("\n".join([count] + lines[1:]))
     with pytest.raises(InputFileError, match="lying.pts: line 1 .*point count"):
         read_cloud(path)
+
+
+@pytest.mark.parametrize("damage", ["flip", "cut"])
+def test_a_damaged_template_png_is_refused_without_decoder_noise(template_folder, tmp_path, capfd, damage):
+    for name in ("pier.json", "pier.mask.png", "pier.png"):
+        (tmp_path / name).write_bytes((template_folder / name).read_bytes())
+    png = bytearray((tmp_path / "pier.png").read_bytes())
+    png = png[: len(png) // 2] if damage == "cut" else png[:60] + bytes([png[60] ^ 0xFF]) + png[61:]
+    (tmp_path / "pier.png").write_bytes(bytes(png))
+    with pytest.raises(TemplateError, match="pier.png: not a readable PNG image"):
+        read_template(tmp_path / "pier.json")
+    assert capfd.readouterr().err == ""  # no libpng lines beside the one error line

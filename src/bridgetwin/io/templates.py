@@ -12,6 +12,7 @@ checks each; a sidecar of another shape is a TemplateError naming the key.
 from __future__ import annotations
 
 import json
+import zlib
 from pathlib import Path
 
 import cv2
@@ -33,9 +34,36 @@ from bridgetwin.io.schema import (
 )
 
 
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_problem(data: bytes) -> str | None:
+    """What is wrong with the chunk structure of PNG ``data`` (a chunk cut off or failing
+    its CRC, no IEND), or None. Checked before decoding, so a damaged file is one error
+    line rather than libpng's messages on stderr."""
+    if not data.startswith(_PNG_SIGNATURE):
+        return "no PNG signature"
+    position = len(_PNG_SIGNATURE)
+    while position + 12 <= len(data):
+        length = int.from_bytes(data[position : position + 4], "big")
+        kind = data[position + 4 : position + 8]
+        end = position + 12 + length
+        if end > len(data):
+            return f"chunk {kind!r} is cut off"
+        if zlib.crc32(data[position + 4 : end - 4]) != int.from_bytes(data[end - 4 : end], "big"):
+            return f"chunk {kind!r} fails its CRC"
+        if kind == b"IEND":
+            return None
+        position = end
+    return "no IEND chunk (the file is truncated)"
+
+
 def _read_png(path: Path) -> np.ndarray:
     if not path.is_file():
         raise TemplateError(f"{path}: file not found; a template needs its PNG and JSON sidecar")
+    problem = _png_problem(path.read_bytes())
+    if problem is not None:
+        raise TemplateError(f"{path}: not a readable PNG image ({problem}); re-export it as 8-bit PNG")
     image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if image is None:
         raise TemplateError(f"{path}: not a readable PNG image; re-export it as 8-bit PNG")
