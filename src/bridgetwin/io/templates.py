@@ -7,11 +7,13 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 ``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null),
 ``offset`` (a longitudinal template's slab offset t in metres, or null), ``anchor_xyz``
 ([x, y, z] of the anchor in the project CRS for a derived template, or null).
+:data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
 """
 
 from __future__ import annotations
 
 import json
+import zlib
 from pathlib import Path
 
 import cv2
@@ -21,15 +23,69 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Template
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.schema import (
+    Spec,
+    choice,
+    file_name,
+    integer,
+    number,
+    numbers,
+    optional,
+    parse_metadata,
+    text,
+)
+
+
+_PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+
+
+def _png_problem(data: bytes) -> str | None:
+    """What is wrong with the chunk structure of PNG ``data`` (a chunk cut off or failing
+    its CRC, no IEND), or None. Checked before decoding, so a damaged file is one error
+    line rather than libpng's messages on stderr."""
+    if not data.startswith(_PNG_SIGNATURE):
+        return "no PNG signature"
+    position = len(_PNG_SIGNATURE)
+    while position + 12 <= len(data):
+        length = int.from_bytes(data[position : position + 4], "big")
+        kind = data[position + 4 : position + 8]
+        end = position + 12 + length
+        if end > len(data):
+            return f"chunk {kind!r} is cut off"
+        if zlib.crc32(data[position + 4 : end - 4]) != int.from_bytes(data[end - 4 : end], "big"):
+            return f"chunk {kind!r} fails its CRC"
+        if kind == b"IEND":
+            return None
+        position = end
+    return "no IEND chunk (the file is truncated)"
 
 
 def _read_png(path: Path) -> np.ndarray:
     if not path.is_file():
         raise TemplateError(f"{path}: file not found; a template needs its PNG and JSON sidecar")
+    problem = _png_problem(path.read_bytes())
+    if problem is not None:
+        raise TemplateError(f"{path}: not a readable PNG image ({problem}); re-export it as 8-bit PNG")
     image = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if image is None:
         raise TemplateError(f"{path}: not a readable PNG image; re-export it as 8-bit PNG")
     return image
+
+
+#: What each sidecar key may hold (see the module docstring); checked before use.
+SIDECAR: Spec = {
+    "class": text,
+    "pixel_size": number(above=0.0),
+    "view": choice("cross", "longitudinal"),
+    "image": file_name,
+    "mask": file_name,
+    "expected_count": optional(integer(low=1, high=10_000)),
+    "rotation_deg": numbers(2, ordered=True, low=-180.0, high=180.0),
+    "scale": numbers(2, ordered=True, above=0.0),
+    "anchor": optional(numbers(2)),
+    "offset": optional(number()),
+    "anchor_xyz": optional(numbers(3)),
+}
 
 
 def read_template(sidecar: str | Path) -> Template:
@@ -38,14 +94,17 @@ def read_template(sidecar: str | Path) -> Template:
     if not sidecar.is_file():
         raise TemplateError(f"{sidecar}: template sidecar not found")
     try:
-        meta = json.loads(sidecar.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as error:
-        raise TemplateError(f"{sidecar}: broken JSON sidecar ({error}); fix or regenerate it") from None
-    if not isinstance(meta, dict):
-        raise TemplateError(f"{sidecar}: the sidecar must be a JSON object")
-    for key in ("class", "pixel_size"):
-        if key not in meta:
-            raise TemplateError(f"{sidecar}: sidecar lacks the required key '{key}'")
+        data = sidecar.read_bytes()
+    except OSError as error:
+        raise TemplateError(f"{sidecar}: cannot read the sidecar ({error.strerror}); check its permissions") from None
+    meta = parse_metadata(
+        data,
+        SIDECAR,
+        where=f"{sidecar}: the template sidecar",
+        remedy="fix it or cut the template again (bridgetwin template cut)",
+        required=("class", "pixel_size"),
+        error=TemplateError,
+    )
     stem = sidecar.name[: -len(".json")]
     image = _read_png(sidecar.with_name(meta.get("image", f"{stem}.png")))
     mask = _read_png(sidecar.with_name(meta.get("mask", f"{stem}.mask.png"))) > 0
@@ -53,30 +112,22 @@ def read_template(sidecar: str | Path) -> Template:
         raise TemplateError(
             f"{sidecar}: mask {mask.shape} and image {image.shape} differ in size; redraw the mask"
         )
-    try:
-        return Template(
-            image=image,
-            mask=mask,
-            class_name=str(meta["class"]),
-            pixel_size=float(meta["pixel_size"]),
-            view=meta.get("view", "cross"),
-            name=stem,
-            expected_count=meta.get("expected_count"),
-            rotation_range=tuple(float(v) for v in meta.get("rotation_deg", (0.0, 0.0))),
-            scale_range=tuple(float(v) for v in meta.get("scale", (1.0, 1.0))),
-            anchor=None if meta.get("anchor") is None else tuple(float(v) for v in meta["anchor"]),
-            offset=None if meta.get("offset") is None else float(meta["offset"]),
-            anchor_xyz=None if meta.get("anchor_xyz") is None else _point(meta["anchor_xyz"]),
-        )
-    except (TypeError, ValueError) as error:
-        raise TemplateError(f"{sidecar}: a sidecar value has the wrong type ({error})") from None
-
-
-def _point(value) -> tuple[float, float, float]:
-    point = tuple(float(v) for v in value)
-    if len(point) != 3 or not all(np.isfinite(point)):
-        raise ValueError(f"anchor_xyz must be three finite numbers, got {value!r}")
-    return point
+    if not mask.any():
+        raise TemplateError(f"{sidecar}: the element mask is empty; mark the element's pixels in the mask")
+    return Template(
+        image=image,
+        mask=mask,
+        class_name=meta["class"],
+        pixel_size=meta["pixel_size"],
+        view=meta.get("view", "cross"),
+        name=stem,
+        expected_count=meta.get("expected_count"),
+        rotation_range=meta.get("rotation_deg", (0.0, 0.0)),
+        scale_range=meta.get("scale", (1.0, 1.0)),
+        anchor=meta.get("anchor"),
+        offset=meta.get("offset"),
+        anchor_xyz=meta.get("anchor_xyz"),
+    )
 
 
 def read_templates(folder: str | Path) -> list[Template]:
