@@ -81,7 +81,7 @@ SIDECAR: Spec = {
     "mask": file_name,
     "expected_count": optional(integer(low=1, high=10_000)),
     "rotation_deg": numbers(2, ordered=True, low=-180.0, high=180.0),
-    "scale": numbers(2, ordered=True, above=0.0),
+    "scale": numbers(2, ordered=True, above=0.0, high=10.0),
     "anchor": optional(numbers(2)),
     "offset": optional(number()),
     "anchor_xyz": optional(numbers(3)),

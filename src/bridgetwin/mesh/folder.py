@@ -77,6 +77,8 @@ def read_index(folder: str | Path) -> list[dict]:
     fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
     records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)
     for record in records:
+        if record["status"] not in ("ok", "failed"):
+            raise InputFileError(f"{path}: status {record['status']!r} of {record['class']}_{record['instance']} must be ok or failed; {fix}")
         if record["status"] == "ok" and not is_safe_name(record["file"]):
             raise InputFileError(f"{path}: mesh file {record['file']!r} is not a plain file name in the folder; {fix}")
     return records

@@ -61,8 +61,8 @@ def prepare_build(
     """Load and check the ontology and the EPSG code; check the mesh folder exists.
     Returns the ontology and the settings with the resolved EPSG code and source cloud."""
     ontology = load_ontology(ontology_path)
-    if cloud is not None and not Path(cloud).is_file():
-        raise InputFileError(f"{cloud}: point cloud not found; give the labeled cloud of `bridgetwin segment`")
+    if cloud is not None:
+        cloud_crs(cloud)  # a missing, empty or broken cloud fails here, even when the CRS is given
     code = settings.epsg if epsg is None and cloud is None else resolve_epsg(epsg, cloud)
     settings = replace(
         settings,

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.errors import EmptyCloudError, InputFileError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.model.ifc import MeshRecord
 
@@ -67,5 +67,8 @@ def cloud_crs(path: str | Path) -> str | None:
     if path.suffix.lower() in (".las", ".laz"):
         from bridgetwin.io import las_info
 
-        return las_info(path).crs
+        info = las_info(path)
+        if info.count == 0:
+            raise EmptyCloudError(f"{path}: the labeled cloud has no points; give the cloud `bridgetwin segment` wrote")
+        return info.crs
     return None

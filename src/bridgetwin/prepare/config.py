@@ -113,14 +113,14 @@ class PrepareConfig:
             if not np.isfinite(polygon).all():
                 raise ParameterError("crop_polygon: NaN or infinite vertex coordinates")
             object.__setattr__(self, "crop_polygon", tuple(map(tuple, polygon.tolist())))
-        _count("sor_k", self.sor_k, minimum=0)
+        _count("sor_k", self.sor_k, minimum=0, maximum=MAX_NEIGHBOURS)
         _positive("sor_std_ratio", self.sor_std_ratio)
         _positive("sor_max_distance", self.sor_max_distance)
         if self.ror_radius is not None:
             _positive("ror_radius", self.ror_radius)
-        _count("ror_min_neighbours", self.ror_min_neighbours, minimum=0)
-        _count("chunk_size", self.chunk_size, minimum=1)
-        _count("tile_points", self.tile_points, minimum=1000)
+        _count("ror_min_neighbours", self.ror_min_neighbours, minimum=0, maximum=MAX_NEIGHBOURS)
+        _count("chunk_size", self.chunk_size, minimum=1, maximum=10**9)
+        _count("tile_points", self.tile_points, minimum=1000, maximum=10**9)
         _positive("density_cell", self.density_cell)
         _count("memory_bytes_per_point", self.memory_bytes_per_point, minimum=1)
         _positive("memory_share", self.memory_share)
@@ -141,6 +141,9 @@ class PrepareConfig:
         return reach
 
 
+#: an outlier test over more neighbours than this looks at a whole element, not at a point's
+#: surroundings (and its neighbour table would not fit in memory)
+MAX_NEIGHBOURS = 1000
 #: bounds of the voxel edge, metres: finer than a scanner resolves, coarser than elements keep their shape
 MIN_SPACING = 0.0005
 MAX_SPACING = 5.0
@@ -151,6 +154,8 @@ def _positive(name: str, value: float) -> None:
         raise ParameterError(f"{name}: must be a number > 0, got {value!r}")
 
 
-def _count(name: str, value: int, minimum: int) -> None:
+def _count(name: str, value: int, minimum: int, maximum: int | None = None) -> None:
     if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
         raise ParameterError(f"{name}: must be an integer >= {minimum}, got {value!r}")
+    if maximum is not None and value > maximum:
+        raise ParameterError(f"{name}: must be at most {maximum:,}, got {value!r}; the search would not fit in memory")

@@ -10,6 +10,9 @@ from bridgetwin.core.errors import ParameterError
 from bridgetwin.model.ontology import class_kinds
 
 
+#: no length option of a bridge's segmentation is longer than this, metres
+MAX_LENGTH = 10_000.0
+
 #: options that must be > 0 (None, where allowed, turns the option off)
 _POSITIVE = (
     "pixel_size", "thickness", "rotation_step", "scale_step", "ring_reach", "ground_cell", "ground_reach",
@@ -257,12 +260,15 @@ class SegmentConfig:
                     raise ParameterError(f"segment: {field.name} must be a finite number, got {value}")
         for name in _POSITIVE:
             value = getattr(self, name)
-            if value is not None and not value > 0:
-                raise ParameterError(f"segment: {name} must be > 0 metres, got {value}")
+            if value is not None and not 0 < value <= MAX_LENGTH:
+                raise ParameterError(f"segment: {name} must be > 0 and at most {MAX_LENGTH:g} metres, got {value}")
         for name in _NON_NEGATIVE:
             value = getattr(self, name)
-            if value is not None and not value >= 0:
-                raise ParameterError(f"segment: {name} must be >= 0, got {value}")
+            if value is not None and not 0 <= value <= MAX_LENGTH:
+                raise ParameterError(f"segment: {name} must be >= 0 and at most {MAX_LENGTH:g}, got {value}")
+        for name in ("max_image_side", "max_stack_bytes", "max_template_pixels"):
+            if not 1 <= getattr(self, name) <= 2**40:
+                raise ParameterError(f"segment: {name} must be from 1 to 2**40, got {getattr(self, name)}")
         for name in ("min_instance_points", "min_small_instance_points"):
             if getattr(self, name) < 1:
                 raise ParameterError(f"segment: {name} must be >= 1 point, got {getattr(self, name)}")
