@@ -74,6 +74,7 @@ class Case:
     stdin: str = ""
     expect: str = "error"  # error | ok | any: what a correct program does
     about: str | None = None  # a word the error line should name (options of project.toml)
+    explicit_outside: bool = False  # the user asked for a path outside on the command line: a write there is right
     timeout: float = 120.0
 
 
@@ -292,7 +293,7 @@ def vlr_variants(payload: dict, canary: Path) -> dict[str, bytes]:
         "vlr_crs_junk": with_(crs="EPSG:-1"),
         "vlr_attributes_dict": with_(attributes={"a": 1}),
         "vlr_attributes_unknown": with_(attributes=["nonsense"]),
-        "vlr_class_dotdot": with_(classes={**bad_classes, some: f"../../{TOKEN}"}),
+        "vlr_class_dotdot": with_(classes={**bad_classes, some: f"../../../../{TOKEN}"}),
         "vlr_class_abs": with_(classes={**bad_classes, some: f"{canary}/{TOKEN}_abs"}),
         "vlr_class_slash": with_(classes={**bad_classes, some: f"sub/{TOKEN}"}),
         "vlr_class_empty": with_(classes={**bad_classes, some: ""}),
@@ -416,7 +417,7 @@ def prepare_cases(base: Path, canary: Path) -> list[Case]:
             copy_in(base, "small.laz", c)
         src = "{C}/inputs/small.laz"
         cases.append(Case("prepare", f"-o {name}", ["prepare", src, "-o", target], setup, target, "cloud",
-                          expect="any"))
+                          expect="any", explicit_outside=TOKEN in name))
     return cases
 
 
@@ -439,7 +440,7 @@ def template_variants(base: Path, canary: Path) -> dict[str, Callable[[Path], No
     }
     out |= {
         "sidecar:class_number": sidecar(lambda d: {**d, "class": 5}),
-        "sidecar:class_dotdot": sidecar(lambda d: {**d, "class": f"../../{TOKEN}"}),
+        "sidecar:class_dotdot": sidecar(lambda d: {**d, "class": f"../../../../{TOKEN}"}),
         "sidecar:class_abs": sidecar(lambda d: {**d, "class": f"{canary}/{TOKEN}_abs"}),
         "sidecar:class_unknown": sidecar(lambda d: {**d, "class": "spaceship"}),
         "sidecar:mask_number": sidecar(lambda d: {**d, "mask": 5}),
@@ -571,7 +572,7 @@ def review_cases(base: Path, canary: Path) -> list[Case]:
         "review.json:item_missing_keys": items(lambda d: {**d, "items": [{"key": "x"}]}),
         "review.json:decision_bogus": items(lambda d: {**d, "items": [{**d["items"][0], "decision": "maybe"}] + d["items"][1:]}),
         "review.json:score_text": items(lambda d: {**d, "items": [{**d["items"][0], "score": "high"}] + d["items"][1:]}),
-        "review.json:thumbnail_outside": items(lambda d: {**d, "items": [{**d["items"][0], "thumbnail": f"../../{TOKEN}.png"}]}),
+        "review.json:thumbnail_outside": items(lambda d: {**d, "items": [{**d["items"][0], "thumbnail": f"../../../../{TOKEN}.png"}]}),
         "review.json:section_huge": items(lambda d: {**d, "items": [{**d["items"][0], "section": 10**12}]}),
         "matching.json:broken": lambda f: (f / "matching.json").write_text("[1"),
         "matching.json:list": lambda f: (f / "matching.json").write_text("[]"),
@@ -616,9 +617,9 @@ def cut_cases(base: Path, canary: Path) -> list[Case]:
     for rect in ("nan,0,10,10", "-5,-5,10,10", "0,0,0,0", "0,0,100000,100000", "100000,100000,5,5", "0,0,-10,-10"):
         cases.append(Case("template", f"cut:--rect={rect}", cut(rect=rect), setup_sections(), out, "templates",
                           expect="any"))
-    for cls in (f"../../{TOKEN}", f"{canary}/{TOKEN}_abs", "", "a" * 300, "pi/er"):
+    for cls in (f"../../../../{TOKEN}", f"{canary}/{TOKEN}_abs", "", "a" * 300, "pi/er"):
         cases.append(Case("template", f"cut:--class={cls[:40]}", cut(cls=cls), setup_sections(), out, "templates"))
-    for name in (f"../../{TOKEN}", f"{canary}/{TOKEN}_abs", "..", "x/y"):
+    for name in (f"../../../../{TOKEN}", f"{canary}/{TOKEN}_abs", "..", "x/y"):
         cases.append(Case("template", f"cut:--name={name[:40]}", cut("--name", name), setup_sections(), out, "templates"))
     for value in ("nan", "0", "-1", "1e-300"):
         cases.append(Case("template", f"cut:--pixel-size={value}", cut("--pixel-size", value), setup_sections(), out,
@@ -756,7 +757,7 @@ def meshes_json_variants(base: Path, canary: Path) -> dict[str, Callable[[Path],
         "meshes.json:file_missing": records(lambda d: [{**d[0], "file": "nothing_9.ply"}] + d[1:]),
         "meshes.json:file_number": records(lambda d: [{**d[0], "file": 5}] + d[1:]),
         "meshes.json:instance_text": records(lambda d: [{**d[0], "instance": "one"}] + d[1:]),
-        "meshes.json:class_dotdot": records(lambda d: [{**d[0], "class": f"../../{TOKEN}"}] + d[1:]),
+        "meshes.json:class_dotdot": records(lambda d: [{**d[0], "class": f"../../../../{TOKEN}"}] + d[1:]),
         "meshes.json:class_unknown": records(lambda d: [{**d[0], "class": "spaceship"}] + d[1:]),
         "meshes.json:status_bogus": records(lambda d: [{**d[0], "status": "maybe"}] + d[1:]),
         "meshes.json:all_failed": records(lambda d: [{**r, "status": "failed", "error": "x"} for r in d]),
@@ -797,10 +798,10 @@ def build_cases(base: Path, canary: Path) -> list[Case]:
     for epsg in ("nan", "-1", "0", "999999", "abc", "1e300", "EPSG:2056:x"):
         cases.append(Case("build", f"--epsg={epsg}", ["build", labeled, meshes, "-o", out, "--epsg", epsg], setup_out,
                           out, "ifc", expect="any"))
-    for name in (f"../../{TOKEN}", "", "a" * 10000, "\u0000nul"):
+    for name in (f"../../../../{TOKEN}", "", "a" * 10000, "tab\tand\nnewline"):  # argv cannot hold NUL
         cases.append(Case("build", f"--name={name[:30]!r}", build(labeled, meshes, "--name", name), setup_out, out, "ifc",
                           expect="any"))
-    cases.append(Case("build", "--report=../../x", build(labeled, meshes, "--report", f"../../{TOKEN}.html"), setup_out,
+    cases.append(Case("build", "--report=../../x", build(labeled, meshes, "--report", f"../../../../{TOKEN}.html"), setup_out,
                       out, "ifc", expect="any"))
     ontologies = {"missing": None, "empty": "", "garbage": "@prefix nonsense\n<<<", "no_classes": "@prefix x: <http://x/> .\n"}
     for name, text in ontologies.items():
@@ -816,7 +817,7 @@ def build_cases(base: Path, canary: Path) -> list[Case]:
     for name, target in {"onto_folder": "{C}/out", "txt_extension": "{C}/out/bridge.txt",
                          "into_missing_folder": "{C}/out/a/b/bridge.ifc", f"dotdot": f"{{C}}/out/../../{TOKEN}.ifc"}.items():
         cases.append(Case("build", f"-o {name}", ["build", labeled, meshes, "-o", target, "--epsg", "2056"], setup_out,
-                          target, "ifc", expect="any"))
+                          target, "ifc", expect="any", explicit_outside=name == "dotdot"))
     for name in ("three.laz", "all_ground.laz", "far.laz"):
         cases.append(Case("build", f"degenerate:{name}", build(f"{{B}}/{name}"), setup_out, out, "ifc", expect="any"))
     return cases
@@ -879,7 +880,7 @@ def run_cases(base: Path, canary: Path) -> list[Case]:
              "cells_zero": "[mesh]\ncells = [0, 0, 0]\n", "method_bogus": '[mesh]\nmethod = "magic"\n',
              "express_text": '[report]\nexpress_rules = "yes"\n', "uncertain_bogus": '[segment]\nuncertain = "maybe"\n',
              "deck_band_one": "[segment]\ndeck_band = [1]\n", "ground_classes_number": "[segment]\nground_classes = 5\n",
-             "ground_classes_dotdot": f'[segment]\nground_classes = ["../../{TOKEN}"]\n',
+             "ground_classes_dotdot": f'[segment]\nground_classes = ["../../../../{TOKEN}"]\n',
              "longitudinal_offsets_nan": "[segment]\nlongitudinal_offsets = [nan]\n",
              "search_rotation_inverted": "[segment]\nsearch_rotation = [15.0, -15.0]\n"}
     for name, extra in texts.items():
@@ -891,7 +892,7 @@ def run_cases(base: Path, canary: Path) -> list[Case]:
             body += "\n" + extra
         cases.append(Case("run", f"toml:{name}", ["run", toml], project(text=body + "\n"), out, "ifc", expect="any"))
     paths = {
-        "output_dotdot": {"output": f"../../{TOKEN}_out"},
+        "output_dotdot": {"output": f"../../../../{TOKEN}_out"},
         "output_abs": {"output": f"{canary}/{TOKEN}_out"},
         "output_dot": {"output": "."},
         "output_is_cloud": {"output": "three.laz"},
@@ -909,7 +910,7 @@ def run_cases(base: Path, canary: Path) -> list[Case]:
         "epsg_negative": {"epsg": -1},
         "epsg_unknown": {"epsg": 999999},
         "epsg_text": {"epsg": "2056"},
-        "name_dotdot": {"name": f"../../{TOKEN}"},
+        "name_dotdot": {"name": f"../../../../{TOKEN}"},
         "name_number": {"name": 5},
     }
     for name, values in paths.items():
@@ -919,8 +920,8 @@ def run_cases(base: Path, canary: Path) -> list[Case]:
                           about=list(values)[0]))
     cases.append(Case("run", "project:output_dotdot --allow-outside", ["run", toml, "--allow-outside"],
                       project({**project_table("three.laz"), "project": {**project_table("three.laz")["project"],
-                                                                        "output": f"../../{TOKEN}_out"}}),
-                      out, "ifc", expect="any"))
+                                                                        "output": f"../../../../{TOKEN}_out"}}),
+                      out, "ifc", expect="any", explicit_outside=True))
 
     def numeric_fields(cls) -> list[str]:
         return [f.name for f in dataclasses.fields(cls) if str(f.type).replace(" | None", "") in ("float", "int")]
@@ -1015,10 +1016,11 @@ def tree_stamp(folder: Path, skip: Path | None = None) -> dict[str, tuple]:
     if not folder.exists():
         return stamps
     for root, dirs, files in os.walk(folder):
-        if skip is not None and Path(root) == skip.parent:
-            dirs[:] = [d for d in dirs if Path(root, d) != skip]
+        dirs[:] = [d for d in dirs if skip is None or Path(root, d) != skip]
         for name in files + dirs:
             path = Path(root, name)
+            if skip is not None and path == skip:
+                continue
             try:
                 st = path.lstat()
             except FileNotFoundError:
@@ -1036,16 +1038,18 @@ def path_stamp(path: Path) -> object:
 
 
 def outside_snapshot(work: Path, case_dir: Path, canary: Path) -> dict[str, object]:
-    """What a case must not touch: base inputs, the canary, the case's parent folder (its
-    siblings' names only, other cases may run at the same time), the work folder, /tmp."""
-    cases_dir = case_dir.parent
+    """What a case must not touch: base inputs, the canary, the case's own sentinel parent
+    (everything but the case folder), the folder of all cases (names other than the case
+    folders; other cases run at the same time), the work folder, /tmp and /."""
+    sentinel = case_dir.parent
     return {
         "base": tree_stamp(work / "base"),
         "canary": tree_stamp(canary),
-        "work": sorted(p.name for p in work.iterdir()),
-        "cases": sorted(p.name for p in cases_dir.iterdir() if not re.fullmatch(r"\d{4}", p.name)),
-        "tmp": sorted(p.name for p in Path("/tmp").iterdir() if TOKEN in p.name),
-        "root": sorted(p.name for p in Path("/").iterdir() if TOKEN in p.name),
+        "sentinel": tree_stamp(sentinel, skip=case_dir),
+        "work": sorted(str(p) for p in work.iterdir()),
+        "cases": sorted(str(p) for p in sentinel.parent.iterdir() if not re.fullmatch(r"\d{4}", p.name)),
+        "tmp": sorted(str(p) for p in Path("/tmp").iterdir() if TOKEN in p.name),
+        "root": sorted(str(p) for p in Path("/").iterdir() if TOKEN in p.name),
     }
 
 
@@ -1085,7 +1089,11 @@ def judge_output(check: str, output: Path | None, stdout: str, before: object) -
             if check == "info":
                 count = json.loads(stdout).get("count", json.loads(stdout).get("points"))
                 return True, f"{count} points"
-            return True, ""
+            try:
+                printed = json.loads(stdout)
+            except ValueError:
+                return True, ""
+            return bool(printed), "" if printed else f"printed {stdout.strip()[:20]}"
         if output is None:
             return True, ""
         if not output.exists():
@@ -1126,10 +1134,19 @@ def judge_output(check: str, output: Path | None, stdout: str, before: object) -
     return True, ""
 
 
+def case_folder(work: Path, index: int) -> Path:
+    """WORK/cases/NNNN/c: the case works in c; NNNN is its own sentinel parent."""
+    return work / "cases" / f"{index:04d}" / "c"
+
+
+def token_files(folder: Path) -> set[str]:
+    return {str(p) for p in folder.rglob(f"*{TOKEN}*")}
+
+
 def run_case(index: int, case: Case, work: Path, canary: Path) -> Outcome:
-    case_dir = work / "cases" / f"{index:04d}"
-    if case_dir.exists():
-        shutil.rmtree(case_dir)
+    case_dir = case_folder(work, index)
+    if case_dir.parent.exists():
+        shutil.rmtree(case_dir.parent)
     (case_dir / "out").mkdir(parents=True)
     base = work / "base"
     if case.setup is not None:
@@ -1138,6 +1155,7 @@ def run_case(index: int, case: Case, work: Path, canary: Path) -> Outcome:
     output = Path(fill(case.output, case_dir, base, canary)) if case.output else None
     out_before = path_stamp(output) if output is not None else None
     before = outside_snapshot(work, case_dir, canary)
+    tokens_before = token_files(case_dir)
     start = time.perf_counter()
     try:
         run = subprocess.run([sys.executable, "-m", "bridgetwin.cli", *argv], cwd=case_dir, input=case.stdin,
@@ -1164,7 +1182,14 @@ def run_case(index: int, case: Case, work: Path, canary: Path) -> Outcome:
     else:
         result = "other"
     outcome = Outcome(case, argv, code, seconds, result, stderr.strip().splitlines()[-6:], note=note)
-    outcome.outside = diff_snapshots(before, outside_snapshot(work, case_dir, canary))
+    outside = diff_snapshots(before, outside_snapshot(work, case_dir, canary))
+    # a file named after a hostile name inside the case but outside its output is misplaced too
+    outside += [f"case: {p}" for p in sorted(token_files(case_dir) - tokens_before)]
+    if case.explicit_outside:
+        allowed = [p for p in outside if output is not None and (str(output.resolve()) in p or TOKEN in p)]
+        outside = [p for p in outside if p not in allowed]
+        outcome.note = (outcome.note + "; " if outcome.note else "") + f"wrote where -o/--allow-outside asked: {allowed}"
+    outcome.outside = outside
     if code not in (0, 3) and output is not None:
         after = path_stamp(output)
         if after != out_before and not (isinstance(after, list) and not [p for p in after if not Path(p[0]).name.startswith(".")]):
@@ -1221,7 +1246,7 @@ def main() -> None:
 
     if options.dry:
         for index, case in enumerate(cases):
-            case_dir = work / "cases" / f"{index:04d}"
+            case_dir = case_folder(work, index)
             (case_dir / "out").mkdir(parents=True)
             try:
                 case.setup and case.setup(case_dir)
@@ -1236,7 +1261,8 @@ def main() -> None:
         except Exception as error:  # a case whose setup breaks is a harness bug: say so, go on
             outcome = Outcome(case, case.args, None, 0.0, "other", [f"harness: {type(error).__name__}: {error}"])
         if not options.keep and outcome.result in ("clean", "success") and not (outcome.outside or outcome.leftovers):
-            shutil.rmtree(work / "cases" / f"{index:04d}", ignore_errors=True)
+            if not outcome.half_written:
+                shutil.rmtree(case_folder(work, index).parent, ignore_errors=True)
         mark = "" if outcome.result in ("clean", "success") else "  <--"
         print(f"{index:4d} {outcome.case.command:9s} {outcome.result:12s} {outcome.seconds:6.1f}s "
               f"{outcome.case.name[:60]}{mark}", flush=True)
