@@ -165,3 +165,15 @@ def test_mesh_options_of_a_project_are_checked_before_any_data_is_read(tmp_path,
     with pytest.raises(ProjectError, match=rf"\[mesh\].*{key}"):
         load_project(path)
     assert not (tmp_path / "out").exists()
+
+
+def test_an_output_folder_that_would_overwrite_the_inputs_is_refused(tmp_path):
+    (tmp_path / "templates").mkdir()
+    (tmp_path / "scan.laz").write_bytes(b"")
+    with pytest.raises(ProjectError, match="would write over the templates"):
+        load_project(_project(tmp_path, output="templates"))
+    (tmp_path / "out" / "segment").mkdir(parents=True)
+    (tmp_path / "out" / "segment" / "scan.laz").write_bytes(b"")
+    with pytest.raises(ProjectError, match="would write over the cloud"):
+        load_project(_project(tmp_path, cloud="out/segment/scan.laz"))
+    assert load_project(_project(tmp_path, output=".")).output == tmp_path.resolve()

@@ -208,10 +208,25 @@ def _resolve(path: Path, configs: dict[str, Any], allow_outside: bool) -> Projec
         mesh=configs["mesh"],
         report_options=configs["report"],
     )
-    if project.output == project.cloud or project.cloud.is_relative_to(project.output / "segment"):
-        raise ProjectError(f"{path}: [project] output = '{paths.output}' would overwrite the cloud; choose another folder")
+    _check_output_apart(project, path, paths.output)
     _check_model_inputs(project)
     return project
+
+
+def _check_output_apart(project: Project, path: Path, given: str) -> None:
+    """The output folder must not lie in an input folder, nor an input in a folder the
+    stages write: a run would overwrite its own templates, truth or cloud."""
+    written = [project.output / "segment", project.output / "meshes", project.prepared, project.ifc]
+    for key in ("cloud", "templates", "truth", "axis", "ontology"):
+        source = getattr(project, key)
+        if source is None:
+            continue
+        if (source.is_dir() and project.output.is_relative_to(source)) or any(
+            source == target or source.is_relative_to(target) for target in written
+        ):
+            raise ProjectError(
+                f"{path}: [project] output = '{given}' would write over the {key} ({source}); choose another output folder"
+            )
 
 
 def _check_model_inputs(project: Project) -> None:
