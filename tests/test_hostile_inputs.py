@@ -80,7 +80,7 @@ def test_a_mesh_index_that_points_outside_is_refused_and_an_unlisted_mesh_is_not
     assert len(ifcopenshell.open(str(tmp_path / "bridge.ifc")).by_type("IfcColumn")) == 1
 
 
-@pytest.mark.parametrize("shape", [[1, 2], {"class": "pier"}, [{"class": 5, "instance": 1, "status": "ok", "file": "a.ply"}]])
+@pytest.mark.parametrize("shape", [[], [1, 2], {"class": "pier"}, [{"class": 5, "instance": 1, "status": "ok", "file": "a.ply"}]])
 def test_a_mesh_index_of_another_shape_is_one_clear_error(tmp_path, shape):
     meshes = tmp_path / "meshes"
     meshes.mkdir()

@@ -76,6 +76,8 @@ def read_index(folder: str | Path) -> list[dict]:
     path = Path(folder) / INDEX
     fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
     records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)
+    if not records:
+        raise InputFileError(f"{path}: lists no instance (the mesh stage never writes an empty index); {fix}")
     for record in records:
         if record["status"] not in ("ok", "failed"):
             raise InputFileError(f"{path}: status {record['status']!r} of {record['class']}_{record['instance']} must be ok or failed; {fix}")
