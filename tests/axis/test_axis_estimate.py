@@ -38,3 +38,25 @@ def test_an_axis_away_from_the_cloud_is_refused():
     with pytest.raises(AxisError, match="does not overlap"):
         check_axis_overlap(far, cloud.xyz, "axis.csv")
     check_axis_overlap(truth, cloud.xyz, "axis.csv")
+
+
+def _grid(x0, x1, y0, y1, z, step=0.2):
+    x, y = np.meshgrid(np.arange(x0, x1, step), np.arange(y0, y1, step))
+    return np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
+
+
+def test_a_deck_seen_from_one_side_at_its_end_does_not_bend_the_axis_and_the_embankment_extends_it():
+    """A 10 m wide deck 10 m above the valley from x = 0 to 60; over its last 10 m a scan
+    shadow hides the right half. Left of x = 0 the road goes on at deck height on an
+    embankment for 12 m: the abutment and its approach, where the deck is no longer clear
+    of the terrain."""
+    deck = _grid(0.0, 50.0, -5.0, 5.0, 10.0)
+    shadowed = _grid(50.0, 60.0, 0.0, 5.0, 10.0)
+    embankment = _grid(-12.0, 0.0, -5.0, 5.0, 10.0)
+    valley = _grid(-30.0, 90.0, -20.0, 20.0, 0.0, step=0.5)
+    valley = valley[~((valley[:, 0] < 0) & (valley[:, 0] > -12) & (np.abs(valley[:, 1]) < 5))]
+    cloud = PointCloud(np.vstack([deck, shadowed, embankment, valley]))
+    points = estimate_axis(cloud).points
+    assert np.abs(points[:, 1]).max() < 0.3  # the half-seen end does not pull it aside
+    assert points[:, 0].min() < -9.0 and points[:, 0].min() > -14.0  # carried over the embankment
+    assert points[:, 0].max() < 62.0  # and not beyond the deck's end into the valley

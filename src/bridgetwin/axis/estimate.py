@@ -151,10 +151,10 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
     """The bridge axis of ``cloud``: deck-top centreline in plan, z = deck-top height.
 
     Returns an :class:`Alignment` in the project CRS, ordered along the principal direction
-    of the deck. It covers the deck that stands clear of the
-    terrain and is carried on at each end while the top surface goes on at the deck's
-    height (:func:`extend_ends`), so sections reach the abutments, wing walls and approach
-    slabs. Raises :class:`AxisError` when no deck can be found.
+    of the deck. It covers the deck that stands clear of the terrain and is carried on at
+    each end while the top surface goes on at the deck's height (:func:`extend_ends`), so
+    sections reach the abutments, wing walls and approach slabs. Raises
+    :class:`AxisError` when no deck can be found.
     """
     cloud.require_points("axis estimation")
     cells = deck_top_cells(cloud.xyz, config)
@@ -205,7 +205,7 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         return alignment
     points = alignment.points
     pieces = [points]
-    for end, inner, before in ((points[0], points[1], True), (points[-1], points[-2], False)):
+    for end, inner, before in ((points[0], _back(points, 10.0), True), (points[-1], _back(points[::-1], 10.0), False)):
         direction = end - inner
         norm = float(np.linalg.norm(direction[:2]))
         if norm < 1e-9:
@@ -218,6 +218,15 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         added = end + steps[:, None] * direction
         pieces = [added[::-1], *pieces] if before else [*pieces, added]
     return Alignment(np.vstack(pieces))
+
+
+def _back(points: np.ndarray, length: float) -> np.ndarray:
+    """The first point of the polyline ``points`` at least ``length`` metres (in plan) from
+    its first point, else its last: the chord to it gives the end direction, steadier
+    than the last segment alone."""
+    distance = np.linalg.norm(points[:, :2] - points[0, :2], axis=1)
+    far = np.flatnonzero(distance >= length)
+    return points[far[0]] if len(far) else points[-1]
 
 
 def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_width: float,
