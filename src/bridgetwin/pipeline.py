@@ -306,7 +306,7 @@ PIPELINE: tuple[Stage, ...] = (
         "segment",
         _segment,
         lambda p: [_file_stamp(p.templates), _file_stamp(p.axis), asdict(p.segment)],
-        lambda p: [p.labeled, p.segmented / "matching.json"],
+        lambda p: [p.labeled, p.segmented / "matching.json", p.segmented / "instances.json"],
     ),
     Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda p: [p.meshes / "meshes.json"]),
     Stage(

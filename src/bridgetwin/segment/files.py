@@ -5,7 +5,9 @@
 pixels in red), ``OUT/sections/index.json`` (pixel size and origin of every image),
 ``OUT/review.json`` (uncertain matches with a thumbnail each in ``OUT/thumbnails/`` and
 the decision taken: null, "accept" or "reject") and ``OUT/matching.json`` (every match,
-the sections, the instances, timings and the inputs, so a review can re-label).
+the sections, the instances, timings and the inputs, so a review can re-label) and
+``OUT/instances.json`` (per instance its class, number, station range, and the template
+that made it, with its anchor and score: what mesh reads to choose each profile).
 Every file is written atomically.
 """
 
@@ -21,6 +23,7 @@ from bridgetwin.core.errors import InputFileError
 from bridgetwin.core.schema import check_object, check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.lock import output_lock
+from bridgetwin.segment.instances import instance_sources
 from bridgetwin.segment.match import Match
 from bridgetwin.segment.run import SegmentationResult
 
@@ -143,9 +146,41 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
         "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
     }
     _write_json(out / "matching.json", matching)
+    _write_json(out / INSTANCES, instance_records(result))
     write_axis_csv(result.alignment, out / "axis.csv")
     write_cloud(result.cloud, out / "labeled.laz")
     _remove_stale_images(out, written)
+
+
+INSTANCES = "instances.json"
+
+
+def instance_records(result: SegmentationResult) -> list[dict]:
+    """The records of ``instances.json``: per instance its class, number, side, station
+    range (metres), points and, from the matches that labeled it, ``template`` (the one
+    whose masks hold most of its points; null when no match holds any), ``view``,
+    ``anchor`` (the template's design top-left (u, h), metres, or null), ``matched_anchor``
+    (median top-left of its matched windows), ``mirrored``, ``share`` of the instance's
+    matched points in that template's masks, mean ``score`` and ``matches``."""
+    cloud = result.cloud
+    sources = instance_sources(cloud.label, cloud.instance, cloud.classes, result.slicings, result.matches,
+                               result.kept, result.templates)
+    records = []
+    for info in result.instances:
+        source = sources.get((info.class_name, info.number))
+        record = {"class": info.class_name, "number": info.number, "side": info.side,
+                  "s_min": round(info.s_min, 3), "s_max": round(info.s_max, 3), "points": info.points,
+                  "template": None, "view": None, "anchor": None, "matched_anchor": None,
+                  "mirrored": False, "share": 0.0, "score": None, "matches": 0}
+        if source is not None:
+            record.update({
+                "template": source.template, "view": source.view,
+                "anchor": None if source.anchor is None else [round(v, 4) for v in source.anchor],
+                "matched_anchor": list(source.matched_anchor), "mirrored": source.mirrored,
+                "share": round(source.share, 3), "score": round(source.score, 4), "matches": source.matches,
+            })
+        records.append(record)
+    return records
 
 
 def _remove_stale_images(out: Path, written: set[str]) -> None:
@@ -170,6 +205,40 @@ REVIEW_ITEM_SPEC = {"key": str, "decision": (str, None), "template": str, "class
 #: an image in ``sections/index.json``
 SECTION_SPEC = {"file": str, "view": str, "section": int, "pixel_size": float, "t0": float, "h0": float,
                 "station": float}
+
+
+#: an instance in ``instances.json``
+INSTANCE_SPEC = {"class": str, "number": int, "side": str, "s_min": float, "s_max": float, "points": int,
+                 "template": (str, None), "view": (str, None), "anchor": (list, None),
+                 "matched_anchor": (list, None), "mirrored": bool, "share": float, "score": (float, None),
+                 "matches": int}
+
+
+def instances_path(source: str | Path) -> Path:
+    """``instances.json`` of a segment output folder, or ``source`` itself when it is a file."""
+    source = Path(source)
+    return source / INSTANCES if source.is_dir() else source
+
+
+def read_instances(source: str | Path) -> list[dict]:
+    """``instances.json`` of a segment output (the folder or the file), checked: a list of
+    instances as :data:`INSTANCE_SPEC`, each anchor a pair of numbers, each (class, number)
+    once."""
+    path = instances_path(source)
+    fix = "re-run `bridgetwin segment` into this folder"
+    records = check_records(read_json_file(path, "instances file", fix), INSTANCE_SPEC, str(path), fix)
+    seen = set()
+    for record in records:
+        name = f"{record['class']} {record['number']}"
+        for key in ("anchor", "matched_anchor"):
+            value = record[key]
+            if value is not None and (len(value) != 2 or not all(
+                    isinstance(v, (int, float)) and not isinstance(v, bool) and np.isfinite(v) for v in value)):
+                raise InputFileError(f"{path}: {key} of {name} must be two numbers (u, h), got {value!r:.60}; {fix}")
+        if (record["class"], record["number"]) in seen:
+            raise InputFileError(f"{path}: {name} is listed twice; {fix}")
+        seen.add((record["class"], record["number"]))
+    return records
 
 
 def read_review(out: str | Path) -> dict:

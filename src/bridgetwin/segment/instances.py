@@ -220,3 +220,96 @@ def number_instances(
             )
         instance[members] = number_of[component]
     return instance, infos
+
+
+@dataclass(frozen=True)
+class InstanceSource:
+    """Which template made one instance.
+
+    template : name of the template whose matched masks hold most of the instance's points
+    view : that template's view ("cross" or "longitudinal")
+    anchor : (u, h) of the template's top-left corner in the design section (u = offset t
+        in a cross-section, station s in an elevation), metres, or None when not drawn
+        from a design
+    matched_anchor : (u, h) median top-left corner of its matched windows, metres
+    mirrored : whether it matched mirrored across the axis (a one-sided template on the
+        other side: the right bearing of a left-bearing template)
+    share : fraction of the instance's points that lie in any matched mask that lie in
+        this template's masks, in [0, 1]
+    score : mean matching score of its matches, weighted by the points they hold, [0, 1]
+    matches : number of its kept matches that hold points of the instance
+    """
+
+    template: str
+    view: str
+    anchor: tuple[float, float] | None
+    matched_anchor: tuple[float, float]
+    mirrored: bool
+    share: float
+    score: float
+    matches: int
+
+
+def instance_sources(
+    label: np.ndarray, instance: np.ndarray, classes: dict[int, str], slicings: dict, matches, kept: np.ndarray,
+    templates,
+) -> dict[tuple[str, int], InstanceSource]:
+    """(class name, instance number) -> :class:`InstanceSource` of every instance.
+
+    label, instance : (N,) class ids and instance numbers of the points; slicings : view ->
+    :class:`bridgetwin.segment.sections.Slicing`; matches, kept : the matches and whether
+    each labels points; templates : the templates used. A point counts for a match when it
+    lies in that match's section and mask and is labeled with the match's class. Only
+    counts are taken: the labels are not changed.
+    """
+    ids = {name: key for key, name in classes.items()}
+    by_name = {t.name: t for t in templates}
+    # (class, instance) -> template -> [points, score * points, matches, [anchors]]
+    tally: dict[tuple[str, int], dict[str, list]] = {}
+    numbered = instance > 0
+    for view, slicing in slicings.items():
+        h_img, w_img = slicing.shape
+        usable = numbered & (slicing.section >= 0) & (slicing.row >= 0) & (slicing.col >= 0)
+        order = np.flatnonzero(usable)
+        order = order[np.argsort(slicing.section[order], kind="stable")]
+        bounds = np.searchsorted(slicing.section[order], np.arange(len(slicing.stack) + 1))
+        for match, keep in zip(matches, kept):
+            if not keep or match.view != view or match.class_name not in ids:
+                continue
+            pts = order[bounds[match.section]: bounds[match.section + 1]]
+            pts = pts[label[pts] == ids[match.class_name]]
+            if len(pts) == 0:
+                continue
+            r = slicing.row[pts] - match.row
+            c = slicing.col[pts] - match.col
+            h, w = match.mask.shape
+            inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+            pts, r, c = pts[inside], r[inside], c[inside]
+            pts = pts[match.mask[r, c]]
+            if len(pts) == 0:
+                continue
+            image = slicing.images[match.section]
+            u0, _, _, h1 = match.bbox(image)
+            numbers, counts = np.unique(instance[pts], return_counts=True)
+            for number, count in zip(numbers, counts):
+                entry = tally.setdefault((match.class_name, int(number)), {}).setdefault(
+                    match.template, [0, 0.0, 0, [], view])
+                entry[0] += int(count)
+                entry[1] += float(match.score) * int(count)
+                entry[2] += 1
+                entry[3].append((u0, h1))
+    sources = {}
+    for key, per_template in tally.items():
+        total = sum(e[0] for e in per_template.values())
+        name, (points, weighted, count, anchors, view) = max(per_template.items(), key=lambda kv: kv[1][0])
+        matched = tuple(float(round(v, 3)) for v in np.median(np.array(anchors), axis=0))
+        template = by_name.get(name)
+        anchor = None if template is None or template.anchor is None else tuple(float(v) for v in template.anchor)
+        mirrored = False
+        if anchor is not None and view == "cross":
+            width = template.image.shape[1] * template.pixel_size
+            mirror_u = -(anchor[0] + width)
+            mirrored = abs(matched[0] - mirror_u) < abs(matched[0] - anchor[0])
+        sources[key] = InstanceSource(name, view, anchor, matched, bool(mirrored), points / total,
+                                      weighted / points, count)
+    return sources
