@@ -333,6 +333,11 @@ def mesh_command(
     allow_partial: bool = typer.Option(
         False, "--allow-partial", help="Exit 0 when some instances fail (default: exit 3; none made: exit 2)."
     ),
+    instances: Path = typer.Option(
+        None, "--instances",
+        help="The segment's instances.json (or its folder): the template of each instance. "
+             "Default: the one beside LABELED.",
+    ),
 ) -> None:
     """One closed mesh per labeled element instance (partition-based or profile sweep)."""
     from bridgetwin.core.errors import ParameterError
@@ -346,7 +351,7 @@ def mesh_command(
             raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
     results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
                          simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"),
-                         allow_partial=allow_partial)
+                         allow_partial=allow_partial, instances=instances)
     failed = [r for r in results if not r.ok]
     console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
     for result in failed:

@@ -284,6 +284,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     results = mesh_files(
         project.labeled, project.meshes, options.method, project.axis_used, project.templates,
         options.cells, options.overlap, options.simplify, allow_partial=options.allow_partial,
+        instances=project.segmented,
     )
     failed = [r.name for r in results if not r.ok]
     say(f"mesh: {len(results) - len(failed)} of {len(results)} instances meshed" + (f"; failed: {', '.join(failed)}" if failed else ""))

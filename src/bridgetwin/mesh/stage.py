@@ -57,11 +57,15 @@ class SweepHint:
     template : the matched cross-section template (its mask is the profile), or None
     stations : (S,) float64, metres, the stations where it matched, or None
     anchor : (t, h) of the template's top-left corner where it matched; None = design anchor
+    source : how the template was chosen: "segment" (named in the segment's
+        ``instances.json``) or "nearest offset" (the one whose mask lies nearest the
+        instance's median offset)
     """
 
     template: Template | None = None
     stations: np.ndarray | None = None
     anchor: tuple[float, float] | None = None
+    source: str = ""
 
 
 @dataclass(frozen=True, eq=False)
@@ -160,6 +164,7 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     mesh = sweep_mesh(profiles, axis, stations, class_name, instance)
     params = {
         "profile": source,
+        **({} if template is None else {"template": {"name": template.name, "from": hint.source}}),
         "profile_area": float(sum(p.area for p in profiles)),
         "voids": int(sum(len(p.holes) for p in profiles)),
         "stations": [float(stations[0]), float(stations[-1])],
@@ -250,19 +255,33 @@ def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
     return found
 
 
-def hints_from_templates(cloud: PointCloud, templates: list[Template], axis: AxisFrame) -> dict[str, SweepHint]:
+def hints_from_templates(
+    cloud: PointCloud, templates: list[Template], axis: AxisFrame, instances_made: list[dict] | None = None,
+) -> dict[str, SweepHint]:
     """A :class:`SweepHint` per instance of a sweep class, from design templates.
 
-    Of the cross-section templates of an instance's class, the one whose mask lies nearest
-    to the instance's median offset is used (left and right guardrails differ); the
-    stations come from the instance's points. For classes in :data:`POINT_PROFILE_CLASSES`
-    the template is used only when its mask is a disk (a circle is then fitted to the
-    points); otherwise their profile comes from their points.
+    instances_made : the records of the segment's ``instances.json`` (class, number,
+        template, mirrored), or None. The cross-section template a record names for an
+        instance is used (mirrored across the axis when it matched mirrored). Otherwise,
+        of the cross-section templates of the instance's class, the one whose mask lies
+        nearest to the instance's median offset is used (left and right guardrails differ).
+    The stations come from the instance's points. For classes in
+    :data:`POINT_PROFILE_CLASSES` the template is used only when its mask is a disk (a
+    circle is then fitted to the points); otherwise their profile comes from their points.
     """
+    from bridgetwin.segment.match import mirror_template
+
+    made = {(r["class"], r["number"]): r for r in instances_made or []}
     hints: dict[str, SweepHint] = {}
     for name, number, members in instances(cloud):
         own = [t for t in templates if t.class_name == name and t.view == "cross" and t.anchor is not None]
         if name not in SWEEP_CLASSES or not own:
+            continue
+        record = made.get((name, number))
+        named = [t for t in own if record is not None and t.name == record["template"]]
+        if named:
+            best = mirror_template(named[0]) if record["mirrored"] else named[0]
+            hints[f"{name}_{number}"] = SweepHint(template=best, source="segment")
             continue
         t_points = float(np.median(axis.to_sth(cloud.xyz[members[:: max(len(members) // 2000, 1)]])[:, 1]))
 
@@ -271,7 +290,7 @@ def hints_from_templates(cloud: PointCloud, templates: list[Template], axis: Axi
             return template.anchor[0] + (cols.mean() + 0.5) * template.pixel_size
 
         best = min(own, key=lambda t: abs(mask_offset(t) - t_points))
-        hints[f"{name}_{number}"] = SweepHint(template=best)
+        hints[f"{name}_{number}"] = SweepHint(template=best, source="nearest offset")
     return hints
 
 

@@ -27,11 +27,15 @@ def mesh_files(
     simplify: bool = True,
     progress=None,
     allow_partial: bool = False,
+    instances: str | Path | None = None,
 ) -> list[MeshResult]:
     """Mesh every instance of the labeled cloud file into folder ``output``.
 
     axis : axis CSV, needed by the sweep and by elements that follow the axis
     templates : template folder; the matched masks give the sweep profiles
+    instances : the segment's ``instances.json`` (or its output folder), naming the
+        template that made each instance; None = the one beside ``labeled`` when it sits
+        in a segment output folder, else the template is guessed from the offsets
     allow_partial : when some instances fail, return instead of raising
         :class:`PartialResultError` (the meshes made are written either way)
     Every option is checked before the cloud is read. When every instance fails the index
@@ -49,8 +53,9 @@ def mesh_files(
         raise ParameterError("templates: the sweep needs the axis as well; give the axis CSV")
     frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
     template_list = read_templates(templates) if templates is not None else None
+    made = _instances_made(labeled, instances) if template_list else None
     cloud = read_cloud(labeled)
-    hints = hints_from_templates(cloud, template_list, frame) if template_list else {}
+    hints = hints_from_templates(cloud, template_list, frame, made) if template_list else {}
     results = mesh_cloud(
         cloud, method, frame, hints, cells=cells, overlap=overlap, simplify=simplify, progress=progress
     )
@@ -58,6 +63,17 @@ def mesh_files(
         write_results(results, output)
     check_failures(results, output, allow_partial)
     return results
+
+
+def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[dict] | None:
+    """The records of the segment's ``instances.json``: the one given, else the one beside
+    the labeled cloud, else None."""
+    from bridgetwin.segment.files import instances_path, read_instances
+
+    if instances is None:
+        beside = instances_path(Path(labeled).parent)
+        return read_instances(beside) if beside.is_file() else None
+    return read_instances(instances)
 
 
 def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap: float | None) -> None:
