@@ -35,3 +35,37 @@ def test_an_open_mesh_is_not_watertight_and_has_no_volume():
     metrics = evaluate_mesh(open_box, None)
     assert not metrics.watertight and metrics.volume is None
     assert metrics.to_dict()["class"] == "pier"
+
+
+def _sloped_ground(offset=(0.0, 0.0, 0.0), step=0.5) -> ElementMesh:
+    """The plane z = 0.2 + 0.1 x as an open grid over [-5, 5]^2 (faces to the sky)."""
+    g = np.arange(-5.0, 5.0 + step / 2, step)
+    xx, yy = np.meshgrid(g, g, indexing="ij")
+    vertices = np.column_stack([xx.ravel(), yy.ravel(), 0.2 + 0.1 * xx.ravel()]) + offset
+    idx = np.arange(len(g) ** 2).reshape(len(g), len(g))
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel(), idx[:-1, 1:].ravel()
+    return ElementMesh(vertices, np.concatenate([np.column_stack([a, b, c]), np.column_stack([a, c, d])]), "ground")
+
+
+def test_the_volume_above_a_sloped_ground_is_the_part_of_the_box_above_it():
+    from bridgetwin.evaluate.mesh import volume_above_ground
+
+    box = trimesh.creation.box((2.0, 2.0, 2.0))  # z from -1 to 1; the ground cuts it at 0.2 + 0.1 x
+    assert volume_above_ground(element(box), _sloped_ground()) == pytest.approx(4.0 * 0.8, rel=1e-9)
+    far = (500_000.0, 5_400_000.0, 300.0)  # a project CRS far from the origin
+    moved = element(box.copy().apply_translation(far))
+    assert volume_above_ground(moved, _sloped_ground(far)) == pytest.approx(3.2, rel=1e-6)
+    lifted = element(box.copy().apply_translation((0, 0, 5.0)))  # wholly above the ground
+    assert volume_above_ground(lifted, _sloped_ground()) == pytest.approx(8.0)
+
+
+def test_a_mesh_of_the_seen_part_has_no_volume_error_above_the_ground():
+    truth = element(trimesh.creation.box((2.0, 2.0, 2.0)))
+    seen = trimesh.creation.box((2.0, 2.0, 0.8))
+    seen.apply_translation((0, 0, 0.6))  # z from 0.2 to 1: a flat ground at z = 0.2
+    ground = _sloped_ground()
+    flat = ElementMesh(ground.vertices * [1, 1, 0] + [0, 0, 0.2], ground.faces, "ground")
+    metrics = evaluate_mesh(element(seen), None, truth, terrain=flat)
+    assert metrics.volume_error == pytest.approx(3.2 / 8.0 - 1)
+    assert metrics.true_volume_above_ground == pytest.approx(3.2)
+    assert metrics.volume_error_above_ground == pytest.approx(0.0, abs=1e-9)

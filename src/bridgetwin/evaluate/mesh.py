@@ -6,11 +6,15 @@ longer than ``max_edge`` (the surface is unchanged), the ``candidates`` triangle
 centroids are nearest to a point are found with a KD-tree, and the closest point on each
 is computed (trimesh.triangles.closest_point). Per instance at most ``sample`` points are
 used (a seeded random subset), which keeps the mean within a fraction of a millimetre.
+
+Volumes are compared with the whole true element and with its part above the ground
+surface (:func:`volume_above_ground`): a pier's buried foot is never scanned, so the
+second figure is what a mesh from the points can reach.
 """
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 from scipy.spatial import cKDTree
@@ -61,6 +65,48 @@ def point_mesh_distance(
     return best
 
 
+def ground_solid(terrain: ElementMesh, bottom: float, centre: np.ndarray) -> ElementMesh:
+    """The closed solid between the ground surface and height ``bottom``, metres.
+
+    terrain : the ground as an open height-field surface (each vertical line meets it
+    once, as ``synth`` writes it), project CRS; the solid is given in coordinates minus
+    ``centre`` (3,), so booleans keep their precision far from the CRS origin.
+    """
+    import trimesh
+
+    top = trimesh.Trimesh(terrain.vertices - centre, terrain.faces, process=True)
+    faces = np.asarray(top.faces)
+    if float(top.face_normals[:, 2] @ top.area_faces) < 0:  # the surface faces the sky
+        faces = faces[:, ::-1]
+    n = len(top.vertices)
+    low = np.asarray(top.vertices).copy()
+    low[:, 2] = bottom - centre[2]
+    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
+    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
+    a, b = directed[counts[inverse.ravel()] == 1].T  # the rim, in the winding of the faces
+    # a wall quad under each rim edge a -> b, facing away from the surface (to its right)
+    walls = np.concatenate([np.column_stack([a, b + n, b]), np.column_stack([a, a + n, b + n])])
+    solid = trimesh.Trimesh(np.vstack([top.vertices, low]), np.vstack([faces, faces[:, ::-1] + n, walls]),
+                            process=False)
+    if not solid.is_volume:
+        raise MeshError("ground: the terrain surface is no height field with one rim; cannot close it into a solid")
+    return ElementMesh(np.asarray(solid.vertices) + centre, np.asarray(solid.faces), "ground", terrain.instance)
+
+
+def volume_above_ground(truth: ElementMesh, terrain: ElementMesh) -> float:
+    """Volume, cubic metres, of the closed mesh ``truth`` above the ground surface
+    ``terrain`` (an open height field, :func:`ground_solid`): the truth less the ground
+    under the surface. Parts outside the terrain's extent in plan count as above it."""
+    from bridgetwin.mesh.geometry import to_manifold
+
+    centre = truth.vertices.mean(axis=0)
+    bottom = float(min(truth.vertices[:, 2].min(), terrain.vertices[:, 2].min())) - 1.0
+    below = ground_solid(terrain, bottom, centre)
+    local = ElementMesh(truth.vertices - centre, truth.faces, truth.class_name, truth.instance)
+    ground = ElementMesh(below.vertices - centre, below.faces, "ground")
+    return float((to_manifold(local) - to_manifold(ground)).volume())
+
+
 @dataclass(frozen=True)
 class MeshMetrics:
     """The figures for one instance; lengths in metres, volumes in cubic metres.
@@ -71,6 +117,8 @@ class MeshMetrics:
     watertight : closed, manifold, consistently wound
     volume : enclosed volume (None if not watertight); true_volume : of the truth mesh
     volume_error : (volume - true_volume) / true_volume, or None
+    true_volume_above_ground : of the truth mesh above the ground surface (None without
+        a terrain); volume_error_above_ground : (volume - that) / that, or None
     """
 
     class_name: str
@@ -88,6 +136,8 @@ class MeshMetrics:
     points: int
     seconds: float | None
     error: str | None = None
+    true_volume_above_ground: float | None = None
+    volume_error_above_ground: float | None = None
 
     def to_dict(self) -> dict:
         record = asdict(self)
@@ -109,8 +159,10 @@ def evaluate_mesh(
     seconds: float | None = None,
     sample: int = 20000,
     seed: int = 0,
+    terrain: ElementMesh | None = None,
 ) -> MeshMetrics:
-    """Metrics of one mesh against its points (N, 3) and, if given, its truth mesh."""
+    """Metrics of one mesh against its points (N, 3) and, if given, its truth mesh and
+    the ground surface ``terrain`` (for the volume above the ground)."""
     import trimesh
 
     mean = p95 = truth_mean = truth_p95 = None
@@ -126,9 +178,15 @@ def evaluate_mesh(
     error = None
     if volume is not None and true_volume:
         error = (volume - true_volume) / true_volume
+    above = above_error = None
+    if truth is not None and terrain is not None:
+        above = volume_above_ground(truth, terrain)
+        if volume is not None and above > 0:
+            above_error = (volume - above) / above
     return MeshMetrics(
         mesh.class_name, mesh.instance, method, is_watertight(mesh), mean, p95, truth_mean, truth_p95,
         volume, true_volume, error, int(len(mesh.faces)), 0 if points is None else int(len(points)), seconds,
+        None, above, above_error,
     )
 
 
@@ -142,7 +200,8 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
     """One :class:`MeshMetrics` per instance listed in ``folder``/meshes.json.
 
     cloud : the labeled PointCloud the meshes were made from (deviation of its points)
-    truth_folder : folder of true meshes ``<class>_<instance>.ply`` (optional)
+    truth_folder : folder of true meshes ``<class>_<instance>.ply`` (optional); its
+        ``ground_1.ply``, when there, is the ground surface for the volume above ground
     Failed instances give a row with their reason.
     """
     from pathlib import Path
@@ -155,6 +214,9 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
     points = {}
     if cloud is not None:
         points = {f"{n}_{i}": cloud.xyz[m] for n, i, m in instances(cloud)}
+    terrain = None
+    if truth_folder is not None and (Path(truth_folder) / "ground_1.ply").is_file():
+        terrain = read_mesh(Path(truth_folder) / "ground_1.ply")
     rows = []
     for record in read_index(folder):
         name = f"{record['class']}_{record['instance']}"
@@ -163,10 +225,13 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
             truth = read_mesh(Path(truth_folder) / f"{name}.ply")
         if record.get("status") != "ok" or not record.get("file"):
             true_volume = None if truth is None else mesh_volume(truth)
-            rows.append(failed_metrics(record["class"], record["instance"], record.get("method", ""),
-                                       record.get("points", 0), record.get("error") or "no mesh", true_volume))
+            row = failed_metrics(record["class"], record["instance"], record.get("method", ""),
+                                 record.get("points", 0), record.get("error") or "no mesh", true_volume)
+            if truth is not None and terrain is not None:
+                row = replace(row, true_volume_above_ground=volume_above_ground(truth, terrain))
+            rows.append(row)
             continue
         mesh = read_mesh(folder / record["file"])
         rows.append(evaluate_mesh(mesh, points.get(name), truth, record.get("method", ""),
-                                  record.get("seconds"), sample))
+                                  record.get("seconds"), sample, terrain=terrain))
     return rows

@@ -56,6 +56,10 @@ def _segmentation_tables(evaluation) -> list[Table]:
     return [table1, iou]
 
 
+def _percent(value) -> str | float:
+    return "" if value is None else round(100 * value, 1)
+
+
 def _deviation_table(rows) -> Table:
     body = [
         [
@@ -66,6 +70,9 @@ def _deviation_table(rows) -> Table:
             "" if r.p95_deviation is None else round(100 * r.p95_deviation, 2),
             "" if r.volume is None else round(r.volume, 2),
             "" if r.true_volume is None else round(r.true_volume, 2),
+            _percent(r.volume_error),
+            "" if r.true_volume_above_ground is None else round(r.true_volume_above_ground, 2),
+            _percent(r.volume_error_above_ground),
             r.triangles,
             r.error or "",
         ]
@@ -73,9 +80,11 @@ def _deviation_table(rows) -> Table:
     ]
     return Table(
         "Meshes: deviation of the points from their mesh",
-        ["instance", "method", "watertight", "mean [cm]", "p95 [cm]", "volume [m3]", "true volume [m3]", "triangles", "error"],
+        ["instance", "method", "watertight", "mean [cm]", "p95 [cm]", "volume [m3]", "true volume [m3]",
+         "volume error [%]", "true volume above ground [m3]", "error above ground [%]", "triangles", "error"],
         body,
-        "paper: 7.5 cm mean deviation (Cyclone 3DR), < 1 cm for planar elements",
+        "paper: 7.5 cm mean deviation (Cyclone 3DR), < 1 cm for planar elements; with truth, the volume "
+        "against the whole true element and against its part above the ground surface (never scanned below)",
     )
 
 
