@@ -11,8 +11,10 @@ mesh, volume error (elements at least half seen) and time. One row per class x m
 ``--methods auto`` meshes each instance as ``bridgetwin mesh --method auto`` would (sweep
 along the axis for prismatic classes, sweep across it for abutments, partition for the
 others): the figure for the time target. Volume errors are given against the whole true
-element and against its part above the lowest scanned point (buried foundations are never
-seen).
+element and against its part above the ground surface (the truth clipped by the terrain,
+:func:`bridgetwin.evaluate.mesh.volume_above_ground`: buried foundations are never seen).
+With segmented labels each instance's sweep template is the one segment names in its
+``instances.json`` records, as ``bridgetwin mesh`` takes it from a segment folder.
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial import cKDTree
 
-from bridgetwin.evaluate.mesh import evaluate_mesh
+from bridgetwin.evaluate.mesh import evaluate_mesh, volume_above_ground
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, MeshConfig
 from bridgetwin.mesh.partition import split_components
@@ -53,17 +55,6 @@ def seen_share(truth, points: np.ndarray, reach: float = 0.06, sample: int = 400
     return float((distance <= reach).mean())
 
 
-def volume_above(truth, z: float) -> float:
-    """Volume of the true element above height ``z`` (parts below the lowest scanned
-    point, such as foundations in the ground, can never be seen)."""
-    from bridgetwin.core.types import ElementMesh
-    from bridgetwin.mesh.geometry import to_manifold
-
-    centre = truth.vertices.mean(axis=0)
-    local = ElementMesh(truth.vertices - centre, truth.faces, truth.class_name, truth.instance)
-    return float(to_manifold(local).trim_by_plane((0.0, 0.0, 1.0), float(z - centre[2])).volume())
-
-
 def scanned(preset: str, incomplete: float):
     from bridgetwin.synth.bridge import build_bridge
     from bridgetwin.synth.params import PRESETS
@@ -75,10 +66,12 @@ def scanned(preset: str, incomplete: float):
 
 
 def segmented(bridge, cloud, templates):
+    """The cloud labeled by template matching and its ``instances.json`` records."""
+    from bridgetwin.segment.files import instance_records
     from bridgetwin.segment.run import segment_cloud
 
     result = segment_cloud(cloud, templates, bridge.alignment, decisions=None)
-    return result.cloud
+    return result.cloud, instance_records(result)
 
 
 def truth_of(cloud_true, members: np.ndarray, class_name: str) -> str | None:
@@ -100,11 +93,11 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
     templates = design_templates(bridge, template_pixel)
     print(f"# {preset} incomplete={incomplete} labels={label_kind}: scan {time.perf_counter() - start:.0f} s, "
           f"{len(cloud)} points", flush=True)
-    work = cloud if label_kind == "truth" else segmented(bridge, cloud, templates)
+    work, made = (cloud, None) if label_kind == "truth" else segmented(bridge, cloud, templates)
     axis = bridge.frame()
     truth = {e.name: e for e in bridge.elements}
     found = instances(work)
-    hints = hints_from_templates(work, templates, axis)
+    hints = hints_from_templates(work, templates, axis, made)
     for method in methods:
         total = 0.0
         for name, number, members in found:
@@ -121,10 +114,12 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                       "instance": number, "method": result.method, "requested": method,
                       "points": len(xyz), "seconds": result.seconds,
                       "error": result.error, "components": result.params.get("components"),
-                      "dropped": result.params.get("dropped"), "profile": result.params.get("profile")}
+                      "dropped": result.params.get("dropped"), "profile": result.params.get("profile"),
+                      "template": result.params.get("template")}
             if result.ok:
                 m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, config.deviation_sample)
-                record.update(watertight=m.watertight, mean_deviation=m.mean_deviation, volume=m.volume)
+                record.update(watertight=m.watertight, mean_deviation=m.mean_deviation,
+                              p95_deviation=m.p95_deviation, volume=m.volume)
                 record["mean_deviation_kept"] = m.mean_deviation
                 if result.params.get("dropped"):  # the same points without the specks left out
                     kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.spacing_sample), config)[0])
@@ -132,13 +127,14 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                         result.mesh, xyz[kept], None, result.method, result.seconds, config.deviation_sample
                     ).mean_deviation
             else:
-                record.update(watertight=False, mean_deviation=None, volume=None, mean_deviation_kept=None)
+                record.update(watertight=False, mean_deviation=None, p95_deviation=None, volume=None,
+                              mean_deviation_kept=None)
             if true_mesh is not None:
                 tv = abs(float(true_mesh.to_trimesh().volume))
                 record["true_volume"] = tv
                 record["seen"] = seen_share(true_mesh, xyz)
                 record["volume_error"] = None if record["volume"] is None else (record["volume"] - tv) / tv
-                above = volume_above(true_mesh, float(xyz[:, 2].min()))
+                above = volume_above_ground(true_mesh, bridge.terrain)
                 record["true_volume_above_ground"] = above
                 record["volume_error_above_ground"] = (
                     None if record["volume"] is None or above <= 0 else (record["volume"] - above) / above
@@ -156,6 +152,10 @@ def summarise(details):
     table = []
     for key, items in sorted(groups.items()):
         dev = [r["mean_deviation"] for r in items if r["mean_deviation"] is not None]
+        p95 = [r["p95_deviation"] for r in items if r.get("p95_deviation") is not None]
+        signed = [r["volume_error"] for r in items if r.get("volume_error") is not None]
+        signed_above = [r["volume_error_above_ground"] for r in items
+                        if r.get("volume_error_above_ground") is not None]
         half = [abs(r["volume_error"]) for r in items if r.get("volume_error") is not None and r.get("seen", 0) >= 0.5]
         above = [abs(r["volume_error_above_ground"]) for r in items
                  if r.get("volume_error_above_ground") is not None and r.get("seen", 0) >= 0.5]
@@ -163,6 +163,9 @@ def summarise(details):
             "preset": key[0], "incomplete": key[1], "labels": key[2], "class": key[3], "method": key[4],
             "n": len(items), "watertight": float(np.mean([r["watertight"] for r in items])),
             "mean_deviation": float(np.mean(dev)) if dev else None,
+            "p95_deviation": float(np.mean(p95)) if p95 else None,
+            "volume_error": float(np.mean(signed)) if signed else None,
+            "volume_error_above_ground": float(np.mean(signed_above)) if signed_above else None,
             "volume_error_half_seen": float(np.mean(half)) if half else None,
             "volume_error_above_ground_half_seen": float(np.mean(above)) if above else None,
             "half_seen": len(half), "seconds": float(sum(r["seconds"] for r in items)),
@@ -171,16 +174,23 @@ def summarise(details):
     return table
 
 
+def _cell(value, scale: float = 100.0, digits: int = 1) -> str:
+    return "" if value is None else f"{scale * value:.{digits}f}"
+
+
 def print_table(table):
+    """One row per case x class x method: instances, watertight %, mean and p95 deviation
+    (cm, mean over instances), signed mean volume error against the whole true element
+    (dV) and against its part above the ground (dVa), % over every instance with a truth,
+    then the mean |error| of each over the instances at least half seen, and seconds."""
     print(f"{'preset':11s} {'inc':>4s} {'labels':9s} {'class':13s} {'method':9s} {'n':>3s} {'wt%':>5s} "
-          f"{'dev cm':>7s} {'|dV|%':>7s} {'|dVa|%':>7s} {'half':>4s} {'s':>6s}")
+          f"{'dev cm':>7s} {'p95 cm':>7s} {'dV%':>7s} {'dVa%':>7s} {'|dV|%':>7s} {'|dVa|%':>7s} {'half':>4s} {'s':>6s}")
     for r in table:
-        dev = "" if r["mean_deviation"] is None else f"{100 * r['mean_deviation']:.2f}"
-        vol = "" if r["volume_error_half_seen"] is None else f"{100 * r['volume_error_half_seen']:.1f}"
-        va = r["volume_error_above_ground_half_seen"]
-        vol += f" {'' if va is None else f'{100 * va:.1f}':>7s}"
         print(f"{r['preset']:11s} {r['incomplete']:4.1f} {r['labels']:9s} {r['class']:13s} {r['method']:9s} "
-              f"{r['n']:3d} {100 * r['watertight']:5.0f} {dev:>7s} {vol:>7s} {r['half_seen']:4d} {r['seconds']:6.1f}")
+              f"{r['n']:3d} {100 * r['watertight']:5.0f} {_cell(r['mean_deviation'], digits=2):>7s} "
+              f"{_cell(r['p95_deviation'], digits=2):>7s} {_cell(r['volume_error']):>7s} "
+              f"{_cell(r['volume_error_above_ground']):>7s} {_cell(r['volume_error_half_seen']):>7s} "
+              f"{_cell(r['volume_error_above_ground_half_seen']):>7s} {r['half_seen']:4d} {r['seconds']:6.1f}")
 
 
 def auto_rows(rows):

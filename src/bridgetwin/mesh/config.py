@@ -136,6 +136,11 @@ class MeshConfig:
         sweep_sample : points of an instance (random subset) used for its station range and
             profile; the sweep needs the section, not every point
 
+    Small elements (:mod:`bridgetwin.mesh.design`, classes of shape "small")
+        small_from_design : with the method ``auto`` and a template of the class, a small
+            element is placed as its design solid (section and length from its templates,
+            oriented by the axis, centred on its points) instead of a hull of its points
+
     Sweep across the bridge (:mod:`bridgetwin.mesh.across`, classes in ACROSS_CLASSES)
         across_side_band : points within this distance of either end of the element's
             extent across the bridge are its side faces, metres
@@ -255,6 +260,8 @@ class MeshConfig:
     template_misfit: float = 0.25
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
+
+    small_from_design: bool = True
 
     across_side_band: float = 0.1
     across_side_pixel: float = 0.1

@@ -19,6 +19,7 @@ from bridgetwin.core.names import check_name
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
+from bridgetwin.mesh.design import design_solid
 from bridgetwin.mesh.circle import (
     circle_profile,
     fit_circle,
@@ -46,6 +47,10 @@ from bridgetwin.mesh.profile import (
 from bridgetwin.mesh.simplify import simplify_mesh
 from bridgetwin.model.ontology import class_kinds
 
+#: Small elements seen by few points (bearings): placed as their design solid
+#: (:mod:`bridgetwin.mesh.design`) when a template of them is known.
+SMALL_CLASSES: frozenset[str] = class_kinds().small
+
 #: Labeled classes that are not bridge elements and are never meshed.
 NOT_ELEMENTS: frozenset[str] = frozenset({DEFAULT_CLASSES[UNLABELED]}) | class_kinds().not_structural
 
@@ -57,6 +62,8 @@ class SweepHint:
     template : the matched cross-section template (its mask is the profile), or None
     stations : (S,) float64, metres, the stations where it matched, or None
     anchor : (t, h) of the template's top-left corner where it matched; None = design anchor
+    elevation : for a small element (a bearing), its longitudinal template (the side
+        view gives the length along the axis), or None
     source : how the template was chosen: "segment" (named in the segment's
         ``instances.json``) or "nearest offset" (the one whose mask lies nearest the
         instance's median offset)
@@ -66,6 +73,7 @@ class SweepHint:
     stations: np.ndarray | None = None
     anchor: tuple[float, float] | None = None
     source: str = ""
+    elevation: Template | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +81,8 @@ class MeshResult:
     """The outcome for one instance.
 
     mesh : the closed mesh, or None when the instance failed (``error`` says why)
-    method : the method used ("partition", "sweep", "alpha", "bpa", "poisson")
+    method : the method used ("partition", "sweep", "design" (a small element placed as
+        its design solid), "alpha", "bpa", "poisson")
     points : points of the instance; seconds : wall time of its meshing
     params : the parameters used (partition cells and overlap, sweep profile, ...)
     """
@@ -202,6 +211,16 @@ def mesh_instance(
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     try:
         params = {}
+        design = (method == "auto" and config.small_from_design and class_name in SMALL_CLASSES
+                  and axis is not None and hint is not None and hint.template is not None)
+        if design:
+            try:
+                check_instance_points(xyz, f"{class_name}_{instance}")
+                mesh, params = design_solid(xyz, class_name, instance, axis, hint.template, hint.elevation, config)
+                params["template"] = {"name": hint.template.name, "from": hint.source}
+                chosen = "design"
+            except MeshError as error:  # meshed from the points instead, and said so
+                params = {"design": f"not placed: {error}"}
         if chosen == "sweep" and class_name in ACROSS_CLASSES:
             mesh, params = _across(xyz, class_name, instance, axis, config)
             if mesh is None:  # the section cannot be told from the points
@@ -212,7 +231,7 @@ def mesh_instance(
             frame = element_frame(xyz, class_name, axis, AXIS_CLASSES) if len(xyz) else None
             mesh, p = partition_mesh(xyz, frame, class_name, instance, config, cells, overlap)
             params = {**params, "frame": frame.kind, **p.to_dict()}
-        elif chosen != "sweep":
+        elif chosen not in ("sweep", "design"):
             check_instance_points(xyz, f"{class_name}_{instance}")
             build = {"alpha": alpha_shape_mesh, "bpa": ball_pivoting_mesh, "poisson": poisson_mesh}[chosen]
             mesh, params = build(xyz, class_name, instance, config), {}
@@ -223,7 +242,7 @@ def mesh_instance(
             before = len(mesh.faces)
             mesh = simplify_mesh(mesh, config.simplify_tolerance, "manifold", config.simplify_max_area_change)
             params["triangles_before_simplify"] = before
-        if chosen in ("partition", "sweep") and not is_watertight(mesh):
+        if chosen in ("partition", "sweep", "design") and not is_watertight(mesh):
             mesh = convex_hull_mesh(mesh)
             params["fallback"] = "convex hull: the union touched itself at a vertex or an edge"
     except (MeshError, ParameterError) as error:
@@ -258,7 +277,8 @@ def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
 def hints_from_templates(
     cloud: PointCloud, templates: list[Template], axis: AxisFrame, instances_made: list[dict] | None = None,
 ) -> dict[str, SweepHint]:
-    """A :class:`SweepHint` per instance of a sweep class, from design templates.
+    """A :class:`SweepHint` per instance of a sweep class or a small class, from design
+    templates (a small one also gets its class's elevation template, if any).
 
     instances_made : the records of the segment's ``instances.json`` (class, number,
         template, mirrored), or None. The cross-section template a record names for an
@@ -275,13 +295,15 @@ def hints_from_templates(
     hints: dict[str, SweepHint] = {}
     for name, number, members in instances(cloud):
         own = [t for t in templates if t.class_name == name and t.view == "cross" and t.anchor is not None]
-        if name not in SWEEP_CLASSES or not own:
+        if (name not in SWEEP_CLASSES and name not in SMALL_CLASSES) or not own:
             continue
+        side = next((t for t in templates if t.class_name == name and t.view == "longitudinal"), None)
+        side = side if name in SMALL_CLASSES else None
         record = made.get((name, number))
         named = [t for t in own if record is not None and t.name == record["template"]]
         if named:
             best = mirror_template(named[0]) if record["mirrored"] else named[0]
-            hints[f"{name}_{number}"] = SweepHint(template=best, source="segment")
+            hints[f"{name}_{number}"] = SweepHint(template=best, source="segment", elevation=side)
             continue
         t_points = float(np.median(axis.to_sth(cloud.xyz[members[:: max(len(members) // 2000, 1)]])[:, 1]))
 
@@ -290,7 +312,7 @@ def hints_from_templates(
             return template.anchor[0] + (cols.mean() + 0.5) * template.pixel_size
 
         best = min(own, key=lambda t: abs(mask_offset(t) - t_points))
-        hints[f"{name}_{number}"] = SweepHint(template=best, source="nearest offset")
+        hints[f"{name}_{number}"] = SweepHint(template=best, source="nearest offset", elevation=side)
     return hints
 
 

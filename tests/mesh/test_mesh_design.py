@@ -1,0 +1,78 @@
+"""A bearing seen by a few dozen points is placed as its design solid."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.axis import axis_frame
+from bridgetwin.core.types import Alignment, Template
+from bridgetwin.mesh.geometry import is_watertight, mesh_volume
+from bridgetwin.mesh.stage import SweepHint, mesh_instance
+
+PX = 0.1
+WIDTH, HEIGHT, LENGTH = 0.8, 0.3, 0.6  # across, up, along the axis, metres
+CENTRE = (20.0, -1.2, -2.65)  # station, offset, height of the bearing's centre
+
+
+def _grown_mask(cols: int, rows: int) -> Template:
+    """A design template whose mask is the element (cols x rows pixels) grown by one
+    pixel on every side, as masks are drawn for matching, in a window with context."""
+    mask = np.zeros((rows + 6, cols + 6), bool)
+    mask[2 : rows + 4, 2 : cols + 4] = True
+    image = np.where(mask, 255, 0).astype(np.uint8)
+    image[0] = 255  # a soffit above: context
+    return mask, image
+
+
+def _templates():
+    mask, image = _grown_mask(int(round(WIDTH / PX)), int(round(HEIGHT / PX)))
+    section = Template(image, mask, "bearing", PX, name="bearing", anchor=(-3.0, 0.0))
+    mask, image = _grown_mask(int(round(LENGTH / PX)), int(round(HEIGHT / PX)))
+    side = Template(image, mask, "bearing", PX, view="longitudinal", name="bearing_side", anchor=(0.0, 0.0))
+    return section, side
+
+
+def _seen_points(rng, alignment, n=40):
+    """``n`` points on the bearing's front face (towards the start of the axis) and on its
+    left side face: what a scanner under the bridge sees of it."""
+    s, t, h = CENTRE
+    front = np.column_stack([np.full(n // 2, s - LENGTH / 2), rng.uniform(t - WIDTH / 2, t + WIDTH / 2, n // 2),
+                             rng.uniform(h - HEIGHT / 2, h + HEIGHT / 2, n // 2)])
+    side = np.column_stack([rng.uniform(s - LENGTH / 2, s + LENGTH / 2, n - n // 2), np.full(n - n // 2, t - WIDTH / 2),
+                            rng.uniform(h - HEIGHT / 2, h + HEIGHT / 2, n - n // 2)])
+    sth = np.vstack([front, side]) + rng.normal(0, 0.002, (n, 3))
+    return axis_frame(alignment).from_sth(sth)
+
+
+@pytest.fixture
+def curved():
+    a = np.linspace(0, 0.5, 60)
+    return Alignment(np.column_stack([1000 + 80 * np.sin(a), 2000 + 80 - 80 * np.cos(a), 30 + 0.02 * 80 * a]))
+
+
+def test_a_bearing_seen_on_two_faces_gets_its_whole_design_volume(rng, curved):
+    section, side = _templates()
+    frame = axis_frame(curved)
+    xyz = _seen_points(rng, curved)
+    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side))
+    assert placed.method == "design" and placed.params["solid"] == "design"
+    assert placed.params["template"] == {"name": "bearing", "from": "segment"}
+    assert is_watertight(placed.mesh)
+    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.05)
+    centre = frame.to_sth(placed.mesh.vertices).mean(axis=0)
+    assert centre == pytest.approx(CENTRE, abs=0.02)  # placed on its points, oriented by the axis
+    hull = mesh_instance(xyz, "bearing", 1, "partition", frame, None)
+    assert mesh_volume(hull.mesh) < 0.7 * WIDTH * HEIGHT * LENGTH  # what the points alone give
+
+
+def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_template_from_nothing(rng, curved):
+    section, _ = _templates()
+    frame = axis_frame(curved)
+    xyz = _seen_points(rng, curved)
+    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
+    assert placed.params["along"] == "points' station range"
+    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.05)
+    alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None)
+    assert alone.method == "partition" and "solid" not in alone.params
+    front_only = xyz[:20]  # one face: no length along the axis
+    refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
+    assert refused.method == "partition" and refused.params["design"].startswith("not placed")
