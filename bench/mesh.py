@@ -38,7 +38,6 @@ from bridgetwin.mesh.stage import (
     hints_from_templates,
     instances,
     mesh_instance,
-    resolve_method,
 )
 
 PLANAR = {"pier", "bearing", "road_divider"}  # only planar faces (paper, section 5.2)
@@ -104,11 +103,11 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
             hint = hints.get(f"{name}_{number}", SweepHint())
             if method == "sweep" and name not in SWEEP_CLASSES | ACROSS_CLASSES:
                 continue
-            chosen = resolve_method(method, name, axis)  # "auto": sweep or partition
             xyz = work.xyz[members]
             true_name = f"{name}_{number}" if label_kind == "truth" else truth_of(cloud, members, name)
             true_mesh = truth.get(true_name)
-            result = mesh_instance(xyz, name, number, chosen, axis, hint, config)
+            # "auto" as `bridgetwin mesh` runs it (a small element placed as its design solid)
+            result = mesh_instance(xyz, name, number, method, axis, hint, config)
             total += result.seconds
             record = {"preset": preset, "incomplete": incomplete, "labels": label_kind, "class": name,
                       "instance": number, "method": result.method, "requested": method,

@@ -9,13 +9,12 @@ import pytest
 
 sys.path.insert(0, str(Path(__file__).parents[1] / "segment"))
 
-from synthetic import GUARD_RIGHT, design_template, make_bridge  # noqa: E402
+from synthetic import GIRDER, GUARD_LEFT, GUARD_RIGHT, PIER, design_template, make_bridge  # noqa: E402
 
 from bridgetwin.io.templates import write_template  # noqa: E402
 from bridgetwin.mesh.workflow import mesh_files  # noqa: E402
 from bridgetwin.segment.files import write_outputs  # noqa: E402
 from bridgetwin.segment.run import segment_cloud  # noqa: E402
-from synthetic import GIRDER, GUARD_LEFT, PIER  # noqa: E402
 
 LENGTH = 30.0
 
