@@ -31,7 +31,7 @@ def _templates():
     return section, side
 
 
-def _seen_points(rng, alignment, n=40):
+def _seen_points(rng, alignment, n=60):
     """``n`` points on the bearing's front face (towards the start of the axis) and on its
     left side face: what a scanner under the bridge sees of it."""
     s, t, h = CENTRE
@@ -57,9 +57,10 @@ def test_a_bearing_seen_on_two_faces_gets_its_whole_design_volume(rng, curved):
     assert placed.method == "design" and placed.params["solid"] == "design"
     assert placed.params["template"] == {"name": "bearing", "from": "segment"}
     assert is_watertight(placed.mesh)
-    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.05)
+    # a few dozen points span a face to within a few centimetres: the size follows them
+    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
     centre = frame.to_sth(placed.mesh.vertices).mean(axis=0)
-    assert centre == pytest.approx(CENTRE, abs=0.02)  # placed on its points, oriented by the axis
+    assert centre == pytest.approx(CENTRE, abs=0.05)  # placed on its points, oriented by the axis
     hull = mesh_instance(xyz, "bearing", 1, "partition", frame, None)
     assert mesh_volume(hull.mesh) < 0.7 * WIDTH * HEIGHT * LENGTH  # what the points alone give
 
@@ -70,9 +71,9 @@ def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_tem
     xyz = _seen_points(rng, curved)
     placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
     assert placed.params["along"] == "points' station range"
-    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.05)
+    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
     alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None)
     assert alone.method == "partition" and "solid" not in alone.params
-    front_only = xyz[:20]  # one face: no length along the axis
+    front_only = xyz[:30]  # one face: no length along the axis
     refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
     assert refused.method == "partition" and refused.params["design"].startswith("not placed")

@@ -140,6 +140,8 @@ class MeshConfig:
         small_from_design : with the method ``auto`` and a template of the class, a small
             element is placed as its design solid (section and length from its templates,
             oriented by the axis, centred on its points) instead of a hull of its points
+        design_seen_share : a direction in which the points span at least this share of
+            the design's size was seen across: the size there is the points' range
 
     Sweep across the bridge (:mod:`bridgetwin.mesh.across`, classes in ACROSS_CLASSES)
         across_side_band : points within this distance of either end of the element's
@@ -262,6 +264,7 @@ class MeshConfig:
     sweep_sample: int = 200000
 
     small_from_design: bool = True
+    design_seen_share: float = 0.5
 
     across_side_band: float = 0.1
     across_side_pixel: float = 0.1

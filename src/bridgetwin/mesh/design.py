@@ -5,11 +5,11 @@ Its design is known: the cross-section template's mask gives its width across th
 and its height, the elevation template's mask (if there is one) its length along the
 axis. The solid is that section carried along the axis over that length, centred on the
 points (the middle of their 0.5-99.5 % range in station, offset and height), so the
-axis orients it and the points place it. Masks are drawn grown for matching: of the
-inward shifts ``template_shrinks`` the largest whose outline still spans the points'
-range is taken. Any face but the hidden top and bottom spans a bearing's width or height
-(a front face both), so the points bound the size from below and the design from above;
-a distance fit would pull the outline onto the front face's points inside the section.
+axis orients it and the points place it. Template pixels (0.1 m) are coarse against a
+bearing's 0.3 m height, and masks are drawn grown for matching, so where the points span
+most of the design's size in a direction (any face but the hidden top and bottom spans a
+bearing's width or height), that size is the points' range, bounded by the design's;
+elsewhere the design's (:func:`_sized`).
 """
 
 from __future__ import annotations
@@ -37,23 +37,29 @@ def _centred_anchor(mask: np.ndarray, pixel_size: float, u: float, h: float) -> 
     return u - cu, h + ch
 
 
-def _spanning(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], span: np.ndarray,
-              config: MeshConfig) -> tuple[list[Profile], float]:
-    """The profiles of ``mask`` at the largest inward shift of ``config.template_shrinks``
-    whose bounding box still spans ``span`` (2,) metres in (u, h), and that shift, pixels;
-    the unshifted mask when even that is smaller than the span."""
-    best = None
-    for shrink in sorted(config.template_shrinks):
-        profiles = profiles_from_mask(mask, pixel_size, anchor, config.profile_epsilon, shrink)
-        if not profiles:
-            break
-        ring = np.concatenate([p.outer for p in profiles])
-        if best is not None and np.any(np.ptp(ring, axis=0) < span):
-            break
-        best = (profiles, shrink)
-    if best is None:
+def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], span: np.ndarray,
+           config: MeshConfig) -> tuple[list[Profile], np.ndarray]:
+    """The profiles of ``mask`` scaled about their centre to the size the points show.
+
+    span : (2,) metres, the points' range in (u, h). Per direction the size is the
+    points' range where they span at least ``design_seen_share`` of the design's (a face
+    across it was seen; never more than the design), else the design's less one pixel
+    each side (masks are drawn grown by a pixel for matching). Returns the profiles and
+    the (2,) size, metres."""
+    profiles = profiles_from_mask(mask, pixel_size, anchor, config.profile_epsilon, 0.0)
+    if not profiles:
         raise MeshError("design solid: the template's mask gives no outline")
-    return best
+    ring = np.concatenate([p.outer for p in profiles])
+    low, high = ring.min(axis=0), ring.max(axis=0)
+    design = high - low
+    seen = span >= config.design_seen_share * design
+    size = np.where(seen, np.minimum(span, design), np.maximum(design - 2 * pixel_size, pixel_size))
+    middle, factor = 0.5 * (low + high), size / design
+
+    def scale(points: np.ndarray) -> np.ndarray:
+        return middle + (points - middle) * factor
+
+    return [Profile(scale(p.outer), tuple(scale(h) for h in p.holes)) for p in profiles], size
 
 
 def design_solid(
@@ -75,22 +81,21 @@ def design_solid(
     # n points spread evenly over a face span (n - 1) / (n + 1) of it on average
     centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
     anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
-    profiles, shrink = _spanning(section.mask, section.pixel_size, anchor, span[1:], config)
+    profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
     along = "points' station range"
-    s0, s1 = float(low[0]), float(high[0])
+    s0, s1 = float(centre[0] - span[0] / 2), float(centre[0] + span[0] / 2)
     if elevation is not None:
         s_anchor = _centred_anchor(elevation.mask, elevation.pixel_size, centre[0], centre[2])
-        side, side_shrink = _spanning(elevation.mask, elevation.pixel_size, s_anchor, span[[0, 2]], config)
-        s_values = np.concatenate([p.outer[:, 0] for p in side])
-        s0, s1 = float(s_values.min()), float(s_values.max())
-        along = f"elevation template {elevation.name} (outline moved {side_shrink} px inward)"
+        _, side_size = _sized(elevation.mask, elevation.pixel_size, s_anchor, span[[0, 2]], config)
+        s0, s1 = float(centre[0] - side_size[0] / 2), float(centre[0] + side_size[0] / 2)
+        along = f"elevation template {elevation.name}, {side_size[0]:.3f} m"
     if s1 - s0 < section.pixel_size:  # one face seen: its noise is no length
         raise MeshError(f"{class_name}_{instance}: the points span no length along the axis; "
                         "give an elevation template of the class")
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
     params = {
         "solid": "design",
-        "profile": f"template {section.name} (outline moved {shrink} px inward to span the points)",
+        "profile": f"template {section.name}, {size[0]:.3f} m across and {size[1]:.3f} m high",
         "along": along,
         "profile_area": float(sum(p.area for p in profiles)),
         "stations": [s0, s1],
