@@ -77,3 +77,15 @@ def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_tem
     front_only = xyz[:30]  # one face: no length along the axis
     refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
     assert refused.method == "partition" and refused.params["design"].startswith("not placed")
+
+
+def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(rng, curved):
+    section, side = _templates()
+    frame = axis_frame(curved)
+    xyz = _seen_points(rng, curved)
+    s, t, h = CENTRE  # a sheet of the pier top below, labeled bearing by mistake
+    sheet = np.column_stack([rng.uniform(s - 1, s + 1, 60), rng.uniform(t - 1, t + 1, 60), np.full(60, h - 0.4)])
+    stray = np.vstack([xyz, frame.from_sth(sheet)])
+    refused = mesh_instance(stray, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side))
+    assert refused.method == "partition" and "more than design_misfit" in refused.params["design"]
+    assert refused.ok

@@ -142,6 +142,8 @@ class MeshConfig:
             oriented by the axis, centred on its points) instead of a hull of its points
         design_seen_share : a direction in which the points span at least this share of
             the design's size was seen across: the size there is the points' range
+        design_misfit : a design solid whose points lie farther than this from it on
+            average (metres) is refused, and the element meshed from its points
 
     Sweep across the bridge (:mod:`bridgetwin.mesh.across`, classes in ACROSS_CLASSES)
         across_side_band : points within this distance of either end of the element's
@@ -265,6 +267,7 @@ class MeshConfig:
 
     small_from_design: bool = True
     design_seen_share: float = 0.5
+    design_misfit: float = 0.03
 
     across_side_band: float = 0.1
     across_side_pixel: float = 0.1

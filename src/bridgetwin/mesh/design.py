@@ -42,7 +42,8 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     """The profiles of ``mask`` scaled about their centre to the size the points show.
 
     span : (2,) metres, the points' range in (u, h). Per direction the size is the
-    points' range where they span at least ``design_seen_share`` of the design's (a face
+    points' range where they span at least ``design_seen_share`` of the design's less a
+    pixel each side (a face
     across it was seen; never more than the design), else the design's less one pixel
     each side (masks are drawn grown by a pixel for matching). Returns the profiles and
     the (2,) size, metres."""
@@ -52,14 +53,23 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     ring = np.concatenate([p.outer for p in profiles])
     low, high = ring.min(axis=0), ring.max(axis=0)
     design = high - low
-    seen = span >= config.design_seen_share * design
-    size = np.where(seen, np.minimum(span, design), np.maximum(design - 2 * pixel_size, pixel_size))
+    drawn = np.maximum(design - 2 * pixel_size, pixel_size)  # the element without the grown pixel
+    seen = span >= config.design_seen_share * drawn
+    size = np.where(seen, np.minimum(span, design), drawn)
     middle, factor = 0.5 * (low + high), size / design
 
     def scale(points: np.ndarray) -> np.ndarray:
         return middle + (points - middle) * factor
 
     return [Profile(scale(p.outer), tuple(scale(h) for h in p.holes)) for p in profiles], size
+
+
+def _misfit(xyz: np.ndarray, mesh: ElementMesh, sample: int = 2000) -> float:
+    """Mean distance, metres, of (at most ``sample`` of) the points ``xyz`` (N, 3) to ``mesh``."""
+    from bridgetwin.evaluate.mesh import point_mesh_distance
+
+    pick = xyz if len(xyz) <= sample else xyz[np.random.default_rng(0).choice(len(xyz), sample, replace=False)]
+    return float(point_mesh_distance(pick, mesh.vertices, mesh.faces).mean())
 
 
 def design_solid(
@@ -72,7 +82,9 @@ def design_solid(
     section : its cross-section template (mask = section in (t, h))
     elevation : its longitudinal template (mask = side view in (s, h)), or None: the
         length along the axis then is the points' station range
-    Returns the closed mesh and its parameters (``solid`` = "design").
+    Returns the closed mesh and its parameters (``solid`` = "design"). A solid whose
+    points lie farther than ``design_misfit`` from it on average is refused
+    (:class:`MeshError`): they are not, or not only, this element's.
     """
     if len(xyz) == 0:
         raise MeshError(f"{class_name}_{instance}: no points to place the design solid")
@@ -93,6 +105,10 @@ def design_solid(
         raise MeshError(f"{class_name}_{instance}: the points span no length along the axis; "
                         "give an elevation template of the class")
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
+    misfit = _misfit(xyz, mesh)
+    if misfit > config.design_misfit:  # the points are not the design's (or not all of them)
+        raise MeshError(f"{class_name}_{instance}: its points lie {misfit:.3f} m from the design solid of "
+                        f"template {section.name} on average, more than design_misfit {config.design_misfit} m")
     params = {
         "solid": "design",
         "profile": f"template {section.name}, {size[0]:.3f} m across and {size[1]:.3f} m high",
@@ -100,5 +116,6 @@ def design_solid(
         "profile_area": float(sum(p.area for p in profiles)),
         "stations": [s0, s1],
         "centre_sth": [round(float(v), 4) for v in centre],
+        "design_misfit": round(misfit, 4),
     }
     return mesh, params
