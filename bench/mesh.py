@@ -242,9 +242,11 @@ def main() -> None:
     parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
     parser.add_argument("--template-pixel", type=float, default=0.10,
                         help="pixel size of the design templates, metres (segmentation and sweep)")
+    parser.add_argument("--design-small", action="store_true",
+                        help="place small elements (bearings) as their design solid (MeshConfig.small_from_design)")
     parser.add_argument("--out", default="bench/results/mesh.json")
     args = parser.parse_args()
-    config = MeshConfig()
+    config = MeshConfig(small_from_design=args.design_small)
     rows, details = [], []
     for preset in args.presets.split(","):
         for incomplete in (float(v) for v in args.incomplete.split(",")):

@@ -5,10 +5,12 @@ import pytest
 
 from bridgetwin.axis import axis_frame
 from bridgetwin.core.types import Alignment, Template
+from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.stage import SweepHint, mesh_instance
 
 PX = 0.1
+DESIGN = MeshConfig(small_from_design=True)
 WIDTH, HEIGHT, LENGTH = 0.8, 0.3, 0.6  # across, up, along the axis, metres
 CENTRE = (20.0, -1.2, -2.65)  # station, offset, height of the bearing's centre
 
@@ -53,7 +55,7 @@ def test_a_bearing_seen_on_two_faces_gets_its_whole_design_volume(rng, curved):
     section, side = _templates()
     frame = axis_frame(curved)
     xyz = _seen_points(rng, curved)
-    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side))
+    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side), DESIGN)
     assert placed.method == "design" and placed.params["solid"] == "design"
     assert placed.params["template"] == {"name": "bearing", "from": "segment"}
     assert is_watertight(placed.mesh)
@@ -69,13 +71,15 @@ def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_tem
     section, _ = _templates()
     frame = axis_frame(curved)
     xyz = _seen_points(rng, curved)
-    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
+    placed = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"), DESIGN)
     assert placed.params["along"] == "points' station range"
     assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
-    alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None)
+    alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None, DESIGN)
+    by_default = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
+    assert by_default.method == "partition" and "design" not in by_default.params
     assert alone.method == "partition" and "solid" not in alone.params
     front_only = xyz[:30]  # one face: no length along the axis
-    refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
+    refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"), DESIGN)
     assert refused.method == "partition" and refused.params["design"].startswith("not placed")
 
 
@@ -86,6 +90,6 @@ def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(r
     s, t, h = CENTRE  # a sheet of the pier top below, labeled bearing by mistake
     sheet = np.column_stack([rng.uniform(s - 1, s + 1, 60), rng.uniform(t - 1, t + 1, 60), np.full(60, h - 0.4)])
     stray = np.vstack([xyz, frame.from_sth(sheet)])
-    refused = mesh_instance(stray, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side))
+    refused = mesh_instance(stray, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side), DESIGN)
     assert refused.method == "partition" and "more than design_misfit" in refused.params["design"]
     assert refused.ok

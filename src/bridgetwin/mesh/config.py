@@ -139,7 +139,10 @@ class MeshConfig:
     Small elements (:mod:`bridgetwin.mesh.design`, classes of shape "small")
         small_from_design : with the method ``auto`` and a template of the class, a small
             element is placed as its design solid (section and length from its templates,
-            oriented by the axis, centred on its points) instead of a hull of its points
+            oriented by the axis, centred on its points) instead of a hull of its points.
+            Off by default: on the demo bridge the template pixel (0.1 m) and the points
+            near the hidden top and bottom do not yet fix a bearing's 0.3 m height
+            (volume +49 % with true labels, against -64 % for the hull)
         design_seen_share : a direction in which the points span at least this share of
             the design's size was seen across: the size there is the points' range
         design_misfit : a design solid whose points lie farther than this from it on
@@ -265,7 +268,7 @@ class MeshConfig:
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
 
-    small_from_design: bool = True
+    small_from_design: bool = False
     design_seen_share: float = 0.5
     design_misfit: float = 0.03
 
