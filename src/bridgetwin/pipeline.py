@@ -299,6 +299,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     results = mesh_files(
         project.labeled, project.meshes, options.method, project.axis_used, project.templates,
         options.cells, options.overlap, options.simplify, allow_partial=options.allow_partial,
+        instances=project.segmented,
     )
     failed = [r.name for r in results if not r.ok]
     say(f"mesh: {len(results) - len(failed)} of {len(results)} instances meshed" + (f"; failed: {', '.join(failed)}" if failed else ""))
@@ -321,7 +322,7 @@ PIPELINE: tuple[Stage, ...] = (
         "segment",
         _segment,
         lambda p: [_file_stamp(p.templates), _file_stamp(p.axis), asdict(p.segment)],
-        lambda p: [p.labeled, p.segmented / "matching.json"],
+        lambda p: [p.labeled, p.segmented / "matching.json", p.segmented / "instances.json"],
     ),
     Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda p: [p.meshes / "meshes.json"]),
     Stage(

@@ -1,0 +1,121 @@
+"""Small elements (bearings) as their design solid.
+
+A bearing is seen by a few dozen points on its side faces; a hull of them is a sliver.
+Its design is known: the cross-section template's mask gives its width across the axis
+and its height, the elevation template's mask (if there is one) its length along the
+axis. The solid is that section carried along the axis over that length, centred on the
+points (the middle of their 0.5-99.5 % range in station, offset and height), so the
+axis orients it and the points place it. Template pixels (0.1 m) are coarse against a
+bearing's 0.3 m height, and masks are drawn grown for matching, so where the points span
+most of the design's size in a direction (any face but the hidden top and bottom spans a
+bearing's width or height), that size is the points' range, bounded by the design's;
+elsewhere the design's (:func:`_sized`).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bridgetwin.axis.frame import AxisFrame
+from bridgetwin.core.errors import MeshError
+from bridgetwin.core.types import ElementMesh, Template
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.profile import Profile, profiles_from_mask, sweep_mesh
+
+#: quantiles of the points taken as their range (robust to a stray point)
+_RANGE_QUANTILES = (0.005, 0.995)
+
+
+def _centred_anchor(mask: np.ndarray, pixel_size: float, u: float, h: float) -> tuple[float, float]:
+    """(u, h) of the top-left corner of ``mask`` that puts its pixels' bounding box
+    centre at (u, h), metres."""
+    rows, cols = np.nonzero(mask)
+    if len(rows) == 0:
+        raise MeshError("design solid: the template's mask is empty")
+    cu = 0.5 * (cols.min() + cols.max() + 1) * pixel_size
+    ch = 0.5 * (rows.min() + rows.max() + 1) * pixel_size
+    return u - cu, h + ch
+
+
+def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], span: np.ndarray,
+           config: MeshConfig) -> tuple[list[Profile], np.ndarray]:
+    """The profiles of ``mask`` scaled about their centre to the size the points show.
+
+    span : (2,) metres, the points' range in (u, h). Per direction the size is the
+    points' range where they span at least ``design_seen_share`` of the design's less a
+    pixel each side (a face
+    across it was seen; never more than the design), else the design's less one pixel
+    each side (masks are drawn grown by a pixel for matching). Returns the profiles and
+    the (2,) size, metres."""
+    profiles = profiles_from_mask(mask, pixel_size, anchor, config.profile_epsilon, 0.0)
+    if not profiles:
+        raise MeshError("design solid: the template's mask gives no outline")
+    ring = np.concatenate([p.outer for p in profiles])
+    low, high = ring.min(axis=0), ring.max(axis=0)
+    design = high - low
+    drawn = np.maximum(design - 2 * pixel_size, pixel_size)  # the element without the grown pixel
+    seen = span >= config.design_seen_share * drawn
+    size = np.where(seen, np.minimum(span, design), drawn)
+    middle, factor = 0.5 * (low + high), size / design
+
+    def scale(points: np.ndarray) -> np.ndarray:
+        return middle + (points - middle) * factor
+
+    return [Profile(scale(p.outer), tuple(scale(h) for h in p.holes)) for p in profiles], size
+
+
+def _misfit(xyz: np.ndarray, mesh: ElementMesh, sample: int = 2000) -> float:
+    """Mean distance, metres, of (at most ``sample`` of) the points ``xyz`` (N, 3) to ``mesh``."""
+    from bridgetwin.evaluate.mesh import point_mesh_distance
+
+    pick = xyz if len(xyz) <= sample else xyz[np.random.default_rng(0).choice(len(xyz), sample, replace=False)]
+    return float(point_mesh_distance(pick, mesh.vertices, mesh.faces).mean())
+
+
+def design_solid(
+    xyz: np.ndarray, class_name: str, instance: int, axis: AxisFrame, section: Template,
+    elevation: Template | None, config: MeshConfig,
+) -> tuple[ElementMesh, dict]:
+    """The design solid of one small element and what it came from.
+
+    xyz : (N, 3) float64 points of the instance, metres, project CRS (N >= 1)
+    section : its cross-section template (mask = section in (t, h))
+    elevation : its longitudinal template (mask = side view in (s, h)), or None: the
+        length along the axis then is the points' station range
+    Returns the closed mesh and its parameters (``solid`` = "design"). A solid whose
+    points lie farther than ``design_misfit`` from it on average is refused
+    (:class:`MeshError`): they are not, or not only, this element's.
+    """
+    if len(xyz) == 0:
+        raise MeshError(f"{class_name}_{instance}: no points to place the design solid")
+    sth = axis.to_sth(np.asarray(xyz, dtype=np.float64))
+    low, high = np.quantile(sth, _RANGE_QUANTILES, axis=0)
+    # n points spread evenly over a face span (n - 1) / (n + 1) of it on average
+    centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
+    anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
+    profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
+    along = "points' station range"
+    s0, s1 = float(centre[0] - span[0] / 2), float(centre[0] + span[0] / 2)
+    if elevation is not None:
+        s_anchor = _centred_anchor(elevation.mask, elevation.pixel_size, centre[0], centre[2])
+        _, side_size = _sized(elevation.mask, elevation.pixel_size, s_anchor, span[[0, 2]], config)
+        s0, s1 = float(centre[0] - side_size[0] / 2), float(centre[0] + side_size[0] / 2)
+        along = f"elevation template {elevation.name}, {side_size[0]:.3f} m"
+    if s1 - s0 < section.pixel_size:  # one face seen: its noise is no length
+        raise MeshError(f"{class_name}_{instance}: the points span no length along the axis; "
+                        "give an elevation template of the class")
+    mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
+    misfit = _misfit(xyz, mesh)
+    if misfit > config.design_misfit:  # the points are not the design's (or not all of them)
+        raise MeshError(f"{class_name}_{instance}: its points lie {misfit:.3f} m from the design solid of "
+                        f"template {section.name} on average, more than design_misfit {config.design_misfit} m")
+    params = {
+        "solid": "design",
+        "profile": f"template {section.name}, {size[0]:.3f} m across and {size[1]:.3f} m high",
+        "along": along,
+        "profile_area": float(sum(p.area for p in profiles)),
+        "stations": [s0, s1],
+        "centre_sth": [round(float(v), 4) for v in centre],
+        "design_misfit": round(misfit, 4),
+    }
+    return mesh, params
