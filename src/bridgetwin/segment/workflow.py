@@ -29,8 +29,8 @@ def check_sidecars(templates_dir: str | Path) -> None:
         referenced.add(sidecar.stem)
         try:
             meta = json.loads(sidecar.read_text())
-        except (json.JSONDecodeError, UnicodeDecodeError):
-            continue  # read_templates reports the broken sidecar
+        except (OSError, ValueError, RecursionError):
+            continue  # read_templates reports the broken sidecar (or the folder of that name)
         if isinstance(meta, dict):
             for key in ("image", "mask"):
                 if isinstance(meta.get(key), str):
