@@ -101,6 +101,9 @@ class ElementClass:
     material_category : IfcMaterial category, e.g. "concrete", or None
     colour : (3,) float RGB in [0, 1]
     property_sets : property sets written on each element
+    structural_role : role in the analytical model (one of STRUCTURAL_ROLES), or None
+    vertical_stiffness, restraint_stiffness, sliding_stiffness : bearings only, N/m
+        (compression; a fixed or guided horizontal direction; a free one), or None
     """
 
     key: str
@@ -114,12 +117,37 @@ class ElementClass:
     material_category: str | None
     colour: tuple[float, float, float]
     property_sets: tuple[PropertySetSpec, ...]
+    structural_role: str | None = None
+    vertical_stiffness: float | None = None
+    restraint_stiffness: float | None = None
+    sliding_stiffness: float | None = None
 
     def element_name(self, instance: int) -> str:
         """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
         if "{n}" in self.name_pattern:
             return self.name_pattern.replace("{n}", str(int(instance)))
         return f"{self.name_pattern} {int(instance)}"
+
+
+#: What an element class can be in the analytical model (``bt:structuralRole``).
+STRUCTURAL_ROLES = ("deck", "column", "bearing", "support", "load")
+
+
+@dataclass(frozen=True)
+class StructuralMaterial:
+    """Mechanical values of a material (a ``bt:StructuralMaterial``), SI units.
+
+    name : the material name elements refer to with ``bt:material``
+    youngs_modulus, shear_modulus : Pa, or None when the ontology gives none
+    poisson_ratio : dimensionless, or None
+    mass_density : kg/m3, or None
+    """
+
+    name: str
+    youngs_modulus: float | None
+    shear_modulus: float | None
+    poisson_ratio: float | None
+    mass_density: float | None
 
 
 @dataclass(frozen=True)
@@ -129,11 +157,20 @@ class Ontology:
     nodes : spatial nodes, parents before children
     elements : element classes, sorted by key
     source : the file it was read from, for messages
+    materials : structural materials, sorted by name
     """
 
     nodes: tuple[SpatialNode, ...]
     elements: tuple[ElementClass, ...]
     source: str
+    materials: tuple[StructuralMaterial, ...] = ()
+
+    def material(self, name: str) -> StructuralMaterial | None:
+        """The structural material called ``name`` (``bt:name``), or None."""
+        for material in self.materials:
+            if material.name == name:
+                return material
+        return None
 
     @property
     def root(self) -> SpatialNode:
@@ -180,7 +217,7 @@ def load_ontology(path: str | Path | None = None) -> Ontology:
     reader = _Reader(graph, str(path))
     nodes = _read_nodes(reader)
     elements = _read_elements(reader, {node.key for node in nodes})
-    return Ontology(nodes=nodes, elements=elements, source=str(path))
+    return Ontology(nodes=nodes, elements=elements, source=str(path), materials=_read_materials(reader))
 
 
 # --- parsing ------------------------------------------------------------------------------
@@ -386,6 +423,10 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 material_category=reader.text(subject, "materialCategory"),
                 colour=_colour(reader, subject),
                 property_sets=_property_sets(reader, subject, ifc_class, predefined),
+                structural_role=_structural_role(reader, subject),
+                vertical_stiffness=_number(reader, subject, "verticalStiffness"),
+                restraint_stiffness=_number(reader, subject, "restraintStiffness"),
+                sliding_stiffness=_number(reader, subject, "slidingStiffness"),
             )
         )
     if not elements:
@@ -394,6 +435,49 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
             "'bt:Pier rdfs:subClassOf bt:Element'"
         )
     return tuple(sorted(elements, key=lambda e: e.key))
+
+
+def _structural_role(reader: _Reader, subject) -> str | None:
+    role = reader.text(subject, "structuralRole")
+    if role is not None and role not in STRUCTURAL_ROLES:
+        raise reader.fail(
+            subject, "structuralRole", f'"{role}"', f"not a structural role; use one of {', '.join(STRUCTURAL_ROLES)}"
+        )
+    return role
+
+
+def _number(reader: _Reader, subject, predicate: str) -> float | None:
+    """A non-negative finite number literal, or None when the triple is absent."""
+    import math
+    from decimal import Decimal
+
+    import rdflib
+
+    value = reader.one(subject, predicate, required=False)
+    if value is None:
+        return None
+    number = value.toPython() if isinstance(value, rdflib.Literal) else None
+    if isinstance(number, Decimal):
+        number = float(number)
+    if isinstance(number, bool) or not isinstance(number, (int, float)) or not math.isfinite(number) or number < 0:
+        raise reader.fail(subject, predicate, value, "expected a non-negative number, e.g. 3.2e10")
+    return float(number)
+
+
+def _read_materials(reader: _Reader) -> tuple[StructuralMaterial, ...]:
+    materials = []
+    subjects = sorted(reader.graph.subjects(reader.rdf.type, reader.ns["StructuralMaterial"]), key=str)
+    for subject in subjects:
+        materials.append(
+            StructuralMaterial(
+                name=reader.text(subject, "name", required=True),
+                youngs_modulus=_number(reader, subject, "youngsModulus"),
+                shear_modulus=_number(reader, subject, "shearModulus"),
+                poisson_ratio=_number(reader, subject, "poissonRatio"),
+                mass_density=_number(reader, subject, "massDensity"),
+            )
+        )
+    return tuple(sorted(materials, key=lambda m: m.name))
 
 
 def _colour(reader: _Reader, subject) -> tuple[float, float, float]:
