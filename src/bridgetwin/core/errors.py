@@ -55,3 +55,8 @@ class ProjectError(BridgetwinError):
 
 class DefectError(BridgetwinError):
     """The defect database or a defect document is invalid."""
+
+
+class StructuralError(BridgetwinError):
+    """The analytical model cannot be derived or computed (no axis or bearings, a section
+    that cannot be cut, a material without stiffness, a mechanism)."""

@@ -104,6 +104,7 @@ class ElementClass:
     structural_role : role in the analytical model (one of STRUCTURAL_ROLES), or None
     vertical_stiffness, restraint_stiffness, sliding_stiffness : bearings only, N/m
         (compression; a fixed or guided horizontal direction; a free one), or None
+    carries_traffic : its width across the axis is the carriageway (traffic loads)
     """
 
     key: str
@@ -121,6 +122,7 @@ class ElementClass:
     vertical_stiffness: float | None = None
     restraint_stiffness: float | None = None
     sliding_stiffness: float | None = None
+    carries_traffic: bool = False
 
     def element_name(self, instance: int) -> str:
         """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
@@ -427,6 +429,7 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 vertical_stiffness=_number(reader, subject, "verticalStiffness"),
                 restraint_stiffness=_number(reader, subject, "restraintStiffness"),
                 sliding_stiffness=_number(reader, subject, "slidingStiffness"),
+                carries_traffic=_flag(reader, subject, "carriesTraffic"),
             )
         )
     if not elements:
@@ -444,6 +447,15 @@ def _structural_role(reader: _Reader, subject) -> str | None:
             subject, "structuralRole", f'"{role}"', f"not a structural role; use one of {', '.join(STRUCTURAL_ROLES)}"
         )
     return role
+
+
+def _flag(reader: _Reader, subject, predicate: str) -> bool:
+    value = reader.one(subject, predicate, required=False)
+    if value is None:
+        return False
+    if not isinstance(value.toPython(), bool):
+        raise reader.fail(subject, predicate, value, "expected true or false")
+    return bool(value.toPython())
 
 
 def _number(reader: _Reader, subject, predicate: str) -> float | None:
