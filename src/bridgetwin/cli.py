@@ -453,6 +453,50 @@ def demo_command(
     console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
 
 
+# --- export and structural analysis -------------------------------------------------------
+
+export_app = typer.Typer(no_args_is_help=True, help="Export the model for other software.")
+app.add_typer(export_app, name="export")
+
+
+@export_app.command("ifc4")
+def export_ifc4_command(
+    source: Path = typer.Argument(..., help="IFC 4.3 bridge model (bridge.ifc of `bridgetwin build`)."),
+    output: Path = typer.Option(..., "-o", "--output", help="IFC4 file to write, e.g. bridge-ifc4.ifc."),
+    analytical: bool = typer.Option(True, "--analytical/--no-analytical", help="Add the analytical model (Structural Analysis View)."),
+) -> None:
+    """IFC 4.3 -> IFC4 (IfcBridge -> IfcBuilding, IfcBridgePart -> IfcBuildingStorey ...), with the analytical model."""
+    from bridgetwin.model.ifc4 import export_ifc4_file
+
+    path, summary, built = export_ifc4_file(source, output, analytical)
+    changed = ", ".join(f"{key} ({n})" for key, n in summary.reassigned.items()) or "no class changed"
+    console.print(f"IFC4 model: {path}\nclasses: {changed}")
+    if built is not None:
+        console.print(f"analytical model: {sum(m.kind != 'bearing' for m in built.members)} curve members, "
+                      f"{len(built.nodes) - len(built.bearings)} point connections")
+
+
+@app.command("analyse")
+def analyse_command(
+    project: Path = typer.Argument(..., help="project.toml, a folder holding one (bridgetwin-demo), a project output folder or bridge.ifc."),
+) -> None:
+    """Derive the analytical model, compute dead load and EN 1991-2 LM1 traffic, write results and plots."""
+    from bridgetwin.structural.files import analyse_project
+
+    result = analyse_project(project, say=console.log)
+    summary = result.summary
+    for span in summary["spans"]:
+        console.print(
+            f"span {span['span']}: {span['length']:.2f} m, mid-span moment G {span['moment_DL'] / 1e6:.2f} MN m "
+            f"(hand {span['hand_moment_DL'] / 1e6:.2f}), G+LM1 {(span['moment_DL_LM1'] or 0) / 1e6:.2f} MN m"
+        )
+    console.print(
+        f"reactions vs load: largest relative error {summary['max_relative_error']:.1e}; "
+        f"IFC to results {summary['timings']['ifc_to_results']:.1f} s\n"
+        f"results: {result.output.summary}\nreport:  {result.output.report}\nIFC:     {result.output.ifc}, {result.output.ifc4}"
+    )
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:
