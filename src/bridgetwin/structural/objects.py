@@ -715,3 +715,14 @@ def _map_origin(model) -> np.ndarray:
         return np.zeros(3)
     c = conversions[0]
     return np.array([c.Eastings, c.Northings, c.OrthogonalHeight or 0.0], dtype=float)
+
+
+def elements_from_meshes(meshes, ontology: Ontology) -> list[PhysicalElement]:
+    """Element meshes (core.ElementMesh, e.g. of the mesh stage) as physical elements; the
+    ones whose class has no structural role are left out."""
+    found = []
+    for mesh in meshes:
+        spec = ontology.element(mesh.class_name)
+        if spec.structural_role is not None:
+            found.append(PhysicalElement(mesh.name, spec, mesh.vertices, mesh.faces))
+    return sorted(found, key=lambda e: e.name)
