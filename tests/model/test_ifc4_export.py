@@ -74,3 +74,26 @@ def test_a_model_that_is_not_ifc4x3_is_refused():
 
     with pytest.raises(ModelError, match="expected an IFC4X3 model"):
         to_ifc4(ifcopenshell.file(schema="IFC4"))
+
+
+def test_an_alignment_becomes_an_annotation_with_its_axis_as_a_polyline(meshes):
+    import ifcopenshell.api.alignment
+    import ifcopenshell.validate
+
+    from bridgetwin.model import ModelSettings, build_model, load_ontology
+
+    model = build_model(meshes, load_ontology(), ModelSettings(project_name="Achse", epsg=2056))
+    ifcopenshell.api.alignment.create_by_pi_method(
+        model, "Achse", [(0.0, 0.0), (100.0, 0.0), (200.0, 50.0)], [300.0],
+        vpoints=[(0.0, 0.0), (100.0, 2.0), (223.0, 0.0)], lengths=[60.0],
+    )
+    ifc4, summary = to_ifc4(model)
+    (annotation,) = ifc4.by_type("IfcAnnotation")
+    assert annotation.ObjectType == "ALIGNMENT"
+    axis = [r for r in annotation.Representation.Representations if r.RepresentationType == "Curve3D"][0]
+    end = axis.Items[0].Points[-1].Coordinates
+    assert end[:2] == pytest.approx((200.0, 50.0), abs=1e-6)
+    assert summary.dropped["IfcAlignmentHorizontal"] == 1
+    logger = ifcopenshell.validate.json_logger()
+    ifcopenshell.validate.validate(ifc4, logger)
+    assert [s for s in logger.statements if s.get("level") == "error"] == []

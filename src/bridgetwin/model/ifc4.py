@@ -335,11 +335,12 @@ def _drop(f, mapping: Ifc4Mapping, summary: Ifc4Summary) -> None:
 
 
 def _tessellate(f, mapping: Ifc4Mapping, summary: Ifc4Summary) -> None:
-    """Products whose geometry uses an entity IFC4 lacks get it evaluated: bodies as a
-    closed IfcTriangulatedFaceSet, curves (an alignment's axis) as a 3D IfcPolyline, and
-    their placement as a plain local placement (world coordinates)."""
-    import ifcopenshell.api.geometry
+    """Representation items whose geometry uses an entity IFC4 lacks are evaluated by
+    IfcOpenShell: a surface or solid becomes a closed IfcTriangulatedFaceSet, a curve (an
+    alignment's axis or footprint) an IfcPolyline; a linear placement becomes a local
+    placement with the same matrix."""
     import ifcopenshell.util.element
+    import ifcopenshell.util.placement
 
     needs = set()
     for name in mapping.tessellate:
@@ -350,56 +351,65 @@ def _tessellate(f, mapping: Ifc4Mapping, summary: Ifc4Summary) -> None:
     if not needs:
         return
     for product in f.by_type("IfcProduct"):
-        used = {e for e in f.traverse(product.Representation)} if product.Representation else set()
-        placement = {e for e in f.traverse(product.ObjectPlacement)} if product.ObjectPlacement else set()
-        if not (used | placement) & needs:
-            continue
-        representation = _evaluated(f, product)
-        old_placement = product.ObjectPlacement
-        ifcopenshell.api.geometry.edit_object_placement(f, product=product, matrix=np.eye(4), is_si=True)
-        if old_placement is not None and old_placement.is_a("IfcLinearPlacement"):
-            ifcopenshell.util.element.remove_deep2(f, old_placement)
-        old = product.Representation
-        product.Representation = f.createIfcProductDefinitionShape(Representations=[representation]) if representation else None
-        if old is not None:
-            ifcopenshell.util.element.remove_deep2(f, old)
-        summary.tessellated.append(f"#{product.id()} {product.is_a()}")
+        changed = False
+        for representation in (product.Representation.Representations if product.Representation else ()):
+            items = []
+            for item in representation.Items:
+                if needs & set(f.traverse(item)):
+                    items.append(_evaluated(f, product, item, representation))
+                    changed = True
+                else:
+                    items.append(item)
+            if changed:
+                old = [i for i in representation.Items if i not in items]
+                representation.Items = items
+                if representation.RepresentationType not in ("Curve2D", "Curve3D"):
+                    representation.RepresentationType = "Tessellation"
+                for item in old:
+                    ifcopenshell.util.element.remove_deep2(f, item)
+        placement = product.ObjectPlacement
+        if placement is not None and needs & set(f.traverse(placement)):
+            matrix = ifcopenshell.util.placement.get_local_placement(placement)
+            product.ObjectPlacement = f.createIfcLocalPlacement(None, _axis_placement(f, matrix))
+            changed = True
+        if changed:
+            summary.tessellated.append(f"#{product.id()} {product.is_a()}")
     for entity in needs:
         with contextlib.suppress(RuntimeError):
             if f.get_total_inverses(entity) == 0:
                 ifcopenshell.util.element.remove_deep2(f, entity)
 
 
-def _evaluated(f, product):
-    """A Body tessellation or an Axis polyline of ``product`` in world coordinates."""
+def _axis_placement(f, matrix: np.ndarray):
+    return f.createIfcAxis2Placement3D(
+        f.createIfcCartesianPoint(tuple(float(v) for v in matrix[:3, 3])),
+        f.createIfcDirection(tuple(float(v) for v in matrix[:3, 2])),
+        f.createIfcDirection(tuple(float(v) for v in matrix[:3, 0])),
+    )
+
+
+def _evaluated(f, product, item, representation):
+    """``item`` evaluated by IfcOpenShell (in the product's own coordinates)."""
     import ifcopenshell.geom
-    import ifcopenshell.util.representation
 
     settings = ifcopenshell.geom.settings()
-    settings.set("use-world-coords", True)
     try:
-        shape = ifcopenshell.geom.create_shape(settings, product)
+        shape = ifcopenshell.geom.create_shape(settings, item)
     except RuntimeError as error:
         raise ModelError(
             f"export ifc4: #{product.id()} {product.is_a()} '{product.Name}': its IFC4X3 geometry "
-            f"cannot be evaluated ({error}); remove it or give it a tessellated body"
+            f"#{item.id()} {item.is_a()} cannot be evaluated ({error}); remove it or give it a tessellated body"
         ) from None
-    verts = np.asarray(shape.geometry.verts, dtype=float).reshape(-1, 3)
-    faces = np.asarray(shape.geometry.faces, dtype=int).reshape(-1, 3)
-    edges = np.asarray(shape.geometry.edges, dtype=int).reshape(-1, 2)
-    context = ifcopenshell.util.representation.get_context(f, "Model", "Body", "MODEL_VIEW") or f.by_type(
-        "IfcGeometricRepresentationContext"
-    )[0]
+    verts = np.asarray(shape.verts, dtype=float).reshape(-1, 3)
+    faces = np.asarray(shape.faces, dtype=int).reshape(-1, 3)
+    edges = np.asarray(shape.edges, dtype=int).reshape(-1, 2)
     if len(faces):
         points = f.createIfcCartesianPointList3D(verts.tolist())
-        item = f.createIfcTriangulatedFaceSet(Coordinates=points, Closed=True, CoordIndex=(faces + 1).tolist())
-        return f.createIfcShapeRepresentation(context, "Body", "Tessellation", [item])
-    if len(edges):
-        order = [int(edges[0, 0])] + [int(e) for e in edges[:, 1]]
-        points = [f.createIfcCartesianPoint(verts[i].tolist()) for i in order]
-        axis = ifcopenshell.util.representation.get_context(f, "Model", "Axis", "GRAPH_VIEW") or context
-        return f.createIfcShapeRepresentation(axis, "Axis", "Curve3D", [f.createIfcPolyline(points)])
-    return None
+        return f.createIfcTriangulatedFaceSet(Coordinates=points, Closed=True, CoordIndex=(faces + 1).tolist())
+    order = [int(edges[0, 0])] + [int(e) for e in edges[:, 1]] if len(edges) else list(range(len(verts)))
+    flat = representation.RepresentationType == "Curve2D"
+    points = [f.createIfcCartesianPoint(tuple(float(v) for v in (verts[i, :2] if flat else verts[i]))) for i in order]
+    return f.createIfcPolyline(points)
 
 
 # --- step 2: after the migration ----------------------------------------------------------
