@@ -480,6 +480,8 @@ def analyse_command(
 
     result = analyse_project(project, say=console.log)
     summary = result.summary
+    for note in summary["model"]["notes"]:
+        console.print(f"note: {note}")
     for span in summary["spans"]:
         console.print(
             f"span {span['span']}: {span['length']:.2f} m, mid-span moment G {span['moment_DL'] / 1e6:.2f} MN m "

@@ -22,6 +22,8 @@ class DiscretisationOptions:
     support_line_tolerance : bearings closer than this in station form one support line, m
     bearing_search : how far (plan and height) a bearing may be from what it stands on, m
     section_mesh_elements : target finite elements of a cross-section mesh (sectionproperties)
+    skip_unsupported_bearings : leave out (with a note) a bearing that stands on nothing,
+        e.g. a fragment of a reconstruction; False makes it an error
     """
 
     segments_per_span: int = 8
@@ -29,6 +31,7 @@ class DiscretisationOptions:
     support_line_tolerance: float = 2.5
     bearing_search: float = 1.0
     section_mesh_elements: int = 300
+    skip_unsupported_bearings: bool = True
 
     def __post_init__(self) -> None:
         if self.segments_per_span < 2:

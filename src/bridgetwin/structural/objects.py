@@ -230,9 +230,11 @@ def derive_model(
     alignment = alignment if alignment is not None else fit_axis(deck)
     frame = axis_frame(alignment, step=0.5)
     builder = _Builder(frame, materials, options, source)
-    builder.deck(deck, by_role["bearing"])
+    bases = by_role.get("column", []) + by_role.get("support", [])
+    standing = _standing(by_role["bearing"], bases, options, builder.notes)
+    builder.deck(deck, [bearing for bearing, _ in standing])
     builder.columns(by_role.get("column", []))
-    builder.bearings(by_role["bearing"], by_role.get("column", []) + by_role.get("support", []))
+    builder.bearings(standing)
     builder.superimposed(by_role.get("load", []))
     builder.carriageway = _carriageway(elements, frame, builder)
     return builder.model(alignment)
@@ -460,15 +462,13 @@ class _Builder:
 
     # --- bearings -----------------------------------------------------------------------------
 
-    def bearings(self, bearings: list[PhysicalElement], bases: list[PhysicalElement]) -> None:
+    def bearings(self, standing: list[tuple[PhysicalElement, PhysicalElement]]) -> None:
         frame = self.frame
-        search = self.options.mesh.bearing_search
         records = []
-        for element in bearings:
+        for element, base in standing:
             lo, hi = element.vertices.min(axis=0), element.vertices.max(axis=0)
             centre = 0.5 * (lo + hi)
             s, t, _ = frame.to_sth(centre[None, :])[0]
-            base = _base_under(element, lo, hi, bases, search)
             records.append((element, lo, hi, centre, float(s), float(t), base))
         lines = self.support_stations
         line_of = [int(np.argmin(abs(lines - r[4]))) for r in records]
@@ -577,9 +577,31 @@ def _support_lines(frame, bearings: list[PhysicalElement], tolerance: float) -> 
     return lines
 
 
+def _standing(bearings: list[PhysicalElement], bases: list[PhysicalElement], options: StructuralOptions,
+              notes: list[str]) -> list[tuple[PhysicalElement, PhysicalElement]]:
+    """(bearing, what it stands on) for every bearing; a bearing that stands on nothing
+    is left out with a note when ``options.mesh.skip_unsupported_bearings`` (a fragment of
+    a reconstruction), else it stops the derivation. No bearing left is an error."""
+    standing = []
+    for bearing in bearings:
+        lo, hi = bearing.vertices.min(axis=0), bearing.vertices.max(axis=0)
+        try:
+            standing.append((bearing, _base_under(bearing, lo, hi, bases, options.mesh.bearing_search)))
+        except StructuralError as error:
+            if not options.mesh.skip_unsupported_bearings:
+                raise
+            notes.append(f"left out: {error}")
+    if not standing:
+        raise StructuralError(
+            f"{bearings[0].name}: no bearing stands on a column or support; the deck has nothing to stand on"
+        )
+    return standing
+
+
 def _base_under(element: PhysicalElement, lo, hi, bases: list[PhysicalElement], search: float) -> PhysicalElement:
-    """The column or support whose surface is right under the bearing: a ray cast down
-    from above the bearing's bottom at its centre and corners hits it within ``search``."""
+    """The column or support right under the bearing: a ray cast down from above the
+    bearing's bottom at its centre and corners hits it within ``search``, or it holds the
+    bearing's foot."""
     import trimesh
 
     centre = 0.5 * (lo + hi)
@@ -597,9 +619,11 @@ def _base_under(element: PhysicalElement, lo, hi, bases: list[PhysicalElement], 
             continue
         mesh = trimesh.Trimesh(base.vertices, base.faces, process=False)
         locations, _, _ = mesh.ray.intersects_location(origins, directions)
-        if len(locations) == 0:
-            continue
-        distance = float(np.min(np.abs(locations[:, 2] - lo[2])))
+        distance = float(np.min(np.abs(locations[:, 2] - lo[2]))) if len(locations) else np.inf
+        # a reconstructed base may enclose the bearing's foot (a seat meshed as a prism)
+        foot = np.column_stack([probes, np.full(len(probes), lo[2] - 0.01)])
+        if mesh.is_watertight and mesh.contains(foot).any():
+            distance = 0.0
         if distance <= search and distance < gap:
             best, gap = base, distance
     if best is None:
