@@ -123,8 +123,12 @@ def _cli(*args, cwd=None):
 
 
 def test_analyse_writes_results_for_a_project_output_folder(bridge_ifc):
-    done = _cli("analyse", bridge_ifc.parent)
-    assert done.returncode == 0, done.stderr
+    from typer.testing import CliRunner
+
+    from bridgetwin.cli import app
+
+    done = CliRunner().invoke(app, ["analyse", str(bridge_ifc.parent)])
+    assert done.exit_code == 0, done.output
     summary = json.loads((bridge_ifc.parent / "structural" / "analysis.json").read_text())
     assert summary["max_relative_error"] <= 1e-6
     assert [s["span"] for s in summary["spans"]] == [1, 2]
