@@ -140,3 +140,31 @@ def test_analyse_of_a_folder_without_a_model_says_what_to_give(tmp_path):
     done = _cli("analyse", tmp_path)
     assert done.returncode == 2
     assert done.stderr.count("\n") == 1 and "not a project" in done.stderr
+
+
+def test_a_bearing_type_given_in_the_model_overrides_the_layout_rule(bridge_ifc, ontology):
+    import ifcopenshell
+    import ifcopenshell.api.pset
+
+    from bridgetwin.structural.objects import derive_from_ifc
+
+    model = ifcopenshell.open(str(bridge_ifc))
+    for bearing in model.by_type("IfcBearing"):
+        pset = ifcopenshell.api.pset.add_pset(model, product=bearing, name="Pset_BearingCommon")
+        accommodated = [bearing.Tag != "bearing_1", True, False]  # only bearing_1 is held along the axis
+        ifcopenshell.api.pset.edit_pset(model, pset=pset, properties={"DisplacementAccommodated": accommodated})
+    derived = derive_from_ifc(model, ontology, source="bridge.ifc")
+    conditions = {b.element: b.condition for b in derived.bearings}
+    assert conditions["bearing_1"] == "guided" and conditions["bearing_3"] == "free"
+
+
+def test_a_deck_with_an_open_mesh_is_refused_naming_it(ontology):
+    from bridgetwin.core.types import ElementMesh
+
+    meshes = small_bridge()
+    deck = meshes[0]
+    normals = deck.to_trimesh().face_normals
+    keep = ~np.isclose(normals[:, 2], 1.0)  # take the top faces away
+    meshes[0] = ElementMesh(deck.vertices, deck.faces[keep], "box_girder", 1)
+    with pytest.raises(StructuralError, match=r"box_girder_1 at station [0-9.]+ m: the section cannot be computed"):
+        derive_model(elements_from_meshes(meshes, ontology), ontology, source="bridge.ifc")

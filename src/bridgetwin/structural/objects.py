@@ -45,12 +45,16 @@ class PhysicalElement:
     name : element tag, e.g. "pier_1" (names it in messages)
     spec : its ontology class
     vertices : (V, 3) float64, metres, model coordinates; faces : (F, 3) int64
+    accommodated : bearings: (along, across) displacement accommodated, from the model's
+        Pset_BearingCommon.DisplacementAccommodated [x, y, z] (x along the axis), or None
+        to let the layout rule decide
     """
 
     name: str
     spec: ElementClass
     vertices: np.ndarray
     faces: np.ndarray
+    accommodated: tuple[bool, bool] | None = None
 
     @property
     def volume(self) -> float:
@@ -477,8 +481,9 @@ class _Builder:
         for (element, lo, hi, centre, s, t, base), line in zip(records, line_of):
             same_line = [r for r, l in zip(records, line_of) if l == line]
             guide = min(same_line, key=lambda r: (abs(r[5]), r[0].name))[0] is element
-            longitudinal = line == fixed_line
-            transverse = guide
+            longitudinal, transverse = line == fixed_line, guide
+            if element.accommodated is not None:  # the model says what the bearing is
+                longitudinal, transverse = (not free for free in element.accommodated)
             condition = "fixed" if longitudinal and transverse else "guided" if longitudinal or transverse else "free"
             spec = element.spec
             k_restrained = spec.restraint_stiffness if spec.restraint_stiffness is not None else spec.vertical_stiffness
@@ -672,8 +677,18 @@ def elements_from_ifc(model, ontology: Ontology) -> list[PhysicalElement]:
             continue
         name = product.Tag or product.Name or f"#{product.id()}"
         vertices, faces = _tessellation(product, name)
-        found.append(PhysicalElement(name, spec, vertices, faces))
+        found.append(PhysicalElement(name, spec, vertices, faces, _accommodated(product)))
     return sorted(found, key=lambda e: e.name)
+
+
+def _accommodated(product) -> tuple[bool, bool] | None:
+    """(along, across) of Pset_BearingCommon.DisplacementAccommodated, or None."""
+    import ifcopenshell.util.element
+
+    values = ifcopenshell.util.element.get_psets(product).get("Pset_BearingCommon", {}).get("DisplacementAccommodated")
+    if isinstance(values, (list, tuple)) and len(values) >= 2:
+        return bool(values[0]), bool(values[1])
+    return None
 
 
 def _tessellation(product, name: str) -> tuple[np.ndarray, np.ndarray]:
