@@ -234,12 +234,20 @@ class _Writer:
         else:
             size = max(float(np.sqrt(section.area)), 0.01)
             profile = f.createIfcRectangleProfileDef("AREA", name, None, size, size)
+        # the outline is drawn about the centroid, which the member line passes through
         pset = self.api.pset.add_pset(f, product=profile, name="Pset_ProfileMechanical")
         self.api.pset.edit_pset(f, pset=pset, properties={
             "CrossSectionArea": section.area, "MomentOfInertiaY": section.iy, "MomentOfInertiaZ": section.iz,
-            "TorsionalConstantX": section.j, "CentreOfGravityInX": section.centroid[0],
-            "CentreOfGravityInY": section.centroid[1],
+            "TorsionalConstantX": section.j, "CentreOfGravityInX": 0.0, "CentreOfGravityInY": 0.0,
         })
+        if len(section.outline) >= 4:
+            where = "offset and height from the bridge axis" if member.kind == "deck" else "plan x and y"
+            pset = self.api.pset.add_pset(f, product=profile, name="BridgeTwin_SectionCut")
+            self.api.pset.edit_pset(f, pset=pset, properties={
+                "CentroidU": float(section.centroid[0]), "CentroidV": float(section.centroid[1]),
+                "Frame": f"centroid in the cut plane: {where}, metres",
+                "Width": section.width, "Depth": section.depth,
+            })
         profile_set = self.api.material.add_material_set(f, name=name, set_type="IfcMaterialProfileSet")
         self.api.material.add_profile(
             f, profile_set=profile_set, material=self.ifc_materials.get(member.material), profile=profile, name=name
