@@ -325,6 +325,8 @@ class _Builder:
         self.carriageway = 0.0
         self.notes: list[str] = []
         self.deck_width = 0.0
+        self._rigid: int | None = None
+        self._rigid_material = ""
 
     def node(self, name: str, xyz, element: str) -> int:
         self.nodes.append(Node(name, tuple(float(v) for v in xyz), element))
@@ -348,7 +350,6 @@ class _Builder:
         lines = _support_lines(frame, bearings, opt.support_line_tolerance)
         lines = np.clip(lines, s_min, s_max)
         self.support_stations = lines
-        self.bearing_line_of = {}
         stations = [s_min]
         for a, b in zip(lines[:-1], lines[1:]):
             stations.extend(np.linspace(a, b, opt.segments_per_span + 1))
@@ -398,7 +399,6 @@ class _Builder:
         h_nodes = np.interp(stations, mids, centroids[:, 1])
         xyz = frame.from_sth(np.column_stack([stations, t_nodes, h_nodes]))
         node_ids = [self.node(f"deck@{s:.2f}", p, props[min(k, len(props) - 1)][1].name) for k, (s, p) in enumerate(zip(stations, xyz))]
-        self.deck_node_at = dict(zip(np.round(stations, 6), node_ids))
         self.deck_stations_nodes = np.array(stations), np.array(node_ids)
         weights: dict[str, list[tuple[int, float]]] = {}
         for k, ((section, main), areas) in enumerate(zip(props, part_areas)):
@@ -525,8 +525,7 @@ class _Builder:
         return min(candidates, key=lambda l: (abs(lines[l] - middle), l))
 
     def _link(self, name: str, element: str, start: int, end: int) -> None:
-        if not hasattr(self, "_rigid"):
-            self._rigid = None
+        """A rigid member (``rigid_factor`` times the stiffest deck section)."""
         if self._rigid is None:
             deck = [self.sections[self.members[m].section] for m in self.deck_members]
             factor = self.options.rigid_factor

@@ -179,13 +179,11 @@ def _add_member(fe, model: AnalyticalModel, k: int, member, names: list[str]) ->
     end = TO_FE @ np.asarray(model.nodes[member.end].xyz)
     z_fe = TO_FE @ np.asarray(member.z_axis)
     pn_y, pn_z, vertical = _pynite_axes(start, end)
-    # our iy bends the member in its local z direction; PyNite's Iy bends it in its local z
+    # our iy resists bending in the member's local z direction, as PyNite's Iy does in its own
     if vertical:
-        angle = np.degrees(np.arctan2(z_fe[0], z_fe[2]))
-        rotated = np.array([np.sin(np.radians(angle)), 0.0, np.cos(np.radians(angle))])
-        if np.dot(rotated, z_fe) < 0.99 and np.linalg.norm(z_fe[[0, 2]]) > 0.5:
-            angle = -angle
-        rotation = angle if np.linalg.norm(z_fe[[0, 2]]) > 0.5 else 0.0
+        # PyNite's local z of a vertical member is global Z turned by `rotation` about the
+        # member: (sin r, 0, cos r); turn it onto ours (a bearing's across direction)
+        rotation = float(np.degrees(np.arctan2(z_fe[0], z_fe[2])))
         iy, iz = section.iy, section.iz
     else:
         rotation = 0.0
