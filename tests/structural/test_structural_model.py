@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import DECK_TOP, DEPTH, WALL, WIDTH, small_bridge
+from structural_bridge import DECK_TOP, DEPTH, WALL, WIDTH, small_bridge
 
 from bridgetwin.core.errors import StructuralError
 from bridgetwin.structural.objects import derive_model, elements_from_meshes
