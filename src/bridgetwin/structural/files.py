@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError, StructuralError
+from bridgetwin.core.errors import InputFileError
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.structural.config import StructuralOptions
 
