@@ -29,7 +29,19 @@ from rich.console import Console
 from rich.table import Table
 
 RESULTS = Path(__file__).resolve().parent / "results"
-VALIDATOR = Path(os.environ.get("IFC_VALIDATE", Path(__file__).resolve().parents[2] / "shared" / "tools" / "ifc-validate"))
+def _validator() -> Path:
+    """$IFC_VALIDATE, else shared/tools/ifc-validate beside the checkout or one level up."""
+    if "IFC_VALIDATE" in os.environ:
+        return Path(os.environ["IFC_VALIDATE"])
+    here = Path(__file__).resolve().parents[1]
+    for base in (here.parent, here.parent.parent):
+        candidate = base / "shared" / "tools" / "ifc-validate"
+        if candidate.is_file():
+            return candidate
+    return here.parent / "shared" / "tools" / "ifc-validate"
+
+
+VALIDATOR = _validator()
 
 FAMILY = {
     "demo (3 x 40 m, R 900 m)": ("demo", []),
