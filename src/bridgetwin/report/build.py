@@ -200,6 +200,13 @@ def project_report(result: RunResult) -> Path:
         "IFC model": str(project.ifc),
         "stages run": ", ".join(result.ran) or "none (all reused)",
     }
+    from bridgetwin.structural.files import read_report_parts
+
+    structural = read_report_parts(project.output / "structural")
+    if structural is not None:  # the last `bridgetwin analyse` of this project
+        facts.update({f"structural: {key}": value for key, value in structural[0].items()})
+        tables.extend(structural[1])
+        figures.extend(structural[2])
     report = Report(f"bridgetwin report: {project.name}", facts, tables, figures, data)
     html_path, _ = write_report(report, project.report)
     return html_path

@@ -321,8 +321,30 @@ def along_axis_figure(summary: dict) -> bytes:
 
 
 def _write_report(output: StructuralOutput, summary: dict, png: bytes) -> None:
-    from bridgetwin.report.html import Figure, Report, Table, write_report
+    from bridgetwin.report.html import Report, write_report
 
+    facts, tables, figures = report_parts(summary, png)
+    report = Report("Structural analysis", facts=facts, tables=tables, figures=figures,
+                    data={"combinations": list(summary["combinations"])})
+    write_report(report, output.report)
+
+
+def read_report_parts(folder: str | Path):
+    """(facts, tables, figures) of the last analysis written in ``folder`` (the project
+    report shows them), or None when there is none."""
+    output = StructuralOutput(Path(folder))
+    if not output.summary.is_file() or not output.figure.is_file():
+        return None
+    try:
+        summary = json.loads(output.summary.read_text(encoding="utf-8"))
+        return report_parts(summary, output.figure.read_bytes())
+    except (OSError, ValueError, KeyError):
+        return None
+
+
+def report_parts(summary: dict, png: bytes):
+    """Facts, tables and figures of an analysis summary, for an HTML report."""
+    from bridgetwin.report.html import Figure, Table
     model = summary["model"]
     facts = {
         "IFC model": summary["source"],
@@ -361,11 +383,5 @@ def _write_report(output: StructuralOutput, summary: dict, png: bytes) -> None:
         [[b["element"], b["condition"], b["stands_on"], " / ".join(f"{k / 1e6:.3g}" for k in b["stiffness"])]
          for b in model["bearings"]],
     )
-    report = Report(
-        "Structural analysis",
-        facts=facts,
-        tables=[spans, reactions, piers, bearings],
-        figures=[Figure("Deck along the axis", png, "dead load and the G + LM1 envelope; dashed: support lines")],
-        data={"combinations": list(summary["combinations"])},
-    )
-    write_report(report, output.report)
+    figure = Figure("Deck along the axis", png, "dead load and the G + LM1 envelope; dashed: support lines")
+    return facts, [spans, reactions, piers, bearings], [figure]
