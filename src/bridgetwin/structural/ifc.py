@@ -327,10 +327,13 @@ class _Writer:
             combination.ActionSource = "NOTDEFINED"
             for case, factor in results.factors.get(combo, {}).items():
                 if case in by_name:
-                    rel = self.api.root.create_entity(f, ifc_class="IfcRelAssignsToGroupByFactor")
+                    # a factor of 1 is a plain assignment (buildingSMART's rule GRP000 reads no subtype)
+                    kind = "IfcRelAssignsToGroup" if factor == 1.0 else "IfcRelAssignsToGroupByFactor"
+                    rel = self.api.root.create_entity(f, ifc_class=kind)
                     rel.RelatedObjects = [by_name[case]]
                     rel.RelatingGroup = combination
-                    rel.Factor = float(factor)
+                    if kind.endswith("ByFactor"):
+                        rel.Factor = float(factor)
             group = self.api.root.create_entity(f, ifc_class="IfcStructuralResultGroup", name=f"{combo} results")
             group.TheoryType = "FIRST_ORDER_THEORY"
             group.ResultForLoadGroup = combination
