@@ -54,10 +54,19 @@ def test_lm1_loads_the_span_it_is_placed_for():
     assert traffic.tandem_axle(11.0) == pytest.approx(600e3)
 
 
-def test_a_model_without_bearings_is_refused(ontology):
-    elements = elements_from_meshes(small_bridge(bearings=False), ontology)
-    with pytest.raises(StructuralError, match="no bearings"):
-        derive_model(elements, ontology, source="bridge.ifc")
+def test_a_model_without_bearings_and_nothing_under_the_deck_is_refused(ontology):
+    meshes = [m for m in small_bridge(bearings=False) if m.class_name not in ("pier", "abutment")]
+    with pytest.raises(StructuralError, match="bridge.ifc: the model has no bearings"):
+        derive_model(elements_from_meshes(meshes, ontology), ontology, source="bridge.ifc")
+
+
+def test_a_deck_without_bearings_rests_on_what_touches_it(ontology):
+    model = derive_model(elements_from_meshes(small_bridge(bearings=False), ontology), ontology, source="bridge.ifc")
+    assert any("rests directly" in note for note in model.notes)
+    assert {b.condition for b in model.bearings} == {"fixed"}
+    assert len(model.support_stations) == 3
+    result = solve(model, permanent_cases(model), {"G": {"self-weight": 1.0, "superimposed": 1.0}}).combos["G"]
+    assert result.relative_error <= 1e-6
 
 
 def test_a_model_without_deck_has_no_axis(ontology):

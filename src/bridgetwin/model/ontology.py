@@ -145,7 +145,7 @@ class ElementClass:
 
 
 #: What an element class can be in the analytical model (``bt:structuralRole``).
-STRUCTURAL_ROLES = ("deck", "column", "bearing", "support", "load")
+STRUCTURAL_ROLES = ("deck", "column", "cap", "bearing", "support", "load")
 
 
 @dataclass(frozen=True)

@@ -7,6 +7,7 @@ What an element becomes is decided by its class's ``bt:structuralRole`` in the o
   every deck element at its middle station (sectionproperties), so the section varies
   where the meshes vary; the member line follows the sections' centroids;
 - ``column``: curve members on the centreline, sections cut horizontally;
+- ``cap``: a pier cap or head, a rigid body on the columns under it;
 - ``bearing``: a point connection at its top, with the boundary condition of its type
   (fixed, guided, free: one fixed support line nearest to the middle of the bridge, one
   transversely restrained bearing per line) and the stiffness of its class; it stands on
@@ -48,6 +49,7 @@ class PhysicalElement:
     accommodated : bearings: (along, across) displacement accommodated, from the model's
         Pset_BearingCommon.DisplacementAccommodated [x, y, z] (x along the axis), or None
         to let the layout rule decide
+    rests_on : a contact pad (no bearings in the model): the element it is the top of
     """
 
     name: str
@@ -55,6 +57,7 @@ class PhysicalElement:
     vertices: np.ndarray
     faces: np.ndarray
     accommodated: tuple[bool, bool] | None = None
+    rests_on: str | None = None
 
     @property
     def volume(self) -> float:
@@ -225,19 +228,28 @@ def derive_model(
             f"{source}: no axis to put members on: no element has bt:structuralRole 'deck' in "
             f"{ontology.source} (deck, girders, box girder); add one, or check the element classes"
         )
-    if not by_role.get("bearing"):
-        raise StructuralError(
-            f"{source}: the model has no bearings (no element with bt:structuralRole 'bearing'); "
-            "the deck has nothing to stand on; add the bearings to the model"
-        )
-    materials = _materials(elements, ontology)
     alignment = alignment if alignment is not None else fit_axis(deck)
     frame = axis_frame(alignment, step=0.5)
+    bases = by_role.get("column", []) + by_role.get("cap", []) + by_role.get("support", [])
+    notes: list[str] = []
+    if not by_role.get("bearing"):
+        # an integral or slab bridge: the deck rests on its piers and abutments directly
+        by_role["bearing"] = _direct_contacts(deck, bases, frame, options.mesh.bearing_search)
+        if not by_role["bearing"]:
+            raise StructuralError(
+                f"{source}: the model has no bearings (no element with bt:structuralRole 'bearing') and "
+                "no column, cap or support touches the deck; the deck has nothing to stand on; add the bearings"
+            )
+        names = sorted({e.name.split(":")[0] for e in by_role["bearing"]})
+        notes.append(f"no bearings: the deck rests directly (rigid contacts) on {', '.join(names)}")
+        elements = elements + by_role["bearing"]
+    materials = _materials(elements, ontology)
     builder = _Builder(frame, materials, options, source)
-    bases = by_role.get("column", []) + by_role.get("support", [])
+    builder.notes.extend(notes)
     standing = _standing(by_role["bearing"], bases, options, builder.notes)
     builder.deck(deck, [bearing for bearing, _ in standing])
     builder.columns(by_role.get("column", []))
+    builder.caps(by_role.get("cap", []), by_role.get("column", []))
     builder.bearings(standing)
     builder.superimposed(by_role.get("load", []))
     builder.carriageway = _carriageway(elements, frame, builder)
@@ -464,6 +476,36 @@ class _Builder:
             self._spread_weight(element, shares, "self-weight")
             self.column_tops[element.name] = ids[-1]
 
+    # --- caps ---------------------------------------------------------------------------------
+
+    def caps(self, caps: list[PhysicalElement], columns: list[PhysicalElement]) -> None:
+        """A node at each cap's centre of mass, linked rigidly to the tops of the columns
+        whose top is under it; its weight as a point load there."""
+        import trimesh
+
+        search = self.options.mesh.bearing_search
+        for cap in caps:
+            lo, hi = cap.vertices.min(axis=0), cap.vertices.max(axis=0)
+            centre = trimesh.Trimesh(cap.vertices, cap.faces, process=False).center_mass
+            if not np.all(np.isfinite(centre)):
+                centre = 0.5 * (lo + hi)
+            node = self.node(f"{cap.name}@centre", centre, cap.name)
+            under = []
+            for column in columns:
+                top = np.asarray(self.nodes[self.column_tops[column.name]].xyz)
+                inside = np.all(top[:2] >= lo[:2] - search) and np.all(top[:2] <= hi[:2] + search)
+                if inside and lo[2] - search <= top[2] <= hi[2] + search:
+                    under.append(column.name)
+                    self._link(f"{column.name}->{cap.name}", cap.name, self.column_tops[column.name], node)
+            if not under:
+                raise StructuralError(
+                    f"{cap.name}: the pier cap stands on no column (nothing with bt:structuralRole 'column' "
+                    f"within {search} m under it); add the columns under it"
+                )
+            self.column_tops[cap.name] = node
+            weight = cap.volume * self.materials[cap.spec.material].mass_density * GRAVITY
+            self.point_loads.append(PointLoad(node, weight, "self-weight", cap.name))
+
     # --- bearings -----------------------------------------------------------------------------
 
     def bearings(self, standing: list[tuple[PhysicalElement, PhysicalElement]]) -> None:
@@ -508,7 +550,7 @@ class _Builder:
             ))
             deck_node = int(node_ids[np.argmin(abs(stations - lines[line]))])
             self._link(f"{element.name}->deck", element.name, top, deck_node)
-            if base.spec.structural_role == "column":
+            if base.spec.structural_role in ("column", "cap"):
                 self._link(f"{base.name}->{element.name}", element.name, self.column_tops[base.name], bottom)
             else:
                 self.supports.append(Support(bottom, base.name, (True,) * 6))
@@ -520,12 +562,16 @@ class _Builder:
         columns nearest to the middle of the bridge (else the middle-most line)."""
         lines = self.support_stations
         middle = 0.5 * (lines[0] + lines[-1])
-        on_columns = {l for r, l in zip(records, line_of) if r[6].spec.structural_role == "column"}
+        on_columns = {l for r, l in zip(records, line_of) if r[6].spec.structural_role in ("column", "cap")}
         candidates = sorted(on_columns) or list(range(len(lines)))
         return min(candidates, key=lambda l: (abs(lines[l] - middle), l))
 
     def _link(self, name: str, element: str, start: int, end: int) -> None:
-        """A rigid member (``rigid_factor`` times the stiffest deck section)."""
+        """A rigid member (``rigid_factor`` times the stiffest deck section); two nodes at
+        the same place are tied by a short vertical link instead."""
+        if np.linalg.norm(np.subtract(self.nodes[end].xyz, self.nodes[start].xyz)) < 1e-3:
+            x, y, z = self.nodes[end].xyz
+            self.nodes[end] = Node(self.nodes[end].name, (x, y, z + 0.01), self.nodes[end].element)
         if self._rigid is None:
             deck = [self.sections[self.members[m].section] for m in self.deck_members]
             factor = self.options.rigid_factor
@@ -581,6 +627,45 @@ def _support_lines(frame, bearings: list[PhysicalElement], tolerance: float) -> 
     return lines
 
 
+RIGID_CONTACT = 1.0e12  # N/m: a deck resting directly on a pier or seat
+
+
+def _direct_contacts(deck: list[PhysicalElement], bases: list[PhysicalElement], frame, search: float) -> list[PhysicalElement]:
+    """Contact pads where a column, cap or support touches the deck from below, as rigid,
+    fixed bearings (small boxes under the soffit): one per base, or two at the sides when
+    the contact is wider than 1 m across the axis (so the deck is held in torsion)."""
+    import dataclasses
+
+    import trimesh
+
+    deck_mesh = trimesh.util.concatenate([trimesh.Trimesh(e.vertices, e.faces, process=False) for e in deck])
+    pads = []
+    for base in bases:
+        surface = trimesh.Trimesh(base.vertices, base.faces, process=False)
+        points = np.vstack([base.vertices, trimesh.sample.sample_surface(surface, 4000, seed=0)[0]])
+        _, distance, _ = deck_mesh.nearest.on_surface(points)
+        close = points[distance <= search]
+        if len(close) == 0:
+            continue
+        top = float(close[:, 2].max())
+        close = close[close[:, 2] >= top - search]
+        t = frame.to_sth(close)[:, 1]
+        groups = [close] if np.ptp(t) <= 1.0 else [close[t <= np.median(t)], close[t > np.median(t)]]
+        spec = dataclasses.replace(
+            base.spec, structural_role="bearing", vertical_stiffness=RIGID_CONTACT,
+            restraint_stiffness=RIGID_CONTACT, sliding_stiffness=RIGID_CONTACT,
+        )
+        for k, group in enumerate(groups):
+            centre = group.mean(axis=0)
+            box = trimesh.creation.box([0.2, 0.2, 0.05])
+            box.apply_translation([centre[0], centre[1], top - 0.025])
+            pads.append(PhysicalElement(
+                f"{base.name}:contact{k + 1}", spec, np.asarray(box.vertices), np.asarray(box.faces),
+                (False, False), rests_on=base.name,
+            ))
+    return pads
+
+
 def _standing(bearings: list[PhysicalElement], bases: list[PhysicalElement], options: StructuralOptions,
               notes: list[str]) -> list[tuple[PhysicalElement, PhysicalElement]]:
     """(bearing, what it stands on) for every bearing; a bearing that stands on nothing
@@ -589,6 +674,9 @@ def _standing(bearings: list[PhysicalElement], bases: list[PhysicalElement], opt
     standing = []
     for bearing in bearings:
         lo, hi = bearing.vertices.min(axis=0), bearing.vertices.max(axis=0)
+        if bearing.rests_on is not None:
+            standing.append((bearing, next(b for b in bases if b.name == bearing.rests_on)))
+            continue
         try:
             standing.append((bearing, _base_under(bearing, lo, hi, bases, options.mesh.bearing_search)))
         except StructuralError as error:
@@ -632,8 +720,8 @@ def _base_under(element: PhysicalElement, lo, hi, bases: list[PhysicalElement], 
             best, gap = base, distance
     if best is None:
         raise StructuralError(
-            f"{element.name}: the bearing stands on no column or support (nothing with bt:structuralRole "
-            f"'column' or 'support' within {search} m under it); add the pier or abutment under it"
+            f"{element.name}: the bearing stands on no column, cap or support (nothing with bt:structuralRole "
+            f"'column', 'cap' or 'support' within {search} m under it); add the pier or abutment under it"
         )
     return best
 
