@@ -52,3 +52,10 @@ def test_an_open_mesh_is_refused_naming_the_element():
     keep = [k for k, normal in enumerate(tube.face_normals) if not np.allclose(normal, [0, 0, 1])]
     with pytest.raises(StructuralError, match="girder_1 at station 3.00 m.*not closed"):
         cut_polygons(tube.vertices, tube.faces[keep], np.zeros(3), X, Y, Z, "girder_1 at station 3.00 m")
+
+
+def test_a_girder_overlapping_the_slab_by_a_sliver_is_meshed_once():
+    slab = box(-3, -0.25, 3, 0.0)
+    girder = box(-0.2, -1.5, 0.2, -0.25 + 1e-5)  # its top a hundredth of a millimetre into the slab
+    props = section_properties([(slab, (3.2e10, 0.2)), (girder, (3.6e10, 0.2))], torsion=False)
+    assert props.area == pytest.approx(6 * 0.25 + 0.4 * 1.25 * 3.6 / 3.2, rel=1e-3)

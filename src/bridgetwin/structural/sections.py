@@ -123,6 +123,7 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
                 pieces.append((shapely.orient_polygons(single), stiffness))
     if not pieces:
         raise StructuralError(f"{where}: the section is empty; the plane misses the element")
+    pieces = _disjoint(pieces)
     total = sum(p.area for p, _ in pieces)
     reference = max(pieces, key=lambda item: item[0].area)[1]
     mixed = len({s for _, s in pieces}) > 1 and all(s is not None for _, s in pieces)
@@ -137,7 +138,9 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
         else:
             geometries.append(Geometry(polygon))
     geometry = geometries[0] if len(geometries) == 1 else CompoundGeometry(geometries)
-    geometry.create_mesh(mesh_sizes=[0.0] * len(geometries))
+    # the coarsest mesh: no area limit below the whole section (0 would mean "none" for one
+    # geometry but no limit at all per region of a compound one)
+    geometry.create_mesh(mesh_sizes=[total] * len(geometries))
     section = Section(geometry)
     section.calculate_geometric_properties()
     e_ref = reference[0] if mixed else 1.0
@@ -169,6 +172,27 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
         outline=np.asarray(largest.exterior.coords, dtype=float),
         holes=tuple(np.asarray(ring.coords, dtype=float) for ring in largest.interiors),
     )
+
+
+GRID = 1e-4  # metres: parts are snapped to this grid and made disjoint before meshing
+
+
+def _disjoint(pieces):
+    """Parts that touch or overlap by a sliver (a girder under a slab) are made disjoint,
+    the larger keeping the shared area, on a common grid: the mesher fails on nearly
+    coincident edges."""
+    import shapely
+
+    result, taken = [], None
+    for polygon, stiffness in sorted(pieces, key=lambda item: -item[0].area):
+        shape = shapely.set_precision(polygon, GRID)
+        if taken is not None:
+            shape = shapely.set_precision(shape.difference(taken), GRID)
+        taken = shape if taken is None else shapely.set_precision(shapely.union(taken, shape), GRID)
+        for single in shapely.get_parts(shape):
+            if single.geom_type == "Polygon" and single.area > 1e-8:
+                result.append((shapely.orient_polygons(single), stiffness))
+    return result
 
 
 def with_torsion(sections: list[SectionProperties], parts_of, mesh_elements: int = 300,
