@@ -111,8 +111,6 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     """
     import shapely
     from sectionproperties.analysis.section import Section
-    from sectionproperties.pre.geometry import CompoundGeometry, Geometry
-    from sectionproperties.pre.pre import Material
 
     pieces = []
     for polygon, stiffness in parts:
@@ -127,22 +125,15 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     total = sum(p.area for p, _ in pieces)
     reference = max(pieces, key=lambda item: item[0].area)[1]
     mixed = len({s for _, s in pieces}) > 1 and all(s is not None for _, s in pieces)
-    geometries = []
-    for polygon, stiffness in pieces:
-        if mixed:
-            e, nu = stiffness
-            material = Material(
-                name=f"E{e:.3g}", elastic_modulus=e, poissons_ratio=nu, yield_strength=1.0, density=1.0, color="grey"
-            )
-            geometries.append(Geometry(polygon, material=material))
-        else:
-            geometries.append(Geometry(polygon))
-    geometry = geometries[0] if len(geometries) == 1 else CompoundGeometry(geometries)
-    # the coarsest mesh: no area limit below the whole section (0 would mean "none" for one
-    # geometry but no limit at all per region of a compound one)
-    geometry.create_mesh(mesh_sizes=[total] * len(geometries))
-    section = Section(geometry)
-    section.calculate_geometric_properties()
+    try:
+        geometry, section = _analysed(pieces, mixed, total)
+    except (ValueError, RuntimeError, KeyError):
+        # the mesher failed on the parts' shared edges: one merged outline of the first
+        # material (the stiffness ratio of the others is then not applied)
+        merged = shapely.set_precision(shapely.union_all([p for p, _ in pieces]), GRID)
+        pieces = [(q, None) for q in shapely.get_parts(merged) if q.geom_type == "Polygon" and q.area > 1e-8]
+        mixed = False
+        geometry, section = _analysed(pieces, mixed, total)
     e_ref = reference[0] if mixed else 1.0
     if mixed:
         area = section.get_ea() / e_ref
@@ -153,7 +144,7 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     cx, cy = section.get_c()
     j = float("nan")
     if torsion:
-        geometry.create_mesh(mesh_sizes=[total / mesh_elements] * len(geometries))
+        geometry.create_mesh(mesh_sizes=[total / mesh_elements] * len(pieces))
         fine = Section(geometry)
         fine.calculate_geometric_properties()
         fine.calculate_warping_properties()
@@ -175,6 +166,30 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
 
 
 GRID = 1e-4  # metres: parts are snapped to this grid and made disjoint before meshing
+
+
+def _analysed(pieces, mixed: bool, total: float):
+    """(geometry, Section with geometric properties) on the coarsest mesh: no area limit
+    below the whole section (0 would mean "no limit at all" per region of a compound)."""
+    from sectionproperties.analysis.section import Section
+    from sectionproperties.pre.geometry import CompoundGeometry, Geometry
+    from sectionproperties.pre.pre import Material
+
+    geometries = []
+    for polygon, stiffness in pieces:
+        if mixed:
+            e, nu = stiffness
+            material = Material(
+                name=f"E{e:.3g}", elastic_modulus=e, poissons_ratio=nu, yield_strength=1.0, density=1.0, color="grey"
+            )
+            geometries.append(Geometry(polygon, material=material))
+        else:
+            geometries.append(Geometry(polygon))
+    geometry = geometries[0] if len(geometries) == 1 else CompoundGeometry(geometries)
+    geometry.create_mesh(mesh_sizes=[total] * len(geometries))
+    section = Section(geometry)
+    section.calculate_geometric_properties()
+    return geometry, section
 
 
 def _disjoint(pieces):
