@@ -7,8 +7,9 @@ Run on demand:
 
 --projects  project folders (or project.toml / output folders) already run by the pipeline:
             `bridgetwin analyse` on each (the reconstructed meshes of a scanned bridge)
---family    presets and overrides of the synthetic family (1 to 8 spans, straight, curved,
-            circular piers), built from their design meshes (no scan) and analysed
+--family    presets and overrides of the synthetic family (box, beam-slab and slab decks; 1
+            to 8 spans; straight, curved, skewed; column, wall, bent and hammerhead piers),
+            built from their design meshes (no scan) and analysed
 --validate  run ../shared/tools/ifc-validate (or $IFC_VALIDATE) on the IFC 4.3 and IFC4 outputs
 
 Prints a table and writes bench/results/structural.json: members, connections, time from
@@ -49,6 +50,11 @@ FAMILY = {
     "1 span, straight": ("demo", ["spans=1", "radius=inf"]),
     "2 spans x 30 m, circular piers": ("demo", ["spans=2", "span_length=30", "pier_shape=circular", "pier_width=3.0"]),
     "8 spans x 30 m, R 400 m": ("demo", ["spans=8", "span_length=30", "radius=400", "height=20"]),
+    "beam-slab (bent piers, no bearings)": ("beam-slab", []),
+    "slab-wall (skewed, wall piers)": ("slab-wall", []),
+    "box-2cell (hammerhead piers)": ("box-2cell", []),
+    "composite-curved (R 400 m, pier caps)": ("composite-curved", []),
+    "box-column (round columns)": ("box-column", []),
 }
 
 
