@@ -144,11 +144,15 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     cx, cy = section.get_c()
     j = float("nan")
     if torsion:
-        geometry.create_mesh(mesh_sizes=[total / mesh_elements] * len(pieces))
-        fine = Section(geometry)
-        fine.calculate_geometric_properties()
-        fine.calculate_warping_properties()
-        j = (fine.get_ej() / e_ref) if mixed else fine.get_j()
+        try:
+            geometry.create_mesh(mesh_sizes=[total / mesh_elements] * len(pieces))
+            fine = Section(geometry)
+            fine.calculate_geometric_properties()
+            fine.calculate_warping_properties()
+            j = (fine.get_ej() / e_ref) if mixed else fine.get_j()
+        except (ValueError, RuntimeError, KeyError):
+            # Saint-Venant's estimate for a compact section, J = A^4 / (40 Ip)
+            j = area**4 / (40.0 * (ixx + iyy))
     union = shapely.union_all([p for p, _ in pieces])
     minx, miny, maxx, maxy = union.bounds
     largest = max(shapely.get_parts(union), key=lambda p: p.area)
