@@ -80,7 +80,7 @@ def test_a_mesh_index_that_points_outside_is_refused_and_an_unlisted_mesh_is_not
     assert len(ifcopenshell.open(str(tmp_path / "bridge.ifc")).by_type("IfcColumn")) == 1
 
 
-@pytest.mark.parametrize("shape", [[1, 2], {"class": "pier"}, [{"class": 5, "instance": 1, "status": "ok", "file": "a.ply"}]])
+@pytest.mark.parametrize("shape", [[], [1, 2], {"class": "pier"}, [{"class": 5, "instance": 1, "status": "ok", "file": "a.ply"}]])
 def test_a_mesh_index_of_another_shape_is_one_clear_error(tmp_path, shape):
     meshes = tmp_path / "meshes"
     meshes.mkdir()
@@ -165,3 +165,15 @@ def test_mesh_options_of_a_project_are_checked_before_any_data_is_read(tmp_path,
     with pytest.raises(ProjectError, match=rf"\[mesh\].*{key}"):
         load_project(path)
     assert not (tmp_path / "out").exists()
+
+
+def test_an_output_folder_that_would_overwrite_the_inputs_is_refused(tmp_path):
+    (tmp_path / "templates").mkdir()
+    (tmp_path / "scan.laz").write_bytes(b"")
+    with pytest.raises(ProjectError, match="would write over the templates"):
+        load_project(_project(tmp_path, output="templates"))
+    (tmp_path / "out" / "segment").mkdir(parents=True)
+    (tmp_path / "out" / "segment" / "scan.laz").write_bytes(b"")
+    with pytest.raises(ProjectError, match="would write over the cloud"):
+        load_project(_project(tmp_path, cloud="out/segment/scan.laz"))
+    assert load_project(_project(tmp_path, output=".")).output == tmp_path.resolve()

@@ -494,6 +494,313 @@ def analyse_command(
     )
 
 
+# --- defects, serve -----------------------------------------------------------------------
+
+defects_app = typer.Typer(no_args_is_help=True, help="Inspection database: defects, documents, IFC, BCF.")
+app.add_typer(defects_app, name="defects")
+_PROJECT = typer.Option(Path("."), "--project", "-p", help="Project folder (holds defects.sqlite and documents/).")
+_DB = typer.Option(None, "--db", help="Database URL (postgresql://user@host/db); default: PROJECT/defects.sqlite.")
+_USER = typer.Option(None, "--user", help="Who the change is recorded as (default: $BRIDGETWIN_USER or login).")
+
+
+def _when(text: str | None, end: bool = False):
+    """An ISO date or date-time (UTC); a bare date as an upper bound means its whole day."""
+    import datetime as dt
+
+    from bridgetwin.core.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        value = dt.datetime.fromisoformat(text)
+    except ValueError:
+        raise ParameterError(f"date {text!r}: use YYYY-MM-DD or YYYY-MM-DDTHH:MM[:SS]") from None
+    if value.tzinfo is not None:
+        value = value.astimezone(dt.UTC).replace(tzinfo=None)
+    if end and len(text) == 10:
+        value += dt.timedelta(days=1, microseconds=-1)
+    return value
+
+
+def _triple(text: str | None, name: str):
+    from bridgetwin.core.errors import ParameterError
+
+    if text is None:
+        return None
+    try:
+        values = tuple(float(v) for v in text.split(","))
+    except ValueError:
+        values = ()
+    if len(values) != 3:
+        raise ParameterError(f"{name}: give three numbers x,y,z, got {text!r}")
+    return values
+
+
+@defects_app.command("init")
+def defects_init_command(
+    ifc: Path | None = typer.Option(None, "--ifc", help="IFC model whose elements defects are placed on."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Create or migrate the database and record the bridge and elements of a model."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user, create=True) as defects:
+        name, count = defects.init(ifc)
+        console.print(f"database {defects.database.safe_url} ready" + (f"; {name}: {count} elements" if ifc else ""))
+
+
+@defects_app.command("inspection")
+def defects_inspection_command(
+    date: str = typer.Option(..., "--date", help="Day of the inspection, YYYY-MM-DD."),
+    inspector: str = typer.Option(..., "--inspector", help="Who inspected."),
+    kind: str = typer.Option("routine", "--kind", help="routine, principal or special."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Record an inspection; prints its id (give it to `add --inspection`)."""
+    from bridgetwin.defects import DefectProject
+
+    day = _when(date)
+    with DefectProject(project, db, user) as defects:
+        print(defects.add_inspection(day.date(), inspector, kind))
+
+
+@defects_app.command("add")
+def defects_add_command(
+    element: str = typer.Option(..., "--element", help="IFC GlobalId of the element."),
+    defect_type: str = typer.Option(..., "--type", help="Defect type from the catalogue (crack, spalling, ...)."),
+    at: str = typer.Option(..., "--at", help="Position x,y,z, metres, project CRS."),
+    radius: float = typer.Option(..., "--radius", help="Radius of influence, metres."),
+    severity: str | None = typer.Option(None, "--severity", help="low, medium or high."),
+    grade: int | None = typer.Option(None, "--grade", help="KUBA condition grade 1-5."),
+    normal: str | None = typer.Option(None, "--normal", help="Surface normal nx,ny,nz (default: from the surface)."),
+    crack_width: float | None = typer.Option(None, "--crack-width", help="Crack width, mm."),
+    crack_length: float | None = typer.Option(None, "--crack-length", help="Crack length, m."),
+    status: str = typer.Option("open", "--status", help="open, monitored or repaired."),
+    notes: str = typer.Option("", "--notes", help="Free text."),
+    inspection: int | None = typer.Option(None, "--inspection", help="Id of the inspection that found it."),
+    ifc: Path | None = typer.Option(None, "--ifc", help="Model to check the position on (default: the one of init)."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Add one defect; prints its GUID."""
+    from bridgetwin.defects import DefectInput, DefectProject
+
+    item = DefectInput(element=element, type=defect_type, position=_triple(at, "--at"), radius=radius,
+                       severity=severity, grade=grade, normal=_triple(normal, "--normal"), crack_width=crack_width,
+                       crack_length=crack_length, status=status, notes=notes, inspection=inspection)
+    with DefectProject(project, db, user) as defects:
+        print(defects.add(item, ifc)["guid"])
+
+
+@defects_app.command("import")
+def defects_import_command(
+    path: Path = typer.Argument(..., metavar="FILE", help="Defects as CSV or JSON (docs/defects.md)."),
+    ifc: Path | None = typer.Option(None, "--ifc", help="Model to check positions on (default: the one of init)."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Add every defect of a file, all or none."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        console.print(f"imported {len(defects.import_file(path, ifc))} defects from {path}")
+
+
+@defects_app.command("edit")
+def defects_edit_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    version: int = typer.Option(..., "--version", help="The version you edited (from `defects list`)."),
+    status: str | None = typer.Option(None, "--status"), severity: str | None = typer.Option(None, "--severity"),
+    grade: int | None = typer.Option(None, "--grade"), notes: str | None = typer.Option(None, "--notes"),
+    radius: float | None = typer.Option(None, "--radius"),
+    crack_width: float | None = typer.Option(None, "--crack-width"), crack_length: float | None = typer.Option(None, "--crack-length"),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Change a defect; refused if it changed since --version."""
+    from bridgetwin.defects import DefectProject
+
+    given = dict(status=status, severity=severity, grade=grade, notes=notes, radius=radius,
+                 crack_width=crack_width, crack_length=crack_length)
+    with DefectProject(project, db, user) as defects:
+        result = defects.edit(guid, version, {k: v for k, v in given.items() if v is not None})
+        console.print(f"defect {guid} now at version {result['version']}")
+
+
+@defects_app.command("attach")
+def defects_attach_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    path: Path = typer.Argument(..., metavar="FILE", help="File to attach."),
+    document_type: str = typer.Option(..., "--type", help="photo, report, drawing or measurement."),
+    title: str | None = typer.Option(None, "--title", help="Title (default: the file name)."),
+    document: str | None = typer.Option(None, "--document", help="Add the file as a new version of this document GUID."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Attach a document to a defect (content-addressed under PROJECT/documents)."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        result = defects.attach(guid, path, document_type, title, document)
+        print(f"{result['guid']} version {result['version']}")
+
+
+@defects_app.command("list")
+def defects_list_command(
+    defect_type: str | None = typer.Option(None, "--type"), severity: str | None = typer.Option(None, "--severity"),
+    element: str | None = typer.Option(None, "--element", help="IFC GlobalId."), status: str | None = typer.Option(None, "--status"),
+    created_from: str | None = typer.Option(None, "--created-from"), created_to: str | None = typer.Option(None, "--created-to"),
+    modified_from: str | None = typer.Option(None, "--modified-from"), modified_to: str | None = typer.Option(None, "--modified-to"),
+    version: int | None = typer.Option(None, "--version"),
+    at: str | None = typer.Option(None, "--at", help="The state at this date/time, read back from the audit log."),
+    at_inspection: int | None = typer.Option(None, "--at-inspection", help="The state at the date of this inspection."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """List defects, filtered."""
+    import json
+
+    from rich.table import Table
+
+    from bridgetwin.defects import DefectFilter, DefectProject
+
+    where = DefectFilter(defect_type, severity, element, status, _when(created_from), _when(created_to, True),
+                         _when(modified_from), _when(modified_to, True), version)
+    with DefectProject(project, db) as defects:
+        when = defects.inspection_end(at_inspection) if at_inspection is not None else _when(at, True)
+        rows = defects.list(where, when)
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    table = Table(title=f"{len(rows)} defects")
+    for column in ("guid", "element", "type", "severity", "grade", "status", "radius m", "modified", "version"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(row["guid"], row["element"], row["type"], row["severity"], str(row["grade"]), row["status"],
+                      f"{row['radius']:.2f}", row["modified"][:19], str(row["version"]))
+    Console(width=200).print(table)
+
+
+@defects_app.command("history")
+def defects_history_command(
+    guid: str = typer.Argument(..., help="GUID of a defect or document."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """Every recorded change of a defect or document: who, when, what."""
+    import json
+
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db) as defects:
+        rows = defects.history(guid)
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    for row in rows:
+        print(f"{row['at'][:19]}  {row['who']:<12} {row['action']:<7} {json.dumps(row['data'], ensure_ascii=False)}")
+
+
+@defects_app.command("docs")
+def defects_docs_command(
+    guid: str = typer.Argument(..., help="Defect GUID."),
+    document_type: str | None = typer.Option(None, "--type", help="photo, report, drawing or measurement."),
+    created_from: str | None = typer.Option(None, "--created-from"), created_to: str | None = typer.Option(None, "--created-to"),
+    modified_from: str | None = typer.Option(None, "--modified-from"), modified_to: str | None = typer.Option(None, "--modified-to"),
+    version: int | None = typer.Option(None, "--version", help="Documents that have at least this many versions."),
+    as_json: bool = typer.Option(False, "--json"), project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """List the documents of a defect, filtered."""
+    import json
+
+    from rich.table import Table
+
+    from bridgetwin.defects import DefectProject, DocumentFilter
+
+    where = DocumentFilter(document_type, _when(created_from), _when(created_to, True), _when(modified_from),
+                           _when(modified_to, True), version)
+    with DefectProject(project, db) as defects:
+        rows = defects.docs(guid, where)
+    if as_json:
+        print(json.dumps(rows, indent=2, ensure_ascii=False))
+        return
+    table = Table(title=f"{len(rows)} documents of {guid}")
+    for column in ("guid", "type", "title", "version", "created", "modified", "file"):
+        table.add_column(column)
+    for row in rows:
+        newest = row["versions"][-1]
+        table.add_row(row["guid"], row["type"], row["title"], str(row["version"]), row["created"][:19],
+                      row["modified"][:19], f"documents/{newest['sha256'][:2]}/{newest['sha256']}")
+    Console(width=200).print(table)
+
+
+@defects_app.command("apply")
+def defects_apply_command(
+    ifc: Path = typer.Argument(..., help="IFC model (bridge.ifc, or an earlier output to update in place)."),
+    output: Path = typer.Option(..., "-o", "--output", help="IFC file to write (bridge-inspected.ifc)."),
+    project: Path = _PROJECT, db: str | None = _DB,
+) -> None:
+    """Write every defect into the model: IfcSurfaceFeature / IfcVoidingFeature with documents."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db) as defects:
+        result = defects.apply(ifc, output)
+    console.print(f"wrote {output}: {result.created} defects added, {result.updated} updated, "
+                  f"{result.removed} removed, {result.documents} documents linked")
+
+
+@defects_app.command("bcf-export")
+def defects_bcf_export_command(
+    output: Path = typer.Argument(..., help="BCF file to write (.bcf)."),
+    version: str = typer.Option("2.1", "--version", help="BCF version: 2.1 or 3.0."),
+    defect_type: str | None = typer.Option(None, "--type"), severity: str | None = typer.Option(None, "--severity"),
+    status: str | None = typer.Option(None, "--status"),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Write defects as BCF topics (one per defect, a viewpoint on it)."""
+    from bridgetwin.defects import DefectFilter, DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        count = defects.export_bcf(output, version, DefectFilter(type=defect_type, severity=severity, status=status))
+    console.print(f"wrote {output}: {count} topics (BCF {version})")
+
+
+@defects_app.command("bcf-import")
+def defects_bcf_import_command(
+    path: Path = typer.Argument(..., metavar="FILE", help="BCF 2.1 or 3.0 file."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Read BCF topics: update known defects, add new ones where their viewpoint looks."""
+    from bridgetwin.defects import DefectProject
+
+    with DefectProject(project, db, user) as defects:
+        added, updated = defects.import_bcf(path)
+    console.print(f"{path}: {added} defects added, {updated} updated")
+
+
+@defects_app.command("user")
+def defects_user_command(
+    name: str = typer.Argument(..., help="User name."),
+    role: str = typer.Option(..., "--role", help="inspector, planner or manager."),
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+) -> None:
+    """Create a web user (or reset one); the password is read from stdin or asked for."""
+    from bridgetwin.defects import DefectProject
+
+    password = sys.stdin.readline().rstrip("\n") if not sys.stdin.isatty() else typer.prompt("password", hide_input=True, confirmation_prompt=True)
+    with DefectProject(project, db, user) as defects:
+        created = defects.add_user(name, password, role)
+    console.print(f"user {created['name']}: {created['role']}")
+
+
+@app.command("serve")
+def serve_command(
+    project: Path = typer.Argument(..., metavar="PROJECT", help="Project folder of `bridgetwin defects init`."),
+    db: str | None = _DB,
+    host: str = typer.Option("127.0.0.1", "--host", help="Address to listen on."),
+    port: int = typer.Option(8000, "--port", help="Port to listen on."),
+) -> None:
+    """Web app: the model with its defects, documents, placing defects; users by role."""
+    from bridgetwin.web.app import serve
+
+    console.print(f"serving {project} on http://{host}:{port}/")
+    serve(project, db, host, port)
+
+
 def main() -> None:
     """Console entry point: run the app, turning bridgetwin errors into one line."""
     try:

@@ -65,6 +65,10 @@ class StructuralError(BridgetwinError):
     that cannot be cut, a material without stiffness, a mechanism)."""
 
 
+class StaleVersionError(DefectError):
+    """A record changed since the version an edit was made on (optimistic locking)."""
+
+
 class PartialResultError(BridgetwinError):
     """A stage made part of its result: what succeeded is written, the rest failed.
 
