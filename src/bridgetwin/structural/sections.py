@@ -110,7 +110,6 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     torsion : False skips the warping analysis (j is then NaN), see :func:`with_torsion`.
     """
     import shapely
-    from sectionproperties.analysis.section import Section
 
     pieces = []
     for polygon, stiffness in parts:
@@ -122,37 +121,20 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
     if not pieces:
         raise StructuralError(f"{where}: the section is empty; the plane misses the element")
     pieces = _disjoint(pieces)
-    total = sum(p.area for p, _ in pieces)
     reference = max(pieces, key=lambda item: item[0].area)[1]
-    mixed = len({s for _, s in pieces}) > 1 and all(s is not None for _, s in pieces)
-    try:
-        geometry, section = _analysed(pieces, mixed, total)
-    except (ValueError, RuntimeError, KeyError):
-        # the mesher failed on the parts' shared edges: one merged outline of the first
-        # material (the stiffness ratio of the others is then not applied)
-        merged = shapely.set_precision(shapely.union_all([p for p, _ in pieces]), GRID)
-        pieces = [(q, None) for q in shapely.get_parts(merged) if q.geom_type == "Polygon" and q.area > 1e-8]
-        mixed = False
-        geometry, section = _analysed(pieces, mixed, total)
-    e_ref = reference[0] if mixed else 1.0
-    if mixed:
-        area = section.get_ea() / e_ref
-        ixx, iyy, _ = (value / e_ref for value in section.get_eic())
-    else:
-        area = section.get_area()
-        ixx, iyy, _ = section.get_ic()
-    cx, cy = section.get_c()
-    j = float("nan")
-    if torsion:
-        try:
-            geometry.create_mesh(mesh_sizes=[total / mesh_elements] * len(pieces))
-            fine = Section(geometry)
-            fine.calculate_geometric_properties()
-            fine.calculate_warping_properties()
-            j = (fine.get_ej() / e_ref) if mixed else fine.get_j()
-        except (ValueError, RuntimeError, KeyError):
-            # Saint-Venant's estimate for a compact section, J = A^4 / (40 Ip)
-            j = area**4 / (40.0 * (ixx + iyy))
+    e_ref = reference[0] if reference is not None else 1.0
+    # each part on its own (the mesher is not given shared edges), combined E-weighted with
+    # the parallel-axis theorem: exact for A, centroid and I; J summed (open parts)
+    parts_done = []
+    for polygon, stiffness in pieces:
+        weight = stiffness[0] / e_ref if stiffness is not None and reference is not None else 1.0
+        parts_done.append((weight, *_single(polygon, mesh_elements, torsion)))
+    area = sum(w * a for w, a, *_ in parts_done)
+    cx = sum(w * a * c[0] for w, a, c, *_ in parts_done) / area
+    cy = sum(w * a * c[1] for w, a, c, *_ in parts_done) / area
+    ixx = sum(w * (ix + a * (c[1] - cy) ** 2) for w, a, c, ix, iy, j in parts_done)
+    iyy = sum(w * (iy + a * (c[0] - cx) ** 2) for w, a, c, ix, iy, j in parts_done)
+    j = sum(w * jj for w, a, c, ix, iy, jj in parts_done) if torsion else float("nan")
     union = shapely.union_all([p for p, _ in pieces])
     minx, miny, maxx, maxy = union.bounds
     largest = max(shapely.get_parts(union), key=lambda p: p.area)
@@ -172,28 +154,32 @@ def section_properties(parts, mesh_elements: int = 300, where: str = "section", 
 GRID = 1e-4  # metres: parts are snapped to this grid and made disjoint before meshing
 
 
-def _analysed(pieces, mixed: bool, total: float):
-    """(geometry, Section with geometric properties) on the coarsest mesh: no area limit
-    below the whole section (0 would mean "no limit at all" per region of a compound)."""
+def _single(polygon, mesh_elements: int, torsion: bool):
+    """(area, (cx, cy), ixx, iyy, j) of one polygon: geometric properties on its coarsest
+    mesh (no area limit), the torsion constant from a warping analysis on a finer one, or
+    Saint-Venant's estimate J = A^4 / (40 Ip) when that mesh fails."""
     from sectionproperties.analysis.section import Section
-    from sectionproperties.pre.geometry import CompoundGeometry, Geometry
-    from sectionproperties.pre.pre import Material
+    from sectionproperties.pre.geometry import Geometry
 
-    geometries = []
-    for polygon, stiffness in pieces:
-        if mixed:
-            e, nu = stiffness
-            material = Material(
-                name=f"E{e:.3g}", elastic_modulus=e, poissons_ratio=nu, yield_strength=1.0, density=1.0, color="grey"
-            )
-            geometries.append(Geometry(polygon, material=material))
-        else:
-            geometries.append(Geometry(polygon))
-    geometry = geometries[0] if len(geometries) == 1 else CompoundGeometry(geometries)
-    geometry.create_mesh(mesh_sizes=[total] * len(geometries))
+    total = polygon.area
+    geometry = Geometry(polygon)
+    geometry.create_mesh(mesh_sizes=[total])
     section = Section(geometry)
     section.calculate_geometric_properties()
-    return geometry, section
+    area = section.get_area()
+    ixx, iyy, _ = section.get_ic()
+    centroid = section.get_c()
+    j = float("nan")
+    if torsion:
+        try:
+            geometry.create_mesh(mesh_sizes=[total / mesh_elements])
+            fine = Section(geometry)
+            fine.calculate_geometric_properties()
+            fine.calculate_warping_properties()
+            j = fine.get_j()
+        except (ValueError, RuntimeError, KeyError):
+            j = area**4 / (40.0 * (ixx + iyy))
+    return float(area), (float(centroid[0]), float(centroid[1])), float(ixx), float(iyy), float(j)
 
 
 def _disjoint(pieces):
