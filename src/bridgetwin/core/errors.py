@@ -60,6 +60,11 @@ class DefectError(BridgetwinError):
     """The defect database or a defect document is invalid."""
 
 
+class StructuralError(BridgetwinError):
+    """The analytical model cannot be derived or computed (no axis or bearings, a section
+    that cannot be cut, a material without stiffness, a mechanism)."""
+
+
 class StaleVersionError(DefectError):
     """A record changed since the version an edit was made on (optimistic locking)."""
 
