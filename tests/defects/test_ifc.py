@@ -17,7 +17,8 @@ from bridgetwin.defects.files import element_meshes
 from bridgetwin.defects.ifc import DEFECT_PSET
 
 PNG = b"\x89PNG\r\n\x1a\n" + bytes(64)
-VALIDATE = Path("/work/shared/tools/ifc-validate")
+#: buildingSMART's rules, offline: shared/ lies beside the repository
+VALIDATE = Path(__file__).resolve().parents[3] / "shared" / "tools" / "ifc-validate"
 
 
 @pytest.fixture(scope="module")
