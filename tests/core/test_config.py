@@ -40,3 +40,29 @@ def test_a_wrong_type_names_the_option():
 def test_a_malformed_assignment_is_refused():
     with pytest.raises(ParameterError, match="key=value"):
         parse_assignments(["radius"], "synth")
+
+
+def test_every_stage_config_refuses_nan_and_values_outside_its_field_bounds():
+    import math
+
+    import pytest
+
+    from bridgetwin.axis.estimate import AxisConfig
+    from bridgetwin.core.errors import ParameterError
+    from bridgetwin.mesh.config import MeshConfig
+    from bridgetwin.prepare.config import PrepareConfig
+    from bridgetwin.segment.config import SegmentConfig
+    from bridgetwin.segment.templates import DeriveConfig
+
+    cases = [
+        (PrepareConfig, "spacing", math.nan), (PrepareConfig, "spacing", 1e300), (PrepareConfig, "sor_k", 10**9),
+        (SegmentConfig, "pixel_size", math.nan), (SegmentConfig, "max_stack_bytes", 0),
+        (SegmentConfig, "deck_band", (math.inf, 0.5)), (SegmentConfig, "instance_gap", -1.0),
+        (MeshConfig, "simplify_tolerance", math.nan), (MeshConfig, "bpa_radii_spacings", (1.5, -3.0)),
+        (AxisConfig, "cell", 0.0), (AxisConfig, "min_width_share", 2.0), (DeriveConfig, "context", math.inf),
+    ]
+    for cls, name, value in cases:
+        with pytest.raises(ParameterError, match=name):
+            cls(**{name: value})
+    for cls in (PrepareConfig, SegmentConfig, MeshConfig, AxisConfig, DeriveConfig):
+        cls()  # the defaults lie within their own bounds

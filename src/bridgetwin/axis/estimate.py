@@ -17,7 +17,8 @@ import numpy as np
 from scipy import ndimage
 
 from bridgetwin.axis.frame import axis_frame
-from bridgetwin.core.errors import AxisError, ParameterError
+from bridgetwin.core.config import bounded, check_fields
+from bridgetwin.core.errors import AxisError
 from bridgetwin.core.types import Alignment, PointCloud
 
 
@@ -47,25 +48,23 @@ class AxisConfig:
     extension_cover : ... and covers at least this share of the deck width
     """
 
-    cell: float = 0.5
-    terrain_window: float = 5.0
-    min_clearance: float = 2.5
-    max_roughness: float = 0.3
-    min_length: float = 10.0
-    bin_length: float = 2.0
-    smooth_bins: float = 2.0
-    iterations: int = 2
-    edge_quantile: float = 0.02
-    min_bin_fill: float = 0.6
-    min_width_share: float = 0.9
-    max_extension: float = 25.0
-    extension_height: float = 0.5
-    extension_cover: float = 0.3
+    cell: float = bounded(0.5, above=0.0)
+    terrain_window: float = bounded(5.0, above=0.0)
+    min_clearance: float = bounded(2.5, low=0.0)
+    max_roughness: float = bounded(0.3, above=0.0)
+    min_length: float = bounded(10.0, above=0.0)
+    bin_length: float = bounded(2.0, above=0.0)
+    smooth_bins: float = bounded(2.0, low=0.0)
+    iterations: int = bounded(2, low=0, high=20)
+    edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
+    min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
+    min_width_share: float = bounded(0.9, low=0.0, high=1.0)
+    max_extension: float = bounded(25.0, low=0.0, high=1000.0)
+    extension_height: float = bounded(0.5, above=0.0)
+    extension_cover: float = bounded(0.3, low=0.0, high=1.0)
 
     def __post_init__(self) -> None:
-        for name in ("cell", "terrain_window", "bin_length", "min_length", "extension_height"):
-            if not getattr(self, name) > 0:
-                raise ParameterError(f"axis: {name} must be > 0 metres, got {getattr(self, name)}")
+        check_fields(self, "axis")
 
 
 def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.ndarray:

@@ -1,14 +1,76 @@
 """Build a stage's config dataclass from a table of options (a ``project.toml`` section or
-CLI ``--set key=value`` pairs), checking names and types before any data is read."""
+CLI ``--set key=value`` pairs), checking names and types before any data is read; and
+check every number of a config against the bounds its field declares
+(:func:`bounded`, :func:`check_fields`), NaN refused."""
 
 from __future__ import annotations
 
 import dataclasses
+import math
 import types
 import typing
+from dataclasses import dataclass
 from typing import Any, Literal, get_args, get_origin
 
 from bridgetwin.core.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """What a number option may be: at least ``low``, at most ``high``, above ``above``
+    (each None = no such bound); always finite."""
+
+    low: float | None = None
+    high: float | None = None
+    above: float | None = None
+
+    def holds(self, value: float) -> bool:
+        return (
+            math.isfinite(value)
+            and (self.low is None or value >= self.low)
+            and (self.high is None or value <= self.high)
+            and (self.above is None or value > self.above)
+        )
+
+    def describe(self) -> str:
+        parts = [f"> {self.above:g}" if self.above is not None else "",
+                 f">= {self.low:g}" if self.low is not None else "",
+                 f"<= {self.high:g}" if self.high is not None else ""]
+        return "a finite number " + " and ".join(p for p in parts if p) if any(parts) else "a finite number"
+
+
+def bounded(default: Any = dataclasses.MISSING, *, low: float | None = None, high: float | None = None,
+            above: float | None = None) -> Any:
+    """A dataclass field whose numbers (a tuple's each) must lie within these bounds;
+    :func:`check_fields` checks them.
+
+    >>> @dataclasses.dataclass
+    ... class C:
+    ...     spacing: float = bounded(0.05, above=0.0)
+    >>> check_fields(C(spacing=-1.0), "prepare")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.ParameterError: prepare: spacing must be a finite number > 0, got -1.0
+    """
+    return dataclasses.field(default=default, metadata={"bounds": Bounds(low, high, above)})
+
+
+def check_fields(config: Any, where: str, fallback: Bounds = Bounds()) -> None:
+    """Raise :class:`ParameterError` naming ``where: field`` for a number of the dataclass
+    ``config`` (or inside one of its tuples) that is NaN, infinite or outside its field's
+    bounds (:func:`bounded`; ``fallback`` for fields that declare none), or for a float
+    given to an integer field. None passes: it turns an option off."""
+    hints = typing.get_type_hints(type(config))
+    for field in dataclasses.fields(config):
+        value = getattr(config, field.name)
+        bounds = field.metadata.get("bounds", fallback)
+        for number in value if isinstance(value, tuple) else (value,):
+            if isinstance(number, bool) or not isinstance(number, (int, float)):
+                continue
+            if hints.get(field.name) is int and not float(number).is_integer():
+                raise ParameterError(f"{where}: {field.name} must be an integer, got {value!r}")
+            if not bounds.holds(float(number)):
+                raise ParameterError(f"{where}: {field.name} must be {bounds.describe()}, got {value!r}")
 
 
 def config_from_table(cls: type, table: dict[str, Any], where: str) -> Any:

@@ -6,10 +6,9 @@ density of the cloud, so the same configuration works on 1 cm and on 10 cm data.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields
+from dataclasses import dataclass
 
-from bridgetwin.core.errors import ParameterError
+from bridgetwin.core.config import Bounds, check_fields
 from bridgetwin.model.ontology import class_kinds
 
 # What a class is comes from the ontology (``bt:shape``, ``bt:round``, ``bt:stepped``), so a
@@ -317,9 +316,5 @@ class MeshConfig:
     deviation_sample: int = 20000
 
     def __post_init__(self) -> None:
-        for field in fields(self):
-            value = getattr(self, field.name)
-            values = value if isinstance(value, tuple) else (value,)
-            for v in values:
-                if isinstance(v, (int, float)) and not isinstance(v, bool) and (math.isnan(v) or v < 0):
-                    raise ParameterError(f"mesh: {field.name} must be a number >= 0, got {value}")
+        # every option is a length, a count, a share or a factor: none is negative
+        check_fields(self, "mesh", fallback=Bounds(low=0.0))

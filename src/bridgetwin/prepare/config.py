@@ -7,7 +7,17 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError
+
+
+#: an outlier test over more neighbours than this looks at a whole element, not at a point's
+#: surroundings (and its neighbour table would not fit in memory)
+MAX_NEIGHBOURS = 1000
+#: bounds of the voxel edge, metres: finer than a scanner resolves, coarser than elements keep their shape
+MIN_SPACING = 0.0005
+MAX_SPACING = 5.0
+
 
 
 @dataclass(frozen=True)
@@ -71,27 +81,25 @@ class PrepareConfig:
     test alone flags 99.995 % of the strays.
     """
 
-    spacing: float = 0.05
+    spacing: float = bounded(0.05, low=MIN_SPACING, high=MAX_SPACING)
     crop_box: tuple[float, float, float, float, float, float] | None = None
     crop_polygon: tuple[tuple[float, float], ...] | None = None
-    sor_k: int = 8
-    sor_std_ratio: float = 3.0
-    sor_max_distance: float = 1.0
-    ror_radius: float | None = None
-    ror_min_neighbours: int = 3
-    chunk_size: int = 1_000_000
-    tile_points: int = 2_000_000
-    density_cell: float = 1.0
-    memory_bytes_per_point: int = 400
-    memory_share: float = 0.5
+    sor_k: int = bounded(8, low=0, high=MAX_NEIGHBOURS)
+    sor_std_ratio: float = bounded(3.0, above=0.0)
+    sor_max_distance: float = bounded(1.0, above=0.0)
+    ror_radius: float | None = bounded(None, above=0.0)
+    ror_min_neighbours: int = bounded(3, low=0, high=MAX_NEIGHBOURS)
+    chunk_size: int = bounded(1_000_000, low=1, high=10**9)
+    tile_points: int = bounded(2_000_000, low=1000, high=10**9)
+    density_cell: float = bounded(1.0, above=0.0)
+    memory_bytes_per_point: int = bounded(400, low=1)
+    memory_share: float = bounded(0.5, above=0.0)
 
     def __post_init__(self) -> None:
-        _positive("spacing", self.spacing)
-        if not MIN_SPACING <= self.spacing <= MAX_SPACING:
-            raise ParameterError(
-                f"spacing: {self.spacing!r} m is outside {MIN_SPACING:g}-{MAX_SPACING:g} m; no scanner resolves "
-                "finer and no bridge element keeps its shape coarser; give a voxel edge in that range (e.g. 0.05)"
-            )
+        for name in ("sor_k", "ror_min_neighbours", "chunk_size", "tile_points", "memory_bytes_per_point"):
+            if isinstance(getattr(self, name), bool) or not isinstance(getattr(self, name), (int, np.integer)):
+                raise ParameterError(f"prepare: {name} must be an integer, got {getattr(self, name)!r}")
+        check_fields(self, "prepare")
         if self.crop_box is not None:
             box = tuple(float(v) for v in self.crop_box)
             if len(box) != 6 or not all(math.isfinite(v) for v in box):
@@ -113,17 +121,6 @@ class PrepareConfig:
             if not np.isfinite(polygon).all():
                 raise ParameterError("crop_polygon: NaN or infinite vertex coordinates")
             object.__setattr__(self, "crop_polygon", tuple(map(tuple, polygon.tolist())))
-        _count("sor_k", self.sor_k, minimum=0, maximum=MAX_NEIGHBOURS)
-        _positive("sor_std_ratio", self.sor_std_ratio)
-        _positive("sor_max_distance", self.sor_max_distance)
-        if self.ror_radius is not None:
-            _positive("ror_radius", self.ror_radius)
-        _count("ror_min_neighbours", self.ror_min_neighbours, minimum=0, maximum=MAX_NEIGHBOURS)
-        _count("chunk_size", self.chunk_size, minimum=1, maximum=10**9)
-        _count("tile_points", self.tile_points, minimum=1000, maximum=10**9)
-        _positive("density_cell", self.density_cell)
-        _count("memory_bytes_per_point", self.memory_bytes_per_point, minimum=1)
-        _positive("memory_share", self.memory_share)
 
     @property
     def radius(self) -> float:
@@ -139,23 +136,3 @@ class PrepareConfig:
         if self.ror_min_neighbours > 0:
             reach = max(reach, self.radius)
         return reach
-
-
-#: an outlier test over more neighbours than this looks at a whole element, not at a point's
-#: surroundings (and its neighbour table would not fit in memory)
-MAX_NEIGHBOURS = 1000
-#: bounds of the voxel edge, metres: finer than a scanner resolves, coarser than elements keep their shape
-MIN_SPACING = 0.0005
-MAX_SPACING = 5.0
-
-
-def _positive(name: str, value: float) -> None:
-    if not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
-        raise ParameterError(f"{name}: must be a number > 0, got {value!r}")
-
-
-def _count(name: str, value: int, minimum: int, maximum: int | None = None) -> None:
-    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < minimum:
-        raise ParameterError(f"{name}: must be an integer >= {minimum}, got {value!r}")
-    if maximum is not None and value > maximum:
-        raise ParameterError(f"{name}: must be at most {maximum:,}, got {value!r}; the search would not fit in memory")

@@ -2,30 +2,16 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from typing import Literal
 
+from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.model.ontology import class_kinds
 
 
 #: no length option of a bridge's segmentation is longer than this, metres
 MAX_LENGTH = 10_000.0
-
-#: options that must be > 0 (None, where allowed, turns the option off)
-_POSITIVE = (
-    "pixel_size", "thickness", "rotation_step", "scale_step", "ring_reach", "ground_cell", "ground_reach",
-    "deck_width", "continue_reach", "instance_gap", "foot_reach", "ground_step",
-)
-#: options that must be >= 0 (None, where allowed, turns the option off)
-_NON_NEGATIVE = (
-    "extent_margin", "offset_reach", "blur_sigma", "support_reach", "element_reach", "refine_reach",
-    "mask_dilation", "spread", "instance_merge_gap", "instance_merge_reach", "ground_slope", "ground_clearance",
-    "foot_tolerance", "depth_tolerance", "instance_hole_ratio", "instance_across_ratio",
-    "instance_along_ratio",
-)
-
 
 @dataclass(frozen=True)
 class SegmentConfig:
@@ -189,89 +175,71 @@ class SegmentConfig:
         component of this many points is an element instance
     """
 
-    pixel_size: float = 0.10
-    thickness: float | None = None
+    pixel_size: float = bounded(0.10, above=0.0, high=MAX_LENGTH)
+    thickness: float | None = bounded(None, above=0.0, high=MAX_LENGTH)
     min_thickness: float = 0.5
     max_thickness: float = 1.0
     longitudinal_offsets: tuple[float, ...] = ()
     longitudinal_thickness: float = 2.0
-    max_image_side: int = 2000
-    max_stack_bytes: int = 2**30
-    max_template_pixels: int = 1_000_000
-    extent_margin: float | None = 2.0
+    max_image_side: int = bounded(2000, low=1, high=2**40)
+    max_stack_bytes: int = bounded(2**30, low=1, high=2**40)
+    max_template_pixels: int = bounded(1_000_000, low=1, high=2**40)
+    extent_margin: float | None = bounded(2.0, low=0.0, high=MAX_LENGTH)
     deck_band: tuple[float, float] = (3.0, 0.5)
     t1: float = 0.75
     t2: float = 0.50
     anchor_reach: float | None = 2.0
-    offset_reach: float | None = 2.0
-    blur_sigma: float = 0.10
+    offset_reach: float | None = bounded(2.0, low=0.0, high=MAX_LENGTH)
+    blur_sigma: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
     min_contrast: float = 0.05
     min_support: float = 0.3
     min_small_support: float = 0.7
     side_face: bool = True
-    support_reach: float = 0.10
+    support_reach: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
     min_shape: float = 0.4
-    element_reach: float = 0.20
-    deck_width: float | None = 8.0
-    continue_reach: float | None = 0.5
+    element_reach: float = bounded(0.20, low=0.0, high=MAX_LENGTH)
+    deck_width: float | None = bounded(8.0, above=0.0, high=MAX_LENGTH)
+    continue_reach: float | None = bounded(0.5, above=0.0, high=MAX_LENGTH)
     min_context: float = 0.3
-    refine_reach: float = 0.20
+    refine_reach: float = bounded(0.20, low=0.0, high=MAX_LENGTH)
     refine_drop: float = 0.1
     mirror: bool = True
     nms_overlap: float = 0.5
     max_matches: int = 8
-    mask_dilation: float = 0.10
-    ring_reach: float | None = 0.2
-    spread: float = 1.0
+    mask_dilation: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
+    ring_reach: float | None = bounded(0.2, above=0.0, high=MAX_LENGTH)
+    spread: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
     spread_small: bool = True
     tie_margin: float = 0.1
     search: bool = False
     search_rotation: tuple[float, float] = (-15.0, 15.0)
     search_scale: tuple[float, float] = (0.8, 1.2)
     search_max_width: float = 8.0
-    rotation_step: float = 7.5
-    scale_step: float = 0.2
+    rotation_step: float = bounded(7.5, above=0.0, high=MAX_LENGTH)
+    scale_step: float = bounded(0.2, above=0.0, high=MAX_LENGTH)
     uncertain: Literal["accept", "reject", "ask"] = "accept"
     line_tolerance: float | None = 0.015
     line_reclaim: bool = True
-    foot_reach: float | None = 0.2
-    foot_tolerance: float = 0.01
-    depth_tolerance: float | None = 0.05
+    foot_reach: float | None = bounded(0.2, above=0.0, high=MAX_LENGTH)
+    foot_tolerance: float = bounded(0.01, low=0.0, high=MAX_LENGTH)
+    depth_tolerance: float | None = bounded(0.05, low=0.0, high=MAX_LENGTH)
     ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
-    ground_clearance: float | None = 0.1
-    ground_cell: float = 0.25
-    ground_reach: float = 3.0
-    ground_slope: float = 0.5
-    ground_step: float | None = 0.3
-    instance_gap: float = 0.5
-    instance_merge_gap: float = 6.0
-    instance_merge_reach: float = 1.0
-    instance_hole_ratio: float = 1.0
-    instance_across_ratio: float = 2.0
-    instance_along_ratio: float = 20.0
-    min_instance_points: int = 50
-    min_small_instance_points: int = 10
+    ground_clearance: float | None = bounded(0.1, low=0.0, high=MAX_LENGTH)
+    ground_cell: float = bounded(0.25, above=0.0, high=MAX_LENGTH)
+    ground_reach: float = bounded(3.0, above=0.0, high=MAX_LENGTH)
+    ground_slope: float = bounded(0.5, low=0.0, high=MAX_LENGTH)
+    ground_step: float | None = bounded(0.3, above=0.0, high=MAX_LENGTH)
+    instance_gap: float = bounded(0.5, above=0.0, high=MAX_LENGTH)
+    instance_merge_gap: float = bounded(6.0, low=0.0, high=MAX_LENGTH)
+    instance_merge_reach: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
+    instance_hole_ratio: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
+    instance_across_ratio: float = bounded(2.0, low=0.0, high=MAX_LENGTH)
+    instance_along_ratio: float = bounded(20.0, low=0.0, high=MAX_LENGTH)
+    min_instance_points: int = bounded(50, low=1)
+    min_small_instance_points: int = bounded(10, low=1)
 
     def __post_init__(self) -> None:
-        for field in fields(self):
-            value = getattr(self, field.name)
-            for number in value if isinstance(value, tuple) else (value,):
-                if isinstance(number, float) and not math.isfinite(number):
-                    raise ParameterError(f"segment: {field.name} must be a finite number, got {value}")
-        for name in _POSITIVE:
-            value = getattr(self, name)
-            if value is not None and not 0 < value <= MAX_LENGTH:
-                raise ParameterError(f"segment: {name} must be > 0 and at most {MAX_LENGTH:g} metres, got {value}")
-        for name in _NON_NEGATIVE:
-            value = getattr(self, name)
-            if value is not None and not 0 <= value <= MAX_LENGTH:
-                raise ParameterError(f"segment: {name} must be >= 0 and at most {MAX_LENGTH:g}, got {value}")
-        for name in ("max_image_side", "max_stack_bytes", "max_template_pixels"):
-            if not 1 <= getattr(self, name) <= 2**40:
-                raise ParameterError(f"segment: {name} must be from 1 to 2**40, got {getattr(self, name)}")
-        for name in ("min_instance_points", "min_small_instance_points"):
-            if getattr(self, name) < 1:
-                raise ParameterError(f"segment: {name} must be >= 1 point, got {getattr(self, name)}")
+        check_fields(self, "segment")
         if not 0.0 <= self.t2 <= self.t1 <= 1.0:
             raise ParameterError(
                 f"segment: thresholds need 0 <= t2 <= t1 <= 1, got t1={self.t1}, t2={self.t2}"

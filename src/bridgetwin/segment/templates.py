@@ -9,6 +9,7 @@ import numpy as np
 from scipy import ndimage
 
 from bridgetwin.axis.frame import axis_frame
+from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
@@ -23,11 +24,14 @@ class DeriveConfig:
     points of a class in the slice for a template to be made; close : pixels of
     morphological closing that turn the element's scanned outline into a filled mask."""
 
-    pixel_size: float = 0.10
-    thickness: float = 1.0
-    context: float = 1.0
-    min_points: int = 20
-    close: int = 2
+    pixel_size: float = bounded(0.10, above=0.0, high=10.0)
+    thickness: float = bounded(1.0, above=0.0, high=100.0)
+    context: float = bounded(1.0, low=0.0, high=100.0)
+    min_points: int = bounded(20, low=1)
+    close: int = bounded(2, low=0, high=50)
+
+    def __post_init__(self) -> None:
+        check_fields(self, "template derive")
 
 
 def cut_template(
