@@ -124,3 +124,26 @@ def test_a_negative_instance_ratio_is_refused_naming_the_option(name):
 
     with pytest.raises(ParameterError, match=name):
         SegmentConfig(**{name: -1.0})
+
+
+def test_the_columns_of_a_bent_stay_apart_while_a_wall_split_by_a_shadow_joins():
+    """Three round columns 3 m apart under one cap, each 0.8 m wide and 6 m high, are three
+    instances: an upright element is joined across only within twice its width, not its
+    height. The two halves of a 8 m wide wall pier with a 1 m hidden middle are one."""
+    import numpy as np
+
+    from bridgetwin.segment.config import SegmentConfig
+    from bridgetwin.segment.instances import number_instances
+
+    rng = np.random.default_rng(5)
+
+    def block(t0, t1, h0, h1, n=3000, s=(19.6, 20.4)):
+        return np.column_stack([rng.uniform(*s, n), rng.uniform(t0, t1, n), rng.uniform(h0, h1, n)])
+
+    columns = np.vstack([block(t - 0.4, t + 0.4, -8.0, -2.0) for t in (-3.0, 0.0, 3.0)])
+    wall = np.vstack([block(-4.0, -0.5, -8.0, -2.0, s=(49.0, 51.0)), block(0.5, 4.0, -8.0, -2.0, s=(49.0, 51.0))])
+    sth = np.vstack([columns, wall])
+    label = np.full(len(sth), 2, np.uint8)
+    _, infos = number_instances(sth, label, {2: "pier"}, SegmentConfig())
+    stations = sorted(round(i.s_min) for i in infos)
+    assert stations == [20, 20, 20, 49], infos

@@ -18,6 +18,7 @@ from scipy import ndimage
 from scipy.sparse import csr_matrix
 from scipy.sparse.csgraph import connected_components
 
+from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.config import SegmentConfig
 
 #: a component spanning more than this fraction of the labeled stations runs "along" the bridge
@@ -129,7 +130,8 @@ def _joins(
 
 
 def _merge_fragments(
-    sth: np.ndarray, component: np.ndarray, big: np.ndarray, span: float, config: SegmentConfig
+    sth: np.ndarray, component: np.ndarray, big: np.ndarray, span: float, config: SegmentConfig,
+    upright: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Join fragments of one element: the parts an occlusion or a gap in the matches left
     of it. Two components (ids ``big``) of one class join when
@@ -159,8 +161,11 @@ def _merge_fragments(
         return component, big
     low, high, mean, count = _fragment_boxes(sth, component, big)
     # the section of each component as found: a joined group keeps its largest one, so
-    # the reach across does not grow with the group
-    section = np.maximum(high[:, 1] - low[:, 1], high[:, 2] - low[:, 2])
+    # the reach across does not grow with the group. An upright element (a column) is
+    # measured by its width across only: its height says nothing of how far apart two
+    # parts of one element can lie, and the columns of a bent stand a few metres apart
+    width = high[:, 1] - low[:, 1]
+    section = width if upright else np.maximum(width, high[:, 2] - low[:, 2])
     owner = np.arange(len(big))  # the group of each component of ``big``
     while len(low) >= 2:
         close = np.triu(_joins(low, high, mean, section, span, config), 1)
@@ -184,11 +189,14 @@ def number_instances(
 
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
     small : (256,) bool over class ids, the small elements (bearings), or None.
+    Classes the ontology marks ``vertical`` (piers, columns) join parts across the bridge
+    by their width only (:func:`_merge_fragments`).
     Components of fewer than ``min_instance_points`` points (``min_small_instance_points``
     for a small element: a bearing on a tall pier is seen by a few dozen) get instance 0.
     """
     instance = np.zeros(len(label), dtype=np.int32)
     infos: list[InstanceInfo] = []
+    upright = class_kinds().vertical
     labeled = label[label > 0]
     if len(labeled) == 0:
         return instance, infos
@@ -201,7 +209,8 @@ def number_instances(
         big = np.flatnonzero(counts >= (config.min_small_instance_points if is_small else config.min_instance_points))
         if len(big) == 0:
             continue
-        component, big = _merge_fragments(sth[members], component, big, span_all, config)
+        name = classes.get(int(class_id), f"class_{int(class_id)}")
+        component, big = _merge_fragments(sth[members], component, big, span_all, config, name in upright)
         counts = np.bincount(component)
         s_min = ndimage.minimum(sth[members, 0], component, big)
         s_max = ndimage.maximum(sth[members, 0], component, big)
@@ -210,7 +219,6 @@ def number_instances(
         along = np.all((np.asarray(s_max) - np.asarray(s_min)) > _ALONG_FRACTION * span_all)
         order = np.argsort(t_mean if along else s_mean, kind="stable")
         number_of = np.zeros(len(counts), dtype=np.int32)
-        name = classes.get(int(class_id), f"class_{int(class_id)}")
         for rank, k in enumerate(order, start=1):
             comp = big[k]
             number_of[comp] = rank
