@@ -17,8 +17,12 @@ from bridgetwin.defects.files import element_meshes
 from bridgetwin.defects.ifc import DEFECT_PSET
 
 PNG = b"\x89PNG\r\n\x1a\n" + bytes(64)
-#: buildingSMART's rules, offline: shared/ lies beside the repository
-VALIDATE = Path(__file__).resolve().parents[3] / "shared" / "tools" / "ifc-validate"
+#: buildingSMART's rules, offline: shared/ lies beside the repository (CI's copy), or in the
+#: workspace; the rules' mirror is fetched once into a .mirror folder beside either
+_BESIDE = Path(__file__).resolve().parents[3]
+VALIDATE = next((base / "shared" / "tools" / "ifc-validate" for base in (_BESIDE, Path("/work"))
+                 if (base / "shared" / "tools" / "ifc-validate").exists()), _BESIDE / "shared" / "tools" / "ifc-validate")
+MIRRORS = next((base / ".mirror" for base in (_BESIDE, Path("/work")) if (base / ".mirror").is_dir()), None)
 
 
 @pytest.fixture(scope="module")
@@ -107,10 +111,14 @@ def test_applying_again_updates_in_place_and_never_duplicates(applied):
     assert features_two[defects["crack"]["guid"]].GlobalId == features_one[defects["crack"]["guid"]].GlobalId
 
 
-@pytest.mark.skipif(not VALIDATE.exists(), reason="the offline IFC validator is not on this machine")
+@pytest.mark.skipif(not VALIDATE.exists() or MIRRORS is None,
+                    reason="the offline IFC validator or its fetched rules are not on this machine")
 def test_the_inspected_model_validates(applied):
+    import os
+
     *_, second_path, _ = applied
-    run = subprocess.run([str(VALIDATE), str(second_path)], capture_output=True, text=True)
+    run = subprocess.run([str(VALIDATE), str(second_path)], capture_output=True, text=True,
+                         env={**os.environ, "IFCVAL_MIRRORS": str(MIRRORS)})
     assert run.returncode == 0, run.stdout[-2000:]
 
 
