@@ -510,21 +510,9 @@ _USER = typer.Option(None, "--user", help="Who the change is recorded as (defaul
 
 def _when(text: str | None, end: bool = False):
     """An ISO date or date-time (UTC); a bare date as an upper bound means its whole day."""
-    import datetime as dt
+    from bridgetwin.defects.dates import parse_when
 
-    from bridgetwin.core.errors import ParameterError
-
-    if text is None:
-        return None
-    try:
-        value = dt.datetime.fromisoformat(text)
-    except ValueError:
-        raise ParameterError(f"date {text!r}: use YYYY-MM-DD or YYYY-MM-DDTHH:MM[:SS]") from None
-    if value.tzinfo is not None:
-        value = value.astimezone(dt.UTC).replace(tzinfo=None)
-    if end and len(text) == 10:
-        value += dt.timedelta(days=1, microseconds=-1)
-    return value
+    return parse_when(text, end)
 
 
 def _triple(text: str | None, name: str):

@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bridgetwin.core.errors import BridgetwinError, DefectError, StaleVersionError
+from bridgetwin.defects.dates import parse_when
 
 HERE = Path(__file__).parent
 STATIC = HERE / "static"
@@ -71,17 +72,7 @@ class Sessions:
 
 
 def _date(text: str | None, end: bool = False) -> dt.datetime | None:
-    if not text:
-        return None
-    try:
-        value = dt.datetime.fromisoformat(text)
-    except ValueError:
-        raise DefectError(f"date {text!r}: use YYYY-MM-DD or YYYY-MM-DDTHH:MM") from None
-    if value.tzinfo is not None:
-        value = value.astimezone(dt.UTC).replace(tzinfo=None)
-    if end and len(text) == 10:
-        value += dt.timedelta(days=1, microseconds=-1)
-    return value
+    return parse_when(text, end, DefectError)
 
 
 def create_app(project_folder: Path, url: str | None = None):
