@@ -9,7 +9,7 @@ sys.path.insert(0, str(Path(__file__).parents[1] / "segment"))
 from synthetic import make_bridge  # noqa: E402
 
 from bridgetwin.axis import axis_frame
-from bridgetwin.axis.estimate import check_axis_overlap, estimate_axis
+from bridgetwin.axis.estimate import AxisConfig, check_axis_overlap, estimate_axis
 from bridgetwin.core.errors import AxisError
 from bridgetwin.core.types import Alignment, PointCloud
 
@@ -56,7 +56,7 @@ def test_a_deck_seen_from_one_side_at_its_end_does_not_bend_the_axis_and_the_emb
     valley = _grid(-30.0, 90.0, -20.0, 20.0, 0.0, step=0.5)
     valley = valley[~((valley[:, 0] < 0) & (valley[:, 0] > -12) & (np.abs(valley[:, 1]) < 5))]
     cloud = PointCloud(np.vstack([deck, shadowed, embankment, valley]))
-    points = estimate_axis(cloud).points
+    points = estimate_axis(cloud, AxisConfig(max_extension=25.0)).points
     assert np.abs(points[:, 1]).max() < 0.3  # the half-seen end does not pull it aside
     assert points[:, 0].min() < -9.0 and points[:, 0].min() > -14.0  # carried over the embankment
     assert points[:, 0].max() < 62.0  # and not beyond the deck's end into the valley

@@ -41,8 +41,11 @@ class AxisConfig:
         deck width is skipped: it saw one side only (where the deck meets the embankment,
         a scan shadow), and its centre would pull the axis aside
     max_extension : how far the axis may be carried beyond the deck that stands clear of
-        the terrain, metres, at each end: the approach slabs, wing walls and back walls
-        lie where the deck meets the embankment
+        the terrain, metres, at each end (the approach slabs, wing walls and back walls
+        lie where the deck meets the embankment); 0 = not at all, the default: 25 m
+        raised skewed's abutment IoU from 0.934 to 0.961 but lowered curved-350's from
+        0.942 to 0.875 and left a beam-slab bridge as it was, so it earns no place as a
+        default
     extension_height : a bin beyond the deck continues the structure while its top surface
         lies within this of the axis height carried on at the end grade, metres
     extension_cover : ... and covers at least this share of the deck width
@@ -59,7 +62,7 @@ class AxisConfig:
     edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
     min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
     min_width_share: float = bounded(0.9, low=0.0, high=1.0)
-    max_extension: float = bounded(25.0, low=0.0, high=1000.0)
+    max_extension: float = bounded(0.0, low=0.0, high=1000.0)
     extension_height: float = bounded(0.5, above=0.0)
     extension_cover: float = bounded(0.3, low=0.0, high=1.0)
 
@@ -150,10 +153,10 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
     """The bridge axis of ``cloud``: deck-top centreline in plan, z = deck-top height.
 
     Returns an :class:`Alignment` in the project CRS, ordered along the principal direction
-    of the deck. It covers the deck that stands clear of the terrain and is carried on at
-    each end while the top surface goes on at the deck's height (:func:`extend_ends`), so
-    sections reach the abutments, wing walls and approach slabs. Raises
-    :class:`AxisError` when no deck can be found.
+    of the deck. It covers the deck that stands clear of the terrain; with
+    ``max_extension`` it is carried on at each end while the top surface goes on at the
+    deck's height (:func:`extend_ends`). Raises :class:`AxisError` when no deck can be
+    found.
     """
     cloud.require_points("axis estimation")
     cells = deck_top_cells(cloud.xyz, config)
