@@ -58,9 +58,12 @@ def _png_problem(data: bytes) -> str | None:
     return "no IEND chunk (the file is truncated)"
 
 
-def _read_png(path: Path) -> np.ndarray:
+def _read_png(path: Path, sidecar: Path) -> np.ndarray:
+    """The 8-bit grey image ``path`` that ``sidecar`` names (for the messages)."""
     if not path.is_file():
-        raise TemplateError(f"{path}: file not found; a template needs its PNG and JSON sidecar")
+        raise TemplateError(
+            f"{path}: file not found; the template sidecar {sidecar.name} needs its PNG image and mask beside it"
+        )
     problem = _png_problem(path.read_bytes())
     if problem is not None:
         raise TemplateError(f"{path}: not a readable PNG image ({problem}); re-export it as 8-bit PNG")
@@ -103,8 +106,8 @@ def read_template(sidecar: str | Path) -> Template:
         error=TemplateError,
     )
     stem = sidecar.name[: -len(".json")]
-    image = _read_png(sidecar.with_name(meta.get("image", f"{stem}.png")))
-    mask = _read_png(sidecar.with_name(meta.get("mask", f"{stem}.mask.png"))) > 0
+    image = _read_png(sidecar.with_name(meta.get("image", f"{stem}.png")), sidecar)
+    mask = _read_png(sidecar.with_name(meta.get("mask", f"{stem}.mask.png")), sidecar) > 0
     if mask.shape != image.shape:
         raise TemplateError(
             f"{sidecar}: mask {mask.shape} and image {image.shape} differ in size; redraw the mask"
