@@ -192,44 +192,26 @@ def bench_uploads(folder: Path, url: str | None, model: Path, uploaders: int, up
 
 
 def bench_viewer(folder: Path, model: Path, runs: int = 3) -> dict:
-    import socket
-    import threading
-
-    import uvicorn
     from playwright.sync_api import sync_playwright
 
-    from bridgetwin.web.app import create_app
+    from bridgetwin.web.app import CHROMIUM_FLAGS, serving_in_thread
 
     project = make_project(folder, None, model)
     project.add_user("bench", "bench-password", "planner")
     project.close()
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(create_app(folder), host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    while not server.started:
-        time.sleep(0.05)
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-             "--disable-component-update", "--disable-sync"]
     firsts, loads = [], []
-    try:
-        with sync_playwright() as playwright:
-            browser = playwright.chromium.launch(executable_path="/usr/bin/chromium", args=flags, headless=True)
-            for _ in range(runs):
-                context = browser.new_context(viewport={"width": 1280, "height": 800})
-                page = context.new_page()
-                page.request.post(f"http://127.0.0.1:{port}/api/login", data={"name": "bench", "password": "bench-password"})
-                page.goto(f"http://127.0.0.1:{port}/static/index.html")
-                page.wait_for_function("window.bridgetwin && window.bridgetwin.firstRenderMs !== null", timeout=600_000)
-                firsts.append(page.evaluate("() => window.bridgetwin.firstRenderMs") / 1000.0)
-                loads.append(page.evaluate("() => window.bridgetwin.modelLoadedMs") / 1000.0)
-                context.close()
-            browser.close()
-    finally:
-        server.should_exit = True
-        thread.join()
+    with serving_in_thread(folder) as url, sync_playwright() as playwright:
+        browser = playwright.chromium.launch(executable_path="/usr/bin/chromium", args=CHROMIUM_FLAGS, headless=True)
+        for _ in range(runs):
+            context = browser.new_context(viewport={"width": 1280, "height": 800})
+            page = context.new_page()
+            page.request.post(f"{url}/api/login", data={"name": "bench", "password": "bench-password"})
+            page.goto(f"{url}/static/index.html")
+            page.wait_for_function("window.bridgetwin && window.bridgetwin.firstRenderMs !== null", timeout=600_000)
+            firsts.append(page.evaluate("() => window.bridgetwin.firstRenderMs") / 1000.0)
+            loads.append(page.evaluate("() => window.bridgetwin.modelLoadedMs") / 1000.0)
+            context.close()
+        browser.close()
     return {"first_render_s": statistics.median(firsts), "model_loaded_s": statistics.median(loads),
             "runs": runs, "model": str(model), "model_mb": model.stat().st_size / 1e6}
 

@@ -4,18 +4,14 @@ manager, and a headless Debian Chromium driven by Playwright."""
 from __future__ import annotations
 
 import shutil
-import socket
-import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from bridgetwin.defects.sample import write_sample_bridge
+from bridgetwin.web.app import CHROMIUM_FLAGS
 
 CHROMIUM = Path("/usr/bin/chromium")
-CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-                  "--disable-component-update", "--disable-sync"]
 PASSWORDS = {"anna": ("inspector", "anna-inspects"), "paul": ("planner", "paul-plans-it"),
              "maria": ("manager", "maria-manages")}
 PNG = b"\x89PNG\r\n\x1a\n" + bytes(range(256))
@@ -88,24 +84,13 @@ def png() -> bytes:
 @pytest.fixture
 def live_server(served_project):
     """(base URL, project folder, defect GUIDs) of the app run by uvicorn in a thread."""
-    import uvicorn
-
-    from bridgetwin.web.app import create_app, vendor_missing
+    from bridgetwin.web.app import serving_in_thread, vendor_missing
 
     if vendor_missing():
         pytest.skip(f"the viewer's npm packages are not installed ({', '.join(vendor_missing())}); run scripts/bootstrap")
     folder, guids = served_project
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    server = uvicorn.Server(uvicorn.Config(create_app(folder), host="127.0.0.1", port=port, log_level="warning"))
-    thread = threading.Thread(target=server.run, daemon=True)
-    thread.start()
-    while not server.started:
-        time.sleep(0.05)
-    yield f"http://127.0.0.1:{port}", folder, guids
-    server.should_exit = True
-    thread.join()
+    with serving_in_thread(folder) as url:
+        yield url, folder, guids
 
 
 @pytest.fixture(scope="session")

@@ -10,6 +10,7 @@ served folder and never under a name the user gave.
 """
 
 
+import contextlib
 import datetime as dt
 import secrets
 import threading
@@ -327,3 +328,32 @@ def serve(project_folder: Path, url: str | None, host: str, port: int) -> None:
         raise DefectError(f"web: the viewer's libraries are missing ({', '.join(missing)}); run scripts/bootstrap "
                           f"(npm ci in {VENDOR.parent})")
     uvicorn.run(create_app(project_folder, url), host=host, port=port, log_level="warning")
+
+
+#: Debian's headless Chromium as tests and benchmarks drive it: as root it needs
+#: --no-sandbox, and with no internet its background connections only fail
+CHROMIUM_FLAGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+                  "--disable-component-update", "--disable-sync"]
+
+
+@contextlib.contextmanager
+def serving_in_thread(project_folder: Path):
+    """The app run by uvicorn on a free loopback port in a background thread, until the
+    block ends; yields its base URL (tests and benchmarks drive it with a browser)."""
+    import socket
+
+    import uvicorn
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    server = uvicorn.Server(uvicorn.Config(create_app(project_folder), host="127.0.0.1", port=port, log_level="warning"))
+    thread = threading.Thread(target=server.run, daemon=True)
+    thread.start()
+    while not server.started:
+        time.sleep(0.05)
+    try:
+        yield f"http://127.0.0.1:{port}"
+    finally:
+        server.should_exit = True
+        thread.join()
