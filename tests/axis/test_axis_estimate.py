@@ -60,3 +60,20 @@ def test_a_deck_seen_from_one_side_at_its_end_does_not_bend_the_axis_and_the_emb
     assert np.abs(points[:, 1]).max() < 0.3  # the half-seen end does not pull it aside
     assert points[:, 0].min() < -9.0 and points[:, 0].min() > -14.0  # carried over the embankment
     assert points[:, 0].max() < 62.0  # and not beyond the deck's end into the valley
+
+
+def _wall(x0, x1, y, z0, z1, step=0.1):
+    x, z = np.meshgrid(np.arange(x0, x1, step), np.arange(z0, z1, step))
+    return np.column_stack([x.ravel(), np.full(x.size, y), z.ravel()])
+
+
+def test_the_axis_reaches_the_ends_of_wing_walls_beside_an_unscanned_fill():
+    """A 10 m wide deck 4 m above the valley from x = 0 to 60. Behind each end two wing
+    walls 6 m long stand at the deck edges, their tops at deck height, the fill between
+    them unscanned; the valley floor rises towards them. The sections must hold the walls."""
+    deck = _grid(0.0, 60.0, -5.0, 5.0, 4.0)
+    walls = [_wall(x0, x0 + 6.0, y, 0.5, 4.0) for x0 in (-6.0, 60.0) for y in (-5.0, 5.0)]
+    valley = _grid(-30.0, 90.0, -20.0, 20.0, 0.0, step=0.5)
+    points = estimate_axis(PointCloud(np.vstack([deck, *walls, valley]))).points
+    assert -8.5 < points[:, 0].min() <= -6.0 and 66.0 <= points[:, 0].max() < 68.5
+    assert np.abs(points[:, 1]).max() < 0.3

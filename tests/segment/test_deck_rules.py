@@ -84,3 +84,31 @@ def test_a_pavement_is_dropped_in_a_section_without_a_kept_girder_match():
     ]
     kept = np.array([True, True, True, True, True, False])  # section 5's girder was rejected
     assert unsupported(matches, kept, rests_on).tolist() == [False, False, True, False, True, False]
+
+
+def _match(section, template, class_name, status="accepted"):
+    return Match("cross", section, template, class_name, 0.9, 0, 0, np.ones((2, 2), bool), 0.0, 1.0, status)
+
+
+def test_what_the_deck_carries_stands_only_in_sections_where_a_deck_is_matched():
+    """A railing template finds posts in the ground and on wing-wall tops beyond the deck
+    end: in section 7 nothing of the deck is matched, so its railing match goes."""
+    from bridgetwin.segment.deck import uncarried
+
+    config = SegmentConfig(deck_classes=("deck_slab",), carried_classes=("railing",))
+    matches = [_match(5, "slab", "deck_slab"), _match(5, "rail", "railing"), _match(7, "rail", "railing"),
+               _match(7, "wall", "wing_wall")]
+    class_of = {"slab": "deck_slab", "rail": "railing", "wall": "wing_wall"}
+    kept = np.ones(len(matches), bool)
+    assert uncarried(matches, kept, class_of, config).tolist() == [False, False, True, False]
+    # a deck match that was not kept carries nothing
+    assert uncarried(matches, np.array([False, True, True, True]), class_of, config).tolist() == [False, True, True, False]
+    # templates without any deck class: the rule cannot apply
+    assert not uncarried(matches[1:], kept[1:], {"rail": "railing", "wall": "wing_wall"}, config).any()
+
+
+def test_the_ontology_names_the_deck_classes_and_what_they_carry():
+    config = SegmentConfig()
+    assert {"box_girder", "deck_slab"} <= set(config.deck_classes)
+    assert {"railing", "guardrail", "pavement"} <= set(config.carried_classes)
+    assert not set(config.deck_classes) & set(config.carried_classes)

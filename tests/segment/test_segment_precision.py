@@ -101,7 +101,10 @@ def test_clutter_beyond_the_bridge_ends_is_not_matched(straight_bridge, template
     cluttered = PointCloud(xyz, label=label, instance=instance, classes=cloud.classes)
     result = segment_cloud(cluttered, templates, axis)
     assert (result.cloud.label[len(cloud):] == 0).all()
-    loose = segment_cloud(cluttered, templates, axis, SegmentConfig(extent_margin=None))
+    # without the extent, the guardrail look-alike is still no guardrail: no deck carries it
+    unbounded = segment_cloud(cluttered, templates, axis, SegmentConfig(extent_margin=None))
+    assert (unbounded.cloud.label[len(cloud):] == 0).all()
+    loose = segment_cloud(cluttered, templates, axis, SegmentConfig(extent_margin=None, carried_classes=()))
     assert (loose.cloud.label[len(cloud):] > 0).mean() > 0.3  # the look-alike does match
 
 

@@ -83,3 +83,32 @@ def test_a_pixel_claimed_by_two_templates_goes_to_the_higher_score():
     assert label[2, 2] == 2
     assert label[7, 7] == 3
     assert label[0, 0] == 0
+
+
+def _wall_section(top, bottom, shape=(80, 60)):
+    """A section with a wall pier (two vertical lines 8 px apart) from row ``top`` down to
+    the ground line at row ``bottom``."""
+    image = np.zeros(shape, np.uint8)
+    image[top:bottom, 20] = image[top:bottom, 28] = 255
+    image[top, 20:29] = 255
+    image[bottom, :] = 255
+    return image
+
+
+def test_a_wall_on_rising_ground_is_found_by_a_template_cut_off_at_its_foot():
+    """The template was derived where 50 px of a wall stand above the ground; in this
+    section the ground has risen and 20 px show. Of a ground class, the template is also
+    tried cut off below its mask, and that finds the wall."""
+    tall = _wall_section(10, 60)
+    window = tall[8:62, 17:32].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[2:52, 3:12] = True
+    template = Template(window, mask, "wing_wall", 0.1, name="wall", expected_count=1)
+    short = _wall_section(10, 30)
+    config = SegmentConfig(foot_crop_classes=("wing_wall",), foot_crops=(0.65, 0.35))
+    found = matches_of(short, template, config)
+    assert found and max(m.score for m in found) >= config.t1
+    best = max(found, key=lambda m: m.score)
+    assert best.row <= 10 <= best.row + best.mask.shape[0] and best.mask.shape[0] < mask.shape[0]
+    whole_only = matches_of(short, template, SegmentConfig(foot_crop_classes=("wing_wall",), foot_crops=()))
+    assert max((m.score for m in whole_only), default=0.0) < max(m.score for m in found)

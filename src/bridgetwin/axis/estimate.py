@@ -41,14 +41,18 @@ class AxisConfig:
         deck width is skipped: it saw one side only (where the deck meets the embankment,
         a scan shadow), and its centre would pull the axis aside
     max_extension : how far the axis may be carried beyond the deck that stands clear of
-        the terrain, metres, at each end (the approach slabs, wing walls and back walls
-        lie where the deck meets the embankment); 0 = not at all, the default: 25 m
-        raised skewed's abutment IoU from 0.934 to 0.961 but lowered curved-350's from
-        0.942 to 0.875 and left a beam-slab bridge as it was, so it earns no place as a
-        default
+        the terrain, metres, at each end: the approach slabs, wing walls and back walls
+        lie where the deck meets the embankment, and sections must hold them
     extension_height : a bin beyond the deck continues the structure while its top surface
         lies within this of the axis height carried on at the end grade, metres
     extension_cover : ... and covers at least this share of the deck width
+    wall_height : ... or while walls stand in it: plan cells within the deck width (plus
+        ``wall_margin``) whose points span at least this height and reach within it of the
+        axis height (wing walls beside an unscanned fill)
+    wall_margin : metres beyond the deck edges where such walls are looked for (flared
+        wing walls)
+    min_wall_cells : a bin holds walls when at least this many cells qualify (one cell may
+        be a bush)
     """
 
     cell: float = bounded(0.5, above=0.0)
@@ -62,9 +66,12 @@ class AxisConfig:
     edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
     min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
     min_width_share: float = bounded(0.9, low=0.0, high=1.0)
-    max_extension: float = bounded(0.0, low=0.0, high=1000.0)
+    max_extension: float = bounded(15.0, low=0.0, high=1000.0)
     extension_height: float = bounded(0.5, above=0.0)
     extension_cover: float = bounded(0.3, low=0.0, high=1.0)
+    wall_height: float = bounded(1.0, above=0.0)
+    wall_margin: float = bounded(1.0, low=0.0)
+    min_wall_cells: int = bounded(2, low=1)
 
     def __post_init__(self) -> None:
         check_fields(self, "axis")
@@ -207,12 +214,14 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         return alignment
     points = alignment.points
     pieces = [points]
-    for end, inner, before in ((points[0], _back(points, 10.0), True), (points[-1], _back(points[::-1], 10.0), False)):
-        direction = end - inner
-        norm = float(np.linalg.norm(direction[:2]))
+    for end_points, before in ((points, True), (points[::-1], False)):
+        end, far = end_points[0], _back(end_points, 10.0)
+        chord = end - far
+        norm = float(np.linalg.norm(chord[:2]))
         if norm < 1e-9:
             continue
-        direction = direction / norm  # (x, y) unit in plan, z: rise per metre
+        plan = _end_tangent(end_points[:, :2], 20.0)
+        direction = np.array([plan[0], plan[1], chord[2] / norm])  # z: rise per metre
         length = _extension(end, direction, xyz, half_width, config)
         if length <= 0:
             continue
@@ -220,6 +229,25 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         added = end + steps[:, None] * direction
         pieces = [added[::-1], *pieces] if before else [*pieces, added]
     return Alignment(np.vstack(pieces))
+
+
+def _end_tangent(plan: np.ndarray, length: float) -> np.ndarray:
+    """(2,) unit tangent pointing out of the polyline ``plan`` (K, 2) at its first point:
+    the slope there of a parabola fitted to the points within ``length`` metres of it,
+    in the frame of the chord. A chord alone would put a kink into a curved axis, and the
+    last segment alone is noisy."""
+    end = plan[0]
+    chord = end - _back(plan, length)[:2]
+    u_dir = chord / np.linalg.norm(chord)
+    v_dir = np.array([-u_dir[1], u_dir[0]])
+    d = plan - end
+    near = np.linalg.norm(d, axis=1) <= length
+    u, v = d[near] @ u_dir, d[near] @ v_dir
+    if len(u) < 3:
+        return u_dir
+    _, slope, _ = np.polyfit(u, v, 2)[::-1]  # v = a + slope u + c u^2: slope at u = 0
+    tangent = u_dir + slope * v_dir
+    return tangent / np.linalg.norm(tangent)
 
 
 def _back(points: np.ndarray, length: float) -> np.ndarray:
@@ -239,25 +267,47 @@ def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_wid
     right = np.array([plan[1], -plan[0]])
     d = xyz[:, :2] - end[:2]
     along = d @ plan
-    near = (along > 0) & (along <= config.max_extension) & (np.abs(d @ right) <= half_width)
+    near = (along > 0) & (along <= config.max_extension) & (np.abs(d @ right) <= half_width + config.wall_margin)
     if not near.any():
         return 0.0
     along, across = along[near], (d @ right)[near]
     height = xyz[near, 2] - (end[2] + along * direction[2])
     on_top = np.abs(height) <= config.extension_height
+    walls = _wall_cells(along, across, height, config)
     cells = max(int(np.ceil(2 * half_width / config.cell)), 1)
     reached = 0.0
     misses = 0
     for start in np.arange(0.0, config.max_extension, config.bin_length):
-        inside = on_top & (along > start) & (along <= start + config.bin_length)
-        columns = np.unique(np.floor((across[inside] + half_width) / config.cell))
-        if len(columns) >= config.extension_cover * cells:
+        in_bin = (along > start) & (along <= start + config.bin_length)
+        columns = np.unique(np.floor((across[on_top & in_bin] + half_width) / config.cell))
+        wall_count = np.count_nonzero((walls[:, 0] > start) & (walls[:, 0] <= start + config.bin_length))
+        if len(columns) >= config.extension_cover * cells or wall_count >= config.min_wall_cells:
             reached, misses = start + config.bin_length, 0
         else:
             misses += 1
             if misses >= 2:  # one bin may be a gap in the scan; two are the end
                 break
     return min(reached, config.max_extension)
+
+
+def _wall_cells(along: np.ndarray, across: np.ndarray, height: np.ndarray, config: AxisConfig) -> np.ndarray:
+    """(W, 2) along, across centres of the plan cells that hold a wall: points spanning at
+    least ``wall_height`` whose top reaches within ``wall_height`` of the axis height.
+
+    along, across, height : (N,) metres beyond the axis end, offset, height above the
+    carried-on axis
+    """
+    if len(along) == 0:
+        return np.zeros((0, 2))
+    cell = np.floor(np.column_stack([along, across]) / config.cell).astype(np.int64)
+    keys, inverse = np.unique(cell, axis=0, return_inverse=True)
+    inverse = inverse.ravel()
+    top = np.full(len(keys), -np.inf)
+    bottom = np.full(len(keys), np.inf)
+    np.maximum.at(top, inverse, height)
+    np.minimum.at(bottom, inverse, height)
+    wall = (top - bottom >= config.wall_height) & (np.abs(top) <= config.wall_height)
+    return (keys[wall] + 0.5) * config.cell
 
 
 def check_axis_overlap(alignment: Alignment, xyz: np.ndarray, source: str, min_fraction: float = 0.2) -> None:

@@ -721,7 +721,9 @@ def standard_property_types(pset_name: str) -> dict[str, str]:
 @dataclass(frozen=True)
 class ClassKinds:
     """Element classes grouped by what segment and mesh need to know (from the ontology,
-    so a class added there alone is handled): names of classes per property."""
+    so a class added there alone is handled): names of classes per property. ``deck``:
+    structural role "deck"; ``carried``: role "load", what a deck carries (railings,
+    pavements, pipes)."""
 
     along: frozenset[str]
     across: frozenset[str]
@@ -731,6 +733,8 @@ class ClassKinds:
     stepped: frozenset[str]
     on_ground: frozenset[str]
     not_structural: frozenset[str]
+    deck: frozenset[str] = frozenset()
+    carried: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, ontology: "Ontology") -> "ClassKinds":
@@ -746,6 +750,8 @@ class ClassKinds:
             stepped=where(lambda e: e.stepped),
             on_ground=where(lambda e: e.on_ground),
             not_structural=where(lambda e: not e.structural),
+            deck=where(lambda e: e.structural_role == "deck"),
+            carried=where(lambda e: e.structural_role == "load"),
         )
 
 

@@ -141,6 +141,19 @@ class SegmentConfig:
         None = by pixel only
     ground_classes : classes of elements founded on the ground (their masks reach it);
         default: those the ontology marks bt:onGround
+    foot_crops : shares of its mask height at which a template of ``foot_crop_classes``
+        is also tried cut off below (the terrain hides more or less of a wall's foot);
+        () = whole templates only, the default: (0.65, 0.35) raised a beam-slab bridge's
+        wing-wall IoU from 0.50 to 0.62 (derived templates) but lowered the demo's
+        abutment from 0.96 to 0.79 (design templates)
+    foot_crop_classes : default: the ontology's bt:onGround classes that are not
+        "vertical": a pier is told from an abutment seat by its shaft going on down, and
+        cut off, its head alone would match the seat
+    deck_classes, carried_classes : classes that carry the deck's load / that the deck
+        carries (structural roles "deck" and "load" in the ontology): a cross-section
+        match of a carried class stands only in a section where a deck class is matched
+        too (a railing template finds posts in the ground and wing-wall tops beyond the
+        deck; a deck it needs); empty = no such rule
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
@@ -224,6 +237,11 @@ class SegmentConfig:
     foot_tolerance: float = bounded(0.01, low=0.0, high=MAX_LENGTH)
     depth_tolerance: float | None = bounded(0.05, low=0.0, high=MAX_LENGTH)
     ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
+    foot_crops: tuple[float, ...] = ()
+    foot_crop_classes: tuple[str, ...] = field(
+        default_factory=lambda: tuple(sorted(class_kinds().on_ground - class_kinds().vertical)))
+    deck_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().deck)))
+    carried_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().carried)))
     ground_clearance: float | None = bounded(0.1, low=0.0, high=MAX_LENGTH)
     ground_cell: float = bounded(0.25, above=0.0, high=MAX_LENGTH)
     ground_reach: float = bounded(3.0, above=0.0, high=MAX_LENGTH)

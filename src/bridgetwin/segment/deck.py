@@ -1,5 +1,6 @@
 """Deck layers rest on the deck: a deck-wide element drawn on top of another one (a
-pavement on the girder) is kept in a section only where that other one is matched too.
+pavement on the girder) is kept in a section only where that other one is matched too,
+and what the deck carries (its railings) only where a deck is matched.
 
 A flat abutment wall top at deck height looks like a pavement, guardrails and all; what
 it lacks is the girder under it. The relation comes from the templates' design anchors:
@@ -91,5 +92,25 @@ def unsupported(matches: list[Match], kept: np.ndarray, rests_on: dict[str, set[
     for i, (match, keep) in enumerate(zip(matches, kept)):
         under = rests_on.get(match.template)
         if keep and under and not any((match.view, match.section, name) in present for name in under):
+            out[i] = True
+    return out
+
+
+def uncarried(matches: list[Match], kept: np.ndarray, class_of: dict[str, str], config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class the deck carries
+    (``config.carried_classes``) in a section with no kept match of a deck class
+    (``config.deck_classes``). All False when no template is of a deck class: the deck
+    was not asked for, so nothing can be required of it.
+
+    class_of : template name -> class name
+    """
+    decks = set(config.deck_classes)
+    out = np.zeros(len(matches), dtype=bool)
+    if not decks & set(class_of.values()):
+        return out
+    with_deck = {m.section for m, k in zip(matches, kept) if k and m.view == "cross" and class_of[m.template] in decks}
+    carried = set(config.carried_classes)
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        if keep and match.view == "cross" and class_of[match.template] in carried and match.section not in with_deck:
             out[i] = True
     return out

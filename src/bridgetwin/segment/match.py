@@ -318,6 +318,24 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
                 warped, warped_mask = _warp(image, mask, rotation, scale)
             if warped_mask.any():
                 out.append(_variant(template, warped, warped_mask, rotation, scale, config))
+    if template.class_name in config.foot_crop_classes:
+        out.extend(_variant(template, i, m, 0.0, 1.0, config) for i, m in _foot_crops(image, mask, config.foot_crops))
+    return out
+
+
+def _foot_crops(image: np.ndarray, mask: np.ndarray, shares: tuple[float, ...]) -> list[tuple[np.ndarray, np.ndarray]]:
+    """(image, mask) of an element standing on the ground, cut off below ``shares`` of
+    its mask height: where the terrain rises, less of a wing wall or a pier shows, and
+    the whole template no longer fits the section."""
+    rows = np.flatnonzero(mask.any(axis=1))
+    if len(rows) == 0:
+        return []
+    height = rows[-1] - rows[0] + 1
+    out = []
+    for share in shares:
+        bottom = rows[0] + max(int(np.ceil(share * height)), 1)
+        if bottom <= rows[-1] and mask[:bottom].any():
+            out.append((image[:bottom], mask[:bottom]))
     return out
 
 

@@ -15,7 +15,7 @@ from bridgetwin.core.classes import class_id
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.deck import bearers, unsupported
+from bridgetwin.segment.deck import bearers, uncarried, unsupported
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import claim_image, mapping_image
 from bridgetwin.segment.match import (
@@ -114,8 +114,12 @@ def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tu
 
 def _match_view(
     slicing: Slicing, templates: list[Template], config: SegmentConfig,
-    extent: tuple[float, float] | None = None,
+    extent: tuple[float, float] | None = None, deck: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
+    """Every match of ``templates`` in the occupied sections of ``slicing`` within
+    ``extent``, those of a deck class (``config.deck_classes``) within ``deck`` (the
+    structure goes on beyond the deck: wing walls, approach slabs); and the count of
+    (section, template variant) pairs tried."""
     groups = [(t, sided_templates(t) if config.mirror else [t]) for t in templates]
     prepared = [
         [replace(v, sided=len(sides) > 1) for v in variants(side, config.pixel_size, config)]
@@ -134,11 +138,15 @@ def _match_view(
     matches: list[Match] = []
     operations = 0
     occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
+    on_deck = _in_extent(slicing, deck, config)
+    of_deck = [t.class_name in config.deck_classes for t in owners]
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
         section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.support_reach))
-        for template_variants in prepared:
+        for template_variants, deck_class in zip(prepared, of_deck):
+            if deck_class and not on_deck[k]:
+                continue
             operations += 1
             matches.extend(match_section(section, slicing.images[k], k, template_variants, config))
     return matches, operations
@@ -369,9 +377,10 @@ def segment_cloud(
     matches: list[Match] = []
     operations = 0
     extent = deck_extent(sth, config, (float(frame.stations[0]), float(frame.stations[-1])))
+    deck = deck_extent(sth, config)
     for view, view_templates in (("cross", cross), ("longitudinal", longitudinal)):
         if view_templates:
-            found, count = _match_view(slicings[view], view_templates, config, extent)
+            found, count = _match_view(slicings[view], view_templates, config, extent, deck)
             matches.extend(found)
             operations += count
     lap("matching")
@@ -383,6 +392,7 @@ def segment_cloud(
     # a deck layer without the deck under it is dropped, unless a person accepted it
     reviewed = np.array([m.key in decisions for m in matches], dtype=bool)
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
+    kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
     point_label = np.zeros(len(cloud), dtype=np.uint8)
     point_score = np.full(len(cloud), -1.0, dtype=np.float32)
     small = small_classes(templates, class_ids)

@@ -22,13 +22,17 @@ class DeriveConfig:
     """pixel_size : metres; thickness : slice thickness around the station, metres;
     context : metres of surroundings added around each element's extent; min_points :
     points of a class in the slice for a template to be made; close : pixels of
-    morphological closing that turn the element's scanned outline into a filled mask."""
+    morphological closing that turn the element's scanned outline into a filled mask;
+    reach : metres either side of the station where a labeled element the slice misses is
+    still taken, from the slice nearest the station that holds it (a section labeled at a
+    back wall shows the wing walls behind it; a slice of 1 m holds only the wall)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
     context: float = bounded(1.0, low=0.0, high=100.0)
     min_points: int = bounded(20, low=1)
     close: int = bounded(2, low=0, high=50)
+    reach: float = bounded(2.0, low=0.0, high=100.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "template derive")
@@ -125,54 +129,106 @@ def derive_templates(
             f"template derive: at station {station} m {cloud.source} labels only {', '.join(sorted(present))}, "
             "which are no part of the bridge; label the bridge's elements in that section"
         )
-    px = config.pixel_size
     templates: list[Template] = []
-    for class_id in sorted(set(np.unique(label).tolist()) - {0}):
+    for class_id, centre in _class_slices(sth, cloud.label, station, config):
         name = cloud.classes.get(int(class_id), f"class_{class_id}")
         if name in skip:
             continue
         check_name(name, f"{cloud.source}: class", TemplateError)
-        members = label == class_id
-        if members.sum() < config.min_points:
-            continue
-        t0 = np.floor(t[members].min() / px) * px
-        h0 = np.ceil(h[members].max() / px) * px
-        shape = (int(np.ceil((h0 - h[members].min()) / px)) + 1, int(np.ceil((t[members].max() - t0) / px)) + 1)
-        mine = point_counts(t[members], h[members], px, t0, h0, shape)
-        others = point_counts(t[(label > 0) & ~members], h[(label > 0) & ~members], px, t0, h0, shape)
-        # a pixel is the element's where its points are the most: the row a pier head
-        # shares with the girder soffit above it is the girder's
-        own = (mine > 0) & (mine >= others)
-        closed = ndimage.binary_closing(np.pad(own, config.close), np.ones((3, 3)), iterations=config.close)
-        filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
-        filled &= mine >= others
-        parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
-        groups = element_groups(parts, count, filled, t0, px)
-        for number, group in enumerate(groups, start=1):
-            rows, cols = np.nonzero(group)
-            # the context reaches ``context`` metres around the element, but not beyond
-            # the slice's points (a template wider than every section matches nowhere)
-            margin = int(round(config.context / px))
-            c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
-            c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
-            r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
-            r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)))
-            wt0 = t0 + c_lo * px
-            wh0 = h0 - r_lo * px
-            wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
-            mask = np.zeros(wshape, dtype=bool)
-            mask[rows - r_lo, cols - c_lo] = True
-            image = occupancy_image(t, h, px, wt0, wh0, wshape)
-            if not is_small(mask):
-                image = _context_above(image, occupancy_image(t[members], h[members], px, wt0, wh0, wshape), mask)
-            suffix = f"_{number}" if len(groups) > 1 else ""
-            place = frame.from_sth(np.array([[station, wt0, wh0]]))[0]
-            templates.append(
-                Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1,
-                         anchor=(float(wt0), float(wh0)), anchor_xyz=tuple(float(v) for v in place))
-            )
+        in_slice = np.abs(sth[:, 0] - centre) <= config.thickness / 2
+        for template in _element_templates(sth[in_slice], cloud.label[in_slice], class_id, name, config):
+            place = frame.from_sth(np.array([[centre, *template.anchor]]))[0]
+            templates.append(replace(template, anchor_xyz=tuple(float(v) for v in place)))
     if not templates:
         raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
+    return templates
+
+
+def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig) -> list[tuple[int, float]]:
+    """(class id, slice centre station) for every labeled class near ``station``: the
+    slice nearest to the station, with its centre within ``reach`` metres (searched in
+    steps of a tenth of the thickness), where the class owns ``min_points`` section pixels
+    and at least half as many as in any slice there (a pixel is the class's where its
+    points are the most). The half keeps an element out of a slice that only grazes it:
+    the first slice to touch a wing wall holds the back wall across it."""
+    half = config.thickness / 2
+    near = (np.abs(sth[:, 0] - station) <= half + config.reach) & (label > 0)
+    offsets = np.arange(0.0, config.reach + 1e-9, config.thickness / 10)
+    centres = station + np.concatenate([[0.0], *[[-o, o] for o in offsets[1:]]])
+    s, label = sth[near, 0], label[near]
+    pixel = np.floor(sth[near, 1:] / config.pixel_size).astype(np.int64)
+    pixel = (pixel[:, 0] << 32) + pixel[:, 1]
+    owned = np.zeros((len(centres), 256), dtype=np.int64)
+    for i, centre in enumerate(centres):
+        inside = np.abs(s - centre) <= half
+        if inside.any():
+            owned[i] = _owned_pixels(pixel[inside], label[inside])
+    found = []
+    for class_id in sorted(set(np.unique(label).tolist())):
+        counts = owned[:, class_id]
+        enough = counts >= max(config.min_points, 0.5 * counts.max())
+        if enough.any():
+            found.append((int(class_id), float(centres[np.argmax(enough)])))
+    return found
+
+
+def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
+    """(256,) count of section pixels per class id where that class has the most points.
+
+    pixel : (N,) int64 pixel keys of the points; label : (N,) uint8 class ids
+    """
+    pairs, counts = np.unique(np.column_stack([pixel, label]), axis=0, return_counts=True)
+    order = np.lexsort((-counts, pairs[:, 0]))  # per pixel, the most points first
+    pairs = pairs[order]
+    first = np.ones(len(pairs), dtype=bool)
+    first[1:] = pairs[1:, 0] != pairs[:-1, 0]
+    return np.bincount(pairs[first, 1], minlength=256)[:256]
+
+
+def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: str,
+                       config: DeriveConfig) -> list[Template]:
+    """The templates of class ``class_id`` in one slice: one per element, named
+    ``<name>[_<part>]``, anchored at their window's (offset, height), metres.
+
+    sth : (N, 3) station, offset, height of the slice's points; label : (N,) class ids
+    """
+    px = config.pixel_size
+    t, h = sth[:, 1], sth[:, 2]
+    members = label == class_id
+    t0 = np.floor(t[members].min() / px) * px
+    h0 = np.ceil(h[members].max() / px) * px
+    shape = (int(np.ceil((h0 - h[members].min()) / px)) + 1, int(np.ceil((t[members].max() - t0) / px)) + 1)
+    mine = point_counts(t[members], h[members], px, t0, h0, shape)
+    others = point_counts(t[(label > 0) & ~members], h[(label > 0) & ~members], px, t0, h0, shape)
+    # a pixel is the element's where its points are the most: the row a pier head
+    # shares with the girder soffit above it is the girder's
+    own = (mine > 0) & (mine >= others)
+    closed = ndimage.binary_closing(np.pad(own, config.close), np.ones((3, 3)), iterations=config.close)
+    filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
+    filled &= mine >= others
+    parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
+    groups = element_groups(parts, count, filled, t0, px)
+    templates = []
+    for number, group in enumerate(groups, start=1):
+        rows, cols = np.nonzero(group)
+        # the context reaches ``context`` metres around the element, but not beyond
+        # the slice's points (a template wider than every section matches nowhere)
+        margin = int(round(config.context / px))
+        c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
+        c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
+        r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
+        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)))
+        wt0 = t0 + c_lo * px
+        wh0 = h0 - r_lo * px
+        wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
+        mask = np.zeros(wshape, dtype=bool)
+        mask[rows - r_lo, cols - c_lo] = True
+        image = occupancy_image(t, h, px, wt0, wh0, wshape)
+        if not is_small(mask):
+            image = _context_above(image, occupancy_image(t[members], h[members], px, wt0, wh0, wshape), mask)
+        suffix = f"_{number}" if len(groups) > 1 else ""
+        templates.append(Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1,
+                                  anchor=(float(wt0), float(wh0))))
     return templates
 
 

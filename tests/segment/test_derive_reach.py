@@ -1,0 +1,48 @@
+"""A section labeled at a back wall: the wing walls behind it are taken too, each from the
+slice nearest the station that holds its section, not from one that only grazes it."""
+
+import numpy as np
+
+from bridgetwin.core.types import Alignment, PointCloud
+from bridgetwin.segment.templates import DeriveConfig, derive_templates
+
+
+def _plane(s0, s1, t0, t1, h0, h1, step=0.05):
+    """Points on an axis-aligned rectangle (one of the three ranges is a single value)."""
+    axes = [np.arange(a, b + 1e-9, step) if b > a else np.array([a]) for a, b in ((s0, s1), (t0, t1), (h0, h1))]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.column_stack([g.ravel() for g in grid])
+
+
+def _abutment_cloud():
+    """Deck top at h = 0 from s = 0.5 on, resting on a back wall s 0-1.5 across
+    t = -4.8..4.8 (its two faces and its top at h = -0.3); wing walls at t = +-5 from s = -6 to 0, h = -3.5..0. Axis along x."""
+    parts = {
+        1: [_plane(0.5, 12.0, -5.0, 5.0, 0.0, 0.0)],
+        2: [_plane(0.0, 0.0, -4.8, 4.8, -3.5, -0.3), _plane(1.5, 1.5, -4.8, 4.8, -3.5, -0.3),
+            _plane(0.0, 1.5, -4.8, 4.8, -0.3, -0.3)],
+        3: [_plane(-6.0, 0.0, t, t, -3.5, -0.3) for t in (-5.0, 5.0)],
+    }
+    xyz = np.vstack([np.vstack(p) for p in parts.values()])
+    label = np.concatenate([np.full(sum(len(q) for q in p), k, np.uint8) for k, p in parts.items()])
+    # (s, t, h) -> (x, y, z) for an axis along +x at z = 0: t is to the right, y = -t
+    cloud = PointCloud(np.column_stack([xyz[:, 0], -xyz[:, 1], xyz[:, 2]]), label=label,
+                       classes={1: "deck_slab", 2: "back_wall", 3: "wing_wall"}, source="abutment.laz")
+    return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [20.0, 0.0, 0.0]]))
+
+
+def test_wing_walls_behind_the_back_wall_station_get_whole_templates():
+    cloud, axis = _abutment_cloud()
+    templates = derive_templates(cloud, axis, 21.0, DeriveConfig())
+    walls = [t for t in templates if t.class_name == "wing_wall"]
+    assert len(walls) == 2  # one per side
+    for wall in walls:
+        rows = np.flatnonzero(wall.mask.any(axis=1))
+        assert (rows[-1] - rows[0] + 1) * wall.pixel_size > 0.8 * 3.2  # its whole height
+    assert {t.class_name for t in templates} == {"deck_slab", "back_wall", "wing_wall"}
+
+
+def test_without_reach_only_the_slice_at_the_station_counts():
+    cloud, axis = _abutment_cloud()
+    templates = derive_templates(cloud, axis, 21.0, DeriveConfig(reach=0.0))
+    assert {t.class_name for t in templates} == {"deck_slab", "back_wall"}
