@@ -41,6 +41,7 @@ from typing import Any
 
 from bridgetwin.core.config import config_from_table
 from bridgetwin.core.errors import BridgetwinError, ProjectError
+from bridgetwin.core.run import RunResult
 from bridgetwin.core.schema import check_object, read_json_file
 from bridgetwin.evaluate.timing import StepTimes
 from bridgetwin.io.atomic import atomic_path
@@ -288,7 +289,8 @@ def _segment(project: Project, say: Callable[[str], None]) -> dict:
         ontology_path=project.ontology,
     )
     kept = int(result.kept.sum())
-    say(f"segment: {result.operations} matching operations, {kept} matches kept, {len(result.uncertain())} uncertain")
+    say(f"segment: {result.operations} template searches, {len(result.matches)} matches of which {kept} kept, "
+        f"{len(result.uncertain())} uncertain")
     return {"operations": result.operations, "kept": kept, "uncertain": len(result.uncertain()), "timings": result.timings}
 
 
@@ -332,17 +334,6 @@ PIPELINE: tuple[Stage, ...] = (
         lambda p: [p.ifc],
     ),
 )
-
-
-@dataclass
-class RunResult:
-    """What :func:`run_project` did: per stage ran or reused, its summary and times."""
-
-    project: Project
-    ran: list[str]
-    reused: list[str]
-    summaries: dict[str, Any]
-    times: StepTimes
 
 
 #: what ``state.json`` holds per stage
@@ -390,7 +381,7 @@ def _run_stages(project: Project, say: Callable[[str], None], force: bool) -> Ru
         if fresh and not changed:
             reused.append(stage.name)
             summaries[stage.name] = previous.get("summary", {})
-            times.steps.append((stage.name, float(previous.get("seconds", 0.0)), 0.0))
+            times.reuse(stage.name, float(previous.get("seconds", 0.0)))
             say(f"{stage.name}: unchanged, reusing {stage.outputs(project)[0].name}")
         else:
             changed = True  # every later stage depends on this one's output
@@ -399,7 +390,7 @@ def _run_stages(project: Project, say: Callable[[str], None], force: bool) -> Ru
             ran.append(stage.name)
             state[stage.name] = {
                 "fingerprint": fingerprint,
-                "seconds": times.steps[-1][1],
+                "seconds": times.steps[-1].seconds,
                 "summary": summaries[stage.name],
             }
             with atomic_path(state_path) as tmp:
