@@ -218,7 +218,7 @@ def segment_command(
     kept = int(result.kept.sum())
     console.print(
         f"{len(result.slicings['cross'].images) if 'cross' in result.slicings else 0} sections, "
-        f"{result.operations} matching operations, {kept} matches kept, "
+        f"{result.operations} template searches, {len(result.matches)} matches of which {kept} kept, "
         f"{len(result.uncertain())} uncertain; wrote {output}"
     )
     if uncertain == "ask" and result.uncertain():

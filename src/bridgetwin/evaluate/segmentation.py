@@ -5,9 +5,10 @@ number their classes differently):
 
 - A **section** is one cross-section slice of the segmentation; it is *processed* when it
   holds at least one point.
-- A **matching operation** is one searched class looked for in one processed section
-  (the templates of one class are looked for together). The searched classes are those
-  of the templates.
+- A **class check** (the paper's "matching operation") is one searched class judged in
+  one processed section (the templates of one class are looked for together). The
+  searched classes are those of the templates. It is not a template search: the segment
+  stage's ``operations`` count (section image, template side) pairs searched.
 - Class ``c`` is **present** in section ``k`` when at least ``min_points`` truth points
   of ``c`` lie in ``k``; it is **found** when at least ``min_points`` points of ``k`` are
   labeled ``c``; the finding is **right** when at least ``min_precision`` of those points
@@ -163,7 +164,7 @@ def format_report(report: SegmentationReport) -> str:
     ops = max(report.operations, 1)
     lines = [
         f"Cross-sections processed          {report.sections}",
-        f"Matching operations               {report.operations}",
+        f"Class checks (sections x classes) {report.operations}",
         f"Success (true positives + neg.)   {report.tp + report.tn} ({100 * (report.tp + report.tn) / ops:.1f}%)",
         f"Failure (false positives + neg.)  {report.fp + report.fn} ({100 * (report.fp + report.fn) / ops:.1f}%)",
         f"  TP {report.tp}  TN {report.tn}  FP {report.fp}  FN {report.fn}",

@@ -214,7 +214,7 @@ def _model_section(files: RunFiles, colours: ClassColours, view: View, validatio
     per_class = Counter(r["class"] for r, m in files.meshes if m is not None)
     paragraphs = [
         f"The model holds {validation.get('elements', sum(per_class.values()))} elements: "
-        + ", ".join(f"{n} {_label(c)}" for c, n in per_class.items()) + ".",
+        + ", ".join(f"{_label(c)} ({n})" for c, n in per_class.items()) + ".",
     ]
     if failed:
         paragraphs.append(f"{len(failed)} element(s) could not be meshed and are missing from the model: {', '.join(failed)}.")

@@ -114,6 +114,7 @@ STYLE = """
 body{font-family:system-ui,sans-serif;margin:2em auto;max-width:1100px;color:#222;line-height:1.4;padding:0 1em}
 table{border-collapse:collapse;margin:.5em 0 1.2em}td,th{border:1px solid #ccc;padding:.25em .6em;text-align:left}
 th{background:#eef;vertical-align:bottom}td.n{text-align:right;font-variant-numeric:tabular-nums}
+td:first-child{white-space:nowrap}
 h2{border-bottom:2px solid #4a7ab5;padding-bottom:.2em;margin-top:1.8em}h3{margin-bottom:.3em}h4{margin:.2em 0}
 .figures{display:flex;flex-wrap:wrap;gap:1em}figure{margin:.5em 0;flex:1 1 100%;max-width:100%}
 figure img{max-width:100%;border:1px solid #ddd}
