@@ -61,7 +61,10 @@ def run_pipeline(folder: Path) -> dict:
                           capture_output=True, text=True, check=True)
     peak_kib = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     record = json.loads(done.stdout.strip().splitlines()[-1])
-    record["peak_rss_mib"] = max(peak_kib, before) / 1024.0
+    # each step resets the kernel's peak counter (bridgetwin.evaluate.timing), so the
+    # child's own peak is the largest of its steps' peaks
+    steps = [step.get("peak_rss_mib") or 0.0 for step in record["steps"].values()]
+    record["peak_rss_mib"] = max([max(peak_kib, before) / 1024.0, *steps])
     return record
 
 
