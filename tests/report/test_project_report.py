@@ -11,7 +11,8 @@ from PIL import Image
 
 from bridgetwin.report.figures import ClassColours
 
-JARGON = ("table 1", "table 2", "paper", "success_rate", "miou", "t1", "t2", "iou", "operations")
+#: words of the research paper's tables that no heading may use
+JARGON_WORDS = {"table", "paper", "success_rate", "miou", "iou", "t1", "t2", "operations"}
 
 
 def page(small_run):
@@ -34,9 +35,7 @@ def test_the_chapters_have_plain_headings_and_no_researchers_jargon(small_run):
     chapters = [s["title"] for s in data["sections"]]
     assert {"Segmentation quality", "Geometry accuracy", "Time and memory"} <= set(chapters)
     for heading in headings(text):
-        words = set(re.findall(r"[a-z0-9_]+", heading.lower()))
-        assert not any(j in words or j in heading.lower() for j in JARGON if " " in j or "_" in j), heading
-        assert not words & {"t1", "t2", "iou", "miou", "operations", "paper"}, heading
+        assert not set(re.findall(r"[a-z0-9_]+", heading.lower())) & JARGON_WORDS, heading
     visible = html.unescape(re.sub("<[^>]+>", " ", re.sub(r"<style>.*?</style>", "", text, flags=re.S)))
     assert "success_rate" not in visible and "miou" not in visible
 

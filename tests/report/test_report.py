@@ -169,3 +169,16 @@ def test_paths_are_relative_to_the_project_folder(tmp_path):
     data = relative_paths({"prepare": {"out_path": str(base / "out" / "prepared.laz"), "points": 5, "name": "a/b"}}, base)
     assert data == {"prepare": {"out_path": "out/prepared.laz", "points": 5, "name": "a/b"}}
     assert str(Path(tmp_path)) not in json.dumps(data)
+
+
+def test_the_report_reads_the_run_result_without_importing_the_pipeline():
+    import subprocess
+    import sys
+
+    code = "import sys, bridgetwin.report.build; print('bridgetwin.pipeline' in sys.modules)"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
+    from bridgetwin.core.run import RunResult
+    from bridgetwin.pipeline import RunResult as PipelineRunResult
+
+    assert PipelineRunResult is RunResult

@@ -222,25 +222,34 @@ def _model_section(files: RunFiles, colours: ClassColours, view: View, validatio
 
 
 def _chosen_sections(matching: dict, limit: int = MAPPING_IMAGES) -> list[int]:
-    """Cross-sections to show: greedily those adding the most element classes not yet
-    shown (so a span, a pier and an abutment appear), ties to the one farthest from the
-    sections already chosen."""
-    classes: dict[int, set[str]] = {}
+    """Cross-sections to show: first, greedily, those adding the most element classes not
+    yet shown (so a pier and an abutment appear); then, within ``limit``, one typical one
+    (with the most common set of classes, as in a span) in the middle of the longest
+    stretch between the sections chosen and the ends."""
+    classes: dict[int, frozenset[str]] = {}
     for m in matching.get("matches", []):
         if m["kept"] and m["view"] == "cross":
-            classes.setdefault(int(m["section"]), set()).add(m["class"])
+            classes[int(m["section"])] = classes.get(int(m["section"]), frozenset()) | {m["class"]}
+    if not classes:
+        return []
     chosen: list[int] = []
     shown: set[str] = set()
-    while classes and len(chosen) < limit:
-        def gain(k: int) -> tuple[int, float]:
-            spread = min((abs(k - c) for c in chosen), default=0)
-            return len(classes[k] - shown), spread
 
-        best = max(sorted(set(classes) - set(chosen)), key=gain, default=None)
-        if best is None or (gain(best)[0] == 0 and len(chosen) >= 2):
+    def spread(k: int, ends: tuple[int, ...] = ()) -> int:
+        return min((abs(k - c) for c in (*chosen, *ends)), default=0)
+
+    while len(chosen) < limit:
+        left = sorted(set(classes) - set(chosen))
+        best = max(left, key=lambda k: (len(classes[k] - shown), spread(k)), default=None)
+        if best is None or not classes[best] - shown:
             break
         chosen.append(best)
         shown |= classes[best]
+    common = Counter(classes.values()).most_common(1)[0][0]
+    typical = sorted(k for k, v in classes.items() if v == common)
+    ends = (min(classes), max(classes))
+    if len(chosen) < limit and set(typical) - set(chosen):
+        chosen.append(max(sorted(set(typical) - set(chosen)), key=lambda k: spread(k, ends)))
     return sorted(chosen)
 
 
@@ -396,7 +405,10 @@ def _geometry_section(files: RunFiles, rows, truth: bool) -> Section:
                               f"{100 * DEVIATION_LIMIT:g} cm and more in dark red"))
     with_truth = [r for r in rows if r.true_volume is not None]
     if truth and with_truth:
-        terms["mesh to true surface"] = "distance from points spread over the mesh to the true element surface"
+        terms["mesh to true surface"] = ("distance from points spread over the mesh to the surface of the true element "
+                                         "of the same class and number; where the segmentation numbered the elements of "
+                                         "a class in another order than the truth, it compares different "
+                                         "elements and shows metres")
         terms["volume error"] = "(volume of the mesh - true volume) / true volume; negative = the mesh is too small"
         terms["part above the ground"] = ("the true element less what lies below the terrain; a scan never sees below "
                                           "the ground, so this is the fair comparison for piers and abutments")

@@ -341,7 +341,7 @@ def volume_figure(names: Sequence[str], whole: Sequence[float | None], above: Se
         ax.barh(y - 0.2, as_array(above), height=0.38, color="#e08a2c", label="against its part above the ground")
     ax.axvline(0, color="0.2", lw=0.8)
     ax.set_yticks(y, [n.replace("_", " ") for n in names], fontsize=8)
-    ax.set_xlabel("volume of the mesh minus the true volume, % of the true volume")
+    ax.set_xlabel("volume of the mesh minus the true volume (of the whole element, or of its part above the ground), %")
     ax.grid(axis="x", alpha=0.3)
     ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=2, fontsize=8, frameon=False)
     return _png(figure)
@@ -356,7 +356,7 @@ def timing_figure(steps: Sequence[tuple[str, float]] | Sequence, memory: bool = 
     records = [s if hasattr(s, "seconds") else _Pair(*s) for s in steps]
     draw_memory = memory and any(getattr(r, "peak_rss_mib", None) is not None for r in records)
     figure, axes = plt.subplots(1, 2 if draw_memory else 1, figsize=(9 if draw_memory else 6, 0.45 * len(records) + 1.4),
-                                squeeze=False)
+                                squeeze=False, sharey=True)
     names = [r.name for r in records][::-1]
     y = np.arange(len(records))
     reused = [getattr(r, "reused", False) for r in records][::-1]
@@ -376,7 +376,7 @@ def timing_figure(steps: Sequence[tuple[str, float]] | Sequence, memory: bool = 
         added = np.array([np.nan if r.added_mib is None else r.added_mib for r in records][::-1])
         ax.barh(y, peak, color="#c9d9c4", label="peak memory of the process during the step")
         ax.barh(y, added, color="#3f8f3a", height=0.45, label="of which added by the step")
-        ax.set_yticks(y, names)
+        ax.tick_params(axis="y", labelleft=False)
         ax.set_xlabel("resident memory [MiB]")
         ax.legend(loc="lower center", bbox_to_anchor=(0.5, 1.0), ncol=1, fontsize=8, frameon=False)
     return _png(figure)
