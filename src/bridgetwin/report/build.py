@@ -206,7 +206,7 @@ def _model_section(files: RunFiles, colours: ClassColours, view: View, validatio
                           "the class the segmentation gave them; grey points belong to no element"))
     if files.axis_points is not None:
         origin = view.origin
-        plan_pick = pick[: min(len(pick), 80_000)]
+        plan_pick = pick[:: max(1, len(pick) // 80_000)]  # a stride of the random sample is random too
         figures.append(Figure("Plan with the bridge axis",
                               plan_figure(files.cloud.xyz[plan_pick], files.axis_points, origin,
                                           names=files.names(plan_pick), colours=colours),
@@ -224,8 +224,8 @@ def _model_section(files: RunFiles, colours: ClassColours, view: View, validatio
 def _chosen_sections(matching: dict, limit: int = MAPPING_IMAGES) -> list[int]:
     """Cross-sections to show: first, greedily, those adding the most element classes not
     yet shown (so a pier and an abutment appear); then, within ``limit``, one typical one
-    (with the most common set of classes, as in a span) in the middle of the longest
-    stretch between the sections chosen and the ends."""
+    (with the most common set of classes, as in a span) in the middle of the longest run
+    of typical sections (mid-span of the longest span)."""
     classes: dict[int, frozenset[str]] = {}
     for m in matching.get("matches", []):
         if m["kept"] and m["view"] == "cross":
@@ -247,9 +247,10 @@ def _chosen_sections(matching: dict, limit: int = MAPPING_IMAGES) -> list[int]:
         shown |= classes[best]
     common = Counter(classes.values()).most_common(1)[0][0]
     typical = sorted(k for k, v in classes.items() if v == common)
-    ends = (min(classes), max(classes))
+    # the middle of the longest run of typical sections: farthest from every other one
+    others = tuple(k for k, v in classes.items() if v != common) + (min(classes), max(classes))
     if len(chosen) < limit and set(typical) - set(chosen):
-        chosen.append(max(sorted(set(typical) - set(chosen)), key=lambda k: spread(k, ends)))
+        chosen.append(max(sorted(set(typical) - set(chosen)), key=lambda k: spread(k, others)))
     return sorted(chosen)
 
 
@@ -262,8 +263,11 @@ def _section_figures(project: RunProject, files: RunFiles, colours: ClassColours
     figures = []
     for k in _chosen_sections(files.matching):
         record = index.get(("cross", k))
-        path = project.segmented / "sections" / f"cross_{k:04d}_mapping.png"
-        if record is None or not path.is_file():
+        if record is None:
+            continue
+        # the segment stage writes each section's mapping image beside it, named after it
+        path = project.segmented / "sections" / f"{Path(record['file']).stem}_mapping.png"
+        if not path.is_file():
             continue
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
         if bgr is None:
@@ -341,10 +345,13 @@ def _segmentation_section(project: RunProject, files: RunFiles, colours: ClassCo
             ["share of class checks right [%]", _pct(share)],
             ["points right, mean over the classes [%]", _pct(evaluation["miou"])],
         ]
+        from bridgetwin.evaluate.segmentation import SegmentationEvalConfig
+
+        rule = SegmentationEvalConfig()
         tables.append(Table("Checks against the ground truth", ["check", "count"], truth_rows,
-                            "a class is present in a section when at least 20 of its true points lie there, and found "
-                            "when at least 20 points there were labeled as it; found at the right place when at "
-                            "least half of those are truly of the class"))
+                            f"a class is present in a section when at least {rule.min_points} of its true points lie "
+                            f"there, and found when at least {rule.min_points} points there were labeled as it; found "
+                            f"at the right place when at least {100 * rule.min_precision:g} % of those are truly of the class"))
     else:
         paragraphs.append("No ground truth was given ([project] truth), so the segmentation is not checked against one.")
     tables.append(Table("How things are counted", ["count", "value", "what it counts"],
