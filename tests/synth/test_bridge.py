@@ -2,11 +2,11 @@
 
 import numpy as np
 import pytest
+from shapely.geometry import Polygon
 import trimesh
 
 from bridgetwin.core.classes import DEFAULT_CLASSES
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.mesh.sweep import signed_area
 from bridgetwin.synth.bridge import build_bridge, girder_profile
 from bridgetwin.synth.params import PRESETS, BridgeParams, apply_overrides, preset
 
@@ -105,9 +105,9 @@ def test_piers_stand_on_the_ground_and_reach_up_to_their_bearings(curved):
 def test_the_box_girder_is_hollow(demo):
     girder = demo.of_class("box_girder")[0]
     outer, cell = girder_profile(demo.params)
-    full = signed_area(outer) * demo.params.length
+    full = Polygon(outer).area * demo.params.length
     volume = _local(girder, girder.vertices.mean(axis=0)).volume
-    assert volume == pytest.approx(full - signed_area(cell) * demo.params.length, rel=0.01)
+    assert volume == pytest.approx(full - Polygon(cell).area * demo.params.length, rel=0.01)
     assert volume < 0.5 * full
     frame = demo.frame()
     centre_of_cell = frame.from_sth(np.array([[30.0, 0.0, -1.4]]))

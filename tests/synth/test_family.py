@@ -25,9 +25,10 @@ from bridgetwin.synth.family import (
     ontology_keys,
     random_params,
 )
-from bridgetwin.synth.family_bridge import _section, box_profile
+from bridgetwin.synth.family_bridge import box_profile
 from bridgetwin.synth.params import apply_overrides, preset
 from bridgetwin.synth.scan import ScanConfig, simulate_scan
+from bridgetwin.synth.solids import section as cross_section
 from bridgetwin.synth.templates import design_templates
 
 
@@ -92,7 +93,7 @@ def test_two_cell_box_has_two_cells_and_hammerhead_piers_with_their_heads():
     bridge = build_bridge(p)
     box = bridge.of_class("box_girder")[0]
     outer, cells = box_profile(p, p.deck)
-    section = _section(outer, cells)
+    section = cross_section(outer, cells)
     assert len(cells) == 2 and section.num_contour() == 3  # the outline and two cells
     volume = trimesh.Trimesh(box.vertices - box.vertices.mean(axis=0), box.faces, process=False).volume
     assert volume == pytest.approx(section.area() * p.length, rel=0.01)

@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from shapely.geometry import Polygon
 
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.io.templates import read_templates, write_template
-from bridgetwin.mesh.sweep import signed_area
 from bridgetwin.synth.bridge import build_bridge, girder_profile
 from bridgetwin.synth.params import PRESETS
 from bridgetwin.synth.templates import TemplateConfig, design_templates
@@ -88,7 +88,7 @@ def test_the_undilated_girder_mask_has_the_area_of_the_girder_section(bridge):
     config = TemplateConfig(mask_dilation=0)
     girder = next(t for t in design_templates(bridge, 0.05, config) if t.name == "box_girder")
     outer, cell = girder_profile(bridge.params)
-    area = signed_area(outer) - signed_area(cell)
+    area = Polygon(outer).area - Polygon(cell).area
     perimeter = sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1).sum() for r in (outer, cell))
     measured = girder.mask.sum() * 0.05**2
     assert abs(measured - area) < perimeter * 0.05  # at most one pixel band along the outline

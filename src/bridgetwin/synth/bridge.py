@@ -1,7 +1,9 @@
 """A parametric reinforced-concrete box-girder road bridge with ground truth.
 
 Geometry is built in the station / offset / height frame of the axis (deck top centreline,
-= top of the girder) and mapped to the project CRS with :mod:`bridgetwin.axis.frame`.
+= top of the girder) with manifold3d and mapped to the project CRS with
+:mod:`bridgetwin.axis.frame` (:mod:`bridgetwin.synth.solids`; not with
+:mod:`bridgetwin.mesh`, whose sweeps the truth is meant to measure).
 Elements touch but do not overlap: bearings sit between flat support tops and the girder
 soffit, the pavement lies on the girder top between the guardrail kerbs, the divider on the
 pavement, the drain pipes hang a few centimetres under the cantilevers.
@@ -16,8 +18,8 @@ import numpy as np
 from bridgetwin.axis.frame import AxisFrame, axis_frame
 from bridgetwin.core.types import Alignment, ElementMesh
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.mesh.sweep import circle, extrude_footprint, sweep_profile, union
 from bridgetwin.synth.params import BridgeParams
+from bridgetwin.synth.solids import along, circle, mesh, swept, union, vertical
 
 
 @dataclass(frozen=True, eq=False)
@@ -147,7 +149,7 @@ def drain_pipe_profile(p: BridgeParams, side: int) -> np.ndarray:
     r = p.drain_pipe_diameter / 2
     t = side * p.drain_pipe_offset
     top = min(soffit_height(p, t - r), soffit_height(p, t + r))
-    return circle(r, p.circle_segments, (t, top - p.drain_pipe_gap - r))
+    return circle(r, p.circle_segments, (t, top - p.drain_pipe_gap - r), phase=0.0)
 
 
 # --- terrain ---------------------------------------------------------------------------
@@ -219,6 +221,12 @@ def terrain_mesh(p: BridgeParams, frame: AxisFrame, terrain: Terrain) -> Element
 
 def _stations(start: float, end: float, step: float) -> np.ndarray:
     return np.linspace(start, end, max(int(np.ceil((end - start) / step)) + 1, 2))
+
+
+def _sweep(frame: AxisFrame, outer: np.ndarray, holes: list[np.ndarray], stations: np.ndarray, what: str):
+    """The profile ``outer`` (P, 2) (t, h) with voids ``holes`` swept along the axis
+    through ``stations`` (S,): vertices (S * P', 3) CRS and outward faces."""
+    return mesh(swept(outer, stations, holes), frame.from_sth, what)
 
 
 def _hull(points: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -303,7 +311,7 @@ def _pier(p: BridgeParams, frame: AxisFrame, terrain: Terrain, support: _Support
         return centre + local[:, :1] * support.along + local[:, 1:] * support.across
 
     circular = p.pier_shape == "circular"
-    local = circle(p.pier_width / 2, p.circle_segments) if circular else _rectangle(p.pier_thickness, p.pier_width)
+    local = circle(p.pier_width / 2, p.circle_segments, phase=0.0) if circular else _rectangle(p.pier_thickness, p.pier_width)
     footprint = plan(local)
     probe = np.concatenate([footprint, centre[None]])
     bottom = float(terrain.z(frame, probe).min()) - p.pier_embedment
@@ -313,12 +321,19 @@ def _pier(p: BridgeParams, frame: AxisFrame, terrain: Terrain, support: _Support
             f"bridge parameter 'pier_head_height': the pier at station {support.station:.1f} m is "
             "too short for its head; lower the head or raise the deck ('height')"
         )
+    # built about (centre, top), for precision in the CRS
+    origin = np.array([*centre, support.top_z])
+
+    def place(v: np.ndarray) -> np.ndarray:
+        return v + origin
+
+    what = f"pier at station {support.station:.1f} m"
     if head == 0:
-        return extrude_footprint(footprint, bottom, support.top_z)
+        return mesh(vertical(footprint - centre, bottom - support.top_z, 0.0), place, what)
     overlap = 0.05  # the column reaches into the head, so the union is one solid
-    column = extrude_footprint(footprint, bottom, support.top_z - head + overlap)
-    cap = extrude_footprint(plan(_rectangle(p.pier_width, pier_head_width(p))), support.top_z - head, support.top_z)
-    return union([column, cap])
+    column = vertical(footprint - centre, bottom - support.top_z, overlap - head)
+    cap = vertical(plan(_rectangle(p.pier_width, pier_head_width(p))) - centre, -head, 0.0)
+    return mesh(union([column, cap]), place, what)
 
 
 def _abutment(p: BridgeParams, frame: AxisFrame, terrain: Terrain, end: int, seat_z: float):
@@ -334,12 +349,14 @@ def _abutment(p: BridgeParams, frame: AxisFrame, terrain: Terrain, end: int, sea
     ds = np.array([-back, p.abutment_seat_front]) * direction
     plan = np.array([position[:2] + a * tangent + b * right for a in ds for b in (-half, 0.0, half)])
     bottom = float(terrain.z(frame, plan).min()) - p.pier_embedment
-    # a straight local axis across the bridge: its stations run along `right`, its
-    # offsets along -tangent, its heights from the girder top at the end
-    local = axis_frame(
-        Alignment(np.array([[*(position[:2] - half * right), position[2]], [*(position[:2] + half * right), position[2]]])),
-        step=p.deck_width,
-    )
+    # a straight local axis across the bridge, from the left deck edge: its stations run
+    # along `right`, its offsets along -tangent, its heights from the girder top at the end
+    start = np.array([*(position[:2] - half * right), position[2]])
+    basis = np.array([[*right, 0.0], [*(-tangent), 0.0], [0.0, 0.0, 1.0]])
+
+    def place(v: np.ndarray) -> np.ndarray:
+        return start + v @ basis
+
     top = p.pavement_thickness
     seat = seat_z - position[2]
     low = bottom - position[2]
@@ -349,7 +366,7 @@ def _abutment(p: BridgeParams, frame: AxisFrame, terrain: Terrain, end: int, sea
          [-p.abutment_gap, seat], [-p.abutment_gap, top], [-back, top]]
     )
     profile[:, 0] *= -direction  # distance towards the span -> along the tangent -> t'
-    return sweep_profile(local, profile, [], np.array([0.0, p.deck_width]))
+    return mesh(along(profile, 0.0, p.deck_width), place, f"abutment {end + 1}")
 
 
 def build_bridge(params: BridgeParams | FamilyParams, rng: np.random.Generator | None = None) -> SynthBridge:
@@ -378,14 +395,14 @@ def build_bridge(params: BridgeParams | FamilyParams, rng: np.random.Generator |
         elements.append(ElementMesh(mesh[0], mesh[1], class_name, instance))
 
     outer, cell = girder_profile(p)
-    add("box_girder", sweep_profile(frame, outer, [cell], deck), 1)
-    add("pavement", sweep_profile(frame, pavement_profile(p), [], deck), 1)
-    add("road_divider", sweep_profile(frame, divider_profile(p), [], deck), 1)
+    add("box_girder", _sweep(frame, outer, [cell], deck, "box girder"), 1)
+    add("pavement", _sweep(frame, pavement_profile(p), [], deck, "pavement"), 1)
+    add("road_divider", _sweep(frame, divider_profile(p), [], deck, "road divider"), 1)
     for k, side in enumerate((-1, 1), start=1):
-        add("guardrail", sweep_profile(frame, guardrail_profile(p, side), [], deck), k)
+        add("guardrail", _sweep(frame, guardrail_profile(p, side), [], deck, f"guardrail {k}"), k)
     pipe = _stations(p.bearing_end_distance, length - p.bearing_end_distance, p.mesh_step)
     for k, side in enumerate((-1, 1), start=1):
-        add("drain_pipe", sweep_profile(frame, drain_pipe_profile(p, side), [], pipe), k)
+        add("drain_pipe", _sweep(frame, drain_pipe_profile(p, side), [], pipe, f"drain pipe {k}"), k)
 
     e = p.bearing_end_distance
     pier_stations = [e + k * p.span_length for k in range(1, p.spans)]

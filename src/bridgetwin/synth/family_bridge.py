@@ -9,8 +9,8 @@ S (a cap top under the girders) follows the grade as the girder soffit does, and
 that touch in S touch in the CRS. Skew: the superstructure and the abutments are sheared
 (σ += t tan skew), pier caps and walls are rotated about the pier centre.
 
-The meshes are made with manifold3d and trimesh only (not with bridgetwin.mesh), so the
-ground truth does not depend on the code it is used to measure.
+The meshes are made with manifold3d and trimesh only (:mod:`bridgetwin.synth.solids`, not
+bridgetwin.mesh), so the ground truth does not depend on the code it is used to measure.
 """
 
 from __future__ import annotations
@@ -35,73 +35,9 @@ from bridgetwin.synth.family import (
     SlabDeck,
     WallPier,
 )
+from bridgetwin.synth.solids import along, circle, rectangle, section, shear, stadium, union, vertical
 
 FINE = 0.1  # terrain grid step where the ground meets the wing walls, metres
-
-
-# --- manifold helpers --------------------------------------------------------------------
-
-
-def _ccw(polygon) -> np.ndarray:
-    p = np.asarray(polygon, dtype=np.float64)
-    area = 0.5 * np.sum(p[:, 0] * np.roll(p[:, 1], -1) - np.roll(p[:, 0], -1) * p[:, 1])
-    return p if area > 0 else p[::-1].copy()
-
-
-def _section(outline, holes=()):
-    from manifold3d import CrossSection
-
-    section = CrossSection([_ccw(outline)])
-    for hole in holes:
-        section = section - CrossSection([_ccw(hole)])
-    return section
-
-
-def along(profile_th, s0: float, s1: float, holes=()):
-    """A prism of the (t, h) profile from σ = s0 to s1 (S frame)."""
-    from manifold3d import Manifold
-
-    solid = Manifold.extrude(_section(profile_th, holes), float(s1 - s0))
-    # (t, h, z) -> (σ = s0 + z, t, h)
-    return solid.transform(np.array([[0.0, 0.0, 1.0, s0], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]))
-
-
-def vertical(plan_st, h0: float, h1: float):
-    """A prism of the plan polygon (σ, t) from height h0 to h1 (S frame)."""
-    from manifold3d import Manifold
-
-    return Manifold.extrude(_section(plan_st), float(h1 - h0)).translate((0.0, 0.0, float(h0)))
-
-
-def shear(solid, tan_skew: float):
-    """σ += t tan(skew): a support line at σ = c becomes the skewed line."""
-    if tan_skew == 0:
-        return solid
-    return solid.transform(np.array([[1.0, tan_skew, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0]]))
-
-
-def circle(radius: float, segments: int, centre=(0.0, 0.0)) -> np.ndarray:
-    a = 2 * np.pi * (np.arange(segments) + 0.5) / segments
-    return np.column_stack([centre[0] + radius * np.cos(a), centre[1] + radius * np.sin(a)])
-
-
-def rectangle(half_a: float, half_b: float) -> np.ndarray:
-    return np.array([[-half_a, -half_b], [half_a, -half_b], [half_a, half_b], [-half_a, half_b]])
-
-
-def stadium(half_length: float, radius: float, segments: int) -> np.ndarray:
-    """A rectangle of half length ``half_length`` across with semicircular ends, in
-    (along, across)."""
-    a = np.linspace(0.0, np.pi, segments // 2 + 1)
-    right = np.column_stack([radius * np.cos(a), half_length + radius * np.sin(a)])
-    left = np.column_stack([radius * np.cos(a + np.pi), -half_length + radius * np.sin(a + np.pi)])
-    return np.vstack([right, left])
-
-
-def _union(solids):
-    from manifold3d import Manifold, OpType
-
-    return solids[0] if len(solids) == 1 else Manifold.batch_boolean(list(solids), OpType.Add)
 
 
 # --- the frame ---------------------------------------------------------------------------
@@ -412,7 +348,7 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
             into = 0.05 if pier.cap_class == pier.column_class else 0.0  # one solid when one element
             columns.append(_placed(vertical(plan, bottom, cap_bottom + into), station, skew))
         if pier.cap_class == pier.column_class:
-            out.append((pier.column_class, _union([cap, *columns])))
+            out.append((pier.column_class, union([cap, *columns])))
         else:
             out += [(pier.column_class, c) for c in columns]
             out.append((pier.cap_class, cap))
@@ -427,7 +363,7 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
         from manifold3d import Manifold
 
         # (across, h) extruded along z -> (along = z - w/2, across, h)
-        head = Manifold.extrude(_section(elevation), pier.head_width).transform(
+        head = Manifold.extrude(section(elevation), pier.head_width).transform(
             np.array([[0.0, 0.0, 1.0, -pier.head_width / 2], [1.0, 0.0, 0.0, 0.0], [0.0, 1.0, 0.0, 0.0]]))
         head = _placed(head, station, skew)
         plan = _column_plan(pier.column_shape, pier.column_size, pier.column_thickness, segments)
@@ -435,7 +371,7 @@ def _pier_solids(p: FamilyParams, terrain: FamilyTerrain, station: float) -> lis
         one = pier.head_class == pier.column_class
         shaft = _placed(vertical(plan, bottom, head_bottom + (0.05 if one else 0.0)), station, skew)
         if one:
-            return [(pier.column_class, _union([shaft, head]))]
+            return [(pier.column_class, union([shaft, head]))]
         return [(pier.column_class, shaft), (pier.head_class, head)]
     if isinstance(pier, ColumnPier):
         plan = _column_plan(pier.shape, pier.size, pier.thickness, segments)
@@ -479,7 +415,7 @@ def _abutment_solids(p: FamilyParams, terrain: FamilyTerrain, end: int) -> list[
     edge = float(deck_top(p, wide))
     back = along(np.array([[-wide, foot], [wide, foot], [wide, edge], [0.0, 0.0], [-wide, edge]]), d0, -a.gap)
     if one:
-        parts = [(a.back_class, placed(_union([seat, back])))]
+        parts = [(a.back_class, placed(union([seat, back])))]
     else:
         parts = [(a.seat_class, placed(seat)), (a.back_class, placed(back))]
     thick = a.wing_thickness / math.cos(theta)
@@ -510,7 +446,7 @@ def _deck_solids(p: FamilyParams) -> list[tuple[str, object]]:
         lap = deck.slab_thickness / 2 if one else 0.0  # reaching into the slab, the union is one solid
         girders = [along(girder_profile(p, deck, float(t0), lap), 0.0, length) for t0 in girder_offsets(deck)]
         if one:
-            return [(deck.slab_class, _union([slab, *girders]))]
+            return [(deck.slab_class, union([slab, *girders]))]
         return [(deck.slab_class, slab), *((deck.girder_class, g) for g in girders)]
     if isinstance(deck, BoxDeck):
         outer, cells = box_profile(p, deck)
@@ -524,7 +460,7 @@ def _deck_solids(p: FamilyParams) -> list[tuple[str, object]]:
             offsets = np.linspace(-reach, reach, deck.voids) if deck.voids > 1 else np.zeros(1)
             voids = [along(circle(r, p.circle_segments, (float(t), centre_h)), deck.void_end, length - deck.void_end)
                      for t in offsets]
-            slab = slab - _union(voids)
+            slab = slab - union(voids)
         return [(deck.slab_class, slab)]
     raise ParameterError(f"family bridge: unknown deck type {type(deck).__name__}")
 
@@ -561,7 +497,7 @@ def _barrier_solids(p: FamilyParams, side: int):
                                0.05, length - 0.05))
         posts = [Manifold.cube((b.post_size, b.post_size, b.height)).translate(
             (s - b.post_size / 2, t0 - b.post_size / 2, base)) for s in post_stations(p)]
-        return _union([*rails, *posts])
+        return union([*rails, *posts])
     if isinstance(b, Guardrail):
         t0 = side * (half - b.inset)
         base = float(deck_top(p, abs(t0) - b.post_size / 2))
@@ -572,7 +508,7 @@ def _barrier_solids(p: FamilyParams, side: int):
         top = base + b.height - b.beam_top
         beam = along(np.array([[face, top - b.beam_height], [road, top - b.beam_height], [road, top], [face, top]]),
                      0.05, length - 0.05)
-        return _union([beam, *posts])
+        return union([beam, *posts])
     raise ParameterError(f"family bridge: unknown barrier type {type(b).__name__}")
 
 

@@ -2,7 +2,7 @@
 
 A cross-section template is what a user would draw: the section outlines of every element
 (and the ground) inside a window around the target element, rasterised with the
-section-image convention of :func:`bridgetwin.segment.raster.occupancy_image`, and a mask
+section-image convention of :class:`bridgetwin.core.types.SectionImage`, and a mask
 that is the filled section of the target element, dilated by one pixel. Small elements get
 a window reaching well beyond them, so the girder, pier or deck around them is in the
 template. A longitudinal template is an elevation: every surface within the slab around
@@ -19,8 +19,7 @@ import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.core.types import ElementMesh, Template
-from bridgetwin.segment.raster import occupancy_image
+from bridgetwin.core.types import ElementMesh, SectionImage, Template
 from bridgetwin.synth.bridge import SynthBridge
 
 
@@ -126,6 +125,18 @@ def _window(t_min, t_max, h_min, h_max, pixel: float) -> _Window:
     return _Window(t0, h0, (max(height, 1), max(width, 1)))
 
 
+def _occupancy(t: np.ndarray, h: np.ndarray, pixel: float, window: _Window) -> np.ndarray:
+    """(H, W) uint8 image of ``window``, 255 where at least one of the points (t, h)
+    (each (N,), metres) falls, else 0; pixels as in :class:`SectionImage` (row 0 at the top
+    edge ``h0``, column 0 at the left edge ``t0``); points outside are ignored. Drawn here,
+    not with the segmentation's rasteriser, so the templates do not share its bugs."""
+    grid = SectionImage(np.zeros(window.shape, dtype=np.uint8), pixel, window.t0, window.h0, 0.0, 0.0)
+    row, col = grid.pixel_of(t, h)
+    inside = (row >= 0) & (row < window.shape[0]) & (col >= 0) & (col < window.shape[1])
+    grid.image[row[inside], col[inside]] = 255
+    return grid.image
+
+
 def _outline_image(section: _Section, names, window: _Window, pixel: float, step: float) -> np.ndarray:
     parts = [section.segments[n] for n in names if n in section.segments]
     if not parts:
@@ -134,9 +145,7 @@ def _outline_image(section: _Section, names, window: _Window, pixel: float, step
     # design edges often lie exactly on pixel edges; a micrometre nudge makes their row and
     # column deterministic instead of depending on rounding noise
     nudge = 1e-6
-    return occupancy_image(
-        points[:, 0] + nudge, points[:, 1] - nudge, pixel, window.t0, window.h0, window.shape
-    )
+    return _occupancy(points[:, 0] + nudge, points[:, 1] - nudge, pixel, window)
 
 
 def _filled_mask(frame, section, element: ElementMesh, window: _Window, pixel, config) -> np.ndarray:
@@ -389,7 +398,7 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
     for seed, mesh in enumerate([*bridge.elements, bridge.terrain]):
         sth = _surface_samples(mesh, frame, box, density, seed)
         inside = np.abs(sth[:, 1] - offset) <= half
-        seen = occupancy_image(sth[inside, 0], sth[inside, 2], pixel, window.t0, window.h0, window.shape)
+        seen = _occupancy(sth[inside, 0], sth[inside, 2], pixel, window)
         image |= seen
         if mesh is element:
             mask |= seen
