@@ -162,3 +162,18 @@ def test_the_abutment_bearing_template_is_the_left_bearing_on_the_seat_with_cont
         assert (t.image[~t.mask] == 255).sum() > 20 and t.mask.mean() < 0.25
     assert seat_bearing.expected_count == 2
     assert not np.array_equal(pier_bearing.image, seat_bearing.image)  # a seat is not a pier top
+
+
+def test_template_pixels_follow_the_section_image_convention():
+    from bridgetwin.core.types import SectionImage
+    from bridgetwin.synth.templates import _occupancy, _window
+
+    window = _window(-1.0, 1.0, -0.5, 0.5, 0.1)  # 20 columns from t = -1, 10 rows from h = 0.5
+    t = np.array([-0.95, 0.95, 0.0, 5.0])
+    h = np.array([0.45, -0.45, 0.5, 0.0])  # h = h0 exactly is row 0; t = 5 is outside
+    image = _occupancy(t, h, 0.1, window)
+    assert image.shape == (10, 20) and image.sum() == 3 * 255
+    grid = SectionImage(image, 0.1, window.t0, window.h0, 0.0, 0.0)
+    rows, cols = np.nonzero(image)
+    centres = np.column_stack(grid.centre_of(rows, cols))
+    assert sorted(map(tuple, np.round(centres, 6))) == [(-0.95, 0.45), (0.05, 0.45), (0.95, -0.45)]

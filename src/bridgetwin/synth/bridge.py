@@ -311,7 +311,10 @@ def _pier(p: BridgeParams, frame: AxisFrame, terrain: Terrain, support: _Support
         return centre + local[:, :1] * support.along + local[:, 1:] * support.across
 
     circular = p.pier_shape == "circular"
-    local = circle(p.pier_width / 2, p.circle_segments, phase=0.0) if circular else _rectangle(p.pier_thickness, p.pier_width)
+    if circular:
+        local = circle(p.pier_width / 2, p.circle_segments, phase=0.0)
+    else:
+        local = _rectangle(p.pier_thickness, p.pier_width)
     footprint = plan(local)
     probe = np.concatenate([footprint, centre[None]])
     bottom = float(terrain.z(frame, probe).min()) - p.pier_embedment
@@ -391,8 +394,8 @@ def build_bridge(params: BridgeParams | FamilyParams, rng: np.random.Generator |
     deck = _stations(0.0, length, p.mesh_step)
     elements: list[ElementMesh] = []
 
-    def add(class_name, mesh, instance):
-        elements.append(ElementMesh(mesh[0], mesh[1], class_name, instance))
+    def add(class_name, part, instance):
+        elements.append(ElementMesh(part[0], part[1], class_name, instance))
 
     outer, cell = girder_profile(p)
     add("box_girder", _sweep(frame, outer, [cell], deck, "box girder"), 1)
