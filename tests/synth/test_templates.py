@@ -2,10 +2,10 @@
 
 import numpy as np
 import pytest
+from shapely.geometry import Polygon
 
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.io.templates import read_templates, write_template
-from bridgetwin.mesh.sweep import signed_area
 from bridgetwin.synth.bridge import build_bridge, girder_profile
 from bridgetwin.synth.params import PRESETS
 from bridgetwin.synth.templates import TemplateConfig, design_templates
@@ -88,7 +88,7 @@ def test_the_undilated_girder_mask_has_the_area_of_the_girder_section(bridge):
     config = TemplateConfig(mask_dilation=0)
     girder = next(t for t in design_templates(bridge, 0.05, config) if t.name == "box_girder")
     outer, cell = girder_profile(bridge.params)
-    area = signed_area(outer) - signed_area(cell)
+    area = Polygon(outer).area - Polygon(cell).area
     perimeter = sum(np.linalg.norm(np.diff(np.vstack([r, r[:1]]), axis=0), axis=1).sum() for r in (outer, cell))
     measured = girder.mask.sum() * 0.05**2
     assert abs(measured - area) < perimeter * 0.05  # at most one pixel band along the outline
@@ -162,3 +162,18 @@ def test_the_abutment_bearing_template_is_the_left_bearing_on_the_seat_with_cont
         assert (t.image[~t.mask] == 255).sum() > 20 and t.mask.mean() < 0.25
     assert seat_bearing.expected_count == 2
     assert not np.array_equal(pier_bearing.image, seat_bearing.image)  # a seat is not a pier top
+
+
+def test_template_pixels_follow_the_section_image_convention():
+    from bridgetwin.core.types import SectionImage
+    from bridgetwin.synth.templates import _occupancy, _window
+
+    window = _window(-1.0, 1.0, -0.5, 0.5, 0.1)  # 20 columns from t = -1, 10 rows from h = 0.5
+    t = np.array([-0.95, 0.95, 0.0, 5.0])
+    h = np.array([0.45, -0.45, 0.5, 0.0])  # h = h0 exactly is row 0; t = 5 is outside
+    image = _occupancy(t, h, 0.1, window)
+    assert image.shape == (10, 20) and image.sum() == 3 * 255
+    grid = SectionImage(image, 0.1, window.t0, window.h0, 0.0, 0.0)
+    rows, cols = np.nonzero(image)
+    centres = np.column_stack(grid.centre_of(rows, cols))
+    assert sorted(map(tuple, np.round(centres, 6))) == [(-0.95, 0.45), (0.05, 0.45), (0.95, -0.45)]
