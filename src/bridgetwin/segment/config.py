@@ -44,6 +44,10 @@ class SegmentConfig:
         looked for within this many metres of the anchor's height; None = everywhere
     offset_reach : a template with a design anchor is looked for within this many metres
         of the anchor's offset or of its mirror across the axis; None = at every offset
+    along_reach : both reaches for a template of ``along_classes`` (default: the
+        ontology's classes of shape "along": decks, railings, pipes), which keeps its
+        place in the section all along the bridge (a railing template two metres inside
+        the deck edge finds the girder's webs); None = the reaches above
     blur_sigma : Gaussian blur (metres) of section and template before correlation
     min_contrast : a window whose grey variance is below this fraction of the template's
         scores 0 (an empty or nearly empty window has no meaningful normalized score)
@@ -142,10 +146,11 @@ class SegmentConfig:
     ground_classes : classes of elements founded on the ground (their masks reach it);
         default: those the ontology marks bt:onGround
     foot_crops : shares of its mask height at which a template of ``foot_crop_classes``
-        is also tried cut off below (the terrain hides more or less of a wall's foot);
-        () = whole templates only, the default: (0.65, 0.35) raised a beam-slab bridge's
-        wing-wall IoU from 0.50 to 0.62 (derived templates) but lowered the demo's
-        abutment from 0.96 to 0.79 (design templates)
+        at most ``foot_crop_width`` metres wide is also tried cut off below: a wall seen
+        edge-on in the section (a wing wall along the axis) shows more or less of its
+        height as the embankment falls along it, where a wall across the section (a back
+        wall, an abutment) keeps its height; () = whole templates only. Cropping wide
+        templates too lowered the demo's abutment IoU from 0.96 to 0.79
     foot_crop_classes : default: the ontology's bt:onGround classes that are not
         "vertical": a pier is told from an abutment seat by its shaft going on down, and
         cut off, its head alone would match the seat
@@ -203,6 +208,8 @@ class SegmentConfig:
     t2: float = 0.50
     anchor_reach: float | None = 2.0
     offset_reach: float | None = bounded(2.0, low=0.0, high=MAX_LENGTH)
+    along_reach: float | None = bounded(0.75, low=0.0, high=MAX_LENGTH)
+    along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
     blur_sigma: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
     min_contrast: float = 0.05
     min_support: float = 0.3
@@ -237,7 +244,8 @@ class SegmentConfig:
     foot_tolerance: float = bounded(0.01, low=0.0, high=MAX_LENGTH)
     depth_tolerance: float | None = bounded(0.05, low=0.0, high=MAX_LENGTH)
     ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
-    foot_crops: tuple[float, ...] = ()
+    foot_crops: tuple[float, ...] = (0.65, 0.35)
+    foot_crop_width: float = bounded(1.5, above=0.0, high=MAX_LENGTH)
     foot_crop_classes: tuple[str, ...] = field(
         default_factory=lambda: tuple(sorted(class_kinds().on_ground - class_kinds().vertical)))
     deck_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().deck)))

@@ -318,7 +318,7 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
                 warped, warped_mask = _warp(image, mask, rotation, scale)
             if warped_mask.any():
                 out.append(_variant(template, warped, warped_mask, rotation, scale, config))
-    if template.class_name in config.foot_crop_classes:
+    if template.class_name in config.foot_crop_classes and width <= config.foot_crop_width:
         out.extend(_variant(template, i, m, 0.0, 1.0, config) for i, m in _foot_crops(image, mask, config.foot_crops))
     return out
 
@@ -394,6 +394,18 @@ def correlate(section: PreparedSection, template: np.ndarray, min_contrast: floa
     variance = window(section.squares) / n - mean * mean
     scores[variance < min_contrast * float(template.var())] = 0.0
     return scores
+
+
+def anchor_reaches(template: Template, config: SegmentConfig) -> tuple[float | None, float | None]:
+    """(height, offset) metres around its design anchor where ``template`` is looked for:
+    ``anchor_reach`` and ``offset_reach``, narrowed to ``along_reach`` for a class that
+    runs along the axis (``along_classes``): it keeps its place in the section all along
+    the bridge, where a pier or a wall stands wherever the bridge needs it."""
+    height, offset = config.anchor_reach, config.offset_reach
+    if config.along_reach is not None and template.class_name in config.along_classes:
+        height = config.along_reach if height is None else min(height, config.along_reach)
+        offset = config.along_reach if offset is None else min(offset, config.along_reach)
+    return height, offset
 
 
 def search_region(image: SectionImage, pad: int, template: Template, shape: tuple[int, int],
@@ -661,11 +673,12 @@ def match_section(
         h, w = variant.image.shape
         if h > section.blurred.shape[0] or w > section.blurred.shape[1]:
             continue
-        region = search_region(image, pad, template, (h, w), config.anchor_reach)
+        height_reach, offset_reach = anchor_reaches(template, config)
+        region = search_region(image, pad, template, (h, w), height_reach)
         if region[1] <= region[0] or region[3] <= region[2]:
             continue
         scores = correlate(section, variant.image, config.min_contrast, region)
-        allowed = offset_allowed(image, pad, template, w, config.offset_reach, not variant.sided)
+        allowed = offset_allowed(image, pad, template, w, offset_reach, not variant.sided)
         if allowed is not None:
             scores[:, ~allowed[region[2] : region[2] + scores.shape[1]]] = 0.0
 
