@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 
 from bridgetwin.core.types import Template
@@ -105,7 +107,7 @@ def test_a_wall_on_rising_ground_is_found_by_a_template_cut_off_at_its_foot():
     mask[2:52, 3:12] = True
     template = Template(window, mask, "wing_wall", 0.1, name="wall", expected_count=1)
     short = _wall_section(10, 30)
-    config = SegmentConfig(foot_crop_classes=("wing_wall",))
+    config = SegmentConfig(foot_crop_classes=("wing_wall",), foot_crops=(0.65, 0.35))
     found = matches_of(short, template, config)
     assert found and max(m.score for m in found) >= config.t1
     best = max(found, key=lambda m: m.score)
@@ -121,7 +123,7 @@ def test_a_wall_across_the_section_is_not_tried_cut_off():
     mask = np.zeros(window.shape, bool)
     mask[2:52, 3:94] = True
     template = Template(window, mask, "back_wall", 0.1, name="wall", expected_count=1)
-    config = SegmentConfig(foot_crop_classes=("back_wall",))
+    config = SegmentConfig(foot_crop_classes=("back_wall",), foot_crops=(0.65, 0.35))
     assert len(variants(template, 0.1, config)) == 1  # 9.1 m wide: its height is its own
-    narrow = SegmentConfig(foot_crop_classes=("back_wall",), foot_crop_width=10.0)
+    narrow = replace(config, foot_crop_width=10.0)
     assert len(variants(template, 0.1, narrow)) == 3

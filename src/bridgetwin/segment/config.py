@@ -149,8 +149,10 @@ class SegmentConfig:
         at most ``foot_crop_width`` metres wide is also tried cut off below: a wall seen
         edge-on in the section (a wing wall along the axis) shows more or less of its
         height as the embankment falls along it, where a wall across the section (a back
-        wall, an abutment) keeps its height; () = whole templates only. Cropping wide
-        templates too lowered the demo's abutment IoU from 0.96 to 0.79
+        wall, an abutment) keeps its height. () = whole templates only, the default:
+        (0.65, 0.35) on every wall lowered the demo's abutment IoU from 0.96 to 0.79, and
+        on narrow ones only, a cropped wing-wall line matched railing posts (a box-girder
+        bridge's railing IoU 0.96 -> 0.74)
     foot_crop_classes : default: the ontology's bt:onGround classes that are not
         "vertical": a pier is told from an abutment seat by its shaft going on down, and
         cut off, its head alone would match the seat
@@ -244,7 +246,7 @@ class SegmentConfig:
     foot_tolerance: float = bounded(0.01, low=0.0, high=MAX_LENGTH)
     depth_tolerance: float | None = bounded(0.05, low=0.0, high=MAX_LENGTH)
     ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
-    foot_crops: tuple[float, ...] = (0.65, 0.35)
+    foot_crops: tuple[float, ...] = ()
     foot_crop_width: float = bounded(1.5, above=0.0, high=MAX_LENGTH)
     foot_crop_classes: tuple[str, ...] = field(
         default_factory=lambda: tuple(sorted(class_kinds().on_ground - class_kinds().vertical)))
