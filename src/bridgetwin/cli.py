@@ -413,15 +413,33 @@ def build_command(
     epsg: str | None = typer.Option(None, "--epsg", help="Project CRS, e.g. 2056 (default: the cloud's)."),
     name: str = typer.Option("bridgetwin", "--name", help="Project name; seeds the stable GlobalIds."),
     report: str | None = typer.Option(None, "--report", help="Report file to link as a document."),
+    axis: Path | None = typer.Option(
+        None, "--axis", help="Axis CSV/IFC for the IfcAlignment (default: axis.csv beside the labeled cloud)."
+    ),
+    no_alignment: bool = typer.Option(False, "--no-alignment", help="No IfcAlignment: place elements locally."),
+    language: str = typer.Option("en", "--language", help="Language of the names: en, de, fr or it."),
+    author: str | None = typer.Option(None, "--author", help="Author written in the file header."),
+    organisation: str | None = typer.Option(None, "--organisation", help="Organisation written in the file header."),
 ) -> None:
     """Build the IFC 4.3 bridge model from element meshes and the ontology."""
     from bridgetwin.model import ModelSettings, build_ifc_file
 
-    settings = ModelSettings(project_name=name, report=report)
-    result = build_ifc_file(labeled, meshes, output, ontology, settings, epsg=epsg)
+    settings = ModelSettings(
+        project_name=name, report=report, language=language, author=author, organisation=organisation
+    )
+    result = build_ifc_file(
+        labeled, meshes, output, ontology, settings, epsg=epsg, axis=axis, alignment=not no_alignment
+    )
     total = sum(result.counts.values())
     parts = ", ".join(f"{count} {key}" for key, count in sorted(result.counts.items()))
-    console.print(f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
+    frame = f"EPSG:{result.epsg}" if result.epsg is not None else "local frame"
+    along = ""
+    if result.alignment is not None:
+        horizontal, vertical, plan, height = result.alignment
+        along = f", IfcAlignment of {horizontal} + {vertical} segments (within {plan:.2f} m / {height:.2f} m)"
+    console.print(f"wrote {result.path}: {total} elements ({parts}), {frame}{along}")
+    for note in result.notes:
+        console.print(note)
 
 
 @app.command("run")

@@ -22,6 +22,11 @@ stage's config dataclass, checked (names and types) before any data is read::
     [mesh]                          # MeshOptions below
     method = "auto"
 
+    [model]                         # ModelOptions below
+    language = "de"                 # names in en (default), de, fr or it
+    author = "A. Muster"
+    organisation = "Ingenieurbüro Muster"
+
     [report]                        # ReportOptions below
     express_rules = true
 
@@ -35,7 +40,7 @@ import hashlib
 import json
 import tomllib
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +83,19 @@ class MeshOptions:
 
 
 @dataclass(frozen=True)
+class ModelOptions:
+    """The ``[model]`` section: the language of the names (en, de, fr, it), the author
+    and organisation of the file, whether the elements are placed along an IfcAlignment
+    fitted to the axis (``alignment``) and how closely it follows the axis (metres)."""
+
+    language: str = "en"
+    author: str | None = None
+    organisation: str | None = None
+    alignment: bool = True
+    alignment_tolerance: float = 0.2
+
+
+@dataclass(frozen=True)
 class ReportOptions:
     """The ``[report]`` section: ``express_rules`` runs IfcOpenShell's WHERE and global
     rules on the model as well as the schema check (about 15 s more on a demo model)."""
@@ -102,6 +120,7 @@ class Project:
     segment: SegmentConfig = field(default_factory=SegmentConfig)
     mesh: MeshOptions = field(default_factory=MeshOptions)
     report_options: ReportOptions = field(default_factory=ReportOptions)
+    model: ModelOptions = field(default_factory=ModelOptions)
 
     @property
     def prepared(self) -> Path:
@@ -138,6 +157,7 @@ SECTIONS: dict[str, type] = {
     "prepare": PrepareConfig,
     "segment": SegmentConfig,
     "mesh": MeshOptions,
+    "model": ModelOptions,
     "report": ReportOptions,
 }
 
@@ -207,6 +227,7 @@ def _resolve(path: Path, configs: dict[str, Any], allow_outside: bool) -> Projec
         segment=configs["segment"],
         mesh=configs["mesh"],
         report_options=configs["report"],
+        model=configs["model"],
     )
     _check_output_apart(project, path, paths.output)
     _check_model_inputs(project)
@@ -231,14 +252,17 @@ def _check_output_apart(project: Project, path: Path, given: str) -> None:
 
 def _check_model_inputs(project: Project) -> None:
     """The ontology and the EPSG code fail here, before any data is read."""
-    from bridgetwin.model.config import ModelSettings
     from bridgetwin.model.ifc import check_inputs
     from bridgetwin.model.ontology import load_ontology
     from bridgetwin.mesh.workflow import check_mesh_options
 
     load_ontology(project.ontology)
+    try:
+        settings = _model_settings(project)
+    except BridgetwinError as error:
+        raise ProjectError(f"{project.file}: [model] {error}") from None
     if project.epsg is not None:
-        check_inputs(ModelSettings(project_name=project.name, epsg=project.epsg))
+        check_inputs(settings)
     try:
         check_mesh_options(project.mesh.method, project.mesh.cells, project.mesh.overlap)
     except BridgetwinError as error:
@@ -308,12 +332,27 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
 
 def _build(project: Project, say: Callable[[str], None]) -> dict:
     from bridgetwin.model.build import build_ifc_file
+
+    settings = replace(_model_settings(project), report=project.report.name)
+    result = build_ifc_file(
+        project.labeled, project.meshes, project.ifc, project.ontology, settings, epsg=project.epsg,
+        axis=project.axis_used if project.model.alignment and project.axis_used.is_file() else None,
+        alignment=project.model.alignment,
+    )
+    say(f"build: {sum(result.counts.values())} elements in {result.path}")
+    for note in result.notes:
+        say(f"build: {note}")
+    return {"counts": result.counts, "epsg": result.epsg}
+
+
+def _model_settings(project: Project):
     from bridgetwin.model.config import ModelSettings
 
-    settings = ModelSettings(project_name=project.name, report=project.report.name)
-    result = build_ifc_file(project.labeled, project.meshes, project.ifc, project.ontology, settings, epsg=project.epsg)
-    say(f"build: {sum(result.counts.values())} elements in {result.path}")
-    return {"counts": result.counts, "epsg": result.epsg}
+    options = project.model
+    return ModelSettings(
+        project_name=project.name, epsg=project.epsg, language=options.language, author=options.author,
+        organisation=options.organisation, alignment_tolerance=options.alignment_tolerance,
+    )
 
 
 PIPELINE: tuple[Stage, ...] = (
@@ -328,7 +367,7 @@ PIPELINE: tuple[Stage, ...] = (
     Stage(
         "build",
         _build,
-        lambda p: [p.name, p.epsg, _file_stamp(p.ontology)],
+        lambda p: [p.name, p.epsg, _file_stamp(p.ontology), asdict(p.model)],
         lambda p: [p.ifc],
     ),
 )

@@ -48,14 +48,31 @@ def meshes() -> list[ElementMesh]:
     return bridge_meshes(jitter=0.37)
 
 
+def bridge_axis(radius: float = 800.0, grade: float = 0.02, start: float = -20.0, end: float = 70.0, step: float = 2.0):
+    """The small bridge's axis: an arc of ``radius`` metres in plan (turning left) along
+    +x through the piers, rising at ``grade``, 14 m above the meshes' base, as a polyline
+    every ``step`` metres from station ``start`` to ``end`` (relative to the first pier)."""
+    from bridgetwin.core.types import Alignment
+
+    s = np.arange(start, end + step / 2, step)
+    angle = (s - start) / radius
+    x = start + radius * np.sin(angle)
+    y = radius * (1.0 - np.cos(angle)) - radius * (1.0 - np.cos((20.0 - start) / radius))
+    return Alignment(np.column_stack([EAST + x, NORTH + y, HEIGHT + 14.0 + grade * (s - start)]))
+
+
 @pytest.fixture(scope="module")
 def built(meshes, tmp_path_factory):
-    """(ifcopenshell.file as written and re-opened, path) of the small bridge."""
+    """(ifcopenshell.file as written and re-opened, path) of the small bridge, with an
+    IfcAlignment fitted to a curved, rising axis and its elements placed along it."""
     import ifcopenshell
 
     from bridgetwin.model import ModelSettings, build_model, load_ontology, write_ifc
 
-    settings = ModelSettings(project_name="Testbrücke", epsg=2056, point_cloud="scan.laz", report="report.html")
-    model = build_model(meshes, load_ontology(), settings)
+    settings = ModelSettings(
+        project_name="Testbrücke", epsg=2056, point_cloud="scan.laz", report="report.html",
+        author="Anna Muster", organisation="Ingenieurbüro Muster",
+    )
+    model = build_model(meshes, load_ontology(), settings, axis=bridge_axis())
     path = write_ifc(model, tmp_path_factory.mktemp("ifc") / "bridge.ifc")
     return ifcopenshell.open(str(path)), path

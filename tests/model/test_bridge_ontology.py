@@ -22,7 +22,7 @@ def test_the_default_ontology_has_site_bridge_and_three_bridge_parts():
     ("key", "ifc_class", "predefined", "part"),
     [
         ("abutment", "IfcElementAssembly", "ABUTMENT", "SUBSTRUCTURE"),
-        ("bearing", "IfcBearing", "NOTDEFINED", "SUBSTRUCTURE"),
+        ("bearing", "IfcBearing", "ELASTOMERIC", "SUBSTRUCTURE"),
         ("pier", "IfcColumn", "PIERSTEM", "SUBSTRUCTURE"),
         ("box_girder", "IfcElementAssembly", "GIRDER", "SUPERSTRUCTURE"),
         ("drain_pipe", "IfcPipeSegment", "RIGIDSEGMENT", "DECK"),

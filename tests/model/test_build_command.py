@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
+import numpy as np
 import pytest
 
 from bridgetwin.io.mesh import write_mesh
@@ -29,9 +30,10 @@ def inputs(meshes, tmp_path_factory):
 
 
 class _Result:
-    def __init__(self, returncode: int, stderr: str):
+    def __init__(self, returncode: int, stderr: str, stdout: str = ""):
         self.returncode = returncode
         self.stderr = stderr
+        self.stdout = stdout
 
 
 @pytest.fixture
@@ -48,7 +50,8 @@ def run(monkeypatch, capsys):
             code = 0
         except SystemExit as stop:
             code = stop.code
-        return _Result(code, capsys.readouterr().err)
+        captured = capsys.readouterr()
+        return _Result(code, captured.err, captured.out)
 
     return invoke
 
@@ -74,7 +77,6 @@ def test_build_writes_a_model_with_every_mesh_and_its_provenance(inputs, run):
     [
         (["--epsg", "99999"], "EPSG:99999 does not exist"),
         (["--epsg", "4326"], "not a projected CRS"),
-        ([], "carries no EPSG CRS"),
     ],
 )
 def test_a_bad_epsg_code_is_one_line_and_exit_code_2(inputs, run, extra, expected):
@@ -112,3 +114,83 @@ def test_build_keeps_every_mesh_closed_as_the_mesh_stage_wrote_it(inputs, run):
     assert result.returncode == 0, result.stderr
     model = ifcopenshell.open(str(target))
     assert all(item.Closed for item in model.by_type("IfcTriangulatedFaceSet"))
+
+
+def test_a_cloud_without_a_crs_builds_in_its_local_frame_and_says_so_in_one_line(inputs, run):
+    import ifcopenshell
+
+    folder, cloud, mesh_dir = inputs
+    target = folder / "local.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, cwd=folder)
+    assert result.returncode == 0, result.stderr
+    model = ifcopenshell.open(str(target))
+    assert not model.by_type("IfcMapConversion") and not model.by_type("IfcProjectedCRS")
+    said = [line for line in result.stdout.splitlines() if "no CRS" in line]
+    assert len(said) == 1 and "local frame" in said[0] and "IfcMapConversion" in said[0]
+    # the coordinates stay those of the scan's frame
+    points = np.concatenate([np.asarray(p.CoordList) for p in model.by_type("IfcCartesianPointList3D")])
+    assert points[:, 0].max() > 2_600_000
+
+
+def test_the_build_options_set_language_author_and_organisation(inputs, run):
+    import ifcopenshell
+
+    folder, cloud, mesh_dir = inputs
+    target = folder / "fr.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "2056", "--language", "fr",
+                 "--author", "Jeanne Dupont", "--organisation", "Bureau Dupont", cwd=folder)
+    assert result.returncode == 0, result.stderr
+    model = ifcopenshell.open(str(target))
+    assert {p.Name for p in model.by_type("IfcColumn")} == {"Pile 1", "Pile 2"}
+    header = model.header.file_name
+    assert (tuple(header.author), tuple(header.organization), header.authorization) == (
+        ("Jeanne Dupont",), ("Bureau Dupont",), "Jeanne Dupont")
+
+
+def test_an_unknown_language_is_one_line_and_exit_code_2(inputs, run):
+    folder, cloud, mesh_dir = inputs
+    target = folder / "xx.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "2056", "--language", "rm", cwd=folder)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "'rm'" in lines[0] and "en, de, fr, it" in lines[0]
+    assert not target.exists()
+
+
+def test_an_axis_that_ends_before_an_element_is_one_line_naming_it(inputs, run):
+    from bridgetwin.io.axis import write_axis_csv
+    from conftest import bridge_axis
+
+    folder, cloud, mesh_dir = inputs
+    short = folder / "short.csv"
+    write_axis_csv(bridge_axis(start=-5.0, end=30.0), short)  # stops short of pier 2 at 40 m
+    target = folder / "short.ifc"
+    result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "2056", "--axis", short, cwd=folder)
+    assert result.returncode == 2
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    assert "beyond the axis" in lines[0] and "element " in lines[0]
+    assert not target.exists()
+
+
+def test_the_axis_beside_the_labeled_cloud_becomes_the_alignment(inputs, run, tmp_path):
+    import shutil
+
+    import ifcopenshell
+
+    from bridgetwin.io.axis import write_axis_csv
+    from conftest import bridge_axis
+
+    folder, cloud, mesh_dir = inputs
+    segment = tmp_path / "segment"
+    segment.mkdir()
+    shutil.copy(cloud, segment / cloud.name)
+    write_axis_csv(bridge_axis(), segment / "axis.csv")
+    target = tmp_path / "aligned.ifc"
+    result = run("build", segment / cloud.name, mesh_dir, "-o", target, "--epsg", "2056", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    model = ifcopenshell.open(str(target))
+    assert len(model.by_type("IfcAlignment")) == 1
+    assert {e.ObjectPlacement.is_a() for e in model.by_type("IfcElement")} == {"IfcLinearPlacement"}
+    # the cloud's link is relative to the model's folder
+    assert {ref.Location for ref in model.by_type("IfcDocumentReference")} == {f"segment/{cloud.name}"}

@@ -40,7 +40,8 @@ def test_classes_and_enumerations_ifc4_lacks_keep_their_meaning(exported):
     assert len(bearings) == len(model.by_type("IfcBearing"))
     assert ifcopenshell.util.element.get_psets(bearings[0])[ORIGIN_PSET]["OriginalEntity"] == "IfcBearing"
     piers = ifc4.by_type("IfcColumn")
-    assert {(p.PredefinedType, p.ObjectType) for p in piers} == {("USERDEFINED", "PIERSTEM")}
+    types = {ifcopenshell.util.element.get_type(p) for p in piers}
+    assert {(t.PredefinedType, t.ElementType) for t in types} == {("USERDEFINED", "PIERSTEM")}
 
 
 def test_geometry_properties_quantities_materials_and_georeferencing_are_kept(exported):

@@ -48,20 +48,25 @@ def test_every_element_sits_in_the_bridge_part_the_ontology_names(built, meshes)
         assert element_util.get_aggregate(part).is_a("IfcBridge")
 
 
-def test_piers_are_pier_stems_in_the_substructure_named_after_kuba(built):
+def test_piers_are_pier_stems_in_the_substructure_named_in_english_by_default(built):
     import ifcopenshell.util.element as element_util
 
     model, _ = built
     piers = sorted(model.by_type("IfcColumn"), key=lambda e: e.Name)
-    assert [p.Name for p in piers] == ["Pfeiler 1", "Pfeiler 2"]
-    assert all(p.PredefinedType == "PIERSTEM" for p in piers)
+    assert [p.Name for p in piers] == ["Pier 1", "Pier 2"]
+    assert {element_util.get_predefined_type(p) for p in piers} == {"PIERSTEM"}
     assert {element_util.get_container(p).PredefinedType for p in piers} == {"SUBSTRUCTURE"}
+    assert {element_util.get_container(p).Name for p in piers} == {"Substructure"}
 
 
-def test_a_road_divider_is_a_userdefined_wall_with_its_object_type(built):
+def test_a_road_divider_is_typed_by_a_userdefined_wall_type_with_its_element_type(built):
+    import ifcopenshell.util.element as element_util
+
     model, _ = built
     (wall,) = model.by_type("IfcWall")
-    assert (wall.PredefinedType, wall.ObjectType) == ("USERDEFINED", "ROADDIVIDER")
+    wall_type = element_util.get_type(wall)
+    assert (wall_type.PredefinedType, wall_type.ElementType) == ("USERDEFINED", "ROADDIVIDER")
+    assert (wall.PredefinedType, wall.ObjectType) == (None, None)  # the type carries it (OJT001)
 
 
 def test_the_site_is_georeferenced_and_coordinates_stay_small(built, meshes):
@@ -69,11 +74,39 @@ def test_the_site_is_georeferenced_and_coordinates_stay_small(built, meshes):
     (conversion,) = model.by_type("IfcMapConversion")
     assert conversion.TargetCRS.Name == "EPSG:2056"
     origin = np.array([conversion.Eastings, conversion.Northings, conversion.OrthogonalHeight])
-    assert np.allclose(origin % 100.0, 0.0)
+    assert np.allclose(origin[:2] % 100.0, 0.0)
     points = np.concatenate([np.asarray(p.CoordList) for p in model.by_type("IfcCartesianPointList3D")])
     assert np.abs(points).max() < 1000.0
-    original = np.concatenate([m.vertices for m in meshes])
-    assert np.allclose(np.sort((points + origin)[:, 0]), np.sort(np.unique(original, axis=0)[:, 0]), atol=1e-6)
+    # the model starts at z = 0: the map conversion carries the true height of its base
+    lowest = min(m.vertices[:, 2].min() for m in meshes)
+    assert 0.0 <= lowest - conversion.OrthogonalHeight < 0.1 + 1e-9
+    world = _world_vertices(model)
+    for mesh in meshes:
+        placed = world[mesh.name] + origin
+        assert np.allclose(placed.min(axis=0), mesh.vertices.min(axis=0), atol=1e-6), mesh.name
+        assert np.allclose(placed.max(axis=0), mesh.vertices.max(axis=0), atol=1e-6), mesh.name
+
+
+def _world_vertices(model) -> dict[str, np.ndarray]:
+    """Element Tag -> (V, 3) vertices as IfcOpenShell places them (local frame)."""
+    import ifcopenshell.geom
+
+    from bridgetwin.model.alignment import quiet_kernel
+
+    settings = ifcopenshell.geom.settings()
+    settings.set("use-world-coords", True)
+    out = {}
+    with quiet_kernel():
+        iterator = ifcopenshell.geom.iterator(settings, model, 1)
+        assert iterator.initialize()
+        while True:
+            shape = iterator.get()
+            entity = model.by_guid(shape.guid)
+            if entity.is_a("IfcElement"):
+                out[entity.Tag] = np.asarray(shape.geometry.verts, dtype=float).reshape(-1, 3)
+            if not iterator.next():
+                break
+    return out
 
 
 def test_every_body_is_a_closed_triangulated_face_set(built):
@@ -97,6 +130,10 @@ def test_the_geometry_iterator_gives_every_element_its_mesh_volume(built, meshes
     assert iterator.initialize()
     while True:
         shape = iterator.get()
+        if not model.by_guid(shape.guid).is_a("IfcElement"):  # the alignment's curves
+            if not iterator.next():
+                break
+            continue
         verts = np.asarray(shape.geometry.verts).reshape(-1, 3)
         faces = np.asarray(shape.geometry.faces).reshape(-1, 3)
         a, b, c = verts[faces[:, 0]], verts[faces[:, 1]], verts[faces[:, 2]]

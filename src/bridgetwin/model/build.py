@@ -1,7 +1,12 @@
-"""The build stage from files: labeled cloud + mesh folder -> bridge.ifc.
+"""The build stage from files: labeled cloud + mesh folder (+ axis) -> bridge.ifc.
 
-Every check that needs no mesh (ontology, EPSG code, input paths) runs first, so bad
-input fails with one clear line before any work starts.
+Every check that needs no mesh (ontology, EPSG code, language, axis, input paths) runs
+first, so bad input fails with one clear line before any work starts.
+
+The axis is the one segmentation used: ``axis.csv`` beside the labeled cloud (the
+segment stage writes both into its folder), unless one is given. A cloud without an
+EPSG CRS (a scan in a local engineering frame) gives a model in that frame, without
+IfcMapConversion; :attr:`BuildResult.notes` says so.
 """
 
 from __future__ import annotations
@@ -10,6 +15,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError, ParameterError
+from bridgetwin.core.types import Alignment
 from bridgetwin.model.config import ModelSettings, parse_epsg
 from bridgetwin.model.crs import epsg_of
 from bridgetwin.io.lock import output_lock
@@ -25,30 +31,71 @@ class BuildResult:
     path : the IFC file
     counts : element class -> number of elements written
     origin : (x, y, z) local origin in the project CRS, metres (IfcMapConversion)
-    epsg : EPSG code of the project CRS
+    epsg : EPSG code of the project CRS, None for a model in the scan's local frame
     ontology : the ontology file used
+    axis : the axis file the IfcAlignment was fitted to, or None (no alignment)
+    alignment : (horizontal segments, vertical segments, largest plan deviation m,
+        largest height deviation m) of the fitted alignment, or None
+    notes : one-line remarks for the user (e.g. that the model has no CRS)
     """
 
     path: Path
     counts: dict[str, int]
     origin: tuple[float, float, float]
-    epsg: int
+    epsg: int | None
     ontology: str
+    axis: Path | None = None
+    alignment: tuple[int, int, float, float] | None = None
+    notes: tuple[str, ...] = ()
+
+LOCAL_FRAME_NOTE = (
+    "no CRS: the cloud carries no EPSG code and none was given (--epsg), so the model is in the "
+    "scan's local frame, without IfcMapConversion"
+)
 
 
-def resolve_epsg(explicit: str | int | None, cloud: str | Path | None) -> int:
-    """The EPSG code to write: ``explicit`` if given, else the labeled cloud's CRS.
+def resolve_epsg(explicit: str | int | None, cloud: str | Path | None) -> int | None:
+    """The EPSG code to write: ``explicit`` if given, else the labeled cloud's CRS, else
+    None (the scan's local frame).
 
-    Raises ParameterError when neither gives one.
+    Raises ParameterError when the cloud's CRS is given but has no EPSG code (a WKT of
+    a CRS the EPSG database lacks): then the frame is known but cannot be written.
     """
     if explicit is not None:
         return parse_epsg(explicit)
     crs = cloud_crs(cloud) if cloud is not None else None
+    if crs is None:
+        return None
     code = epsg_of(crs)
     if code is None:
-        where = f"{cloud} carries no EPSG CRS" if cloud is not None else "no point cloud given"
-        raise ParameterError(f"epsg: {where}; give the project CRS with --epsg (e.g. 2056)")
+        raise ParameterError(
+            f"epsg: {cloud} carries a CRS without an EPSG code; give the project CRS with --epsg (e.g. 2056)"
+        )
     return code
+
+
+def find_axis(cloud: str | Path | None, axis: str | Path | None) -> Path | None:
+    """The axis file to fit the IfcAlignment to: ``axis`` if given (it must exist), else
+    ``axis.csv`` beside the labeled cloud when there is one, else None."""
+    if axis is not None:
+        path = Path(axis)
+        if not path.is_file():
+            raise InputFileError(f"{path}: axis file not found; give the axis.csv of `bridgetwin segment`")
+        return path
+    if cloud is not None:
+        beside = Path(cloud).parent / "axis.csv"
+        if beside.is_file():
+            return beside
+    return None
+
+
+def read_axis(path: Path | None) -> Alignment | None:
+    """The axis polyline of ``path`` (.csv or .ifc), or None."""
+    if path is None:
+        return None
+    from bridgetwin.axis.read import read_alignment
+
+    return read_alignment(path)
 
 
 def prepare_build(
@@ -67,7 +114,7 @@ def prepare_build(
     settings = replace(
         settings,
         epsg=code,
-        point_cloud=settings.point_cloud or (str(cloud) if cloud is not None else None),
+        point_cloud=settings.point_cloud or (str(Path(cloud).resolve()) if cloud is not None else None),
     )
     check_inputs(settings)
     if not Path(meshes).is_dir():
@@ -82,23 +129,50 @@ def build_ifc_file(
     ontology_path: str | Path | None = None,
     settings: ModelSettings | None = None,
     epsg: str | int | None = None,
+    axis: str | Path | None = None,
+    alignment: bool = True,
 ) -> BuildResult:
     """Read the meshes of folder ``meshes``, build the model and write it to ``output``.
 
-    cloud : the labeled point cloud (its CRS when ``epsg`` is None; linked as a document)
+    cloud : the labeled point cloud (its CRS when ``epsg`` is None; linked as a document,
+        by a location relative to the IFC file)
     ontology_path : Turtle ontology, None = the default one
+    axis : axis file (.csv or .ifc) for the IfcAlignment; None = ``axis.csv`` beside the
+        cloud if there is one
+    alignment : False builds without IfcAlignment (local placements only)
     """
     settings = settings or ModelSettings()
     if Path(output).suffix.lower() != ".ifc":
         raise ParameterError(f"output: {output} must end in .ifc, e.g. bridge.ifc")
     ontology, settings = prepare_build(cloud, meshes, ontology_path, settings, epsg)
+    settings = replace(settings, document_base=settings.document_base or str(Path(output).resolve().parent))
+    axis_path = find_axis(cloud, axis) if alignment else None
+    axis_line = read_axis(axis_path)
     element_meshes, records = read_mesh_folder(meshes)
-    model = build_model(element_meshes, ontology, settings, records)
+    model = build_model(element_meshes, ontology, settings, records, axis=axis_line)
     with output_lock(output, folder=False):
         path = write_ifc(model, output)
     counts: dict[str, int] = {}
     for mesh in element_meshes:
         counts[mesh.class_name] = counts.get(mesh.class_name, 0) + 1
-    conversion = model.by_type("IfcMapConversion")[0]
-    origin = (conversion.Eastings, conversion.Northings, conversion.OrthogonalHeight)
-    return BuildResult(path=path, counts=counts, origin=origin, epsg=settings.epsg, ontology=ontology.source)
+    conversions = model.by_type("IfcMapConversion")
+    if conversions:
+        origin = (conversions[0].Eastings, conversions[0].Northings, conversions[0].OrthogonalHeight)
+    else:
+        origin = (0.0, 0.0, 0.0) if settings.origin is None else tuple(settings.origin)
+    return BuildResult(
+        path=path, counts=counts, origin=origin, epsg=settings.epsg, ontology=ontology.source, axis=axis_path,
+        alignment=_alignment_summary(model), notes=() if settings.epsg is not None else (LOCAL_FRAME_NOTE,),
+    )
+
+
+def _alignment_summary(model) -> tuple[int, int, float, float] | None:
+    import ifcopenshell.util.element
+
+    alignments = model.by_type("IfcAlignment")
+    if not alignments:
+        return None
+    psets = ifcopenshell.util.element.get_psets(alignments[0]).get("BridgeTwin_AlignmentFit", {})
+    horizontal = len(model.by_type("IfcAlignmentHorizontalSegment")) - 1
+    vertical = len(model.by_type("IfcAlignmentVerticalSegment")) - 1
+    return horizontal, vertical, float(psets.get("PlanDeviation", 0.0)), float(psets.get("HeightDeviation", 0.0))

@@ -32,15 +32,22 @@ class PreparedMesh:
     length: float
 
 
-def local_origin(meshes: list[ElementMesh], settings: ModelSettings) -> np.ndarray:
-    """(3,) float64 local origin, metres, project CRS: the given one, or the centre of the
-    meshes' bounding box rounded to ``settings.origin_step``."""
+def local_origin(meshes: list[ElementMesh], settings: ModelSettings, georeferenced: bool = True) -> np.ndarray:
+    """(3,) float64 local origin, metres, project CRS: the given one; else, for a
+    georeferenced model, the centre of the meshes' plan bounding box rounded to
+    ``settings.origin_step`` and their lowest point rounded down to
+    ``settings.height_step`` (the model starts at z = 0, IfcMapConversion carries the
+    height); a model in the scan's local frame keeps (0, 0, 0)."""
     if settings.origin is not None:
         return np.asarray(settings.origin, dtype=np.float64)
+    if not georeferenced:
+        return np.zeros(3)
     lows = np.min([m.vertices.min(axis=0) for m in meshes], axis=0)
     highs = np.max([m.vertices.max(axis=0) for m in meshes], axis=0)
     step = settings.origin_step
-    return np.round((lows + highs) / 2.0 / step) * step
+    plan = np.round((lows[:2] + highs[:2]) / 2.0 / step) * step
+    height = np.floor(lows[2] / settings.height_step) * settings.height_step
+    return np.array([plan[0], plan[1], height], dtype=np.float64)
 
 
 def prepare_mesh(mesh: ElementMesh, origin: np.ndarray, settings: ModelSettings) -> PreparedMesh:

@@ -3,12 +3,15 @@
 ``build_model`` turns element meshes into a georeferenced bridge model whose spatial
 structure, names, materials, colours and property sets come from the ontology:
 
-    IfcProject
-      IfcSite                       IfcMapConversion + IfcProjectedCRS (EPSG code)
-        IfcBridge
+    IfcProject                      IfcMapConversion + IfcProjectedCRS (EPSG code; none
+      IfcAlignment                  in a scan's local frame), the element types
+      IfcSite                       (IfcBearingType, IfcColumnType ...), KUBA classification
+        IfcBridge                   property sets: extent and quantities
           IfcBridgePart ...         (the ontology's tree)
-            elements                contained in their part; body = closed
-                                    IfcTriangulatedFaceSet relative to the local origin
+            elements                contained in their part, typed by their class's type;
+                                    placed along the IfcAlignment (IfcLinearPlacement) when
+                                    there is one, else locally; body = closed
+                                    IfcTriangulatedFaceSet relative to their placement
 
 GlobalIds are derived from (project name, what the entity is), so rerunning the same
 input gives the same GlobalIds.
@@ -30,16 +33,20 @@ from pathlib import Path
 import numpy as np
 
 from bridgetwin.core.errors import ModelError
-from bridgetwin.core.types import ElementMesh
+from bridgetwin.core.types import Alignment, ElementMesh
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.model.config import ModelSettings
 from bridgetwin.model.crs import ProjectedCRS, projected_crs, to_wgs84
 from bridgetwin.model.geometry import PreparedMesh, local_origin, prepare_mesh
-from bridgetwin.model.ontology import ElementClass, Ontology, standard_property_types
+from bridgetwin.model.ontology import ElementClass, Ontology, SpatialNode, standard_property_types
 
 GUID_NAMESPACE = uuid.UUID("5b3c1a9e-7d2f-4c61-9a0e-2f6d8b1c4e70")
 PROVENANCE_PSET = "BridgeTwin_Provenance"
 BODY_QTO = "Qto_BodyGeometryValidation"
+EXTENT_PSET = "BridgeTwin_Extent"
+NAMES_PSET = "BridgeTwin_Names"
+KUBA = {"name": "KUBA", "source": "ASTRA / OFROU / USTRA", "edition": "KUBA 5",
+        "description": "Swiss federal bridge management system: element catalogue"}
 
 
 @dataclass(frozen=True)
@@ -70,13 +77,14 @@ def stable_guid(project_name: str, *parts: object) -> str:
     return ifcopenshell.guid.compress(uuid.uuid5(GUID_NAMESPACE, key).hex)
 
 
-def check_inputs(settings: ModelSettings) -> ProjectedCRS:
+def check_inputs(settings: ModelSettings) -> ProjectedCRS | None:
     """What can be checked before any mesh is read (the ontology is checked when it is
     loaded): the EPSG code exists and is a projected CRS in metres.
 
-    Returns the CRS; raises ParameterError with one clear line.
+    Returns the CRS, or None for a model in the scan's local frame (``epsg`` None);
+    raises ParameterError with one clear line.
     """
-    return projected_crs(settings.epsg)
+    return None if settings.epsg is None else projected_crs(settings.epsg)
 
 
 def build_model(
@@ -84,25 +92,38 @@ def build_model(
     ontology: Ontology,
     settings: ModelSettings,
     records: Mapping[tuple[str, int], MeshRecord] | None = None,
+    axis: Alignment | None = None,
 ):
     """An ``ifcopenshell.file`` (IFC4X3_ADD2) of the bridge made of ``meshes``.
 
     meshes : element meshes, vertices (V, 3) float64 in the project CRS (``settings.epsg``)
+        or, without one, in the scan's local frame
     ontology : structure and semantics; every mesh's class must be one of its keys
     records : optional mesh-stage records keyed by (class, instance), for provenance
-    Raises ModelError naming the mesh when a class is unknown or a mesh is unusable.
+    axis : the bridge axis in the same frame as the meshes: written as an IfcAlignment
+        fitted to it, and the elements of the bridge are placed along it; None = no
+        alignment, local placements
+    Raises ModelError naming the mesh when a class is unknown or a mesh is unusable, and
+    AlignmentCoverageError naming the element when it lies beyond the axis.
     """
+    from bridgetwin.model.layout import fit_layout
+
     crs = check_inputs(settings)
     if not meshes:
         raise ModelError("build: no element meshes given; run the mesh stage first")
     ordered = sorted(meshes, key=lambda m: (m.class_name, m.instance))
     _check_meshes(ordered, ontology)
-    origin = local_origin(ordered, settings)
-    writer = _Writer(ontology, settings, crs, origin)
+    origin = local_origin(ordered, settings, georeferenced=crs is not None)
+    layout = None
+    if axis is not None:
+        layout = fit_layout(axis.points - origin, settings.alignment_tolerance)
+    writer = _Writer(ontology, settings, crs, origin, layout)
     writer.spatial_structure()
-    for mesh in ordered:
+    prepared = [prepare_mesh(mesh, origin, settings) for mesh in ordered]
+    writer.check_coverage(ordered, prepared)
+    for mesh, shape in zip(ordered, prepared):
         record = (records or {}).get((mesh.class_name, mesh.instance))
-        writer.element(mesh, prepare_mesh(mesh, origin, settings), record)
+        writer.element(mesh, shape, record)
     writer.finish()
     return writer.file
 
@@ -139,7 +160,7 @@ def _check_meshes(meshes: list[ElementMesh], ontology: Ontology) -> None:
 class _Writer:
     """Builds one model; each method is one step of ``build_model``."""
 
-    def __init__(self, ontology: Ontology, settings: ModelSettings, crs: ProjectedCRS, origin):
+    def __init__(self, ontology: Ontology, settings: ModelSettings, crs: ProjectedCRS | None, origin, layout=None):
         import ifcopenshell.api
         import ifcopenshell.api.aggregate
         import ifcopenshell.api.context
@@ -159,17 +180,42 @@ class _Writer:
         self.settings = settings
         self.crs = crs
         self.origin = np.asarray(origin, dtype=np.float64)
+        self.layout = layout
+        self.language = settings.language
         self.file = ifcopenshell.api.project.create_file(version="IFC4X3")
         if self.file.schema_identifier != "IFC4X3_ADD2":
             raise ModelError(f"ifcopenshell writes {self.file.schema_identifier}, expected IFC4X3_ADD2")
-        self.file.header.file_name.originating_system = settings.application
+        self._header()
         self.nodes: dict[str, object] = {}
+        self.types: dict[str, object] = {}
+        self.frames: dict[tuple[str, int], tuple[float, float, float]] = {}
+        self.curve = None
+        self.frame = None
         self.styles: dict[str, object] = {}
         self.materials: dict[str, object] = {}
         self.by_class: dict[str, list] = {}
         self.contained: dict[str, list] = {}
         self.guid_keys: dict[int, str] = {}
         self._project()
+        if layout is not None:
+            self._alignment()
+
+    def _header(self) -> None:
+        """FILE_NAME: the authoring application, the author and organisation (empty
+        strings when not given: never the placeholder "Nobody"), the authorization by
+        the author."""
+        name = self.file.header.file_name
+        name.originating_system = self.settings.application
+        name.preprocessor_version = self._ifcopenshell_version()
+        name.author = (self.settings.author or "",)
+        name.organization = (self.settings.organisation or "",)
+        name.authorization = self.settings.author or ""
+
+    @staticmethod
+    def _ifcopenshell_version() -> str:
+        import ifcopenshell
+
+        return f"IfcOpenShell {ifcopenshell.version}"
 
     # --- project, units, contexts, georeferencing -------------------------------------------
 
@@ -191,6 +237,12 @@ class _Writer:
         self.body = api.context.add_context(
             f, context_type="Model", context_identifier="Body", target_view="MODEL_VIEW", parent=model
         )
+        if self.layout is not None:
+            # the alignment's curves go here; without it ifcopenshell's alignment api adds a
+            # second Model context, which the georeferencing would not cover (GRF001)
+            api.context.add_context(f, context_type="Model", context_identifier="Axis", target_view="MODEL_VIEW", parent=model)
+        if self.crs is None:
+            return  # the scan's local frame: no map conversion, coordinates as they are
         api.georeference.add_georeferencing(f, ifc_class="IfcMapConversion", name=self.crs.name)
         api.georeference.edit_georeferencing(
             f,
@@ -215,16 +267,64 @@ class _Writer:
 
     def spatial_structure(self) -> None:
         for node in self.ontology.nodes:
-            entity = self._create(node.ifc_class, node.predefined_type, node.object_type, node.name)
+            entity = self._create(node.ifc_class, node.predefined_type, node.object_type, node.name_in(self.language))
             if node.usage_type is not None:
                 entity.UsageType = node.usage_type
             self.guid_keys[entity.id()] = f"spatial/{node.key}"
             parent = self.project if node.parent is None else self.nodes[node.parent]
             self.api.aggregate.assign_object(self.file, products=[entity], relating_object=parent)
             self.api.geometry.edit_object_placement(self.file, product=entity, matrix=np.eye(4))
-            if entity.is_a("IfcSite"):
+            if entity.is_a("IfcSite") and self.crs is not None:
                 self._site_reference(entity)
+            for pset in node.property_sets:
+                self._pset(entity, pset.name, pset.as_dict())
             self.nodes[node.key] = entity
+
+    # --- alignment ----------------------------------------------------------------------------
+
+    def _alignment(self) -> None:
+        from bridgetwin.axis.frame import axis_frame
+        from bridgetwin.model.alignment import add_alignment
+
+        name = {"de": "Achse", "fr": "Axe", "it": "Asse", "en": "Axis"}[self.language]
+        alignment, self.curve = add_alignment(self.file, self.layout, name)
+        self.guid_keys[alignment.id()] = "alignment"
+        fit = {
+            "PlanDeviation": self.file.createIfcLengthMeasure(self.layout.plan_deviation),
+            "HeightDeviation": self.file.createIfcLengthMeasure(self.layout.height_deviation),
+            "Tolerance": self.file.createIfcLengthMeasure(self.settings.alignment_tolerance),
+        }
+        self._pset(alignment, "BridgeTwin_AlignmentFit", fit)
+        # station/offset/height of the elements, measured on the fitted layout itself
+        self.frame = axis_frame(Alignment(self.layout.polyline()))
+
+    def check_coverage(self, meshes: list[ElementMesh], prepared: list[PreparedMesh]) -> None:
+        """The station, offset and height of every element placed along the alignment
+        (the centre of its box in the axis frame); an element beyond the axis fails."""
+        from bridgetwin.model.alignment import check_covered
+
+        if self.frame is None:
+            return
+        for mesh, shape in zip(meshes, prepared):
+            if not self._along_alignment(self.ontology.element(mesh.class_name)):
+                continue
+            sth = self.frame.to_sth(shape.vertices)
+            centre = (sth.min(axis=0) + sth.max(axis=0)) / 2.0
+            check_covered(mesh.name, float(centre[0]), self.layout, self.settings.coverage_tolerance)
+            self.frames[(mesh.class_name, mesh.instance)] = tuple(float(v) for v in centre)
+
+    def _along_alignment(self, spec: ElementClass) -> bool:
+        """Elements in the facility (under the IfcBridge) are placed along its axis;
+        those contained directly in the site (terrain) keep a local placement."""
+        key = spec.container
+        while key is not None:
+            node = self.ontology.node(key)
+            if node.ifc_class == "IfcSite":
+                return False
+            if node.ifc_class in ("IfcBridge", "IfcFacility", "IfcRoad", "IfcRailway", "IfcMarineFacility"):
+                return True
+            key = node.parent
+        return False
 
     def _site_reference(self, site) -> None:
         """IfcSite RefLatitude / RefLongitude / RefElevation of the local origin."""
@@ -248,23 +348,43 @@ class _Writer:
     def element(self, mesh: ElementMesh, prepared: PreparedMesh, record: MeshRecord | None) -> None:
         spec = self.ontology.element(mesh.class_name)
         entity = self._create(
-            spec.ifc_class, spec.predefined_type, spec.object_type, spec.element_name(mesh.instance)
+            spec.ifc_class, spec.predefined_type, spec.object_type, spec.element_name(mesh.instance, self.language)
         )
         entity.Tag = mesh.name
         self.guid_keys[entity.id()] = f"element/{mesh.class_name}/{mesh.instance}"
         part = self.nodes[spec.container]
         self.api.spatial.assign_container(self.file, products=[entity], relating_structure=part)
-        self.api.geometry.edit_object_placement(self.file, product=entity, matrix=np.eye(4))
+        self.contained.setdefault(spec.container, []).append((mesh, prepared))
+        prepared = self._place(entity, mesh, prepared)
         representation = self._body(prepared)
         self.api.geometry.assign_representation(self.file, product=entity, representation=representation)
         self.api.style.assign_representation_styles(
             self.file, shape_representation=representation, styles=[self._style(spec)]
         )
-        for pset in spec.property_sets:
-            self._pset(entity, pset.name, pset.as_dict())
         self._pset(entity, PROVENANCE_PSET, self._provenance(mesh, prepared, record))
         self._quantities(entity, spec, prepared)
         self.by_class.setdefault(spec.key, []).append(entity)
+
+    def _place(self, entity, mesh: ElementMesh, prepared: PreparedMesh) -> PreparedMesh:
+        """Place ``entity`` along the alignment (IfcLinearPlacement at its centre's
+        station, offset and height) or locally at the origin; returns the mesh with its
+        vertices in the placement's frame."""
+        from dataclasses import replace
+
+        from bridgetwin.model.alignment import linear_placement
+
+        centre = self.frames.get((mesh.class_name, mesh.instance))
+        if centre is None:
+            self.api.geometry.edit_object_placement(self.file, product=entity, matrix=np.eye(4))
+            return prepared
+        station, offset, _ = centre
+        height = float((prepared.vertices[:, 2].min() + prepared.vertices[:, 2].max()) / 2.0)
+        # IFC counts OffsetLateral positive to the left, the axis frame's offset to the right
+        placement, matrix = linear_placement(self.file, self.curve, station, -offset, height)
+        entity.ObjectPlacement = placement
+        inverse = np.linalg.inv(matrix)
+        local = prepared.vertices @ inverse[:3, :3].T + inverse[:3, 3]
+        return replace(prepared, vertices=local)
 
     def _body(self, prepared: PreparedMesh):
         """A 'Body' IfcShapeRepresentation holding one IfcTriangulatedFaceSet (1-based
@@ -354,18 +474,162 @@ class _Writer:
     def finish(self) -> None:
         for key in sorted(self.by_class):
             spec = self.ontology.element(key)
+            self._type(spec)
             if spec.material is None:
                 continue
             material = self._material(spec)
             self.api.material.assign_material(
                 self.file, products=self.by_class[key], type="IfcMaterial", material=material
             )
+        self._classification()
+        self._spatial_extents()
         bridge = self._bridge()
         if self.settings.point_cloud:
-            self._document(bridge, "point-cloud", "Source point cloud", self.settings.point_cloud)
+            self._document(bridge, "point-cloud", "Source point cloud", self._location(self.settings.point_cloud))
         if self.settings.report:
-            self._document(bridge, "report", "Reconstruction report", self.settings.report)
+            self._document(bridge, "report", "Reconstruction report", self._location(self.settings.report))
         self._stable_guids()
+
+    # --- types, classification ----------------------------------------------------------------
+
+    def _type(self, spec: ElementClass) -> None:
+        """One type object per class (IfcBearingType for IfcBearing ...) carrying the
+        PredefinedType (ElementType for USERDEFINED), the class's names and its standard
+        property sets; every element of the class is typed by it (IfcRelDefinesByType),
+        and so loses its own PredefinedType (IFC's Object Predefined Type concept)."""
+        import ifcopenshell.api.type
+        import ifcopenshell.util.pset
+
+        from bridgetwin.model.ontology import predefined_values
+
+        type_class = f"{spec.ifc_class}Type"
+        predefined = spec.predefined_type if spec.predefined_type in predefined_values(type_class) else None
+        entity = self.api.root.create_entity(
+            self.file, ifc_class=type_class, predefined_type=predefined or "NOTDEFINED", name=spec.name_in(self.language)
+        )
+        if predefined == "USERDEFINED" or (predefined is None and spec.object_type):
+            entity.PredefinedType = "USERDEFINED"
+            entity.ElementType = spec.object_type or spec.predefined_type
+        self.guid_keys[entity.id()] = f"type/{spec.key}"
+        templates = ifcopenshell.util.pset.get_template("IFC4X3")
+        on_type = set(templates.get_applicable_names(type_class, predefined_type=entity.PredefinedType or ""))
+        for pset in spec.property_sets:
+            target = [entity] if pset.name in on_type or not pset.name.startswith("Pset_") else self.by_class[spec.key]
+            for product in target:
+                self._pset(product, pset.name, pset.as_dict())
+        self._pset(entity, NAMES_PSET, {language: name for language, name in sorted(spec.names().items())})
+        ifcopenshell.api.type.assign_type(
+            self.file, related_objects=self.by_class[spec.key], relating_type=entity, should_map_representations=False
+        )
+        self.types[spec.key] = entity
+
+    def _classification(self) -> None:
+        """The KUBA classification: one IfcClassificationReference per element class
+        (Identification: its KUBA code where the ontology records one; Name: its KUBA
+        name in the model's language; Description: its names in every language),
+        associated with every element of the class."""
+        import ifcopenshell.api.classification
+
+        if not self.by_class:
+            return
+        f = self.file
+        system = ifcopenshell.api.classification.add_classification(f, classification=KUBA["name"])
+        system.Source, system.Edition, system.Description = KUBA["source"], KUBA["edition"], KUBA["description"]
+        for key in sorted(self.by_class):
+            spec = self.ontology.element(key)
+            names = spec.names()
+            entry = self.ontology.kuba_entry(spec.kuba_code) if spec.kuba_code else None
+            if entry is not None:
+                names.update(dict(entry.labels))
+            reference = ifcopenshell.api.classification.add_reference(
+                f,
+                products=self.by_class[key],
+                identification=spec.kuba_code,
+                name=names.get(self.language, spec.kuba_name),
+                classification=system,
+            )
+            reference.Description = "; ".join(f"{lang}: {text}" for lang, text in sorted(names.items()))
+
+    # --- the bridge and its parts -------------------------------------------------------------
+
+    def _spatial_extents(self) -> None:
+        """On the bridge and every part: BridgeTwin_Extent (element count, length, width,
+        height, volume; stations when there is an alignment) of the elements it holds,
+        directly or through its parts, and the standard quantities that apply (e.g.
+        Qto_FacilityPartBaseQuantities on a bridge part)."""
+        import ifcopenshell.util.pset
+
+        templates = ifcopenshell.util.pset.get_template("IFC4X3")
+        for node in self.ontology.nodes:
+            entity = self.nodes[node.key]
+            if entity.is_a("IfcSite"):
+                continue
+            keys = self._held(node)
+            elements = [e for key in keys for e in self.contained_elements(key)]
+            if not elements:
+                continue
+            values = self._extent(elements)
+            self._pset(entity, EXTENT_PSET, values)
+            names = templates.get_applicable_names(node.ifc_class, predefined_type=node.predefined_type or "", qto_only=True)
+            for name in sorted(names):
+                template = templates.get_by_name(name)
+                known = {prop.Name for prop in template.HasPropertyTemplates}
+                quantities = {k: v for k, v in values.items() if k in known and isinstance(v, float) and k != "Area"}
+                if name == BODY_QTO or not quantities:
+                    continue
+                qto = self.api.pset.add_qto(self.file, product=entity, name=name)
+                self.api.pset.edit_qto(self.file, qto=qto, properties=quantities)
+
+    def _held(self, node: SpatialNode) -> list[str]:
+        keys, frontier = [], [node.key]
+        while frontier:
+            key = frontier.pop()
+            keys.append(key)
+            frontier.extend(child.key for child in self.ontology.children(key))
+        return keys
+
+    def contained_elements(self, node_key: str) -> list[tuple[ElementMesh, PreparedMesh]]:
+        return self.contained.get(node_key, [])
+
+    def _extent(self, elements: list[tuple[ElementMesh, PreparedMesh]]) -> dict:
+        """Extent of ``elements`` in the axis frame (station, offset, height) when there
+        is an alignment, else in the local frame's axes."""
+        world = np.concatenate([shape.vertices for _, shape in elements])
+        values: dict = {"ElementCount": len(elements)}
+        if self.frame is not None:
+            sth = self.frame.to_sth(world)
+            low, high = sth.min(axis=0), sth.max(axis=0)
+            values["StationStart"] = self.file.createIfcLengthMeasure(float(low[0]))
+            values["StationEnd"] = self.file.createIfcLengthMeasure(float(high[0]))
+        else:
+            low, high = world.min(axis=0), world.max(axis=0)
+        heights = world[:, 2]
+        values["Length"] = float(high[0] - low[0])
+        values["Width"] = float(high[1] - low[1])
+        values["Height"] = float(heights.max() - heights.min())
+        volumes = [shape.volume for _, shape in elements]
+        if all(v is not None for v in volumes):
+            values["Volume"] = float(sum(volumes))
+        return values
+
+    def _location(self, location: str) -> str:
+        """A document location as written: a URI stays as it is; a path becomes a
+        relative URI reference from the IFC file's folder (``document_base``), so the
+        link survives moving the project folder."""
+        import os
+        import urllib.parse
+
+        if "://" in location or location.startswith("urn:"):
+            return location
+        path = Path(location)
+        if path.is_absolute() and self.settings.document_base is not None:
+            try:
+                path = Path(os.path.relpath(path, Path(self.settings.document_base).resolve()))
+            except ValueError:  # another drive (Windows): keep the path
+                return urllib.parse.quote(path.as_posix(), safe="/:")
+        if path.is_absolute():
+            return path.as_uri()
+        return urllib.parse.quote(path.as_posix(), safe="/")
 
     def _material(self, spec: ElementClass):
         if spec.material not in self.materials:

@@ -77,6 +77,8 @@ class SpatialNode:
     name : KUBA name, e.g. "Unterbau"
     parent : key of the node it is part of; None for the root (the site)
     usage_type : IfcFacilityPart UsageType (e.g. "VERTICAL"), None for other entities
+    labels : (language, name) pairs from rdfs:label, e.g. (("de", "Unterbau"), ("en", "Substructure"))
+    property_sets : property sets written on the spatial element
     """
 
     key: str
@@ -86,6 +88,12 @@ class SpatialNode:
     name: str
     parent: str | None
     usage_type: str | None = None
+    labels: tuple[tuple[str, str], ...] = ()
+    property_sets: tuple["PropertySetSpec", ...] = ()
+
+    def name_in(self, language: str) -> str:
+        """The node's name in ``language`` (its rdfs:label), else its KUBA name."""
+        return dict(self.labels).get(language, self.name)
 
 
 @dataclass(frozen=True)
@@ -113,6 +121,8 @@ class ElementClass:
         the bridge, "vertical", "small" or "free"
     round : its section is a circle; stepped : an "across" section that never rises
         towards the span; on_ground : it stands on the ground, its labels stop there
+    labels : (language, name) pairs from rdfs:label, e.g. (("de", "Pfeiler"), ("fr", "Pile"))
+    kuba_code : the class's code in the KUBA element catalogue (``bt:kubaCode``), or None
     """
 
     key: str
@@ -136,9 +146,28 @@ class ElementClass:
     round: bool = False
     stepped: bool = False
     on_ground: bool = False
+    labels: tuple[tuple[str, str], ...] = ()
+    kuba_code: str | None = None
 
-    def element_name(self, instance: int) -> str:
-        """The KUBA name of instance ``instance``, e.g. "Pfeiler 3"."""
+    @property
+    def kuba_name(self) -> str:
+        """The KUBA name without the instance number, e.g. "Pfeiler"."""
+        return " ".join(self.name_pattern.replace("{n}", "").split())
+
+    def name_in(self, language: str) -> str:
+        """The class's name in ``language`` (its rdfs:label), else its KUBA name."""
+        return dict(self.labels).get(language, self.kuba_name)
+
+    def names(self) -> dict[str, str]:
+        """Language -> name of the class, every language the ontology has ("de" at least:
+        the KUBA name)."""
+        return {"de": self.kuba_name, **dict(self.labels)}
+
+    def element_name(self, instance: int, language: str | None = None) -> str:
+        """The name of instance ``instance``: the KUBA name ("Pfeiler 3") when
+        ``language`` is None, else the class's name in that language ("Pier 3")."""
+        if language is not None and language in dict(self.labels):
+            return f"{self.name_in(language)} {int(instance)}"
         if "{n}" in self.name_pattern:
             return self.name_pattern.replace("{n}", str(int(instance)))
         return f"{self.name_pattern} {int(instance)}"
@@ -166,6 +195,18 @@ class StructuralMaterial:
 
 
 @dataclass(frozen=True)
+class KubaEntry:
+    """One element of the KUBA catalogue (a ``bt:KubaCatalogueEntry``).
+
+    code : the catalogue code, e.g. "123"
+    labels : (language, name) pairs from rdfs:label
+    """
+
+    code: str
+    labels: tuple[tuple[str, str], ...] = ()
+
+
+@dataclass(frozen=True)
 class Ontology:
     """A checked bridge ontology.
 
@@ -179,6 +220,14 @@ class Ontology:
     elements: tuple[ElementClass, ...]
     source: str
     materials: tuple[StructuralMaterial, ...] = ()
+    kuba_catalogue: tuple[KubaEntry, ...] = ()
+
+    def kuba_entry(self, code: str) -> "KubaEntry | None":
+        """The catalogue entry of KUBA code ``code``, or None."""
+        for entry in self.kuba_catalogue:
+            if entry.code == code:
+                return entry
+        return None
 
     def material(self, name: str) -> StructuralMaterial | None:
         """The structural material called ``name`` (``bt:name``), or None."""
@@ -232,7 +281,51 @@ def load_ontology(path: str | Path | None = None) -> Ontology:
     reader = _Reader(graph, str(path))
     nodes = _read_nodes(reader)
     elements = _read_elements(reader, {node.key for node in nodes})
-    return Ontology(nodes=nodes, elements=elements, source=str(path), materials=_read_materials(reader))
+    catalogue = _read_catalogue(reader)
+    _check_kuba_codes(reader, elements, catalogue)
+    return Ontology(
+        nodes=nodes, elements=elements, source=str(path), materials=_read_materials(reader), kuba_catalogue=catalogue
+    )
+
+
+def _labels(reader: "_Reader", subject) -> tuple[tuple[str, str], ...]:
+    """(language, text) of every language-tagged rdfs:label of ``subject``, sorted; one per language."""
+    found: dict[str, str] = {}
+    for label in sorted(reader.graph.objects(subject, reader.rdfs.label), key=str):
+        language = getattr(label, "language", None)
+        if language is None:
+            continue
+        if language in found and found[language] != str(label):
+            raise OntologyError(
+                f"{reader.source}: {reader.short(subject)} has two rdfs:label@{language} "
+                f"(\"{found[language]}\", \"{label}\"); keep one per language"
+            )
+        found[language] = str(label)
+    return tuple(sorted(found.items()))
+
+
+def _read_catalogue(reader: "_Reader") -> tuple[KubaEntry, ...]:
+    entries = []
+    seen: set[str] = set()
+    for subject in sorted(reader.graph.subjects(reader.rdf.type, reader.ns["KubaCatalogueEntry"]), key=str):
+        code = reader.text(subject, "code", required=True)
+        if code in seen:
+            raise reader.fail(subject, "code", f'"{code}"', "another catalogue entry has this code; codes are unique")
+        seen.add(code)
+        entries.append(KubaEntry(code=code, labels=_labels(reader, subject)))
+    return tuple(sorted(entries, key=lambda e: e.code))
+
+
+def _check_kuba_codes(reader: "_Reader", elements, catalogue: tuple[KubaEntry, ...]) -> None:
+    codes = {entry.code for entry in catalogue}
+    for element in elements:
+        if element.kuba_code is not None and element.kuba_code not in codes:
+            known = ", ".join(sorted(codes)) or "none"
+            raise OntologyError(
+                f"{reader.source}: triple 'bt:{element.concept} bt:kubaCode \"{element.kuba_code}\"': "
+                f"the KUBA catalogue of the ontology has no code {element.kuba_code} (known: {known}); "
+                "correct the code or add a bt:KubaCatalogueEntry with this bt:code"
+            )
 
 
 # --- parsing ------------------------------------------------------------------------------
@@ -346,6 +439,8 @@ def _read_nodes(reader: _Reader) -> tuple[SpatialNode, ...]:
                 name=reader.text(subject, "kubaName") or keys[subject],
                 parent=None if parent_term is None else keys[parent_term],
                 usage_type=_check_usage(reader, subject, ifc_class),
+                labels=_labels(reader, subject),
+                property_sets=_property_sets(reader, subject, ifc_class, predefined),
             )
         )
     return _order_tree(reader, raw, {keys[s]: s for s in subjects})
@@ -448,6 +543,8 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 round=_flag(reader, subject, "round", default=False),
                 stepped=_flag(reader, subject, "stepped", default=False),
                 on_ground=_flag(reader, subject, "onGround", default=False),
+                labels=_labels(reader, subject),
+                kuba_code=reader.text(subject, "kubaCode"),
             )
         )
     if not elements:
@@ -547,6 +644,7 @@ def _property_sets(reader: _Reader, subject, ifc_class: str, predefined: str | N
             properties.append((prop_name, value.toPython()))
         if name.startswith("Pset_"):
             _check_standard_pset(reader, subject, name, properties, ifc_class, predefined)
+            properties = _list_values(reader, subject, name, properties)
         specs.append(PropertySetSpec(name=name, properties=tuple(sorted(properties))))
     return tuple(sorted(specs, key=lambda s: s.name))
 
@@ -700,6 +798,37 @@ def _check_standard_pset(
                 subject, "propertySet", where,
                 f"{name}.{prop} must be one of {', '.join(allowed)}, not {value!r}",
             )
+
+
+def _list_values(reader: _Reader, subject, name: str, properties: list) -> list:
+    """Values of P_LISTVALUE properties as tuples: the ontology gives them as one string
+    of space-separated items ("true true false" for a list of IfcBoolean)."""
+    template = _pset_templates().get_by_name(name)
+    kinds = {prop.Name: prop for prop in template.HasPropertyTemplates}
+    out = []
+    for prop, value in properties:
+        spec = kinds[prop]
+        if spec.TemplateType != "P_LISTVALUE":
+            out.append((prop, value))
+            continue
+        items = str(value).split() if not isinstance(value, bool) else [str(value).lower()]
+        try:
+            if spec.PrimaryMeasureType == "IfcBoolean":
+                if any(item.lower() not in ("true", "false") for item in items):
+                    raise ValueError
+                parsed = tuple(item.lower() == "true" for item in items)
+            elif spec.PrimaryMeasureType in ("IfcLabel", "IfcText", "IfcIdentifier"):
+                parsed = tuple(items)
+            else:
+                parsed = tuple(float(item) for item in items)
+        except ValueError:
+            raise reader.fail(
+                subject, "propertySet", f'[ bt:name "{name}" ; bt:property [ bt:name "{prop}" ] ]',
+                f"{name}.{prop} is a list of {spec.PrimaryMeasureType}; give its items separated by "
+                f"spaces, e.g. \"true true false\", not {value!r}",
+            ) from None
+        out.append((prop, parsed))
+    return out
 
 
 def enumerators(property_template) -> tuple[str, ...]:

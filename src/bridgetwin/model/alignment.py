@@ -1,0 +1,141 @@
+"""IfcAlignment from a fitted :class:`~bridgetwin.model.layout.Layout`, and elements placed
+along it with IfcLinearPlacement.
+
+The alignment is built with IfcOpenShell's ``ifcopenshell.api.alignment``: the business
+logic (IfcAlignmentHorizontal / IfcAlignmentVertical of IfcAlignmentSegment, each closed
+by a zero-length segment) and its geometry (IfcCompositeCurve of IfcCurveSegment for the
+plan, IfcGradientCurve over it), plus the starting station (IfcReferent, Pset_Stationing).
+No IfcAlignmentCant: a road axis read from a point cloud carries no cant.
+
+Elements are placed on the horizontal curve (IfcCompositeCurve): DistanceAlong is the
+station of the element's centre in the axis frame, OffsetLateral its offset (positive to
+the left, as IFC counts it), OffsetVertical its height in the local frame. The placement
+frame follows the plan tangent with z up; IfcOpenShell evaluates it (the same kernel the
+validator uses) and the element's vertices are written in that frame, so the body lands
+exactly where the mesh is. CartesianPosition carries the same frame as a fallback for
+readers without linear referencing. Placing on the horizontal curve rather than the
+gradient curve keeps the frame upright: web-ifc 0.0.78 does not tilt it with the
+gradient as IfcOpenShell does, and would show a sloping bridge's elements displaced.
+
+Example::
+
+    from bridgetwin.model.alignment import add_alignment, linear_placement
+    alignment, curve = add_alignment(model, layout, "Achse")
+    placement, matrix = linear_placement(model, curve, station=40.0, lateral=0.0, vertical=2.5)
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+
+import numpy as np
+
+from bridgetwin.core.errors import ModelError
+from bridgetwin.model.layout import Layout
+
+
+class AlignmentCoverageError(ModelError):
+    """An element lies beyond the ends of the alignment it is to be placed along."""
+
+
+def add_alignment(file, layout: Layout, name: str):
+    """Add an IfcAlignment (horizontal and vertical layouts, geometry, start station 0) of
+    ``layout`` to ``file``, aggregated to its IfcProject.
+
+    Returns (IfcAlignment, the horizontal IfcCompositeCurve elements are placed on).
+    """
+    import ifcopenshell.api.alignment as api
+
+    alignment = api.create(file, name, include_vertical=True)
+    horizontal = api.get_horizontal_layout(alignment)
+    vertical = api.get_vertical_layout(alignment)
+    for segment in layout.horizontal:
+        radius = float(segment.radius)
+        parameters = file.createIfcAlignmentHorizontalSegment(
+            StartPoint=file.createIfcCartesianPoint(tuple(float(v) for v in segment.start)),
+            StartDirection=float(segment.direction),
+            StartRadiusOfCurvature=radius,
+            EndRadiusOfCurvature=radius,
+            SegmentLength=float(segment.length),
+            PredefinedType=segment.kind,
+        )
+        with quiet_kernel():
+            api.create_layout_segment(file, horizontal, parameters)
+    for segment in layout.vertical:
+        radius = segment.radius
+        parameters = file.createIfcAlignmentVerticalSegment(
+            StartDistAlong=float(segment.start),
+            HorizontalLength=float(segment.length),
+            StartHeight=float(segment.start_height),
+            StartGradient=float(segment.start_gradient),
+            EndGradient=float(segment.end_gradient),
+            RadiusOfCurvature=None if radius is None else float(radius),
+            PredefinedType=segment.kind,
+        )
+        with quiet_kernel():
+            api.create_layout_segment(file, vertical, parameters)
+    with quiet_kernel():
+        api.add_stationing_referent(file, name="0+000.000", alignment=alignment, distance_along=0.0, station=0.0)
+    return alignment, api.get_basis_curve(alignment)
+
+
+def linear_placement(file, curve, station: float, lateral: float, vertical: float):
+    """An IfcLinearPlacement on ``curve`` at ``station`` (metres along it), ``lateral``
+    (metres, left positive) and ``vertical`` (metres), with its CartesianPosition.
+
+    Returns (placement, (4, 4) float64 matrix of its frame in the local coordinates).
+    """
+    import ifcopenshell.api.alignment as api
+    import ifcopenshell.util.placement
+
+    placement = file.createIfcLinearPlacement(
+        RelativePlacement=file.createIfcAxis2PlacementLinear(
+            Location=file.createIfcPointByDistanceExpression(
+                DistanceAlong=file.createIfcLengthMeasure(float(station)),
+                OffsetLateral=float(lateral),
+                OffsetVertical=float(vertical),
+                OffsetLongitudinal=None,
+                BasisCurve=curve,
+            )
+        )
+    )
+    with quiet_kernel():
+        api.update_fallback_position(file, placement)
+        matrix = np.asarray(ifcopenshell.util.placement.get_local_placement(placement), dtype=np.float64)
+    return placement, matrix
+
+
+def check_covered(name: str, station: float, layout: Layout, tolerance: float) -> None:
+    """Raise :class:`AlignmentCoverageError` naming element ``name`` when its centre's
+    ``station`` lies more than ``tolerance`` metres before the start or after the end of
+    the alignment."""
+    if -tolerance <= station <= layout.length + tolerance:
+        return
+    raise AlignmentCoverageError(
+        f"alignment: element {name} lies at station {station:.2f} m, beyond the axis (0 to "
+        f"{layout.length:.2f} m); give an axis that runs past every element (--axis) or build without one"
+    )
+
+
+@contextlib.contextmanager
+def quiet_kernel():
+    """Silence the geometry kernel's own writes to the process's standard output while
+    the block runs: IfcOpenShell 0.9.0 prints a debug line ("local z: ...") for every
+    linear placement it evaluates, which would flood the command line's output."""
+    sys.stdout.flush()
+    try:
+        saved = os.dup(1)
+    except OSError:  # no file descriptor 1 (embedded interpreter): nothing to silence
+        yield
+        return
+    try:
+        with open(os.devnull, "w") as null:
+            os.dup2(null.fileno(), 1)
+            try:
+                yield
+            finally:
+                os.dup2(saved, 1)
+    finally:
+        os.close(saved)
