@@ -437,9 +437,9 @@ def build_command(
     if result.alignment is not None:
         horizontal, vertical, plan, height = result.alignment
         along = f", IfcAlignment of {horizontal} + {vertical} segments (within {plan:.2f} m / {height:.2f} m)"
-    console.print(f"wrote {result.path}: {total} elements ({parts}), {frame}{along}")
+    console.print(f"wrote {result.path}: {total} elements ({parts}), {frame}{along}", soft_wrap=True)
     for note in result.notes:
-        console.print(note)
+        console.print(note, soft_wrap=True, markup=False)
 
 
 @app.command("run")

@@ -125,7 +125,7 @@ def test_a_cloud_without_a_crs_builds_in_its_local_frame_and_says_so_in_one_line
     assert result.returncode == 0, result.stderr
     model = ifcopenshell.open(str(target))
     assert not model.by_type("IfcMapConversion") and not model.by_type("IfcProjectedCRS")
-    said = [line for line in result.stdout.splitlines() if "no CRS" in line]
+    said = [line for line in (result.stdout + result.stderr).splitlines() if "no CRS" in line]
     assert len(said) == 1 and "local frame" in said[0] and "IfcMapConversion" in said[0]
     # the coordinates stay those of the scan's frame
     points = np.concatenate([np.asarray(p.CoordList) for p in model.by_type("IfcCartesianPointList3D")])

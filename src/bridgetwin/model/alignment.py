@@ -33,7 +33,7 @@ import sys
 import numpy as np
 
 from bridgetwin.core.errors import ModelError
-from bridgetwin.model.layout import Layout
+from bridgetwin.model.layout import HorizontalSegment, Layout
 
 
 class AlignmentCoverageError(ModelError):
@@ -51,7 +51,14 @@ def add_alignment(file, layout: Layout, name: str):
     alignment = api.create(file, name, include_vertical=True)
     horizontal = api.get_horizontal_layout(alignment)
     vertical = api.get_vertical_layout(alignment)
-    for segment in layout.horizontal:
+    pieces = list(layout.horizontal)
+    if pieces[0].kind != "LINE":
+        # web-ifc 0.0.78 evaluates a composite curve that opens with an arc about the
+        # wrong point (every element lands a radius away); a zero-length line first
+        # (the same point and heading) makes it read the arc correctly
+        first = pieces[0]
+        pieces.insert(0, HorizontalSegment("LINE", first.start, first.direction, 0.0, 0.0))
+    for segment in pieces:
         radius = float(segment.radius)
         parameters = file.createIfcAlignmentHorizontalSegment(
             StartPoint=file.createIfcCartesianPoint(tuple(float(v) for v in segment.start)),

@@ -173,6 +173,6 @@ def _alignment_summary(model) -> tuple[int, int, float, float] | None:
     if not alignments:
         return None
     psets = ifcopenshell.util.element.get_psets(alignments[0]).get("BridgeTwin_AlignmentFit", {})
-    horizontal = len(model.by_type("IfcAlignmentHorizontalSegment")) - 1
-    vertical = len(model.by_type("IfcAlignmentVerticalSegment")) - 1
+    horizontal = sum(1 for s in model.by_type("IfcAlignmentHorizontalSegment") if s.SegmentLength > 0)
+    vertical = sum(1 for s in model.by_type("IfcAlignmentVerticalSegment") if s.HorizontalLength > 0)
     return horizontal, vertical, float(psets.get("PlanDeviation", 0.0)), float(psets.get("HeightDeviation", 0.0))

@@ -511,6 +511,7 @@ class _Writer:
             entity.PredefinedType = "USERDEFINED"
             entity.ElementType = spec.object_type or spec.predefined_type
         self.guid_keys[entity.id()] = f"type/{spec.key}"
+        self.api.project.assign_declaration(self.file, definitions=[entity], relating_context=self.project)
         templates = ifcopenshell.util.pset.get_template("IFC4X3")
         on_type = set(templates.get_applicable_names(type_class, predefined_type=entity.PredefinedType or ""))
         for pset in spec.property_sets:
@@ -529,6 +530,7 @@ class _Writer:
         name in the model's language; Description: its names in every language),
         associated with every element of the class."""
         import ifcopenshell.api.classification
+        import ifcopenshell.guid
 
         if not self.by_class:
             return
@@ -541,14 +543,17 @@ class _Writer:
             entry = self.ontology.kuba_entry(spec.kuba_code) if spec.kuba_code else None
             if entry is not None:
                 names.update(dict(entry.labels))
-            reference = ifcopenshell.api.classification.add_reference(
-                f,
-                products=self.by_class[key],
-                identification=spec.kuba_code,
-                name=names.get(self.language, spec.kuba_name),
-                classification=system,
+            # created here, not with classification.add_reference: that api reuses any
+            # reference of the same Identification, and classes without a code share None
+            reference = f.createIfcClassificationReference(
+                Identification=spec.kuba_code,
+                Name=names.get(self.language, spec.kuba_name),
+                Description="; ".join(f"{lang}: {text}" for lang, text in sorted(names.items())),
+                ReferencedSource=system,
             )
-            reference.Description = "; ".join(f"{lang}: {text}" for lang, text in sorted(names.items()))
+            f.createIfcRelAssociatesClassification(
+                GlobalId=ifcopenshell.guid.new(), RelatedObjects=self.by_class[key], RelatingClassification=reference
+            )
 
     # --- the bridge and its parts -------------------------------------------------------------
 

@@ -345,11 +345,14 @@ def _fit_vertical(s, z, tolerance, max_pieces):
         curved = np.ones(len(breaks) - 1, dtype=bool)
         params, error = solve(breaks, curved)
     if curved.any():
+        # a vertical curve that moves the height by less than half the tolerance is a
+        # constant gradient, unless that moves the layout beyond the tolerance
         changes = np.zeros(len(breaks) - 1)
         changes[curved] = params[2:]
-        lengths = np.diff(breaks)
-        curved = np.abs(changes) * lengths / 8.0 >= tolerance / 2.0
-        params, error = solve(breaks, curved)
+        kept = np.abs(changes) * np.diff(breaks) / 8.0 >= tolerance / 2.0
+        kept_params, kept_error = solve(breaks, kept)
+        if kept_error.max() <= max(tolerance, error.max()):
+            curved, params, error = kept, kept_params, kept_error
     segments = _vertical_segments(params, breaks, curved)
     return _merge_gradients(segments), float(error.max())
 
