@@ -138,3 +138,45 @@ def test_a_bridge_part_directly_in_the_site_is_rejected(tmp_path):
 def test_a_root_that_is_not_a_site_is_rejected(tmp_path):
     path = _broken(tmp_path, 'bt:ifcClass "IfcSite"', 'bt:ifcClass "IfcBuilding"')
     assert "must be an IfcSite" in _error(path)
+
+
+def test_every_class_and_spatial_element_has_its_name_in_four_languages():
+    ontology = load_ontology()
+    for item in (*ontology.elements, *ontology.nodes):
+        assert {language for language, _ in item.labels} == {"de", "fr", "it", "en"}, item.key
+    pier = ontology.element("pier")
+    assert pier.names() == {"de": "Pfeiler", "fr": "Pile", "it": "Pila", "en": "Pier"}
+    assert pier.element_name(2, "it") == "Pila 2"
+    assert ontology.node("Substructure").name_in("fr") == "Infrastructure"
+
+
+def _variant(tmp_path, extra: str):
+    path = tmp_path / "bridge.ttl"
+    path.write_text(default_ontology_path().read_text(encoding="utf-8") + "\n" + extra, encoding="utf-8")
+    return path
+
+
+def test_two_names_in_one_language_are_refused(tmp_path):
+    path = _variant(tmp_path, 'bt:Pier rdfs:label "Stütze"@de .\n')
+    with pytest.raises(OntologyError, match=r"bt:Pier has two rdfs:label@de"):
+        load_ontology(path)
+
+
+def test_a_list_property_that_is_not_a_list_of_booleans_is_refused(tmp_path):
+    text = default_ontology_path().read_text(encoding="utf-8").replace(
+        '"DisplacementAccommodated" ; bt:value "true true false"', '"DisplacementAccommodated" ; bt:value "yes no"'
+    )
+    path = tmp_path / "bridge.ttl"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(OntologyError, match=r"DisplacementAccommodated is a list of IfcBoolean"):
+        load_ontology(path)
+
+
+def test_a_spatial_element_takes_its_property_sets_from_the_ontology(tmp_path):
+    path = _variant(tmp_path, """
+bt:Bridge bt:propertySet [ bt:name "Pset_BridgeCommon" ;
+                           bt:property [ bt:name "StructureIndicator" ; bt:value "COMPOSITE" ] ] .
+""")
+    bridge = load_ontology(path).node("Bridge")
+    (pset,) = bridge.property_sets
+    assert (pset.name, pset.as_dict()) == ("Pset_BridgeCommon", {"StructureIndicator": "COMPOSITE"})

@@ -194,3 +194,20 @@ def test_the_axis_beside_the_labeled_cloud_becomes_the_alignment(inputs, run, tm
     assert {e.ObjectPlacement.is_a() for e in model.by_type("IfcElement")} == {"IfcLinearPlacement"}
     # the cloud's link is relative to the model's folder
     assert {ref.Location for ref in model.by_type("IfcDocumentReference")} == {f"segment/{cloud.name}"}
+
+
+def test_the_project_file_s_model_section_is_checked_before_any_data_is_read(tmp_path):
+    from bridgetwin.core.errors import ProjectError
+    from bridgetwin.pipeline import load_project
+
+    (tmp_path / "scan.laz").write_bytes(b"")
+    (tmp_path / "templates").mkdir()
+    project = tmp_path / "project.toml"
+    base = '[project]\ncloud = "scan.laz"\ntemplates = "templates"\n'
+    project.write_text(base + '[model]\nlanguage = "it"\nauthor = "Lucia Rossi"\norganisation = "Studio Rossi"\n',
+                       encoding="utf-8")
+    loaded = load_project(project)
+    assert (loaded.model.language, loaded.model.author, loaded.model.organisation) == ("it", "Lucia Rossi", "Studio Rossi")
+    project.write_text(base + '[model]\nlanguage = "xx"\n', encoding="utf-8")
+    with pytest.raises(ProjectError, match=r"\[model\] language: 'xx'"):
+        load_project(project)
