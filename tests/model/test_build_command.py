@@ -163,7 +163,7 @@ def test_an_axis_that_ends_before_an_element_is_one_line_naming_it(inputs, run):
 
     folder, cloud, mesh_dir = inputs
     short = folder / "short.csv"
-    write_axis_csv(bridge_axis(start=-5.0, end=30.0), short)  # stops short of pier 2 at 40 m
+    write_axis_csv(bridge_axis(start=-5.0, end=5.0), short)  # ends 35 m before pier 2
     target = folder / "short.ifc"
     result = run("build", cloud, mesh_dir, "-o", target, "--epsg", "2056", "--axis", short, cwd=folder)
     assert result.returncode == 2

@@ -87,9 +87,24 @@ def test_the_fallback_position_is_where_the_linear_placement_lies(built):
         assert np.allclose(computed, fallback, atol=1e-6), element.Tag
 
 
-def test_an_axis_that_stops_before_an_element_names_the_element(meshes):
-    short = bridge_axis(start=-5.0, end=30.0)
-    with pytest.raises(AlignmentCoverageError, match=r"element (pier_2|bearing_2|box_girder_1|.*) lies at station"):
+def test_an_axis_that_stops_with_the_deck_is_carried_on_to_cover_the_abutments(meshes):
+    import ifcopenshell.api.alignment as alignment_api
+
+    # the axis starts at pier 1 (x = 0); the abutment reaches back to x = -14
+    model = build_model(meshes, load_ontology(), ModelSettings(project_name="kurz"), axis=bridge_axis(start=0.0))
+    (alignment,) = model.by_type("IfcAlignment")
+    segments = [s.DesignParameters for s in alignment_api.get_layout_segments(alignment_api.get_horizontal_layout(alignment))]
+    assert segments[0].PredefinedType == "LINE" and 14.0 <= segments[0].SegmentLength <= 15.5
+    (referent,) = model.by_type("IfcReferent")
+    assert _psets(referent)["Pset_Stationing"]["Station"] == -segments[0].SegmentLength
+    distances = [e.ObjectPlacement.RelativePlacement.Location.DistanceAlong.wrappedValue
+                 for e in model.by_type("IfcElement")]
+    assert min(distances) >= 0.0
+
+
+def test_an_element_far_beyond_the_axis_is_one_error_naming_it(meshes):
+    short = bridge_axis(start=-5.0, end=5.0)  # pier 2 and its bearing stand 35 m past its end
+    with pytest.raises(AlignmentCoverageError, match=r"element (bearing_2|pier_2) lies at station .* more than 30 m beyond"):
         build_model(meshes, load_ontology(), ModelSettings(project_name="kurz"), axis=short)
 
 

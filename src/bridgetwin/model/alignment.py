@@ -83,8 +83,9 @@ def add_alignment(file, layout: Layout, name: str):
         )
         with quiet_kernel():
             api.create_layout_segment(file, vertical, parameters)
+    start = float(layout.start_station)
     with quiet_kernel():
-        api.add_stationing_referent(file, name="0+000.000", alignment=alignment, distance_along=0.0, station=0.0)
+        api.add_stationing_referent(file, name=station_name(start), alignment=alignment, distance_along=0.0, station=start)
     return alignment, api.get_basis_curve(alignment)
 
 
@@ -114,16 +115,33 @@ def linear_placement(file, curve, station: float, lateral: float, vertical: floa
     return placement, matrix
 
 
-def check_covered(name: str, station: float, layout: Layout, tolerance: float) -> None:
-    """Raise :class:`AlignmentCoverageError` naming element ``name`` when its centre's
-    ``station`` lies more than ``tolerance`` metres before the start or after the end of
-    the alignment."""
-    if -tolerance <= station <= layout.length + tolerance:
-        return
-    raise AlignmentCoverageError(
-        f"alignment: element {name} lies at station {station:.2f} m, beyond the axis (0 to "
-        f"{layout.length:.2f} m); give an axis that runs past every element (--axis) or build without one"
-    )
+def station_name(station: float) -> str:
+    """"0+123.456" for 123.456 m, "-0+012.000" for -12 m (kilometre + metres)."""
+    sign = "-" if station < 0 else ""
+    kilometres, metres = divmod(abs(station), 1000.0)
+    return f"{sign}{int(kilometres)}+{metres:07.3f}"
+
+
+def covering(name_stations: list[tuple[str, float, float, float]], length: float, extension: float) -> tuple[float, float]:
+    """How far to carry the alignment on before its start and after its end so that it
+    covers every element, at most ``extension`` metres each way.
+
+    name_stations : (element name, its lowest station, its centre's station, its highest
+        station) in metres along the fitted axis (0 at its start, ``length`` at its end)
+    Returns (before, after) in metres; raises :class:`AlignmentCoverageError` naming the
+    first element whose centre lies more than ``extension`` beyond an end.
+    """
+    before = after = 0.0
+    for name, low, centre, high in name_stations:
+        if centre < -extension or centre > length + extension:
+            raise AlignmentCoverageError(
+                f"alignment: element {name} lies at station {centre:.2f} m, more than {extension:g} m beyond "
+                f"the axis (0 to {length:.2f} m); give an axis that runs past every element (--axis), "
+                "or build without one (--no-alignment)"
+            )
+        before = max(before, min(extension, -low))
+        after = max(after, min(extension, high - length))
+    return before, after
 
 
 @contextlib.contextmanager

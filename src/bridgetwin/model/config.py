@@ -33,8 +33,10 @@ class ModelSettings:
     alignment_tolerance : largest wanted distance of an axis point from the fitted
         alignment (lines, arcs, gradients), metres; an estimated axis is noisy at about
         0.1 m, so a smaller value makes the alignment follow the noise
-    coverage_tolerance : how far beyond the alignment's ends an element's centre may lie
-        and still be placed along it, metres
+    alignment_extension : the alignment is carried on along its end tangents to cover
+        the elements beyond the axis's ends (an estimated axis stops with the deck, the
+        abutments and approach slabs lie past it), at most this far, metres; an element
+        whose centre lies further is an error
     merge_tolerance : vertices closer than this are merged before writing, metres
     min_face_area : triangles smaller than this are dropped as degenerate, square metres
     application : name written as the authoring application in the file header
@@ -52,7 +54,7 @@ class ModelSettings:
     author: str | None = None
     organisation: str | None = None
     alignment_tolerance: float = 0.2
-    coverage_tolerance: float = 0.5
+    alignment_extension: float = 30.0
     merge_tolerance: float = 1e-6
     min_face_area: float = 1e-12
     application: str = "bridgetwin"
@@ -65,8 +67,8 @@ class ModelSettings:
                 f"origin_step / height_step: must be > 0 metres, got {self.origin_step} / {self.height_step}"
             )
         check_language(self.language)
-        if self.alignment_tolerance <= 0 or self.coverage_tolerance < 0:
-            raise ParameterError("alignment_tolerance must be > 0 and coverage_tolerance >= 0 metres")
+        if self.alignment_tolerance <= 0 or self.alignment_extension < 0:
+            raise ParameterError("alignment_tolerance must be > 0 and alignment_extension >= 0 metres")
         if self.merge_tolerance < 0 or self.min_face_area < 0:
             raise ParameterError("merge_tolerance / min_face_area: must be >= 0")
         if self.origin is not None and len(self.origin) != 3:

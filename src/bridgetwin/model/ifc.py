@@ -106,26 +106,57 @@ def build_model(
     Raises ModelError naming the mesh when a class is unknown or a mesh is unusable, and
     AlignmentCoverageError naming the element when it lies beyond the axis.
     """
-    from bridgetwin.model.layout import fit_layout
-
     crs = check_inputs(settings)
     if not meshes:
         raise ModelError("build: no element meshes given; run the mesh stage first")
     ordered = sorted(meshes, key=lambda m: (m.class_name, m.instance))
     _check_meshes(ordered, ontology)
     origin = local_origin(ordered, settings, georeferenced=crs is not None)
-    layout = None
-    if axis is not None:
-        layout = fit_layout(axis.points - origin, settings.alignment_tolerance)
+    layout = None if axis is None else covering_layout(ordered, ontology, settings, axis.points - origin, origin)
     writer = _Writer(ontology, settings, crs, origin, layout)
     writer.spatial_structure()
     prepared = [prepare_mesh(mesh, origin, settings) for mesh in ordered]
-    writer.check_coverage(ordered, prepared)
+    writer.place_along(ordered, prepared)
     for mesh, shape in zip(ordered, prepared):
         record = (records or {}).get((mesh.class_name, mesh.instance))
         writer.element(mesh, shape, record)
     writer.finish()
     return writer.file
+
+
+def along_alignment(ontology: Ontology, spec: ElementClass) -> bool:
+    """Elements in the facility (under the IfcBridge) are placed along its axis; those
+    contained directly in the site (terrain) keep a local placement."""
+    key = spec.container
+    while key is not None:
+        node = ontology.node(key)
+        if node.ifc_class == "IfcSite":
+            return False
+        if node.ifc_class in ("IfcBridge", "IfcFacility", "IfcRoad", "IfcRailway", "IfcMarineFacility"):
+            return True
+        key = node.parent
+    return False
+
+
+def covering_layout(meshes: list[ElementMesh], ontology: Ontology, settings: ModelSettings, points, origin):
+    """The layout fitted to the axis ``points`` (M, 3) (local frame), carried on along
+    its end tangents as far as the elements placed along it reach (at most
+    ``settings.alignment_extension``, whole metres); AlignmentCoverageError names an
+    element whose centre lies further beyond an end."""
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.model.alignment import covering
+    from bridgetwin.model.layout import extend_layout, fit_layout
+
+    layout = fit_layout(points, settings.alignment_tolerance)
+    frame = axis_frame(Alignment(layout.polyline()))
+    rows = []
+    for mesh in meshes:
+        if along_alignment(ontology, ontology.element(mesh.class_name)):
+            stations = frame.to_sth(mesh.vertices - origin)[:, 0]
+            low, high = float(stations.min()), float(stations.max())
+            rows.append((mesh.name, low, (low + high) / 2.0, high))
+    before, after = covering(rows, layout.length, settings.alignment_extension)
+    return extend_layout(layout, float(np.ceil(before)), float(np.ceil(after)))
 
 
 def write_ifc(model, path: str | Path) -> Path:
@@ -298,33 +329,17 @@ class _Writer:
         # station/offset/height of the elements, measured on the fitted layout itself
         self.frame = axis_frame(Alignment(self.layout.polyline()))
 
-    def check_coverage(self, meshes: list[ElementMesh], prepared: list[PreparedMesh]) -> None:
-        """The station, offset and height of every element placed along the alignment
-        (the centre of its box in the axis frame); an element beyond the axis fails."""
-        from bridgetwin.model.alignment import check_covered
-
+    def place_along(self, meshes: list[ElementMesh], prepared: list[PreparedMesh]) -> None:
+        """The distance along the alignment, offset and height of every element placed
+        along it (the centre of its box in the axis frame)."""
         if self.frame is None:
             return
         for mesh, shape in zip(meshes, prepared):
-            if not self._along_alignment(self.ontology.element(mesh.class_name)):
+            if not along_alignment(self.ontology, self.ontology.element(mesh.class_name)):
                 continue
             sth = self.frame.to_sth(shape.vertices)
             centre = (sth.min(axis=0) + sth.max(axis=0)) / 2.0
-            check_covered(mesh.name, float(centre[0]), self.layout, self.settings.coverage_tolerance)
             self.frames[(mesh.class_name, mesh.instance)] = tuple(float(v) for v in centre)
-
-    def _along_alignment(self, spec: ElementClass) -> bool:
-        """Elements in the facility (under the IfcBridge) are placed along its axis;
-        those contained directly in the site (terrain) keep a local placement."""
-        key = spec.container
-        while key is not None:
-            node = self.ontology.node(key)
-            if node.ifc_class == "IfcSite":
-                return False
-            if node.ifc_class in ("IfcBridge", "IfcFacility", "IfcRoad", "IfcRailway", "IfcMarineFacility"):
-                return True
-            key = node.parent
-        return False
 
     def _site_reference(self, site) -> None:
         """IfcSite RefLatitude / RefLongitude / RefElevation of the local origin."""
@@ -604,8 +619,9 @@ class _Writer:
         if self.frame is not None:
             sth = self.frame.to_sth(world)
             low, high = sth.min(axis=0), sth.max(axis=0)
-            values["StationStart"] = self.file.createIfcLengthMeasure(float(low[0]))
-            values["StationEnd"] = self.file.createIfcLengthMeasure(float(high[0]))
+            start = self.layout.start_station
+            values["StationStart"] = self.file.createIfcLengthMeasure(float(low[0] + start))
+            values["StationEnd"] = self.file.createIfcLengthMeasure(float(high[0] + start))
         else:
             low, high = world.min(axis=0), world.max(axis=0)
         heights = world[:, 2]

@@ -369,7 +369,10 @@ def _tessellate(f, mapping: Ifc4Mapping, summary: Ifc4Summary) -> None:
                     ifcopenshell.util.element.remove_deep2(f, item)
         placement = product.ObjectPlacement
         if placement is not None and needs & set(f.traverse(placement)):
-            matrix = ifcopenshell.util.placement.get_local_placement(placement)
+            from bridgetwin.model.alignment import quiet_kernel
+
+            with quiet_kernel():
+                matrix = ifcopenshell.util.placement.get_local_placement(placement)
             product.ObjectPlacement = f.createIfcLocalPlacement(None, _axis_placement(f, matrix))
             changed = True
         if changed:

@@ -108,6 +108,8 @@ class Layout:
     length : horizontal length, metres
     plan_deviation : largest plan distance of an axis point from the layout, metres
     height_deviation : largest height difference of an axis point from the layout, metres
+    start_station : station at the start of the layout (distance along 0), metres: the
+        axis's first point has station 0, so a layout carried on before it starts below 0
     """
 
     horizontal: tuple[HorizontalSegment, ...]
@@ -115,6 +117,7 @@ class Layout:
     length: float
     plan_deviation: float
     height_deviation: float
+    start_station: float = 0.0
 
     def plan(self, s: np.ndarray) -> np.ndarray:
         """(N, 2) positions at stations ``s`` (clamped to the layout)."""
@@ -144,6 +147,33 @@ class Layout:
         """(K, 3) points of the layout every ``step`` metres (and at its end)."""
         s = np.unique(np.append(np.arange(0.0, self.length, step), self.length))
         return np.column_stack([self.plan(s), self.height(s)])
+
+
+def extend_layout(layout: Layout, before: float, after: float) -> Layout:
+    """``layout`` carried on along its end tangents (a LINE and a CONSTANTGRADIENT) by
+    ``before`` metres before its start and ``after`` metres after its end; the station
+    of its old start stays what it was (``start_station`` drops by ``before``)."""
+    horizontal = list(layout.horizontal)
+    vertical = list(layout.vertical)
+    if before > 0:
+        first = horizontal[0]
+        tangent = np.array([np.cos(first.direction), np.sin(first.direction)])
+        start = np.asarray(first.start) - before * tangent
+        horizontal.insert(0, HorizontalSegment("LINE", (float(start[0]), float(start[1])), first.direction, 0.0, before))
+        v0 = vertical[0]
+        vertical = [VerticalSegment(s.kind, s.start + before, s.length, s.start_height, s.start_gradient, s.end_gradient)
+                    for s in vertical]
+        vertical.insert(0, VerticalSegment("CONSTANTGRADIENT", 0.0, before, v0.start_height - v0.start_gradient * before,
+                                           v0.start_gradient, v0.start_gradient))
+    if after > 0:
+        end, heading = horizontal[-1].end
+        horizontal.append(HorizontalSegment("LINE", (float(end[0]), float(end[1])), float(heading), 0.0, after))
+        last = vertical[-1]
+        height = float(last.height(np.array([last.length]))[0])
+        vertical.append(VerticalSegment("CONSTANTGRADIENT", last.start + last.length, after, height,
+                                        last.end_gradient, last.end_gradient))
+    return Layout(tuple(horizontal), tuple(vertical), layout.length + max(before, 0.0) + max(after, 0.0),
+                  layout.plan_deviation, layout.height_deviation, layout.start_station - max(before, 0.0))
 
 
 def _arc_points(start: np.ndarray, heading: float, curvature: float, u: np.ndarray) -> np.ndarray:
