@@ -291,3 +291,19 @@ def test_web_ifc_streams_every_element_where_ifcopenshell_places_it(built, meshe
         # web-ifc evaluates the arc of the alignment as a polyline: a few centimetres
         assert np.allclose(np.asarray(seen["low"]) + origin, mesh.vertices.min(axis=0), atol=0.05), mesh.name
         assert np.allclose(np.asarray(seen["high"]) + origin, mesh.vertices.max(axis=0), atol=0.05), mesh.name
+
+
+def test_the_closing_segment_continues_the_last_one_whichever_way_the_axis_heads(meshes):
+    import math
+
+    import ifcopenshell.api.alignment as alignment_api
+
+    from bridgetwin.core.types import Alignment
+
+    westward = Alignment(bridge_axis().points[::-1].copy())
+    model = build_model(meshes, load_ontology(), ModelSettings(project_name="west"), axis=westward)
+    (alignment,) = model.by_type("IfcAlignment")
+    segments = [s.DesignParameters for s in alignment_api.get_layout_segments(alignment_api.get_horizontal_layout(alignment))]
+    last, closing = segments[-2], segments[-1]
+    heading = last.StartDirection + (last.SegmentLength / last.StartRadiusOfCurvature if last.StartRadiusOfCurvature else 0.0)
+    assert math.cos(closing.StartDirection - heading) == pytest.approx(1.0, abs=1e-9)

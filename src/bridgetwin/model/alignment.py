@@ -27,6 +27,7 @@ Example::
 from __future__ import annotations
 
 import contextlib
+import math
 import os
 import sys
 
@@ -70,6 +71,11 @@ def add_alignment(file, layout: Layout, name: str):
         )
         with quiet_kernel():
             api.create_layout_segment(file, horizontal, parameters)
+    # ifcopenshell 0.9.0 sets the closing zero-length segment's StartDirection with
+    # atan(dy / dx), a half turn off when the axis ends heading west; set the true heading
+    end, heading = pieces[-1].end
+    closing = api.get_layout_segments(horizontal)[-1].DesignParameters
+    closing.StartDirection = float(math.atan2(math.sin(heading), math.cos(heading)))
     for segment in layout.vertical:
         radius = segment.radius
         parameters = file.createIfcAlignmentVerticalSegment(
