@@ -1,7 +1,8 @@
 """The bridge ontology: OWL 2 (Turtle) read with rdflib into frozen dataclasses.
 
 The ontology says how a bridge model is organised (site -> bridge -> bridge parts), which
-IFC class, predefined type, KUBA name, material, colour and property sets every element
+IFC class, predefined type, KUBA name (and code, from its KUBA catalogue), names in other
+languages (rdfs:label@de/@fr/@it/@en), material, colour and property sets every element
 class gets, and which spatial element contains it. The default is
 ``bridgetwin/data/ontology/bridge.ttl``; see that file for the vocabulary.
 
