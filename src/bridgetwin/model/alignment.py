@@ -37,6 +37,26 @@ from bridgetwin.core.errors import ModelError
 from bridgetwin.model.layout import HorizontalSegment, Layout
 
 
+#: longest circular arc written as one alignment segment, metres. web-ifc 0.0.78 follows
+#: an arc segment by a fixed number of chords, so a 350 m arc put elements up to 0.21 m
+#: off; arcs of this length keep its chord error to millimetres. A longer arc is written
+#: as equal consecutive arcs of the same radius (the same curve).
+ARC_PIECE = 20.0
+
+
+def _split_arc(segment: HorizontalSegment, longest: float) -> list[HorizontalSegment]:
+    if segment.kind != "CIRCULARARC" or segment.length <= longest:
+        return [segment]
+    count = int(math.ceil(segment.length / longest))
+    step = segment.length / count
+    parts, start, direction = [], np.asarray(segment.start), segment.direction
+    for _ in range(count):
+        part = HorizontalSegment(segment.kind, (float(start[0]), float(start[1])), direction, segment.curvature, step)
+        parts.append(part)
+        start, direction = part.end
+    return parts
+
+
 class AlignmentCoverageError(ModelError):
     """An element lies beyond the ends of the alignment it is to be placed along."""
 
@@ -59,6 +79,7 @@ def add_alignment(file, layout: Layout, name: str):
         # (the same point and heading) makes it read the arc correctly
         first = pieces[0]
         pieces.insert(0, HorizontalSegment("LINE", first.start, first.direction, 0.0, 0.0))
+    pieces = [part for segment in pieces for part in _split_arc(segment, ARC_PIECE)]
     for segment in pieces:
         radius = float(segment.radius)
         parameters = file.createIfcAlignmentHorizontalSegment(
