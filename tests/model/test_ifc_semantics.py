@@ -16,7 +16,7 @@ import pytest
 
 from bridgetwin.core.errors import OntologyError, ParameterError
 from bridgetwin.model import ModelSettings, build_model, load_ontology, write_ifc
-from bridgetwin.model.alignment import AlignmentCoverageError, quiet_kernel
+from bridgetwin.model.alignment import ARC_PIECE, AlignmentCoverageError, quiet_kernel
 from bridgetwin.model.ontology import default_ontology_path
 
 from conftest import EAST, bridge_axis, bridge_meshes
@@ -52,6 +52,7 @@ def test_the_axis_becomes_an_alignment_with_horizontal_and_vertical_layouts(buil
     arcs = [s for s in segments if s.SegmentLength > 0]
     assert {s.PredefinedType for s in arcs} == {"CIRCULARARC"}
     assert all(s.StartRadiusOfCurvature == pytest.approx(800.0, rel=0.05) for s in arcs)
+    assert all(s.SegmentLength <= ARC_PIECE + 1e-9 for s in arcs)  # web-ifc draws short arcs true
     gradients = [s.DesignParameters for s in alignment_api.get_layout_segments(vertical)]
     assert gradients[0].StartGradient == pytest.approx(0.02, abs=1e-3)
     assert alignment_api.get_curve(alignment).is_a("IfcGradientCurve")
