@@ -34,6 +34,7 @@ import numpy as np
 
 from bridgetwin.core.errors import StructuralError
 from bridgetwin.core.types import Alignment
+from bridgetwin.model.alignment import quiet_kernel
 from bridgetwin.model.ontology import ElementClass, Ontology, StructuralMaterial
 from bridgetwin.structural.config import GRAVITY, StructuralOptions
 from bridgetwin.structural.sections import SectionProperties, cut_polygons, section_properties, with_torsion
@@ -789,7 +790,8 @@ def _tessellation(product, name: str) -> tuple[np.ndarray, np.ndarray]:
         for item in rep.Items
     ]
     if items and all(item.is_a("IfcTriangulatedFaceSet") for item in items):
-        matrix = ifcopenshell.util.placement.get_local_placement(product.ObjectPlacement) if product.ObjectPlacement else np.eye(4)
+        with quiet_kernel():  # IfcOpenShell 0.9.0 prints a line per linear placement
+            matrix = ifcopenshell.util.placement.get_local_placement(product.ObjectPlacement) if product.ObjectPlacement else np.eye(4)
         vertices, faces, offset = [], [], 0
         for item in items:
             points = np.asarray(item.Coordinates.CoordList, dtype=float)
