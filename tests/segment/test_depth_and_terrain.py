@@ -95,3 +95,24 @@ def test_ground_step_and_depth_tolerance_are_checked():
         SegmentConfig(ground_step=0.0)
     with pytest.raises(ParameterError, match="depth_tolerance"):
         SegmentConfig(depth_tolerance=-0.05)
+
+
+def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terrain():
+    from bridgetwin.segment.refine import grow_labels
+
+    step = 0.1
+    s, h = np.meshgrid(np.arange(0.0, 4.0, step), np.arange(0.05, 3.0, step))
+    wall = np.column_stack([s.ravel(), np.full(s.size, 5.0), h.ravel()])  # upright, along the axis
+    gs, gt = np.meshgrid(np.arange(-2.0, 6.0, step), np.arange(2.0, 8.0, step))
+    terrain = np.column_stack([gs.ravel(), gt.ravel(), np.zeros(gs.size)])
+    far = np.column_stack([np.full(20, 9.0), np.full(20, 5.0), np.linspace(1.0, 2.0, 20)])  # a post 5 m off
+    sth = np.vstack([wall, terrain, far])
+    label = np.zeros(len(sth), np.uint8)
+    label[: len(wall)][wall[:, 0] < 2.0] = 7  # the match claimed the first two metres
+    grown = grow_labels(sth, label, SegmentConfig(grow_reach=0.25, grow_steps=4))
+    on_wall = grown[: len(wall)]
+    reached = wall[on_wall == 7, 0].max()
+    assert 2.6 <= reached <= 2.0 + 4 * 0.25  # four steps of at most 0.25 m (0.2 on this 0.1 m grid)
+    assert (grown[len(wall) : len(wall) + len(terrain)] == 0).all()
+    assert (grown[-20:] == 0).all()
+    assert (grow_labels(sth, label, SegmentConfig(grow_reach=None)) == label).all()

@@ -161,6 +161,9 @@ class SegmentConfig:
         match of a carried class stands only in a section where a deck class is matched
         too (a railing template finds posts in the ground and wing-wall tops beyond the
         deck; a deck it needs); empty = no such rule
+    grow_reach, grow_steps : an unlabeled point off the terrain within ``grow_reach``
+        metres of labeled points takes their majority class, ``grow_steps`` times over
+        (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
@@ -253,6 +256,8 @@ class SegmentConfig:
     deck_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().deck)))
     carried_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().carried)))
     ground_clearance: float | None = bounded(0.1, low=0.0, high=MAX_LENGTH)
+    grow_reach: float | None = bounded(0.25, above=0.0, high=MAX_LENGTH)
+    grow_steps: int = bounded(4, low=1, high=100)
     ground_cell: float = bounded(0.25, above=0.0, high=MAX_LENGTH)
     ground_reach: float = bounded(3.0, above=0.0, high=MAX_LENGTH)
     ground_slope: float = bounded(0.5, low=0.0, high=MAX_LENGTH)

@@ -327,6 +327,37 @@ def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.nda
     return (centre, normal) if rms <= tolerance else None
 
 
+def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np.ndarray:
+    """(N,) uint8 labels grown into the unlabeled points next to them: an unlabeled point
+    within ``grow_reach`` metres (3D) of labeled points takes the class most of them hold,
+    ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
+    what no match claimed (the face of a wall the template did not fit in one slice). The
+    terrain (:func:`ground_points`) is never grown into.
+
+    sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids
+    """
+    out = label.copy()
+    if config.grow_reach is None or not (label > 0).any():
+        return out
+    open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
+    for _ in range(config.grow_steps):
+        if len(open_points) == 0:
+            break
+        labeled = np.flatnonzero(out > 0)
+        distance, index = cKDTree(sth[labeled]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
+                                                       workers=-1)
+        found = np.isfinite(distance)
+        taken = found.any(axis=1)
+        if not taken.any():
+            break
+        near = np.where(found[taken], out[labeled[np.minimum(index[taken], len(labeled) - 1)]], 0)
+        classes = np.unique(near[near > 0])
+        votes = np.stack([(near == c).sum(axis=1) for c in classes], axis=1)
+        out[open_points[taken]] = classes[np.argmax(votes, axis=1)]
+        open_points = open_points[~taken]
+    return out
+
+
 def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: float) -> None:
     """A point won by a grown ring (the element mask grown for scan noise) takes the class
     of its nearest point won by an own mask, in 3D within ``reach`` metres: the ring of a

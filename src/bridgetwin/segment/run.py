@@ -21,7 +21,9 @@ from bridgetwin.segment.label import claim_image, mapping_image
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import PixelPoints, drop_ground, nearest_core, split_depth, split_feet, split_lines
+from bridgetwin.segment.refine import (
+    PixelPoints, drop_ground, grow_labels, nearest_core, split_depth, split_feet, split_lines,
+)
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -413,6 +415,9 @@ def segment_cloud(
     ground = drop_ground(sth, point_label, classes, config)
     point_label[ground] = 0
     point_score[ground] = -1.0
+    grown = grow_labels(sth, point_label, config)
+    point_score[grown != point_label] = -1.0
+    point_label = grown
     lap("refinement")
 
     instance, infos = number_instances(sth, point_label, classes, config, small)
