@@ -1,5 +1,8 @@
 """Command line: one command per stage. It parses arguments and calls the library; every
-:class:`BridgetwinError` becomes one line on stderr and exit code 2."""
+:class:`BridgetwinError` becomes one line on stderr and exit code 2 (3 for a partial
+result), a usage error (unknown option or command) exit code 64, Ctrl-C 130. Global
+options: ``--version``, ``-q`` / ``-v``; ``--json`` on every command that reports
+something. How it shows things lives in :mod:`bridgetwin.terminal`."""
 
 from __future__ import annotations
 
@@ -7,11 +10,37 @@ import sys
 from pathlib import Path
 
 import typer
+import typer.core
 from rich.console import Console
 
 from bridgetwin.core.errors import BridgetwinError
+from bridgetwin.terminal import EXIT_INTERRUPTED, EXIT_USAGE, Terminal, report
+
+# click's UsageError as typer bundles it (BadParameter, NoSuchOption, ... derive from it)
+UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
+
+
+class _Commands(typer.core.TyperGroup):
+    """The command group; a usage error anywhere under it exits with EXIT_USAGE (64), so
+    scripts tell a wrong command line from data that cannot work (2)."""
+
+    def make_context(self, *args, **kwargs):
+        try:
+            return super().make_context(*args, **kwargs)
+        except UsageError as error:
+            error.exit_code = EXIT_USAGE
+            raise
+
+    def invoke(self, ctx):
+        try:
+            return super().invoke(ctx)
+        except UsageError as error:
+            error.exit_code = EXIT_USAGE
+            raise
+
 
 app = typer.Typer(
+    cls=_Commands,
     add_completion=False,
     no_args_is_help=True,
     pretty_exceptions_enable=False,
@@ -23,6 +52,35 @@ app.add_typer(evaluate_app, name="evaluate")
 app.add_typer(template_app, name="template")
 
 console = Console(stderr=True)
+terminal = Terminal(console)
+_JSON = typer.Option(False, "--json", help="Print the result as JSON on stdout.")
+
+
+def _said(line: str) -> None:
+    """A result line for people (stderr, wrapped softly; silent with -q)."""
+    console.print(line, soft_wrap=True)
+
+
+def _print_version(value: bool) -> None:
+    if value:
+        from bridgetwin import __version__
+
+        print(f"bridgetwin {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def global_options(
+    version: bool = typer.Option(
+        False, "--version", callback=_print_version, is_eager=True, help="Print the version and exit."
+    ),
+    quiet: bool = typer.Option(False, "-q", "--quiet", help="Only errors on stderr: no messages, no progress bars."),
+    verbose: int = typer.Option(0, "-v", "--verbose", count=True, help="Show the log: -v INFO, -vv DEBUG (and tracebacks)."),
+) -> None:
+    """Point clouds of bridges to IFC 4.3 models."""
+    if quiet and verbose:
+        raise typer.BadParameter("give -q or -v, not both", param_hint="-q/-v")
+    terminal.set_verbosity(-1 if quiet else verbose)
 
 
 # --- info (io) -------------------------------------------------------------------------
@@ -38,7 +96,8 @@ def info_command(
 
     from bridgetwin.io.info import cloud_info, info_tables
 
-    info = cloud_info(path)
+    with terminal.progress(f"{path.name}", {"read": "reading", "spacing": "spacing"}) as steps:
+        info = cloud_info(path, progress=steps.update)
     if as_json:
         print(json.dumps(info.to_json(), indent=2))
         return
@@ -86,10 +145,9 @@ def prepare_command(
     ),
     chunk_size: int | None = typer.Option(None, "--chunk-size", help="Points read per chunk when streaming."),
     tile_points: int | None = typer.Option(None, "--tile-points", help="Target points per tile when streaming."),
+    as_json: bool = _JSON,
 ) -> None:
     """Crop, remove outliers and voxel-subsample a point cloud (streams large LAS/LAZ)."""
-    from rich.progress import BarColumn, Progress, TaskProgressColumn, TextColumn, TimeElapsedColumn
-
     from bridgetwin.prepare import PrepareConfig, prepare_file, read_polygon
 
     options = {
@@ -105,25 +163,13 @@ def prepare_command(
     }
     config = PrepareConfig(**{k: v for k, v in options.items() if v is not None or k in ("crop_box", "crop_polygon")})
     labels = {"read": "reading", "score": "scoring", "write": "writing"}
-    with Progress(
-        TextColumn("{task.description}"), BarColumn(), TaskProgressColumn(), TimeElapsedColumn(),
-        console=console, transient=True, disable=not console.is_terminal,
-    ) as bar:
-        tasks: dict[str, int] = {}
-
-        def progress(step: str, done: int, total: int) -> None:
-            if step not in tasks:
-                tasks[step] = bar.add_task(labels.get(step, step), total=total)
-            bar.update(tasks[step], completed=done, total=total)
-
-        report = prepare_file(input_path, output, config, progress=progress, stream=stream)
-    how = f"streamed in {report.tiles} tiles" if report.streamed else "in memory"
-    console.print(
-        f"wrote {report.out_path}: {report.points_out:,} points of {report.points_in:,} "
-        f"({how}; {report.points_cropped:,} after crop, {report.points_subsampled:,} after "
-        f"{config.spacing:g} m voxels, {report.points_subsampled - report.points_out:,} outliers removed)",
-        soft_wrap=True,
-    )
+    with terminal.progress(f"prepare {input_path.name}", labels) as steps:
+        done = prepare_file(input_path, output, config, progress=steps.update, stream=stream)
+    how = f"streamed in {done.tiles} tiles" if done.streamed else "in memory"
+    report(as_json, done, _said,
+           f"wrote {done.out_path}: {done.points_out:,} points of {done.points_in:,} "
+           f"({how}; {done.points_cropped:,} after crop, {done.points_subsampled:,} after "
+           f"{config.spacing:g} m voxels, {done.points_subsampled - done.points_out:,} outliers removed)")
 
 
 # --- synth -------------------------------------------------------------------------------
@@ -142,6 +188,7 @@ def synth_command(
     ),
     pixel_size: float = typer.Option(0.10, "--pixel-size", help="Template pixel size, metres."),
     no_scan: bool = typer.Option(False, "--no-scan", help="Write truth and templates only."),
+    as_json: bool = _JSON,
 ) -> None:
     """Make a synthetic bridge: simulated scan with ground truth, truth meshes, templates."""
     from bridgetwin.synth.output import write_synth
@@ -154,18 +201,20 @@ def synth_command(
         scan_options["incomplete"] = incomplete
     if incomplete_classes is not None:
         scan_options["incomplete_classes"] = incomplete_classes
-    made = synthesize(preset_name, overrides, scan_options, seed, pixel_size, scan=not no_scan)
-    bridge, cloud, templates, params = made.bridge, made.cloud, made.templates, made.bridge.params
-    written = write_synth(bridge, output, cloud, templates)
+    with terminal.progress(f"synth {preset_name}: building and scanning" if not no_scan else f"synth {preset_name}"):
+        made = synthesize(preset_name, overrides, scan_options, seed, pixel_size, scan=not no_scan)
+        bridge, cloud, templates, params = made.bridge, made.cloud, made.templates, made.bridge.params
+        written = write_synth(bridge, output, cloud, templates)
     parts = ", ".join(f"{n} {name}" for name, n in written.counts.items())
-    console.print(
-        f"{params.name}: {params.length:.1f} m, {params.spans} spans, "
-        f"radius {params.radius:g} m, {params.crs}"
-    )
+    lines = [f"{params.name}: {params.length:.1f} m, {params.spans} spans, radius {params.radius:g} m, {params.crs}"]
     if written.scan is not None:
-        console.print(f"wrote {written.scan}: {written.points:,} points")
-    console.print(f"wrote {output / 'truth'}: {written.meshes} element meshes ({parts}), ground, axis.csv, truth.json")
-    console.print(f"wrote {output / 'templates'}: {written.templates} templates")
+        lines.append(f"wrote {written.scan}: {written.points:,} points")
+    lines.append(f"wrote {output / 'truth'}: {written.meshes} element meshes ({parts}), ground, axis.csv, truth.json")
+    lines.append(f"wrote {output / 'templates'}: {written.templates} templates")
+    summary = {"bridge": params.name, "length": params.length, "spans": params.spans, "radius": params.radius,
+               "crs": params.crs, "scan": written.scan, "points": written.points, "truth": output / "truth",
+               "meshes": written.meshes, "elements": dict(written.counts), "templates": written.templates}
+    report(as_json, summary, _said, *lines)
 
 
 # --- segment, review, template, evaluate segmentation -----------------------------------
@@ -182,7 +231,7 @@ def _review_prompt(item: dict) -> str:
     return Prompt.ask("accept, reject or quit", choices=["a", "r", "q"], console=console)
 
 
-def _review_and_relabel(out: Path) -> None:
+def _review_and_relabel(out: Path) -> dict:
     from bridgetwin.segment.review import run_review
     from bridgetwin.segment.workflow import relabel
 
@@ -191,6 +240,7 @@ def _review_and_relabel(out: Path) -> None:
     if decided:
         relabel(out)
         console.print(f"re-labeled {out / 'labeled.laz'} with the decisions")
+    return {"decided": decided, "pending": left, "relabeled": bool(decided)}
 
 
 @app.command("segment")
@@ -205,6 +255,7 @@ def segment_command(
     thickness: float | None = typer.Option(None, "--thickness", help="Section thickness, metres (default: automatic)."),
     pixel_size: float = typer.Option(0.10, "--pixel-size", help="Section pixel size, metres."),
     search: bool = typer.Option(False, "--search/--no-search", help="Rotation (+-15 deg) / scale (+-20 %) search."),
+    as_json: bool = _JSON,
 ) -> None:
     """Label a point cloud by template matching in its cross-sections."""
     from bridgetwin.segment.config import SegmentConfig
@@ -214,23 +265,29 @@ def segment_command(
         pixel_size=pixel_size, thickness=thickness, t1=t1, t2=t2, search=search,
         uncertain=uncertain,  # type: ignore[arg-type]
     )
-    result = segment_files(cloud, templates, output, axis, config)
+    with terminal.progress(f"segment {cloud.name}"):
+        result = segment_files(cloud, templates, output, axis, config)
     kept = int(result.kept.sum())
-    console.print(
-        f"{len(result.slicings['cross'].images) if 'cross' in result.slicings else 0} sections, "
-        f"{result.operations} matching operations, {kept} matches kept, "
-        f"{len(result.uncertain())} uncertain; wrote {output}"
-    )
+    sections = len(result.slicings["cross"].images) if "cross" in result.slicings else 0
+    summary = {"sections": sections, "operations": result.operations, "kept": kept,
+               "uncertain": len(result.uncertain()), "output": output}
+    line = (f"{sections} sections, {result.operations} matching operations, {kept} matches kept, "
+            f"{len(result.uncertain())} uncertain; wrote {output}")
+    if not as_json:
+        _said(line)
     if uncertain == "ask" and result.uncertain():
-        _review_and_relabel(output)
+        summary["review"] = _review_and_relabel(output)
+    if as_json:
+        report(as_json, summary, _said)
 
 
 @app.command("review")
 def review_command(
     output: Path = typer.Argument(..., metavar="OUT", help="Output folder of `bridgetwin segment`."),
+    as_json: bool = _JSON,
 ) -> None:
     """Accept or reject uncertain matches; decisions are saved one by one, then re-labels."""
-    _review_and_relabel(output)
+    report(as_json, _review_and_relabel(output), _said)
 
 
 @template_app.command("cut")
@@ -244,6 +301,7 @@ def template_cut_command(
     name: str | None = typer.Option(None, "--name", help="Template name (default: the class)."),
     pixel_size: float | None = typer.Option(None, "--pixel-size", help="Metres per pixel (default: from sections/index.json, else 0.10)."),
     expected_count: int | None = typer.Option(None, "--expected-count", help="Times it appears per section."),
+    as_json: bool = _JSON,
 ) -> None:
     """Cut a template from a section image and a rectangle."""
     import cv2
@@ -280,7 +338,8 @@ def template_cut_command(
         mask_image=None if mask is None else load(mask), colour=rgb, origin=origin,
         expected_count=expected_count, view=view, offset=offset,
     )
-    console.print(f"wrote {write_template(template, output, overwrite=False)}")
+    written = write_template(template, output, overwrite=False)
+    report(as_json, {"template": template.name, "written": written}, _said, f"wrote {written}")
 
 
 @template_app.command("derive")
@@ -290,13 +349,16 @@ def template_derive_command(
     output: Path = typer.Option(..., "-o", "--output", help="Templates folder (existing templates are never overwritten)."),
     axis: Path | None = typer.Option(None, "--axis", help="Axis CSV/IFC (default: axis.csv beside the first cloud, else estimated)."),
     thickness: float = typer.Option(1.0, "--thickness", help="Slice thickness, metres."),
+    as_json: bool = _JSON,
 ) -> None:
     """Make a template for every element labeled at each station, uniquely named."""
     from bridgetwin.segment.templates import DeriveConfig
     from bridgetwin.segment.workflow import derive_files
 
-    written = derive_files(labeled, stations, output, axis, DeriveConfig(thickness=thickness))
-    console.print(f"wrote {len(written)} templates to {output}: {', '.join(t.name for t in written)}")
+    with terminal.progress("deriving templates"):
+        written = derive_files(labeled, stations, output, axis, DeriveConfig(thickness=thickness))
+    report(as_json, {"folder": output, "templates": [t.name for t in written]}, _said,
+           f"wrote {len(written)} templates to {output}: {', '.join(t.name for t in written)}")
 
 
 @evaluate_app.command("segmentation")
@@ -310,7 +372,8 @@ def evaluate_segmentation_command(
 
     from bridgetwin.evaluate.segmentation import evaluate_files, format_report
 
-    report = evaluate_files(labeled, truth)
+    with terminal.progress(f"evaluate {labeled.name}"):
+        report = evaluate_files(labeled, truth)
     if as_json:
         print(json.dumps(report.to_dict(), indent=1))
     else:
@@ -338,6 +401,7 @@ def mesh_command(
         help="The segment's instances.json (or its folder): the template of each instance. "
              "Default: the one beside LABELED.",
     ),
+    as_json: bool = _JSON,
 ) -> None:
     """One closed mesh per labeled element instance (partition-based or profile sweep)."""
     from bridgetwin.core.errors import ParameterError
@@ -349,13 +413,21 @@ def mesh_command(
             cell_counts = tuple(int(c) for c in cells.split(","))
         except ValueError:
             raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
-    results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
-                         simplify=not no_simplify, progress=lambda name: console.log(f"mesh {name}"),
-                         allow_partial=allow_partial, instances=instances)
+    with terminal.progress(f"mesh {labeled.name}") as steps:
+        def progress(name: str) -> None:
+            steps.advance(f"mesh {name}")
+            if terminal.verbosity > 0 or not terminal.shows_progress:
+                terminal.say(f"mesh {name}")
+
+        results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
+                             simplify=not no_simplify, progress=progress,
+                             allow_partial=allow_partial, instances=instances)
     failed = [r for r in results if not r.ok]
-    console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
-    for result in failed:
-        console.print(f"  {result.name}: failed: {result.error}")
+    rows = [{"name": r.name, "class": r.class_name, "instance": r.instance, "method": r.method, "ok": r.ok,
+             "points": r.points, "seconds": r.seconds, "error": r.error} for r in results]
+    report(as_json, {"output": output, "meshed": len(results) - len(failed), "instances": rows}, _said,
+           f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}",
+           *(f"  {result.name}: failed: {result.error}" for result in failed))
 
 
 @evaluate_app.command("mesh")
@@ -379,7 +451,8 @@ def evaluate_mesh_command(
     if truth is not None and not truth.is_dir():
         raise InputFileError(f"{truth}: truth folder not found")
     read_index(meshes)  # fail before the (long) read of the points
-    rows = evaluate_folder(meshes, read_cloud(points), truth)
+    with terminal.progress(f"evaluate {meshes.name}"):
+        rows = evaluate_folder(meshes, read_cloud(points), truth)
     if as_json:
         print(json.dumps([row.to_dict() for row in rows], indent=2))
         return
@@ -409,6 +482,7 @@ def build_command(
     labeled: Path = typer.Argument(..., help="Labeled point cloud (its CRS; linked as the source)."),
     meshes: Path = typer.Argument(..., help="Folder of element meshes (<class>_<instance>.ply)."),
     output: Path = typer.Option(Path("bridge.ifc"), "-o", "--output", help="IFC file to write."),
+    as_json: bool = _JSON,
     ontology: Path | None = typer.Option(None, "--ontology", help="Turtle ontology (default: built-in)."),
     epsg: str | None = typer.Option(None, "--epsg", help="Project CRS, e.g. 2056 (default: the cloud's)."),
     name: str = typer.Option("bridgetwin", "--name", help="Project name; seeds the stable GlobalIds."),
@@ -418,10 +492,12 @@ def build_command(
     from bridgetwin.model import ModelSettings, build_ifc_file
 
     settings = ModelSettings(project_name=name, report=report)
-    result = build_ifc_file(labeled, meshes, output, ontology, settings, epsg=epsg)
+    with terminal.progress(f"build {output.name}"):
+        result = build_ifc_file(labeled, meshes, output, ontology, settings, epsg=epsg)
     total = sum(result.counts.values())
     parts = ", ".join(f"{count} {key}" for key, count in sorted(result.counts.items()))
-    console.print(f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
+    report(as_json, {"ifc": result.path, "elements": total, "counts": dict(result.counts), "epsg": result.epsg},
+           _said, f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
 
 
 @app.command("run")
@@ -431,12 +507,21 @@ def run_command(
     allow_outside: bool = typer.Option(
         False, "--allow-outside", help="Let the project's paths (output, templates, ...) lie outside its folder."
     ),
+    as_json: bool = _JSON,
 ) -> None:
     """Run prepare -> segment -> mesh -> build; only the stages whose inputs changed."""
     from bridgetwin.pipeline import load_project, run_project
 
-    result = run_project(load_project(project_file, allow_outside), console.log, force=force)
-    console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
+    project = load_project(project_file, allow_outside)
+    with terminal.progress(f"run {project_file.name}") as steps:
+        result = run_project(project, steps.note, force=force)
+    _report_run(as_json, result)
+
+
+def _report_run(as_json: bool, result) -> None:
+    summary = {"ifc": result.project.ifc, "report": result.project.report, "ran": list(result.ran),
+               "reused": list(result.reused), "stages": result.summaries}
+    report(as_json, summary, _said, f"IFC model: {result.project.ifc}", f"report:    {result.project.report}")
 
 
 # --- demo ---------------------------------------------------------------------------------
@@ -445,12 +530,14 @@ def run_command(
 @app.command("demo")
 def demo_command(
     output: Path = typer.Option(Path("bridgetwin-demo"), "-o", "--output", help="Folder for the demo data and results."),
+    as_json: bool = _JSON,
 ) -> None:
     """Everything on a built-in synthetic bridge: synth, prepare, segment, mesh, build, report."""
     from bridgetwin.pipeline import run_demo
 
-    result = run_demo(output, console.log)
-    console.print(f"IFC model: {result.project.ifc}\nreport:    {result.project.report}")
+    with terminal.progress("demo") as steps:
+        result = run_demo(output, steps.note)
+    _report_run(as_json, result)
 
 
 # --- export and structural analysis -------------------------------------------------------
@@ -464,27 +551,40 @@ def export_ifc4_command(
     source: Path = typer.Argument(..., help="IFC 4.3 bridge model (bridge.ifc of `bridgetwin build`)."),
     output: Path = typer.Option(..., "-o", "--output", help="IFC4 file to write, e.g. bridge-ifc4.ifc."),
     analytical: bool = typer.Option(True, "--analytical/--no-analytical", help="Add the analytical model (Structural Analysis View)."),
+    as_json: bool = _JSON,
 ) -> None:
     """IFC 4.3 -> IFC4 (IfcBridge -> IfcBuilding, IfcBridgePart -> IfcBuildingStorey ...), with the analytical model."""
     from bridgetwin.model.ifc4 import export_ifc4_file
 
-    path, summary, built = export_ifc4_file(source, output, analytical)
+    with terminal.progress(f"export {source.name}"):
+        path, summary, built = export_ifc4_file(source, output, analytical)
     changed = ", ".join(f"{key} ({n})" for key, n in summary.reassigned.items()) or "no class changed"
-    console.print(f"IFC4 model: {path}\nclasses: {changed}")
+    lines = [f"IFC4 model: {path}", f"classes: {changed}"]
+    data = {"ifc4": path, "reassigned": dict(summary.reassigned), "analytical": None}
     if built is not None:
-        console.print(f"analytical model: {sum(m.kind != 'bearing' for m in built.members)} curve members, "
-                      f"{len(built.nodes) - len(built.bearings)} point connections")
+        members = sum(m.kind != "bearing" for m in built.members)
+        connections = len(built.nodes) - len(built.bearings)
+        lines.append(f"analytical model: {members} curve members, {connections} point connections")
+        data["analytical"] = {"curve_members": members, "point_connections": connections}
+    report(as_json, data, _said, *lines)
 
 
 @app.command("analyse")
 def analyse_command(
     project: Path = typer.Argument(..., help="project.toml, a folder holding one (bridgetwin-demo), a project output folder or bridge.ifc."),
+    as_json: bool = _JSON,
 ) -> None:
     """Derive the analytical model, compute dead load and EN 1991-2 LM1 traffic, write results and plots."""
     from bridgetwin.structural.files import analyse_project
 
-    result = analyse_project(project, say=console.log)
+    with terminal.progress(f"analyse {project.name}") as steps:
+        result = analyse_project(project, say=steps.note)
     summary = result.summary
+    if as_json:
+        outputs = {"summary": result.output.summary, "report": result.output.report,
+                   "ifc": result.output.ifc, "ifc4": result.output.ifc4}
+        report(True, {**summary, "outputs": outputs}, _said)
+        return
     for note in summary["model"]["notes"]:
         console.print(f"note: {note}")
     for span in summary["spans"]:
@@ -532,14 +632,16 @@ def _triple(text: str | None, name: str):
 @defects_app.command("init")
 def defects_init_command(
     ifc: Path | None = typer.Option(None, "--ifc", help="IFC model whose elements defects are placed on."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Create or migrate the database and record the bridge and elements of a model."""
     from bridgetwin.defects import DefectProject
 
     with DefectProject(project, db, user, create=True) as defects:
         name, count = defects.init(ifc)
-        console.print(f"database {defects.database.safe_url} ready" + (f"; {name}: {count} elements" if ifc else ""))
+        url = defects.database.safe_url
+    report(as_json, {"database": url, "bridge": name if ifc else None, "elements": count if ifc else None}, _said,
+           f"database {url} ready" + (f"; {name}: {count} elements" if ifc else ""))
 
 
 @defects_app.command("inspection")
@@ -547,14 +649,15 @@ def defects_inspection_command(
     date: str = typer.Option(..., "--date", help="Day of the inspection, YYYY-MM-DD."),
     inspector: str = typer.Option(..., "--inspector", help="Who inspected."),
     kind: str = typer.Option("routine", "--kind", help="routine, principal or special."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Record an inspection; prints its id (give it to `add --inspection`)."""
     from bridgetwin.defects import DefectProject
 
     day = _when(date)
     with DefectProject(project, db, user) as defects:
-        print(defects.add_inspection(day.date(), inspector, kind))
+        made = defects.add_inspection(day.date(), inspector, kind)
+    report(as_json, {"inspection": made}, print, str(made))
 
 
 @defects_app.command("add")
@@ -572,7 +675,7 @@ def defects_add_command(
     notes: str = typer.Option("", "--notes", help="Free text."),
     inspection: int | None = typer.Option(None, "--inspection", help="Id of the inspection that found it."),
     ifc: Path | None = typer.Option(None, "--ifc", help="Model to check the position on (default: the one of init)."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Add one defect; prints its GUID."""
     from bridgetwin.defects import DefectInput, DefectProject
@@ -581,20 +684,22 @@ def defects_add_command(
                        severity=severity, grade=grade, normal=_triple(normal, "--normal"), crack_width=crack_width,
                        crack_length=crack_length, status=status, notes=notes, inspection=inspection)
     with DefectProject(project, db, user) as defects:
-        print(defects.add(item, ifc)["guid"])
+        added = defects.add(item, ifc)
+    report(as_json, added, print, added["guid"])
 
 
 @defects_app.command("import")
 def defects_import_command(
     path: Path = typer.Argument(..., metavar="FILE", help="Defects as CSV or JSON (docs/defects.md)."),
     ifc: Path | None = typer.Option(None, "--ifc", help="Model to check positions on (default: the one of init)."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Add every defect of a file, all or none."""
     from bridgetwin.defects import DefectProject
 
     with DefectProject(project, db, user) as defects:
-        console.print(f"imported {len(defects.import_file(path, ifc))} defects from {path}")
+        imported = defects.import_file(path, ifc)
+    report(as_json, {"file": path, "imported": imported}, _said, f"imported {len(imported)} defects from {path}")
 
 
 @defects_app.command("edit")
@@ -605,7 +710,7 @@ def defects_edit_command(
     grade: int | None = typer.Option(None, "--grade"), notes: str | None = typer.Option(None, "--notes"),
     radius: float | None = typer.Option(None, "--radius"),
     crack_width: float | None = typer.Option(None, "--crack-width"), crack_length: float | None = typer.Option(None, "--crack-length"),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Change a defect; refused if it changed since --version."""
     from bridgetwin.defects import DefectProject
@@ -614,7 +719,7 @@ def defects_edit_command(
                  crack_width=crack_width, crack_length=crack_length)
     with DefectProject(project, db, user) as defects:
         result = defects.edit(guid, version, {k: v for k, v in given.items() if v is not None})
-        console.print(f"defect {guid} now at version {result['version']}")
+    report(as_json, result, _said, f"defect {guid} now at version {result['version']}")
 
 
 @defects_app.command("attach")
@@ -624,14 +729,14 @@ def defects_attach_command(
     document_type: str = typer.Option(..., "--type", help="photo, report, drawing or measurement."),
     title: str | None = typer.Option(None, "--title", help="Title (default: the file name)."),
     document: str | None = typer.Option(None, "--document", help="Add the file as a new version of this document GUID."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Attach a document to a defect (content-addressed under PROJECT/documents)."""
     from bridgetwin.defects import DefectProject
 
     with DefectProject(project, db, user) as defects:
         result = defects.attach(guid, path, document_type, title, document)
-        print(f"{result['guid']} version {result['version']}")
+    report(as_json, result, print, f"{result['guid']} version {result['version']}")
 
 
 @defects_app.command("list")
@@ -725,15 +830,17 @@ def defects_docs_command(
 def defects_apply_command(
     ifc: Path = typer.Argument(..., help="IFC model (bridge.ifc, or an earlier output to update in place)."),
     output: Path = typer.Option(..., "-o", "--output", help="IFC file to write (bridge-inspected.ifc)."),
-    project: Path = _PROJECT, db: str | None = _DB,
+    project: Path = _PROJECT, db: str | None = _DB, as_json: bool = _JSON,
 ) -> None:
     """Write every defect into the model: IfcSurfaceFeature / IfcVoidingFeature with documents."""
     from bridgetwin.defects import DefectProject
 
-    with DefectProject(project, db) as defects:
+    with DefectProject(project, db) as defects, terminal.progress(f"apply defects to {ifc.name}"):
         result = defects.apply(ifc, output)
-    console.print(f"wrote {output}: {result.created} defects added, {result.updated} updated, "
-                  f"{result.removed} removed, {result.documents} documents linked")
+    data = {"ifc": output, "added": result.created, "updated": result.updated, "removed": result.removed,
+            "documents": result.documents}
+    report(as_json, data, _said, f"wrote {output}: {result.created} defects added, {result.updated} updated, "
+                                 f"{result.removed} removed, {result.documents} documents linked")
 
 
 @defects_app.command("bcf-export")
@@ -742,34 +849,36 @@ def defects_bcf_export_command(
     version: str = typer.Option("2.1", "--version", help="BCF version: 2.1 or 3.0."),
     defect_type: str | None = typer.Option(None, "--type"), severity: str | None = typer.Option(None, "--severity"),
     status: str | None = typer.Option(None, "--status"),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Write defects as BCF topics (one per defect, a viewpoint on it)."""
     from bridgetwin.defects import DefectFilter, DefectProject
 
     with DefectProject(project, db, user) as defects:
         count = defects.export_bcf(output, version, DefectFilter(type=defect_type, severity=severity, status=status))
-    console.print(f"wrote {output}: {count} topics (BCF {version})")
+    report(as_json, {"bcf": output, "topics": count, "version": version}, _said,
+           f"wrote {output}: {count} topics (BCF {version})")
 
 
 @defects_app.command("bcf-import")
 def defects_bcf_import_command(
     path: Path = typer.Argument(..., metavar="FILE", help="BCF 2.1 or 3.0 file."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Read BCF topics: update known defects, add new ones where their viewpoint looks."""
     from bridgetwin.defects import DefectProject
 
     with DefectProject(project, db, user) as defects:
         added, updated = defects.import_bcf(path)
-    console.print(f"{path}: {added} defects added, {updated} updated")
+    report(as_json, {"bcf": path, "added": added, "updated": updated}, _said,
+           f"{path}: {added} defects added, {updated} updated")
 
 
 @defects_app.command("user")
 def defects_user_command(
     name: str = typer.Argument(..., help="User name."),
     role: str = typer.Option(..., "--role", help="inspector, planner or manager."),
-    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER,
+    project: Path = _PROJECT, db: str | None = _DB, user: str | None = _USER, as_json: bool = _JSON,
 ) -> None:
     """Create a web user (or reset one); the password is read from stdin or asked for."""
     from bridgetwin.defects import DefectProject
@@ -777,7 +886,7 @@ def defects_user_command(
     password = sys.stdin.readline().rstrip("\n") if not sys.stdin.isatty() else typer.prompt("password", hide_input=True, confirmation_prompt=True)
     with DefectProject(project, db, user) as defects:
         created = defects.add_user(name, password, role)
-    console.print(f"user {created['name']}: {created['role']}")
+    report(as_json, {"name": created["name"], "role": created["role"]}, _said, f"user {created['name']}: {created['role']}")
 
 
 @app.command("serve")
@@ -795,26 +904,42 @@ def serve_command(
 
 
 def main() -> None:
-    """Console entry point: run the app, turning bridgetwin errors into one line."""
+    """Console entry point: run the app; a bridgetwin error becomes one line and its exit
+    code (2, or 3 for a partial result), a usage error one line and 64, Ctrl-C 130."""
+    import logging
+
     try:
-        app(standalone_mode=False)
+        code = app(standalone_mode=False)
     except BridgetwinError as error:
+        logging.getLogger("bridgetwin").debug("traceback of the error below", exc_info=True)
         print(f"bridgetwin: error: {error}", file=sys.stderr)
         sys.exit(error.exit_code)
     except KeyboardInterrupt:
-        print("bridgetwin: interrupted", file=sys.stderr)
-        sys.exit(130)
+        code = EXIT_INTERRUPTED
     except SystemExit:
         raise
+    except UsageError as error:
+        if type(error).__name__ == "NoArgsIsHelpError":  # a group without its command: its help
+            print(error.format_message(), file=sys.stderr)
+        else:
+            where = f" (see '{error.ctx.command_path} --help')" if error.ctx is not None else ""
+            print(f"bridgetwin: error: {error.format_message()}{where}", file=sys.stderr)
+        sys.exit(EXIT_USAGE)
     except Exception as error:
-        # Usage errors come from the click that typer bundles, so test by behaviour.
+        # click (bundled by typer) signals Ctrl-C in a prompt with Abort
         if type(error).__name__ == "Abort":
-            print("bridgetwin: aborted", file=sys.stderr)
-            sys.exit(130)
-        if hasattr(error, "format_message"):
+            code = EXIT_INTERRUPTED
+        elif hasattr(error, "format_message"):
             print(f"bridgetwin: error: {error.format_message()}", file=sys.stderr)
-            sys.exit(getattr(error, "exit_code", 2) or 2)
-        raise
+            sys.exit(getattr(error, "exit_code", 1) or 1)
+        else:
+            raise
+    # Without standalone mode typer returns exit codes instead of raising (Ctrl-C is 130)
+    if code == EXIT_INTERRUPTED:
+        print("bridgetwin: interrupted", file=sys.stderr)
+    if isinstance(code, int) and code:
+        sys.exit(code)
+
 
 if __name__ == "__main__":
     main()

@@ -4,7 +4,7 @@ from io_samples import CLASSES
 
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io import CloudIOConfig, write_cloud
-from bridgetwin.io.info import cloud_info, estimate_spacing
+from bridgetwin.io.info import cloud_info, cloud_spacing, sample_spacing, spacing_sample
 
 
 def grid_cloud(step=0.05, side=200, origin=(2_600_000.0, 1_200_000.0, 400.0)):
@@ -32,23 +32,32 @@ def test_the_spacing_of_a_grid_is_its_step(tmp_path):
     assert info.spacing == pytest.approx(0.05, abs=0.001)
 
 
-def test_the_spacing_is_the_same_whatever_the_block_size(rng):
+@pytest.mark.parametrize("order", ["as drawn", "sorted along x"])
+@pytest.mark.parametrize("block", [3_000, 100_000])
+def test_the_blocked_spacing_of_a_streamed_cloud_equals_the_one_of_one_tree(rng, order, block):
     xyz = np.column_stack([rng.uniform(0, 30, 30_000), rng.uniform(0, 30, 30_000), np.zeros(30_000)])
-    whole = estimate_spacing(xyz, CloudIOConfig(spacing_sample=5_000, chunk_size=100_000))
-    blocked = estimate_spacing(xyz, CloudIOConfig(spacing_sample=5_000, chunk_size=3_000))
-    assert blocked == pytest.approx(whole, rel=1e-12)
+    if order == "sorted along x":  # chunks of a voxel-sorted file are compact slabs
+        xyz = xyz[np.argsort(xyz[:, 0])]
+    config = CloudIOConfig(spacing_sample=5_000)
+    whole = cloud_spacing(xyz, config)
+    picks = spacing_sample(len(xyz), config)
+    blocks = ((start, xyz[start : start + block]) for start in range(0, len(xyz), block))
+    assert sample_spacing(xyz[picks], picks, blocks) == whole
     assert 0.05 < whole < 0.2  # ~0.5 / sqrt(density) for uniform random points
 
 
 def test_duplicate_points_give_a_spacing_of_zero(rng):
     xyz = np.repeat(rng.uniform(0, 1, (500, 3)), 2, axis=0)
-    assert estimate_spacing(xyz, CloudIOConfig(chunk_size=300)) == 0.0
+    assert cloud_spacing(xyz) == 0.0
+    picks = spacing_sample(len(xyz))
+    assert sample_spacing(xyz[picks], picks, [(0, xyz[:300]), (300, xyz[300:])]) == 0.0
 
 
 def test_a_streamed_las_summary_agrees_with_the_in_memory_one(tmp_path):
     path = write_cloud(grid_cloud(step=0.05), tmp_path / "grid.laz")
     config = CloudIOConfig(chunk_size=7_000, spacing_sample=10_000, info_memory_points=10_000)
     streamed = cloud_info(path, config)
+    assert streamed.spacing == cloud_info(path, CloudIOConfig(spacing_sample=10_000)).spacing
     assert streamed.label_counts == {"pier": 20_000, "bearing": 20_000}
     assert streamed.instance_counts == {"pier": 3, "bearing": 1}
     assert streamed.spacing == pytest.approx(0.05, abs=1e-6)

@@ -6,9 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import AxisError, InputFileError, ParameterError
+from bridgetwin.core.errors import AxisError, InputFileError, ParameterError, describe_error
 from bridgetwin.core.types import Alignment
-from bridgetwin.io.registry import describe_error
 
 
 # What a broken entity graph raises when read: ifcopenshell.Error for attributes of the

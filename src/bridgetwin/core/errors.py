@@ -1,7 +1,9 @@
 """One exception hierarchy for every stage.
 
 Every message names the file or parameter at fault and says what to do. The CLI prints
-``str(error)`` on one line of stderr and exits with code 2; it never shows a traceback.
+``str(error)`` on one line of stderr and exits with :attr:`BridgetwinError.exit_code` (2: the
+data or a value cannot work; 3: a partial result); it never shows a traceback. Usage errors
+(an unknown option or command) are the command line's own and exit with 64.
 """
 
 
@@ -79,3 +81,14 @@ class PartialResultError(BridgetwinError):
 
 class OutputBusyError(BridgetwinError):
     """Another bridgetwin run is writing the same output folder or file."""
+
+
+def describe_error(error: BaseException) -> str:
+    """``Type: first line of the message`` of a library's exception, to quote it inside
+    one-line messages (``InputFileError(f"{path}: not readable ({describe_error(e)})")``).
+
+    >>> describe_error(ValueError("could not convert 'x'\\nmore detail"))
+    "ValueError: could not convert 'x'"
+    """
+    lines = str(error).strip().splitlines()
+    return f"{type(error).__name__}: {lines[0].strip() if lines else 'no details'}"

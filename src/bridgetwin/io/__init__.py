@@ -9,7 +9,7 @@ files carry (class tables, origin, CRS, template sidecars) is checked in one pla
 
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.e57 import E57Scan, read_e57, write_e57, write_e57_scans
-from bridgetwin.io.info import CloudInfo, cloud_info, estimate_spacing
+from bridgetwin.io.info import CloudInfo, cloud_info, cloud_spacing
 from bridgetwin.io.las import LasChunkWriter, LasInfo, iter_las_chunks, las_info, read_las, write_las
 from bridgetwin.io.registry import (
     CloudFormat,
@@ -30,7 +30,7 @@ __all__ = [
     "LasChunkWriter",
     "LasInfo",
     "cloud_info",
-    "estimate_spacing",
+    "cloud_spacing",
     "iter_las_chunks",
     "las_info",
     "read_cloud",

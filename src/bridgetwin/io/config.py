@@ -15,12 +15,12 @@ class CloudIOConfig:
     text_block_bytes : bytes parsed at a time when reading XYZ/PTS/TXT files
     text_precision : decimals written for coordinates in XYZ/PTS/TXT files (metres)
     header_probe_bytes : bytes of a text or PLY file inspected to find its header
-    spacing_sample : points sampled to estimate the point spacing (``info``); each is
-        queried against KD-trees of blocks of ``chunk_size`` points of the whole cloud,
-        so the estimate is exact for the sample and memory stays bounded
+    spacing_sample : points sampled to estimate the point spacing (``info``): the median
+        distance from each to its nearest other point of the whole cloud, exact for the
+        sample; 100 000 points put the median within about 0.5 % of the whole cloud's
     info_memory_points : LAS/LAZ files up to this many points keep their coordinates in
-        memory while ``info`` streams them (24 bytes a point); larger files are streamed a
-        second time for the spacing
+        memory while ``info`` streams them (24 bytes a point) and search one KD-tree of
+        them; larger files are streamed a second time and searched block by block
     seed : random seed of every sample drawn by I/O, so ``info`` is reproducible
     """
 

@@ -22,10 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError, ParameterError
+from bridgetwin.core.errors import InputFileError, ParameterError, describe_error
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
-from bridgetwin.io.registry import describe_error
+from bridgetwin.io.columns import cloud_from_columns
+from bridgetwin.io.registry import CloudFormat, register_format
 from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 EXTENSION_PREFIX = "bridgetwin"
@@ -228,17 +229,10 @@ def _read_scan(e57, index: int, path: Path, meta: dict) -> PointCloud:
     xyz = _scan_xyz(data)
     if header.has_pose():
         xyz = apply_pose(xyz, header.rotation, header.translation)
-    instance = data.get(INSTANCE_FIELD)
-    return PointCloud(
-        xyz,
-        intensity=_scan_intensity(data, header),
-        rgb=_scan_rgb(data, header),
-        label=data.get(LABEL_FIELD),
-        instance=None if instance is None else instance.astype(np.int32),
-        classes=meta["classes"],
-        origin=meta["origin"],
-        crs=meta["crs"],
-        source=str(path),
+    return cloud_from_columns(
+        path, xyz, intensity=_scan_intensity(data, header), rgb=_scan_rgb(data, header),
+        label=data.get(LABEL_FIELD), instance=data.get(INSTANCE_FIELD),
+        classes=meta["classes"], origin=meta["origin"], crs=meta["crs"],
     )
 
 
@@ -262,7 +256,7 @@ def read_e57(path: str | Path) -> PointCloud:
     except Exception as error:  # libE57 raises E57Exception/RuntimeError for broken files
         raise _corrupt(path, error) from None
     if not parts:
-        return PointCloud(np.zeros((0, 3)), source=str(path), **meta)
+        return cloud_from_columns(path, np.zeros((0, 3)), **meta)
     return PointCloud.concatenate(parts)
 
 
@@ -414,3 +408,6 @@ def _limits_node(libe57, imf, fields: list[str], high: int):
         limits.set(f"{name}Minimum", libe57.IntegerNode(imf, 0))
         limits.set(f"{name}Maximum", libe57.IntegerNode(imf, high))
     return limits
+
+
+register_format(CloudFormat("E57", (".e57",), read_e57, write_e57))

@@ -6,7 +6,7 @@ larger than memory can be described; other formats are read whole.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -17,6 +17,9 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.las import iter_las_chunks, las_info
 from bridgetwin.io.registry import format_of, read_cloud
+
+#: ``progress(step, points done, points in all)``
+Progress = Callable[[str, int, int], None]
 
 
 @dataclass(frozen=True)
@@ -66,6 +69,12 @@ class CloudInfo:
         }
 
 
+# Sliding-midpoint splits without shrinking the node boxes build a KD-tree of millions of
+# points about twice as fast as the default median splits; queries are as fast, answers
+# the same (measured in bench/info_speed.py).
+_FAST_BUILD = {"balanced_tree": False, "compact_nodes": False}
+
+
 def spacing_sample(count: int, config: CloudIOConfig = DEFAULT_IO) -> np.ndarray:
     """Sorted indices of the seeded random sample (at most ``config.spacing_sample``) of
     ``count`` points used to estimate the spacing; (S,) int64."""
@@ -74,45 +83,60 @@ def spacing_sample(count: int, config: CloudIOConfig = DEFAULT_IO) -> np.ndarray
     return np.sort(rng.choice(count, size=size, replace=False)).astype(np.int64)
 
 
-def sample_spacing(
-    sample_xyz: np.ndarray, sample_index: np.ndarray, blocks: Iterable[tuple[int, np.ndarray]]
-) -> float | None:
-    """Median distance, metres, from each sample point to its nearest other point.
+def cloud_spacing(xyz: np.ndarray, config: CloudIOConfig = DEFAULT_IO) -> float | None:
+    """Median distance, metres, from each point of a seeded sample of ``xyz`` to its
+    nearest other point; None with fewer than 2 points (a summary, not a requirement:
+    :func:`bridgetwin.mesh.robust.estimate_spacing` is the one that raises).
 
-    sample_xyz : (S, 3) float64, metres; the sample points
-    sample_index : (S,) int64, their indices in the whole cloud
-    blocks : (start index, (B, 3) float64 points) covering the whole cloud in order; each
-        block gets its own KD-tree, so the cloud never has to be in memory at once
-    Returns None when no sample point has a neighbour.
+    xyz : (N, 3) float64, metres. Up to ``config.spacing_sample`` points (see
+    :func:`spacing_sample`) are queried against one KD-tree of every point, on all cores.
+
+    >>> cloud_spacing(np.array([[0.0, 0, 0], [0.5, 0, 0], [2.0, 0, 0]]))
+    0.5
     """
     from scipy.spatial import cKDTree
 
-    if len(sample_xyz) == 0:
-        return None
-    best = np.full(len(sample_xyz), np.inf)
-    for start, block in blocks:
-        if len(block) == 0:
-            continue
-        bound = float(best.max())
-        distance, _ = cKDTree(block).query(sample_xyz, k=2, distance_upper_bound=bound)
-        inside = (sample_index >= start) & (sample_index < start + len(block))
-        np.minimum(best, np.where(inside, distance[:, 1], distance[:, 0]), out=best)
-    best = best[np.isfinite(best)]
-    return float(np.median(best)) if len(best) else None
-
-
-def estimate_spacing(xyz: np.ndarray, config: CloudIOConfig = DEFAULT_IO) -> float | None:
-    """Median nearest-neighbour distance, metres, of a seeded sample of ``xyz``.
-
-    xyz : (N, 3) float64, metres. Up to ``config.spacing_sample`` points are queried
-    against KD-trees of blocks of ``config.chunk_size`` points. None with < 2 points.
-    """
     if len(xyz) < 2:
         return None
     index = spacing_sample(len(xyz), config)
-    step = config.chunk_size
-    blocks = ((start, xyz[start : start + step]) for start in range(0, len(xyz), step))
-    return sample_spacing(xyz[index], index, blocks)
+    distance, _ = cKDTree(xyz, **_FAST_BUILD).query(xyz[index], k=2, workers=-1)
+    return float(np.median(distance[:, 1]))
+
+
+def sample_spacing(
+    sample_xyz: np.ndarray, sample_index: np.ndarray, blocks: Iterable[tuple[int, np.ndarray]]
+) -> float | None:
+    """:func:`cloud_spacing` of a cloud that is never in memory at once: the median
+    distance, metres, from each sample point to its nearest other point of the cloud.
+
+    sample_xyz : (S, 3) float64, metres; the sample points
+    sample_index : (S,) int64, their indices in the whole cloud
+    blocks : (start index, (B, 3) float64 points) covering the whole cloud in order
+
+    The sample is a part of the cloud, so each point's nearest other sample point bounds
+    its answer from the start; a block is only searched (KD-tree, all cores) for the
+    points whose bound reaches the block's bounding box, within that bound. The result is
+    the same as one KD-tree over every point. None when the sample has fewer than 2 points.
+    """
+    from scipy.spatial import cKDTree
+
+    if len(sample_xyz) < 2:
+        return None
+    best = cKDTree(sample_xyz, **_FAST_BUILD).query(sample_xyz, k=2, workers=-1)[0][:, 1]
+    for start, block in blocks:
+        if len(block) == 0:
+            continue
+        low, high = block.min(axis=0), block.max(axis=0)
+        gap = np.linalg.norm(np.maximum(0.0, np.maximum(low - sample_xyz, sample_xyz - high)), axis=1)
+        todo = np.flatnonzero(gap < best)
+        if len(todo) == 0:
+            continue
+        distance, _ = cKDTree(block, **_FAST_BUILD).query(
+            sample_xyz[todo], k=2, distance_upper_bound=float(best[todo].max()), workers=-1
+        )
+        own = (sample_index[todo] >= start) & (sample_index[todo] < start + len(block))
+        best[todo] = np.minimum(best[todo], np.where(own, distance[:, 1], distance[:, 0]))
+    return float(np.median(best))
 
 
 class _Tally:
@@ -143,12 +167,17 @@ class _Tally:
         return counts
 
 
-def cloud_info(path: str | Path, config: CloudIOConfig = DEFAULT_IO) -> CloudInfo:
-    """Summarise the point cloud file ``path`` (any registered format)."""
+def cloud_info(path: str | Path, config: CloudIOConfig = DEFAULT_IO, progress: Progress | None = None) -> CloudInfo:
+    """Summarise the point cloud file ``path`` (any registered format).
+
+    progress : called as ``progress(step, points done, points in all)`` while a LAS/LAZ
+        file is streamed, step "read" (and "spacing" for the second pass of a file above
+        ``config.info_memory_points``)
+    """
     path = Path(path)
     fmt = format_of(path)
     if fmt.name == "LAS":
-        return _las_summary(path, config)
+        return _las_summary(path, config, progress or _silent)
     cloud = read_cloud(path)
     tally = _Tally()
     tally.add(cloud)
@@ -162,34 +191,39 @@ def cloud_info(path: str | Path, config: CloudIOConfig = DEFAULT_IO) -> CloudInf
         classes=cloud.classes,
         crs=cloud.crs,
         origin=cloud.origin,
-        spacing=estimate_spacing(cloud.xyz, config=config),
+        spacing=cloud_spacing(cloud.xyz, config=config),
         label_counts=tally.label_counts(cloud.classes),
         instance_counts=tally.instance_counts(cloud.classes),
         details={},
     )
 
 
-def _las_summary(path: Path, config: CloudIOConfig) -> CloudInfo:
-    """Counts and the spacing sample in one streamed pass; the sample's neighbours from the
-    coordinates kept in memory, or from a second pass for files above
-    ``config.info_memory_points``."""
+def _silent(step: str, done: int, total: int) -> None:
+    pass
+
+
+def _las_summary(path: Path, config: CloudIOConfig, progress: Progress) -> CloudInfo:
+    """Counts and the spacing sample in one streamed pass; the spacing from one KD-tree
+    of the coordinates kept in memory, or, for files above ``config.info_memory_points``,
+    from a second pass block by block (:func:`sample_spacing`)."""
     header = las_info(path)
     picks = spacing_sample(header.count, config)
     keep_all = header.count <= config.info_memory_points
-    tally, parts, blocks, done, attributes = _Tally(), [], [], 0, None
+    tally, parts, kept, done, attributes = _Tally(), [], [], 0, None
     for chunk in iter_las_chunks(path, config=config):
         tally.add(chunk)
         attributes = chunk.attributes() if attributes is None else attributes
         low, high = np.searchsorted(picks, [done, done + len(chunk)])
         parts.append(chunk.xyz[picks[low:high] - done])
         if keep_all:
-            blocks.append((done, chunk.xyz))
+            kept.append(chunk.xyz)
         done += len(chunk)
-    sample = np.concatenate(parts) if parts else np.zeros((0, 3))
+        progress("read", done, header.count)
     spacing = None
-    if header.count >= 2:
-        source = blocks if keep_all else _las_blocks(path, config)
-        spacing = sample_spacing(sample, picks, source)
+    if header.count >= 2 and keep_all:
+        spacing = cloud_spacing(np.concatenate(kept), config)
+    elif header.count >= 2:
+        spacing = sample_spacing(np.concatenate(parts), picks, _las_blocks(path, config, progress, header.count))
     return CloudInfo(
         path=path,
         format=path.suffix.lstrip(".").upper(),
@@ -210,11 +244,12 @@ def _las_summary(path: Path, config: CloudIOConfig) -> CloudInfo:
     )
 
 
-def _las_blocks(path: Path, config: CloudIOConfig) -> Iterator[tuple[int, np.ndarray]]:
+def _las_blocks(path: Path, config: CloudIOConfig, progress: Progress, total: int) -> Iterator[tuple[int, np.ndarray]]:
     start = 0
     for chunk in iter_las_chunks(path, config=config):
         yield start, chunk.xyz
         start += len(chunk)
+        progress("spacing", start, total)
 
 
 def info_tables(info: CloudInfo) -> list:

@@ -26,11 +26,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError, ParameterError
+from bridgetwin.core.errors import InputFileError, ParameterError, describe_error
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.columns import cloud_from_columns
+from bridgetwin.io.registry import CloudFormat, register_format
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
-from bridgetwin.io.registry import describe_error
 from bridgetwin.io.schema import CLOUD_META, parse_metadata
 
 VLR_USER_ID = "bridgetwin"
@@ -539,17 +540,9 @@ def _cloud_from_points(points, info: LasInfo, path: Path) -> PointCloud:
     normals = None
     if "normals" in wanted and all(n in info.dimensions for n in NORMAL_DIMS):
         normals = np.column_stack([np.asarray(points[n]) for n in NORMAL_DIMS])
-    return PointCloud(
-        xyz,
-        intensity=intensity,
-        rgb=rgb,
-        normals=normals,
-        label=label,
-        instance=instance,
-        classes=info.classes,
-        origin=info.origin,
-        crs=info.crs,
-        source=str(path),
+    return cloud_from_columns(
+        path, xyz, intensity=intensity, rgb=rgb, normals=normals, label=label, instance=instance,
+        classes=info.classes, origin=info.origin, crs=info.crs,
     )
 
 
@@ -601,3 +594,6 @@ def iter_las_chunks(
                 )
             done += len(points)
             yield _cloud_from_points(points, info, path)
+
+
+register_format(CloudFormat("LAS", (".las", ".laz"), read_las, write_las))

@@ -2,8 +2,12 @@
 
 Vertex properties written: ``x y z`` (double), ``intensity`` (ushort), ``red green blue``
 (uchar when every value is an 8-bit colour times 257, else ushort), ``nx ny nz`` (float),
-``label`` (uchar), ``instance`` (int). The class table rides in a header comment
-``comment bridgetwin_classes {json}``; origin and CRS in ``comment bridgetwin_meta {json}``.
+``scalar_Classification`` (uchar, the class label) and ``scalar_instance`` (int, the
+instance id): CloudCompare loads ``scalar_*`` properties as scalar fields named without the
+prefix, so it shows them as "Classification" and "instance" (a property named ``label`` it
+drops). The class table rides in a header comment ``comment bridgetwin_classes {json}``
+(CloudCompare prints it in its console when it opens the file); origin and CRS in
+``comment bridgetwin_meta {json}``.
 
 Reading accepts the usual aliases (``scalar_intensity``, ``class``, ``classification``,
 ``scalar_label`` ...) and any numeric property type; other elements (faces) after the
@@ -19,15 +23,18 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.errors import InputFileError, describe_error
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.columns import cloud_from_columns
+from bridgetwin.io.registry import CloudFormat, register_format
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
-from bridgetwin.io.registry import describe_error
 from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 CLASSES_COMMENT = "bridgetwin_classes"
 META_COMMENT = "bridgetwin_meta"
+LABEL_PROPERTY = "scalar_Classification"
+INSTANCE_PROPERTY = "scalar_instance"
 
 _TYPES = {
     "char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1",
@@ -223,31 +230,15 @@ def _cloud_from_records(records: np.ndarray, header: PlyHeader, path: Path) -> P
         rgb = np.column_stack(channels).astype(np.float64)
         if all(channel.dtype.itemsize == 1 for channel in channels):
             rgb *= 257.0
-        rgb = np.clip(rgb, 0, 65535).astype(np.uint16)
     normals = None
     components = [_field(records, key) for key in ("nx", "ny", "nz")]
     if all(component is not None for component in components):
         normals = np.column_stack(components)
-    intensity = _field(records, "intensity")
-    if intensity is not None:
-        intensity = np.clip(intensity, 0, 65535).astype(np.uint16)
-    label = _field(records, "label")
-    if label is not None:
-        label = np.clip(label, 0, 255).astype(np.uint8)
-    instance = _field(records, "instance")
     classes, meta = _metadata(path, header.comments)
-    optional = {} if classes is None else {"classes": classes}
-    return PointCloud(
-        xyz,
-        intensity=intensity,
-        rgb=rgb,
-        normals=normals,
-        label=label,
-        instance=instance,
-        origin=meta.get("origin", (0.0, 0.0, 0.0)),
-        crs=meta.get("crs"),
-        source=str(path),
-        **optional,
+    return cloud_from_columns(
+        path, xyz, intensity=_field(records, "intensity"), rgb=rgb, normals=normals,
+        label=_field(records, "label"), instance=_field(records, "instance"),
+        classes=classes, origin=meta.get("origin"), crs=meta.get("crs"),
     )
 
 
@@ -271,9 +262,9 @@ def _records(cloud: PointCloud, order: str) -> np.ndarray:
     if cloud.normals is not None:
         columns += [(name, "f4", cloud.normals[:, i]) for i, name in enumerate(("nx", "ny", "nz"))]
     if cloud.label is not None:
-        columns.append(("label", "u1", cloud.label))
+        columns.append((LABEL_PROPERTY, "u1", cloud.label))
     if cloud.instance is not None:
-        columns.append(("instance", "i4", cloud.instance))
+        columns.append((INSTANCE_PROPERTY, "i4", cloud.instance))
     records = np.empty(len(cloud), dtype=[(name, order + code) for name, code, _ in columns])
     for name, _, values in columns:
         records[name] = values
@@ -320,3 +311,6 @@ def write_ply(cloud: PointCloud, path: str | Path, *, binary: bool = True) -> Pa
 def _ascii_columns(records: np.ndarray) -> np.ndarray:
     """(N, P) float64 table of the records (every PLY integer type fits exactly)."""
     return np.column_stack([records[name].astype(np.float64) for name in records.dtype.names])
+
+
+register_format(CloudFormat("PLY", (".ply",), read_ply, write_ply))

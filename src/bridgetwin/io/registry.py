@@ -1,5 +1,11 @@
 """The front door of point cloud files: :func:`read_cloud` and :func:`write_cloud`
-pick a reader or writer from the file extension through a small registry."""
+pick a reader or writer from the file extension through a small registry.
+
+Each format module registers itself when it is imported (``register_format`` at its end);
+importing :mod:`bridgetwin.io` imports them all, so the registry imports no format and no
+format needs more of the registry than :func:`register_format`. A new format is one module
+that ends with ``register_format(CloudFormat(...))`` and one import in ``io/__init__.py``.
+"""
 
 from __future__ import annotations
 
@@ -35,13 +41,11 @@ def register_format(fmt: CloudFormat) -> None:
 
 def supported_extensions() -> tuple[str, ...]:
     """The registered extensions, sorted, e.g. ``(".e57", ".las", ...)``."""
-    _register_builtin()
     return tuple(sorted(_FORMATS))
 
 
 def format_of(path: str | Path) -> CloudFormat:
     """The registered format of ``path`` by extension; InputFileError when unknown."""
-    _register_builtin()
     path = Path(path)
     fmt = _FORMATS.get(path.suffix.lower())
     if fmt is None:
@@ -77,22 +81,3 @@ def write_cloud(cloud: PointCloud, path: str | Path) -> Path:
     if path.is_dir():
         raise ParameterError(f"{path}: is a folder; give a file name such as {path / 'cloud.laz'}")
     return fmt.writer(cloud, path)
-
-
-def _register_builtin() -> None:
-    if _FORMATS:
-        return
-    from bridgetwin.io import e57, las, ply, text
-
-    register_format(CloudFormat("LAS", (".las", ".laz"), las.read_las, las.write_las))
-    register_format(CloudFormat("E57", (".e57",), e57.read_e57, e57.write_e57))
-    register_format(CloudFormat("PLY", (".ply",), ply.read_ply, ply.write_ply))
-    register_format(
-        CloudFormat("text", (".xyz", ".pts", ".txt"), text.read_text, text.write_text)
-    )
-
-
-def describe_error(error: BaseException) -> str:
-    """``Type: first line of the message`` of a library error, for one-line messages."""
-    lines = str(error).strip().splitlines()
-    return f"{type(error).__name__}: {lines[0].strip() if lines else 'no details'}"

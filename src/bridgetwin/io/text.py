@@ -25,11 +25,12 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.errors import InputFileError, describe_error
 from bridgetwin.core.types import PointCloud
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.io.columns import cloud_from_columns
+from bridgetwin.io.registry import CloudFormat, register_format
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
-from bridgetwin.io.registry import describe_error
 from bridgetwin.io.schema import CLOUD_META, class_table, parse_metadata, parse_value
 
 CLASSES_COMMENT = "bridgetwin_classes"
@@ -229,29 +230,17 @@ def _cloud(values: np.ndarray, names: tuple[str, ...], layout: _Layout, path: Pa
     if all(name in column for name in ("red", "green", "blue")):
         rgb = np.column_stack([column["red"], column["green"], column["blue"]])
         bits = meta.get("rgb_bits") or (16 if len(rgb) and rgb.max() > 255 else 8)
-        rgb = np.clip(np.rint(rgb * (257.0 if bits == 8 else 1.0)), 0, 65535).astype(np.uint16)
+        rgb = rgb * (257.0 if bits == 8 else 1.0)
     normals = None
     if all(name in column for name in ("nx", "ny", "nz")):
         normals = np.column_stack([column["nx"], column["ny"], column["nz"]])
     intensity = None
     if "intensity" in column:
         intensity = _intensity(column["intensity"], path.suffix.lower() == ".pts")
-    label = np.clip(column["label"], 0, 255).astype(np.uint8) if "label" in column else None
-    instance = column["instance"].astype(np.int32) if "instance" in column else None
-    optional = {}
-    if CLASSES_COMMENT in layout.comments:
-        optional["classes"] = layout.comments[CLASSES_COMMENT]
-    return PointCloud(
-        np.column_stack([column["x"], column["y"], column["z"]]),
-        intensity=intensity,
-        rgb=rgb,
-        normals=normals,
-        label=label,
-        instance=instance,
-        origin=meta.get("origin", (0.0, 0.0, 0.0)),
-        crs=meta.get("crs"),
-        source=str(path),
-        **optional,
+    return cloud_from_columns(
+        path, np.column_stack([column["x"], column["y"], column["z"]]), intensity=intensity, rgb=rgb,
+        normals=normals, label=column.get("label"), instance=column.get("instance"),
+        classes=layout.comments.get(CLASSES_COMMENT), origin=meta.get("origin"), crs=meta.get("crs"),
     )
 
 
@@ -264,15 +253,15 @@ def write_text(cloud: PointCloud, path: str | Path, config: CloudIOConfig = DEFA
     Columns: x y z (``config.text_precision`` decimals) [intensity] [r g b] [nx ny nz]
     [label] [instance], under a line of column names; the class table, origin and CRS go
     in ``# bridgetwin_...`` comment lines. ``.pts`` files start with the point count; a
-    cloud without normals, labels and instances is written as a plain Leica PTS (count,
-    then x y z [intensity] [r g b], no header) that other tools read.
+    cloud without normals, labels and instances, and with 8-bit colours if any, is written as
+    a plain Leica PTS (count, then x y z [intensity] [r g b], no header) that other tools read.
     """
     path = Path(path)
     names, table, formats, rgb_bits = _table(cloud, config)
     lines = []
     if path.suffix.lower() == ".pts":
         lines.append(str(len(cloud)))
-    if not lines or not _plain_pts(names):
+    if not lines or not _plain_pts(names) or rgb_bits == 16:  # PTS colours are 8-bit
         classes = {str(k): v for k, v in sorted(cloud.classes.items())}
         meta = {"origin": [float(v) for v in cloud.origin], "crs": cloud.crs, "rgb_bits": rgb_bits}
         lines += [
@@ -324,3 +313,6 @@ def _table(cloud: PointCloud, config: CloudIOConfig):
     formats = [fmt for part_names, _, fmt in parts for _ in part_names]
     table = np.column_stack([np.asarray(values, dtype=np.float64) for _, values, _ in parts])
     return names, table, formats, rgb_bits
+
+
+register_format(CloudFormat("text", (".xyz", ".pts", ".txt"), read_text, write_text))
