@@ -909,7 +909,7 @@ def main() -> None:
     import logging
 
     try:
-        code = app(standalone_mode=False)
+        code = app(standalone_mode=False, prog_name="bridgetwin")
     except BridgetwinError as error:
         logging.getLogger("bridgetwin").debug("traceback of the error below", exc_info=True)
         print(f"bridgetwin: error: {error}", file=sys.stderr)

@@ -6,6 +6,8 @@ larger than memory can be described; other formats are read whole.
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,6 +19,8 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.io.config import DEFAULT_IO, CloudIOConfig
 from bridgetwin.io.las import iter_las_chunks, las_info
 from bridgetwin.io.registry import format_of, read_cloud
+
+log = logging.getLogger(__name__)
 
 #: ``progress(step, points done, points in all)``
 Progress = Callable[[str, int, int], None]
@@ -219,11 +223,14 @@ def _las_summary(path: Path, config: CloudIOConfig, progress: Progress) -> Cloud
             kept.append(chunk.xyz)
         done += len(chunk)
         progress("read", done, header.count)
-    spacing = None
+    log.info("streamed %s: %d points", path, done)
+    spacing, start = None, time.perf_counter()
     if header.count >= 2 and keep_all:
         spacing = cloud_spacing(np.concatenate(kept), config)
     elif header.count >= 2:
         spacing = sample_spacing(np.concatenate(parts), picks, _las_blocks(path, config, progress, header.count))
+    log.info("spacing of %d sampled points (%s) in %.2f s", len(picks),
+             "one KD-tree" if keep_all else "second pass, block by block", time.perf_counter() - start)
     return CloudInfo(
         path=path,
         format=path.suffix.lstrip(".").upper(),

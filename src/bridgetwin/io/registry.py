@@ -9,12 +9,16 @@ that ends with ``register_format(CloudFormat(...))`` and one import in ``io/__in
 
 from __future__ import annotations
 
+import logging
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError, ParameterError
 from bridgetwin.core.types import PointCloud
+
+log = logging.getLogger(__name__)
 
 Reader = Callable[[Path], PointCloud]
 Writer = Callable[[PointCloud, Path], Path]
@@ -67,7 +71,11 @@ def read_cloud(path: str | Path) -> PointCloud:
     fmt = format_of(path)
     if not path.is_file():
         raise InputFileError(f"{path}: point cloud file not found; check the path")
-    return fmt.reader(path)
+    start = time.perf_counter()
+    cloud = fmt.reader(path)
+    log.info("read %s (%s): %d points, %s, in %.2f s", path, fmt.name, len(cloud),
+             ", ".join(cloud.attributes()) or "xyz only", time.perf_counter() - start)
+    return cloud
 
 
 def write_cloud(cloud: PointCloud, path: str | Path) -> Path:
@@ -80,4 +88,7 @@ def write_cloud(cloud: PointCloud, path: str | Path) -> Path:
     fmt = format_of(path)
     if path.is_dir():
         raise ParameterError(f"{path}: is a folder; give a file name such as {path / 'cloud.laz'}")
-    return fmt.writer(cloud, path)
+    start = time.perf_counter()
+    written = fmt.writer(cloud, path)
+    log.info("wrote %s (%s): %d points in %.2f s", path, fmt.name, len(cloud), time.perf_counter() - start)
+    return written
