@@ -179,3 +179,15 @@ def test_ctrl_c_exits_130_in_one_line(tmp_path):
     _, err = proc.communicate()
     assert proc.returncode == EXIT_INTERRUPTED == 130
     assert err.strip().splitlines()[-1] == "bridgetwin: interrupted" and "Traceback" not in err
+
+
+def test_convert_writes_the_same_cloud_in_the_format_of_the_extension(monkeypatch, capsys, cloud_file, tmp_path):
+    from bridgetwin.io import read_cloud
+
+    code, out, _ = run(monkeypatch, capsys, "convert", cloud_file, tmp_path / "cloud.ply", "--json")
+    summary = json.loads(out)
+    assert code == 0 and summary["points"] == 3000
+    before, after = read_cloud(cloud_file), read_cloud(tmp_path / "cloud.ply")
+    np.testing.assert_array_equal(after.label, before.label)
+    np.testing.assert_array_equal(after.intensity, before.intensity)
+    assert after.classes == before.classes

@@ -14,7 +14,8 @@ import typer.core
 from rich.console import Console
 
 from bridgetwin.core.errors import BridgetwinError
-from bridgetwin.terminal import EXIT_INTERRUPTED, EXIT_USAGE, Terminal, report
+from bridgetwin.terminal import EXIT_INTERRUPTED, EXIT_USAGE, Terminal
+from bridgetwin.terminal import report as _emit
 
 # click's UsageError as typer bundles it (BadParameter, NoSuchOption, ... derive from it)
 UsageError = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError")
@@ -106,6 +107,23 @@ def info_command(
         out.print(table)
 
 
+@app.command("convert")
+def convert_command(
+    input_path: Path = typer.Argument(..., metavar="IN", help="Point cloud file (.las .laz .e57 .ply .xyz .pts .txt)."),
+    output: Path = typer.Argument(..., metavar="OUT", help="File to write; its extension picks the format."),
+    as_json: bool = _JSON,
+) -> None:
+    """Write a point cloud in another format, every attribute and the class table kept
+    (e.g. labeled.laz -> labeled.ply for CloudCompare)."""
+    from bridgetwin.io import read_cloud, write_cloud
+
+    with terminal.progress(f"convert {input_path.name}"):
+        cloud = read_cloud(input_path)
+        written = write_cloud(cloud, output)
+    _emit(as_json, {"input": input_path, "output": written, "points": len(cloud), "attributes": cloud.attributes()},
+          _said, f"wrote {written}: {len(cloud):,} points ({', '.join(cloud.attributes()) or 'xyz only'})")
+
+
 # --- prepare -----------------------------------------------------------------------------
 
 
@@ -166,7 +184,7 @@ def prepare_command(
     with terminal.progress(f"prepare {input_path.name}", labels) as steps:
         done = prepare_file(input_path, output, config, progress=steps.update, stream=stream)
     how = f"streamed in {done.tiles} tiles" if done.streamed else "in memory"
-    report(as_json, done, _said,
+    _emit(as_json, done, _said,
            f"wrote {done.out_path}: {done.points_out:,} points of {done.points_in:,} "
            f"({how}; {done.points_cropped:,} after crop, {done.points_subsampled:,} after "
            f"{config.spacing:g} m voxels, {done.points_subsampled - done.points_out:,} outliers removed)")
@@ -214,7 +232,7 @@ def synth_command(
     summary = {"bridge": params.name, "length": params.length, "spans": params.spans, "radius": params.radius,
                "crs": params.crs, "scan": written.scan, "points": written.points, "truth": output / "truth",
                "meshes": written.meshes, "elements": dict(written.counts), "templates": written.templates}
-    report(as_json, summary, _said, *lines)
+    _emit(as_json, summary, _said, *lines)
 
 
 # --- segment, review, template, evaluate segmentation -----------------------------------
@@ -278,7 +296,7 @@ def segment_command(
     if uncertain == "ask" and result.uncertain():
         summary["review"] = _review_and_relabel(output)
     if as_json:
-        report(as_json, summary, _said)
+        _emit(as_json, summary, _said)
 
 
 @app.command("review")
@@ -287,7 +305,7 @@ def review_command(
     as_json: bool = _JSON,
 ) -> None:
     """Accept or reject uncertain matches; decisions are saved one by one, then re-labels."""
-    report(as_json, _review_and_relabel(output), _said)
+    _emit(as_json, _review_and_relabel(output), _said)
 
 
 @template_app.command("cut")
@@ -339,7 +357,7 @@ def template_cut_command(
         expected_count=expected_count, view=view, offset=offset,
     )
     written = write_template(template, output, overwrite=False)
-    report(as_json, {"template": template.name, "written": written}, _said, f"wrote {written}")
+    _emit(as_json, {"template": template.name, "written": written}, _said, f"wrote {written}")
 
 
 @template_app.command("derive")
@@ -357,7 +375,7 @@ def template_derive_command(
 
     with terminal.progress("deriving templates"):
         written = derive_files(labeled, stations, output, axis, DeriveConfig(thickness=thickness))
-    report(as_json, {"folder": output, "templates": [t.name for t in written]}, _said,
+    _emit(as_json, {"folder": output, "templates": [t.name for t in written]}, _said,
            f"wrote {len(written)} templates to {output}: {', '.join(t.name for t in written)}")
 
 
@@ -425,7 +443,7 @@ def mesh_command(
     failed = [r for r in results if not r.ok]
     rows = [{"name": r.name, "class": r.class_name, "instance": r.instance, "method": r.method, "ok": r.ok,
              "points": r.points, "seconds": r.seconds, "error": r.error} for r in results]
-    report(as_json, {"output": output, "meshed": len(results) - len(failed), "instances": rows}, _said,
+    _emit(as_json, {"output": output, "meshed": len(results) - len(failed), "instances": rows}, _said,
            f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}",
            *(f"  {result.name}: failed: {result.error}" for result in failed))
 
@@ -496,7 +514,7 @@ def build_command(
         result = build_ifc_file(labeled, meshes, output, ontology, settings, epsg=epsg)
     total = sum(result.counts.values())
     parts = ", ".join(f"{count} {key}" for key, count in sorted(result.counts.items()))
-    report(as_json, {"ifc": result.path, "elements": total, "counts": dict(result.counts), "epsg": result.epsg},
+    _emit(as_json, {"ifc": result.path, "elements": total, "counts": dict(result.counts), "epsg": result.epsg},
            _said, f"wrote {result.path}: {total} elements ({parts}), EPSG:{result.epsg}")
 
 
@@ -521,7 +539,7 @@ def run_command(
 def _report_run(as_json: bool, result) -> None:
     summary = {"ifc": result.project.ifc, "report": result.project.report, "ran": list(result.ran),
                "reused": list(result.reused), "stages": result.summaries}
-    report(as_json, summary, _said, f"IFC model: {result.project.ifc}", f"report:    {result.project.report}")
+    _emit(as_json, summary, _said, f"IFC model: {result.project.ifc}", f"report:    {result.project.report}")
 
 
 # --- demo ---------------------------------------------------------------------------------
@@ -566,7 +584,7 @@ def export_ifc4_command(
         connections = len(built.nodes) - len(built.bearings)
         lines.append(f"analytical model: {members} curve members, {connections} point connections")
         data["analytical"] = {"curve_members": members, "point_connections": connections}
-    report(as_json, data, _said, *lines)
+    _emit(as_json, data, _said, *lines)
 
 
 @app.command("analyse")
@@ -583,7 +601,7 @@ def analyse_command(
     if as_json:
         outputs = {"summary": result.output.summary, "report": result.output.report,
                    "ifc": result.output.ifc, "ifc4": result.output.ifc4}
-        report(True, {**summary, "outputs": outputs}, _said)
+        _emit(True, {**summary, "outputs": outputs}, _said)
         return
     for note in summary["model"]["notes"]:
         console.print(f"note: {note}")
@@ -640,7 +658,7 @@ def defects_init_command(
     with DefectProject(project, db, user, create=True) as defects:
         name, count = defects.init(ifc)
         url = defects.database.safe_url
-    report(as_json, {"database": url, "bridge": name if ifc else None, "elements": count if ifc else None}, _said,
+    _emit(as_json, {"database": url, "bridge": name if ifc else None, "elements": count if ifc else None}, _said,
            f"database {url} ready" + (f"; {name}: {count} elements" if ifc else ""))
 
 
@@ -657,7 +675,7 @@ def defects_inspection_command(
     day = _when(date)
     with DefectProject(project, db, user) as defects:
         made = defects.add_inspection(day.date(), inspector, kind)
-    report(as_json, {"inspection": made}, print, str(made))
+    _emit(as_json, {"inspection": made}, print, str(made))
 
 
 @defects_app.command("add")
@@ -685,7 +703,7 @@ def defects_add_command(
                        crack_length=crack_length, status=status, notes=notes, inspection=inspection)
     with DefectProject(project, db, user) as defects:
         added = defects.add(item, ifc)
-    report(as_json, added, print, added["guid"])
+    _emit(as_json, added, print, added["guid"])
 
 
 @defects_app.command("import")
@@ -699,7 +717,7 @@ def defects_import_command(
 
     with DefectProject(project, db, user) as defects:
         imported = defects.import_file(path, ifc)
-    report(as_json, {"file": path, "imported": imported}, _said, f"imported {len(imported)} defects from {path}")
+    _emit(as_json, {"file": path, "imported": imported}, _said, f"imported {len(imported)} defects from {path}")
 
 
 @defects_app.command("edit")
@@ -719,7 +737,7 @@ def defects_edit_command(
                  crack_width=crack_width, crack_length=crack_length)
     with DefectProject(project, db, user) as defects:
         result = defects.edit(guid, version, {k: v for k, v in given.items() if v is not None})
-    report(as_json, result, _said, f"defect {guid} now at version {result['version']}")
+    _emit(as_json, result, _said, f"defect {guid} now at version {result['version']}")
 
 
 @defects_app.command("attach")
@@ -736,7 +754,7 @@ def defects_attach_command(
 
     with DefectProject(project, db, user) as defects:
         result = defects.attach(guid, path, document_type, title, document)
-    report(as_json, result, print, f"{result['guid']} version {result['version']}")
+    _emit(as_json, result, print, f"{result['guid']} version {result['version']}")
 
 
 @defects_app.command("list")
@@ -839,7 +857,7 @@ def defects_apply_command(
         result = defects.apply(ifc, output)
     data = {"ifc": output, "added": result.created, "updated": result.updated, "removed": result.removed,
             "documents": result.documents}
-    report(as_json, data, _said, f"wrote {output}: {result.created} defects added, {result.updated} updated, "
+    _emit(as_json, data, _said, f"wrote {output}: {result.created} defects added, {result.updated} updated, "
                                  f"{result.removed} removed, {result.documents} documents linked")
 
 
@@ -856,7 +874,7 @@ def defects_bcf_export_command(
 
     with DefectProject(project, db, user) as defects:
         count = defects.export_bcf(output, version, DefectFilter(type=defect_type, severity=severity, status=status))
-    report(as_json, {"bcf": output, "topics": count, "version": version}, _said,
+    _emit(as_json, {"bcf": output, "topics": count, "version": version}, _said,
            f"wrote {output}: {count} topics (BCF {version})")
 
 
@@ -870,7 +888,7 @@ def defects_bcf_import_command(
 
     with DefectProject(project, db, user) as defects:
         added, updated = defects.import_bcf(path)
-    report(as_json, {"bcf": path, "added": added, "updated": updated}, _said,
+    _emit(as_json, {"bcf": path, "added": added, "updated": updated}, _said,
            f"{path}: {added} defects added, {updated} updated")
 
 
@@ -886,7 +904,7 @@ def defects_user_command(
     password = sys.stdin.readline().rstrip("\n") if not sys.stdin.isatty() else typer.prompt("password", hide_input=True, confirmation_prompt=True)
     with DefectProject(project, db, user) as defects:
         created = defects.add_user(name, password, role)
-    report(as_json, {"name": created["name"], "role": created["role"]}, _said, f"user {created['name']}: {created['role']}")
+    _emit(as_json, {"name": created["name"], "role": created["role"]}, _said, f"user {created['name']}: {created['role']}")
 
 
 @app.command("serve")
