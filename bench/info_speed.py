@@ -34,6 +34,7 @@ ROOT = HERE.parent
 RESULTS = HERE / "results"
 WORK = RESULTS / "data" / "info_speed"
 ENV = {**os.environ, "PYTHONPATH": str(ROOT / "src") + os.pathsep + os.environ.get("PYTHONPATH", "")}
+sys.path.insert(0, str(ROOT / "src"))  # this checkout's bridgetwin, in process as in the subprocesses
 
 
 def _cli(*args: str) -> subprocess.CompletedProcess:

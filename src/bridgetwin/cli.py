@@ -241,12 +241,13 @@ def synth_command(
 def _review_prompt(item: dict) -> str:
     from rich.prompt import Prompt
 
-    console.print(
+    asker = Console(stderr=True)  # a question is shown even with -q
+    asker.print(
         f"[bold]{item['template']}[/] ({item['class']}) in {item['view']} section {item['section']} "
         f"at station {item['station']:.2f} m, score {item['score']:.3f}, bbox {item['bbox']}; "
         f"thumbnail {item['thumbnail']}"
     )
-    return Prompt.ask("accept, reject or quit", choices=["a", "r", "q"], console=console)
+    return Prompt.ask("accept, reject or quit", choices=["a", "r", "q"], console=asker)
 
 
 def _review_and_relabel(out: Path) -> dict:

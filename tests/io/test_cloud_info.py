@@ -36,6 +36,7 @@ def test_the_spacing_of_a_grid_is_its_step(tmp_path):
 @pytest.mark.parametrize("block", [3_000, 100_000])
 def test_the_blocked_spacing_of_a_streamed_cloud_equals_the_one_of_one_tree(rng, order, block):
     xyz = np.column_stack([rng.uniform(0, 30, 30_000), rng.uniform(0, 30, 30_000), np.zeros(30_000)])
+    xyz[:20] = rng.uniform(-200, 200, (20, 3))  # a few isolated points, metres from the rest
     if order == "sorted along x":  # chunks of a voxel-sorted file are compact slabs
         xyz = xyz[np.argsort(xyz[:, 0])]
     config = CloudIOConfig(spacing_sample=5_000)

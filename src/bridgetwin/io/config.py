@@ -16,11 +16,12 @@ class CloudIOConfig:
     text_precision : decimals written for coordinates in XYZ/PTS/TXT files (metres)
     header_probe_bytes : bytes of a text or PLY file inspected to find its header
     spacing_sample : points sampled to estimate the point spacing (``info``): the median
-        distance from each to its nearest other point of the whole cloud, exact for the
-        sample; 100 000 points put the median within about 0.5 % of the whole cloud's
+        distance from each to its nearest other point of the whole cloud (exact for the
+        sample, seeded)
     info_memory_points : LAS/LAZ files up to this many points keep their coordinates in
-        memory while ``info`` streams them (24 bytes a point) and search one KD-tree of
-        them; larger files are streamed a second time and searched block by block
+        memory while ``info`` streams them (24 bytes a point, 0.5 GB at the limit, and
+        about as much for the KD-tree of them, faster than a second pass); larger files
+        are decompressed a second time and searched block by block
     seed : random seed of every sample drawn by I/O, so ``info`` is reproducible
     """
 
@@ -31,7 +32,7 @@ class CloudIOConfig:
     text_precision: int = 4
     header_probe_bytes: int = 65536
     spacing_sample: int = 100_000
-    info_memory_points: int = 5_000_000
+    info_memory_points: int = 20_000_000
     seed: int = 0
 
 

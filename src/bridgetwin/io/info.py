@@ -119,8 +119,9 @@ def sample_spacing(
 
     The sample is a part of the cloud, so each point's nearest other sample point bounds
     its answer from the start; a block is only searched (KD-tree, all cores) for the
-    points whose bound reaches the block's bounding box, within that bound. The result is
-    the same as one KD-tree over every point. None when the sample has fewer than 2 points.
+    points whose bound reaches the block's bounding box, within that bound (points of like
+    bounds searched together). The result is the same as one KD-tree over every point.
+    None when the sample has fewer than 2 points.
     """
     from scipy.spatial import cKDTree
 
@@ -135,11 +136,15 @@ def sample_spacing(
         todo = np.flatnonzero(gap < best)
         if len(todo) == 0:
             continue
-        distance, _ = cKDTree(block, **_FAST_BUILD).query(
-            sample_xyz[todo], k=2, distance_upper_bound=float(best[todo].max()), workers=-1
-        )
-        own = (sample_index[todo] >= start) & (sample_index[todo] < start + len(block))
-        best[todo] = np.minimum(best[todo], np.where(own, distance[:, 1], distance[:, 0]))
+        tree = cKDTree(block, **_FAST_BUILD)
+        # a search costs the points within its bound: query points of like bounds together
+        # (within a factor 2), so a few isolated points do not widen every search
+        octave = np.floor(np.log2(best[todo]))
+        for level in np.unique(octave):
+            group = todo[octave == level]
+            distance, _ = tree.query(sample_xyz[group], k=2, distance_upper_bound=float(best[group].max()), workers=-1)
+            own = (sample_index[group] >= start) & (sample_index[group] < start + len(block))
+            best[group] = np.minimum(best[group], np.where(own, distance[:, 1], distance[:, 0]))
     return float(np.median(best))
 
 
