@@ -159,7 +159,7 @@ def test_an_unknown_language_is_one_line_and_exit_code_2(inputs, run):
 
 def test_an_axis_that_ends_before_an_element_is_one_line_naming_it(inputs, run):
     from bridgetwin.io.axis import write_axis_csv
-    from conftest import bridge_axis
+    from model_samples import bridge_axis
 
     folder, cloud, mesh_dir = inputs
     short = folder / "short.csv"
@@ -179,7 +179,7 @@ def test_the_axis_beside_the_labeled_cloud_becomes_the_alignment(inputs, run, tm
     import ifcopenshell
 
     from bridgetwin.io.axis import write_axis_csv
-    from conftest import bridge_axis
+    from model_samples import bridge_axis
 
     folder, cloud, mesh_dir = inputs
     segment = tmp_path / "segment"

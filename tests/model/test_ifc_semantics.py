@@ -19,7 +19,7 @@ from bridgetwin.model import ModelSettings, build_model, load_ontology, write_if
 from bridgetwin.model.alignment import ARC_PIECE, AlignmentCoverageError, quiet_kernel
 from bridgetwin.model.ontology import default_ontology_path
 
-from conftest import EAST, bridge_axis, bridge_meshes
+from model_samples import EAST, bridge_axis, bridge_meshes
 
 REPOSITORY = Path(__file__).resolve().parents[2]
 WEB_IFC = REPOSITORY / "src" / "bridgetwin" / "web" / "vendor" / "node_modules" / "web-ifc"
