@@ -138,14 +138,42 @@ class MeshConfig:
     Small elements (:mod:`bridgetwin.mesh.design`, classes of shape "small")
         small_from_design : with the method ``auto`` and a template of the class, a small
             element is placed as its design solid (section and length from its templates,
-            oriented by the axis, centred on its points) instead of a hull of its points.
-            Off by default: on the demo bridge the template pixel (0.1 m) and the points
-            near the hidden top and bottom do not yet fix a bearing's 0.3 m height
-            (volume +49 % with true labels, against -64 % for the hull)
+            oriented by the axis, placed where its faces meet its points) instead of a hull
+            of its points. On the demo bridge with segmented labels: +11 to +18 % volume
+            (the 0.1 m template pixel against a 0.3 m height), against -5 to -97 % for
+            the hulls
         design_seen_share : a direction in which the points span at least this share of
-            the design's size was seen across: the size there is the points' range
+            the design's size was seen across: the size there is the points' range (1 =
+            always the design's: a bearing's points include a few of the pier and girder
+            lent to it by labeling, so their range is no size)
         design_misfit : a design solid whose points lie farther than this from it on
             average (metres) is refused, and the element meshed from its points
+
+    Completion from design (:mod:`bridgetwin.mesh.complete`)
+        complete_from_design : register the matched template's design section onto the
+            points before the sweep fits it, and refuse it when it reaches too far (False
+            = the template at its matched or design anchor, as drawn)
+        completion_shrink : pixels the mask outline is moved inward to lie on the design
+            faces (masks are drawn with the outline's pixels and one more: 1 to 2 px
+            grown); the seen edges are then fitted to the points, the hidden ones stay
+        completion_search : largest shift of the design section tried, metres, each way
+            in t and h (an estimated axis lies centimetres to decimetres off the design's)
+        completion_resolution : cell of the outline's distance field and finest shift, metres
+        completion_cap : distances of points to the outline are capped at this when
+            scoring a shift, metres (points of a neighbouring element do not pull it)
+        completion_sample : points (random subset) scored per shift
+        completion_reach : a design section reaching farther than this beyond the points'
+            extent in (t, h) is refused, metres: the tolerance for the thickness of a part
+            no scanner sees (a pavement layer under its seen top); the element is then
+            meshed from its points alone, with a warning
+        completion_seen_share : the points show the element's extent in t or h where they
+            span at least this share of the design section's
+        completion_margin : where the points show the element's extent in t or h (they
+            span ``design_seen_share`` of the design's), the design section is cut to their
+            range grown by this, metres (scanner noise)
+        surface_reach : a mesh surface point within this distance of a scanned point is
+            "from points", metres (about one point spacing of the demo scans, 5 cm, plus noise)
+        surface_sample : surface points (area-weighted) sampled for those shares
 
     Sweep across the bridge (:mod:`bridgetwin.mesh.across`, classes in ACROSS_CLASSES)
         across_side_band : points within this distance of either end of the element's
@@ -267,9 +295,21 @@ class MeshConfig:
     sweep_station_step: float = 1.0
     sweep_sample: int = 200000
 
-    small_from_design: bool = False
-    design_seen_share: float = 0.5
+    small_from_design: bool = True
+    design_seen_share: float = 1.0
     design_misfit: float = 0.03
+
+    complete_from_design: bool = True
+    completion_shrink: float = 1.5
+    completion_search: float = 0.3
+    completion_resolution: float = 0.01
+    completion_cap: float = 0.1
+    completion_sample: int = 3000
+    completion_reach: float = 0.3
+    completion_margin: float = 0.01
+    completion_seen_share: float = 0.5
+    surface_reach: float = 0.06
+    surface_sample: int = 4000
 
     across_side_band: float = 0.1
     across_side_pixel: float = 0.1

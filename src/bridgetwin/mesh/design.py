@@ -42,20 +42,21 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     """The profiles of ``mask`` scaled about their centre to the size the points show.
 
     span : (2,) metres, the points' range in (u, h). Per direction the size is the
-    points' range where they span at least ``design_seen_share`` of the design's less a
-    pixel each side (a face
-    across it was seen; never more than the design), else the design's less one pixel
-    each side (masks are drawn grown by a pixel for matching). Returns the profiles and
-    the (2,) size, metres."""
+    points' range where they span at least ``design_seen_share`` of the design's less
+    ``completion_shrink`` pixels each side (a face across it was seen; never more than
+    the design), else the design's less those pixels (masks are drawn grown for
+    matching). Returns the profiles and the (2,) size, metres."""
     profiles = profiles_from_mask(mask, pixel_size, anchor, config.profile_epsilon, 0.0)
     if not profiles:
         raise MeshError("design solid: the template's mask gives no outline")
     ring = np.concatenate([p.outer for p in profiles])
     low, high = ring.min(axis=0), ring.max(axis=0)
     design = high - low
-    drawn = np.maximum(design - 2 * pixel_size, pixel_size)  # the element without the grown pixel
+    # the element without the grown pixels: masks hold the pixels the outline passes
+    # through and one more (``completion_shrink``, 1.5 px, each side on average)
+    drawn = np.maximum(design - 2 * config.completion_shrink * pixel_size, pixel_size)
     seen = span >= config.design_seen_share * drawn
-    size = np.where(seen, np.minimum(span, design), drawn)
+    size = np.where(seen, np.minimum(span, drawn), drawn)
     middle, factor = 0.5 * (low + high), size / design
 
     def scale(points: np.ndarray) -> np.ndarray:
@@ -64,12 +65,33 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     return [Profile(scale(p.outer), tuple(scale(h) for h in p.holes)) for p in profiles], size
 
 
+def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: MeshConfig) -> np.ndarray:
+    """(3,) centre (s, t, h), metres, of a box of half sizes ``half`` (3,) whose faces lie
+    closest to the points ``sth`` (N, 3) on average (distances capped at
+    ``completion_cap``), searched ``completion_search`` metres about ``centre``, coarse
+    then fine; ties go to the smallest move."""
+    best = np.zeros(3)
+    for step, reach in ((4 * config.completion_resolution, config.completion_search),
+                        (config.completion_resolution, 4 * config.completion_resolution)):
+        offsets = np.arange(-reach, reach + 1e-9, step)
+        grid = best + np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 3)
+        local = np.abs(sth[None, :, :] - (centre + grid)[:, None, :]) - half  # (K, N, 3)
+        outside = np.linalg.norm(np.maximum(local, 0.0), axis=2)
+        inside = np.minimum(np.max(local, axis=2), 0.0)  # minus the distance to the nearest face
+        distance = np.minimum(outside - inside, config.completion_cap)
+        score = distance.mean(axis=1) + 1e-3 * np.linalg.norm(grid, axis=1)
+        best = grid[int(np.argmin(score))]
+    return centre + best
+
+
 def _misfit(xyz: np.ndarray, mesh: ElementMesh, sample: int = 2000) -> float:
-    """Mean distance, metres, of (at most ``sample`` of) the points ``xyz`` (N, 3) to ``mesh``."""
+    """Median distance, metres, of (at most ``sample`` of) the points ``xyz`` (N, 3) to
+    ``mesh``: a few points of the pier or girder lent to the bearing by labeling do not
+    move it, a solid most points miss does."""
     from bridgetwin.evaluate.mesh import point_mesh_distance
 
     pick = xyz if len(xyz) <= sample else xyz[np.random.default_rng(0).choice(len(xyz), sample, replace=False)]
-    return float(point_mesh_distance(pick, mesh.vertices, mesh.faces).mean())
+    return float(np.median(point_mesh_distance(pick, mesh.vertices, mesh.faces)))
 
 
 def design_solid(
@@ -83,7 +105,7 @@ def design_solid(
     elevation : its longitudinal template (mask = side view in (s, h)), or None: the
         length along the axis then is the points' station range
     Returns the closed mesh and its parameters (``solid`` = "design"). A solid whose
-    points lie farther than ``design_misfit`` from it on average is refused
+    points lie farther than ``design_misfit`` from it (median) is refused
     (:class:`MeshError`): they are not, or not only, this element's.
     """
     if len(xyz) == 0:
@@ -94,21 +116,26 @@ def design_solid(
     centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
     anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
     profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
-    along = "points' station range"
-    s0, s1 = float(centre[0] - span[0] / 2), float(centre[0] + span[0] / 2)
+    along, length = "points' station range", float(span[0])
     if elevation is not None:
         s_anchor = _centred_anchor(elevation.mask, elevation.pixel_size, centre[0], centre[2])
         _, side_size = _sized(elevation.mask, elevation.pixel_size, s_anchor, span[[0, 2]], config)
-        s0, s1 = float(centre[0] - side_size[0] / 2), float(centre[0] + side_size[0] / 2)
-        along = f"elevation template {elevation.name}, {side_size[0]:.3f} m"
-    if s1 - s0 < section.pixel_size:  # one face seen: its noise is no length
+        length = float(side_size[0])
+        along = f"elevation template {elevation.name}, {length:.3f} m"
+    if length < section.pixel_size:  # one face seen: its noise is no length
         raise MeshError(f"{class_name}_{instance}: the points span no length along the axis; "
                         "give an elevation template of the class")
+    # the solid of design size goes where its faces meet the points best (a few points
+    # of the pier or girder lent to it by labeling do not pull its centre)
+    centre = _box_centre(sth, centre, 0.5 * np.array([length, size[0], size[1]]), config)
+    anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
+    profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
+    s0, s1 = float(centre[0] - length / 2), float(centre[0] + length / 2)
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
     misfit = _misfit(xyz, mesh)
     if misfit > config.design_misfit:  # the points are not the design's (or not all of them)
         raise MeshError(f"{class_name}_{instance}: its points lie {misfit:.3f} m from the design solid of "
-                        f"template {section.name} on average, more than design_misfit {config.design_misfit} m")
+                        f"template {section.name} (median), more than design_misfit {config.design_misfit} m")
     params = {
         "solid": "design",
         "profile": f"template {section.name}, {size[0]:.3f} m across and {size[1]:.3f} m high",

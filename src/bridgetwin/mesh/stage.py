@@ -19,6 +19,7 @@ from bridgetwin.core.names import check_name
 from bridgetwin.core.types import ElementMesh, PointCloud, Template
 from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
+from bridgetwin.mesh.complete import check_reach, clip_to_points, register_anchor, surface_shares
 from bridgetwin.mesh.design import design_solid
 from bridgetwin.mesh.circle import (
     circle_profile,
@@ -84,7 +85,11 @@ class MeshResult:
     method : the method used ("partition", "sweep", "design" (a small element placed as
         its design solid), "alpha", "bpa", "poisson")
     points : points of the instance; seconds : wall time of its meshing
-    params : the parameters used (partition cells and overlap, sweep profile, ...)
+    params : the parameters used (partition cells and overlap, sweep profile, ...);
+        ``completion`` (template, status "design" | "points only" | "refused", reason)
+        and ``surface`` (shares of the surface from points, design, closed hull)
+    warnings : one line each, for a completion refused or a template that could not
+        complete the element (it was meshed from its points alone)
     """
 
     class_name: str
@@ -95,6 +100,7 @@ class MeshResult:
     seconds: float
     params: dict = field(default_factory=dict)
     error: str | None = None
+    warnings: tuple[str, ...] = ()
 
     @property
     def name(self) -> str:
@@ -136,19 +142,41 @@ def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshCo
     return [circle_profile(circle.centre, circle.radius, config.circle_vertices)], circle.inliers, source
 
 
-def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig):
-    """The template's outline moved onto the points, then (``fit_profile``) its edges fitted
-    to them. Returns (profiles or None, description of the profile's source)."""
-    fitted, shrink, misfit = fit_template_profiles(
-        template, sth, config.profile_epsilon, config.template_shrinks, anchor
-    )
+def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig, name: str):
+    """The template's design section registered onto the points (``complete_from_design``),
+    its outline moved inward to fit them, then (``fit_profile``) its seen edges fitted to
+    them; the unseen ones keep the design's place. Returns (profiles or None, description
+    of the profile's source, the ``completion`` record). None means the template cannot
+    complete this element (no outline, the points lie away from it, or it reaches beyond
+    them by more than ``completion_reach``): the record says why."""
+    record = {"template": template.name, "status": "design"}
+    try:
+        shrinks = config.template_shrinks
+        if config.complete_from_design:
+            anchor, shift, _, shrink = register_anchor(template, sth[:, 1:], anchor, config)
+            record["shift"], shrinks = round(shift, 4), (shrink,)
+        fitted, shrink, misfit = fit_template_profiles(template, sth, config.profile_epsilon, shrinks, anchor)
+    except (MeshError, ParameterError) as error:
+        record.update(status="points only", reason=str(error))
+        return None, f"points (template {template.name} gives no section: {error})", record
     if misfit > config.template_misfit:  # the points are not where the template is (a stray fragment)
-        return None, f"points (template {template.name} lies {misfit:.2f} m from them on average)"
+        reason = f"template {template.name} lies {misfit:.2f} m from them on average"
+        record.update(status="points only", reason=reason)
+        return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
     if config.fit_profile:
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
         source += f"; {report.describe()}"
-    return fitted, source
+    if config.complete_from_design:
+        fitted, cut = clip_to_points(fitted, sth[:, 1:], config)
+        if cut:
+            record["cut_to_points"] = cut
+        try:
+            record["reach"] = round(check_reach(fitted, sth[:, 1:], config, name), 4)
+        except MeshError as error:
+            record.update(status="refused", reason=str(error))
+            return None, f"points (completion from template {template.name} refused)", record
+    return fitted, source, record
 
 
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
@@ -159,14 +187,18 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
-    profiles, source = None, "points"
+    profiles, source, completion = None, "points", None
     template = None if hint is None else hint.template
     if template is not None and mask_is_disk(template.mask, config):
         profiles, inliers, source = _circle_profiles(sth, template, hint.anchor, config)
         if inliers is not None:
             lo, hi = np.quantile(sth[inliers, 0], [0.0, 1.0])
+            # the design says it is round: the unseen back is the fitted circle's
+            completion = {"template": template.name, "status": "design", "shape": "circle fitted to the points"}
+        else:
+            completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
-        profiles, source = _template_profiles(sth, template, hint.anchor, config)
+        profiles, source, completion = _template_profiles(sth, template, hint.anchor, config, f"{class_name}_{instance}")
     if profiles is None:
         profiles = profiles_from_points(sth, config)
     stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)
@@ -178,6 +210,8 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         "voids": int(sum(len(p.holes) for p in profiles)),
         "stations": [float(stations[0]), float(stations[-1])],
     }
+    if completion is not None:
+        params["completion"] = completion
     return mesh, params
 
 
@@ -218,9 +252,12 @@ def mesh_instance(
                 check_instance_points(xyz, f"{class_name}_{instance}")
                 mesh, params = design_solid(xyz, class_name, instance, axis, hint.template, hint.elevation, config)
                 params["template"] = {"name": hint.template.name, "from": hint.source}
+                params["completion"] = {"template": hint.template.name, "status": "design"}
                 chosen = "design"
             except MeshError as error:  # meshed from the points instead, and said so
-                params = {"design": f"not placed: {error}"}
+                params = {"design": f"not placed: {error}",
+                          "completion": {"template": hint.template.name, "status": "refused", "reason": str(error)}}
+        refused = params.get("completion")
         if chosen == "sweep" and class_name in ACROSS_CLASSES:
             mesh, params = _across(xyz, class_name, instance, axis, config)
             if mesh is None:  # the section cannot be told from the points
@@ -235,6 +272,8 @@ def mesh_instance(
             check_instance_points(xyz, f"{class_name}_{instance}")
             build = {"alpha": alpha_shape_mesh, "bpa": ball_pivoting_mesh, "poisson": poisson_mesh}[chosen]
             mesh, params = build(xyz, class_name, instance, config), {}
+        if chosen != "design" and refused is not None:
+            params["completion"] = refused
         # a round profile is already as coarse as its circle allows: decimating it would
         # cut the section's area
         round_profile = str(params.get("profile", "")).startswith("circle")
@@ -245,9 +284,17 @@ def mesh_instance(
         if chosen in ("partition", "sweep", "design") and not is_watertight(mesh):
             mesh = convex_hull_mesh(mesh)
             params["fallback"] = "convex hull: the union touched itself at a vertex or an edge"
+        completion = params.setdefault("completion", {"template": None, "status": "points only"})
+        params["surface"] = surface_shares(mesh, xyz, completion["status"] == "design", config)
     except (MeshError, ParameterError) as error:
         return MeshResult(class_name, instance, chosen, None, len(xyz), time.perf_counter() - start, {}, str(error))
-    return MeshResult(class_name, instance, chosen, mesh, len(xyz), time.perf_counter() - start, params)
+    warnings = ()
+    if completion["template"] is not None and completion["status"] != "design":
+        warnings = (f"{class_name}_{instance}: completion from template {completion['template']} "
+                    f"{'refused' if completion['status'] == 'refused' else 'not possible'}: "
+                    f"{completion.get('reason', '')}; meshed from its points alone",)
+    return MeshResult(class_name, instance, chosen, mesh, len(xyz), time.perf_counter() - start, params,
+                      warnings=warnings)
 
 
 def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
@@ -303,7 +350,11 @@ def hints_from_templates(
         named = [t for t in own if record is not None and t.name == record["template"]]
         if named:
             best = mirror_template(named[0]) if record["mirrored"] else named[0]
-            hints[f"{name}_{number}"] = SweepHint(template=best, source="segment", elevation=side)
+            # where it matched, in the frame of the axis segment used (an estimated axis
+            # lies off the design's); the completion registers it from there
+            matched = record.get("matched_anchor")
+            anchor = None if matched is None else (float(matched[0]), float(matched[1]))
+            hints[f"{name}_{number}"] = SweepHint(template=best, anchor=anchor, source="segment", elevation=side)
             continue
         t_points = float(np.median(axis.to_sth(cloud.xyz[members[:: max(len(members) // 2000, 1)]])[:, 1]))
 

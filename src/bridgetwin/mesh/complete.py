@@ -1,0 +1,190 @@
+"""Completion from design: the parts of an element no scanner saw, from its template.
+
+A scan never sees a box girder's inner cell, a pavement's underside, a bearing's top and
+bottom or a pier's buried foot. The template that matched the instance carries the
+element's design section (its mask, placed by its anchor in the axis frame), so the
+hidden faces are taken from there, the seen ones from the points:
+
+1. :func:`register_anchor` moves the design section onto the points (a translation in
+   (t, h) found on a distance field of its outline), so a template placed by an estimated
+   axis, which lies centimetres off the design axis, still sits on the scanned faces.
+2. The sweep (:mod:`bridgetwin.mesh.stage`) fits the seen edges to the points and keeps
+   the design's position for the rest; a small element is placed as its design solid
+   (:mod:`bridgetwin.mesh.design`).
+3. :func:`check_reach` refuses a completion whose design section reaches farther than
+   ``completion_reach`` beyond the points' extent: the template is then not this
+   element's (or is placed wrongly) and the element is meshed from its points alone.
+4. :func:`surface_shares` says which share of the finished mesh's surface lies on the
+   points and which comes from the design (or, without a design, from closing the hull).
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from scipy.spatial import cKDTree
+
+from bridgetwin.core.errors import MeshError
+from bridgetwin.core.types import ElementMesh, Template
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.profile import Profile, profiles_from_template
+
+
+def _outline_field(profiles: list[Profile], resolution: float, margin: float):
+    """Distance, metres, from each cell of a (t, h) grid to the profiles' outlines.
+
+    Returns (field (H, W) float32, t0, h0): cell (row, col) is centred at
+    t0 + (col + 0.5) r, h0 - (row + 0.5) r."""
+    rings = [p.outer for p in profiles] + [h for p in profiles for h in p.holes]
+    every = np.concatenate(rings)
+    low, high = every.min(axis=0) - margin, every.max(axis=0) + margin
+    t0, h0 = float(low[0]), float(high[1])
+    shape = (int(np.ceil((high[1] - low[1]) / resolution)) + 1, int(np.ceil((high[0] - low[0]) / resolution)) + 1)
+    edges = np.full(shape, 255, np.uint8)
+    for ring in rings:
+        pixels = np.column_stack([(ring[:, 0] - t0) / resolution, (h0 - ring[:, 1]) / resolution])
+        cv2.polylines(edges, [np.round(pixels).astype(np.int32)], True, 0, 1)
+    field = cv2.distanceTransform(edges, cv2.DIST_L2, cv2.DIST_MASK_PRECISE) * resolution
+    return field, t0, h0
+
+
+def _scores(field, t0, h0, resolution, th: np.ndarray, shifts: np.ndarray, cap: float) -> np.ndarray:
+    """(K,) mean capped distance of the points th (N, 2) moved by -shift (K, 2) to the
+    outline (moving the outline by +shift is the same)."""
+    cols = np.floor((th[None, :, 0] - shifts[:, None, 0] - t0) / resolution).astype(np.int64)
+    rows = np.floor((h0 - (th[None, :, 1] - shifts[:, None, 1])) / resolution).astype(np.int64)
+    inside = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
+    d = np.full(rows.shape, cap, np.float32)
+    d[inside] = np.minimum(field[rows[inside], cols[inside]], cap)
+    return d.mean(axis=1)
+
+
+def _thickest_shrink(mask: np.ndarray) -> float:
+    """The largest inward shift, pixels, that leaves the mask's thickest part a pixel
+    thick: a layer drawn three pixels deep (a pavement thinner than a pixel, grown for
+    matching) keeps one pixel's thickness instead of collapsing."""
+    inside = cv2.distanceTransform(np.pad(mask, 1).astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    return max(float(inside.max()) - 1.0, 0.0)
+
+
+def design_shrink(template: Template, config: MeshConfig) -> float:
+    """Pixels the template's outline is moved inward to lie on the design faces:
+    ``completion_shrink``, or less for a part so thin that it would vanish
+    (:func:`_thickest_shrink`)."""
+    return min(config.completion_shrink, _thickest_shrink(template.mask))
+
+
+def register_anchor(
+    template: Template, th: np.ndarray, anchor: tuple[float, float] | None, config: MeshConfig,
+) -> tuple[tuple[float, float], float, float, float]:
+    """The anchor that puts the template's design outline on the points.
+
+    th : (N, 2) float64 (t, h) of the instance's points, metres, axis frame
+    anchor : where to start (the matched or design top-left (t, h)); None = design anchor
+    The outline, moved inward by :func:`design_shrink` pixels (masks are drawn grown), is
+    shifted over a grid ``completion_search`` metres either way in t and h, coarse then
+    fine; the shift whose outline lies closest to the points on average (distances capped
+    at ``completion_cap``: points of another element must not pull it) wins, ties to the
+    smallest shift. Only the translation is fitted, so the hidden faces (a box girder's
+    inner cell) keep their design place relative to the seen ones. Returns the anchor,
+    the shift's length and the mean capped distance there (metres) and the shrink (px).
+    Raises :class:`MeshError` when the template has no anchor or its mask no outline.
+    """
+    start = template.anchor if anchor is None else anchor
+    if start is None:
+        raise MeshError(f"template {template.name} has no anchor (t, h); add it to its JSON sidecar")
+    shrink = design_shrink(template, config)
+    profiles = profiles_from_template(template, config.profile_epsilon, start, shrink)
+    if not profiles:
+        raise MeshError(f"template {template.name}: its mask gives no outline")
+    if len(th) == 0:
+        return (float(start[0]), float(start[1])), 0.0, float("nan"), shrink
+    pick = th if len(th) <= config.completion_sample else th[
+        np.random.default_rng(0).choice(len(th), config.completion_sample, replace=False)]
+    resolution, reach = config.completion_resolution, config.completion_search
+    field, t0, h0 = _outline_field(profiles, resolution, reach + config.completion_cap)
+    best = np.zeros(2)
+    for step, span in ((4 * resolution, reach), (resolution, 4 * resolution)):
+        offsets = np.arange(-span, span + 1e-9, step)
+        grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
+        grid = grid[np.abs(grid).max(axis=1) <= reach + 1e-9]
+        # a flat face fixes only the shift across it: among equal fits, the smallest shift
+        score = _scores(field, t0, h0, resolution, pick, grid, config.completion_cap) \
+            + 1e-3 * np.linalg.norm(grid, axis=1)
+        best = grid[int(np.argmin(score))]
+    final = float(_scores(field, t0, h0, resolution, pick, best[None], config.completion_cap)[0])
+    return (float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)), final, shrink
+
+
+def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) -> tuple[list[Profile], list[str]]:
+    """The design section cut to the points' extent where the points show it.
+
+    th : (N, 2) float64 points, metres. In t and in h, where the points span at least
+    ``completion_seen_share`` of the section's extent (faces across that direction were
+    seen down to their end: a road divider's sides down to the pavement it stands on),
+    the section is cut to the points' 0.5-99.5 % range grown by ``completion_margin``;
+    elsewhere (a pavement seen only from above) the design's extent stays. The top is
+    never cut: a hidden top carries another element (the pavement on the box girder),
+    and the points' highest are then the edges beside it, not the top. This is the
+    intersection of what the points show and the design. Returns the profiles and the
+    directions cut ("t", "h")."""
+    from shapely.geometry import Polygon, box
+    from shapely.geometry.polygon import orient
+
+    every = np.concatenate([p.outer for p in profiles])
+    d_low, d_high = every.min(axis=0), every.max(axis=0)
+    low, high = np.quantile(th, [0.005, 0.995], axis=0)
+    seen = (high - low) >= config.completion_seen_share * (d_high - d_low)
+    cut_low = np.where(seen, np.maximum(d_low, low - config.completion_margin), d_low)
+    cut_high = np.where(seen, np.minimum(d_high, high + config.completion_margin), d_high)
+    cut_high[1] = d_high[1]
+    if np.allclose(cut_low, d_low) and np.allclose(cut_high, d_high):
+        return profiles, []
+    window = box(cut_low[0], cut_low[1], cut_high[0], cut_high[1])
+    out = []
+    for profile in profiles:
+        part = Polygon(profile.outer, list(profile.holes)).intersection(window)
+        for piece in getattr(part, "geoms", [part]):
+            if piece.geom_type == "Polygon" and not piece.is_empty and piece.area > 0:
+                piece = orient(piece, sign=1.0)
+                out.append(Profile(np.asarray(piece.exterior.coords)[:-1],
+                                   tuple(np.asarray(h.coords)[:-1] for h in piece.interiors)))
+    cut = [axis for axis, k in (("t", 0), ("h", 1)) if cut_low[k] > d_low[k] + 1e-9 or cut_high[k] < d_high[k] - 1e-9]
+    return (out or profiles), cut
+
+
+def check_reach(profiles: list[Profile], th: np.ndarray, config: MeshConfig, name: str) -> float:
+    """How far, metres, the design section reaches beyond the points' extent in (t, h).
+
+    th : (N, 2) float64 points, metres. The extent is their 0.5-99.5 % range; a design
+    part no scanner sees (a pavement's thickness under its seen top, a pier's foot) may
+    lie outside it by up to ``completion_reach``. Raises :class:`MeshError` naming the
+    element when the section reaches farther: that completion is refused.
+    """
+    every = np.concatenate([p.outer for p in profiles])
+    low, high = np.quantile(th, [0.005, 0.995], axis=0)
+    beyond = float(max(np.max(low - every.min(axis=0)), np.max(every.max(axis=0) - high), 0.0))
+    if beyond > config.completion_reach:
+        raise MeshError(f"{name}: its design section reaches {beyond:.2f} m beyond its points, more than "
+                        f"completion_reach {config.completion_reach} m")
+    return beyond
+
+
+def surface_shares(mesh: ElementMesh, xyz: np.ndarray, completed: bool, config: MeshConfig) -> dict:
+    """Which share of the mesh's surface comes from the points and which from elsewhere.
+
+    xyz : (N, 3) float64 the instance's points, metres. A surface sample (area-weighted,
+    seeded) within ``surface_reach`` of a point is on the points; the rest comes from the
+    design when ``completed`` (the mesh was completed from its template), else from
+    closing the points' hull. Returns {"points": share, "design": share, "closed": share}
+    (they sum to 1).
+    """
+    import trimesh
+
+    surface, _ = trimesh.sample.sample_surface(mesh.to_trimesh(), config.surface_sample, seed=0)
+    pick = xyz if len(xyz) <= 200_000 else xyz[np.random.default_rng(0).choice(len(xyz), 200_000, replace=False)]
+    centre = pick.mean(axis=0)
+    distance, _ = cKDTree(pick - centre).query(np.asarray(surface) - centre, workers=-1)
+    seen = float(np.mean(distance <= config.surface_reach))
+    rest = round(1.0 - seen, 4)
+    return {"points": round(seen, 4), "design": rest if completed else 0.0, "closed": 0.0 if completed else rest}
