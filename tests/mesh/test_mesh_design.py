@@ -16,10 +16,12 @@ CENTRE = (20.0, -1.2, -2.65)  # station, offset, height of the bearing's centre
 
 
 def _grown_mask(cols: int, rows: int) -> Template:
-    """A design template whose mask is the element (cols x rows pixels) grown by one
-    pixel on every side, as masks are drawn for matching, in a window with context."""
-    mask = np.zeros((rows + 6, cols + 6), bool)
-    mask[2 : rows + 4, 2 : cols + 4] = True
+    """A design template whose mask is the element (cols x rows pixels) grown as synth
+    draws masks for matching: the pixels its outline passes through (one more row and
+    column) and one pixel on every side, 1.5 px per side on average; in a window with
+    context."""
+    mask = np.zeros((rows + 7, cols + 7), bool)
+    mask[2 : rows + 5, 2 : cols + 5] = True
     image = np.where(mask, 255, 0).astype(np.uint8)
     image[0] = 255  # a soffit above: context
     return mask, image
@@ -59,7 +61,7 @@ def test_a_bearing_seen_on_two_faces_gets_its_whole_design_volume(rng, curved):
     assert placed.method == "design" and placed.params["solid"] == "design"
     assert placed.params["template"] == {"name": "bearing", "from": "segment"}
     assert is_watertight(placed.mesh)
-    # a few dozen points span a face to within a few centimetres: the size follows them
+    # the size is the design's, placed where its faces meet the points
     assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
     centre = frame.to_sth(placed.mesh.vertices).mean(axis=0)
     assert centre == pytest.approx(CENTRE, abs=0.05)  # placed on its points, oriented by the axis
@@ -75,12 +77,19 @@ def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_tem
     assert placed.params["along"] == "points' station range"
     assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
     alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None, DESIGN)
-    by_default = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"))
-    assert by_default.method == "partition" and "design" not in by_default.params
+    switched_off = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"),
+                                 MeshConfig(small_from_design=False))
+    assert switched_off.method == "partition" and "design" not in switched_off.params
+    assert switched_off.params["completion"] == {"template": None, "status": "points only"}
     assert alone.method == "partition" and "solid" not in alone.params
     front_only = xyz[:30]  # one face: no length along the axis
     refused = mesh_instance(front_only, "bearing", 1, "auto", frame, SweepHint(section, source="segment"), DESIGN)
     assert refused.method == "partition" and refused.params["design"].startswith("not placed")
+    # recorded as meshed from its points alone, with the template named, and warned of
+    assert refused.params["completion"]["status"] == "refused"
+    assert refused.params["completion"]["template"] == "bearing"
+    assert refused.warnings and "bearing_1" in refused.warnings[0] and "points alone" in refused.warnings[0]
+    assert refused.params["surface"]["design"] == 0.0
 
 
 def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(rng, curved):

@@ -49,14 +49,15 @@ def _outline_field(profiles: list[Profile], resolution: float, margin: float):
 
 
 def _scores(field, t0, h0, resolution, th: np.ndarray, shifts: np.ndarray, cap: float) -> np.ndarray:
-    """(K,) mean capped distance of the points th (N, 2) moved by -shift (K, 2) to the
-    outline (moving the outline by +shift is the same)."""
+    """(K,) root mean square capped distance of the points th (N, 2) moved by -shift
+    (K, 2) to the outline (moving the outline by +shift is the same). Squared, so an
+    outline drawn a little grown sits evenly between opposite faces instead of on one."""
     cols = np.floor((th[None, :, 0] - shifts[:, None, 0] - t0) / resolution).astype(np.int64)
     rows = np.floor((h0 - (th[None, :, 1] - shifts[:, None, 1])) / resolution).astype(np.int64)
     inside = (rows >= 0) & (rows < field.shape[0]) & (cols >= 0) & (cols < field.shape[1])
     d = np.full(rows.shape, cap, np.float32)
     d[inside] = np.minimum(field[rows[inside], cols[inside]], cap)
-    return d.mean(axis=1)
+    return np.sqrt(np.mean(np.square(d), axis=1))
 
 
 def _thickest_shrink(mask: np.ndarray) -> float:
@@ -83,11 +84,11 @@ def register_anchor(
     anchor : where to start (the matched or design top-left (t, h)); None = design anchor
     The outline, moved inward by :func:`design_shrink` pixels (masks are drawn grown), is
     shifted over a grid ``completion_search`` metres either way in t and h, coarse then
-    fine; the shift whose outline lies closest to the points on average (distances capped
+    fine; the shift whose outline lies closest to the points (root mean square, distances capped
     at ``completion_cap``: points of another element must not pull it) wins, ties to the
     smallest shift. Only the translation is fitted, so the hidden faces (a box girder's
     inner cell) keep their design place relative to the seen ones. Returns the anchor,
-    the shift's length and the mean capped distance there (metres) and the shrink (px).
+    the shift's length and that capped distance there (metres) and the shrink (px).
     Raises :class:`MeshError` when the template has no anchor or its mask no outline.
     """
     start = template.anchor if anchor is None else anchor

@@ -67,7 +67,7 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
 
 def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: MeshConfig) -> np.ndarray:
     """(3,) centre (s, t, h), metres, of a box of half sizes ``half`` (3,) whose faces lie
-    closest to the points ``sth`` (N, 3) on average (distances capped at
+    closest to the points ``sth`` (N, 3) (root mean square, distances capped at
     ``completion_cap``), searched ``completion_search`` metres about ``centre``, coarse
     then fine; ties go to the smallest move."""
     best = np.zeros(3)
@@ -79,7 +79,7 @@ def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: M
         outside = np.linalg.norm(np.maximum(local, 0.0), axis=2)
         inside = np.minimum(np.max(local, axis=2), 0.0)  # minus the distance to the nearest face
         distance = np.minimum(outside - inside, config.completion_cap)
-        score = distance.mean(axis=1) + 1e-3 * np.linalg.norm(grid, axis=1)
+        score = np.sqrt(np.mean(np.square(distance), axis=1)) + 1e-3 * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
     return centre + best
 

@@ -153,8 +153,10 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     try:
         shrinks = config.template_shrinks
         if config.complete_from_design:
-            anchor, shift, _, shrink = register_anchor(template, sth[:, 1:], anchor, config)
-            record["shift"], shrinks = round(shift, 4), (shrink,)
+            anchor, shift, _, thin = register_anchor(template, sth[:, 1:], anchor, config)
+            # a part thinner than the grown pixels keeps what registering it left
+            shrinks = tuple(v for v in shrinks if v <= thin) or (thin,)
+            record["shift"] = round(shift, 4)
         fitted, shrink, misfit = fit_template_profiles(template, sth, config.profile_epsilon, shrinks, anchor)
     except (MeshError, ParameterError) as error:
         record.update(status="points only", reason=str(error))
