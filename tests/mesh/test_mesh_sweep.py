@@ -86,7 +86,9 @@ def test_a_generously_drawn_mask_is_fitted_back_to_the_scanned_outline(rng):
     h = np.select([side == 0, side == 1, side == 2], [-1 + u, -1 + u, np.zeros_like(u)], np.full_like(u, -2.0))
     points = axis.from_sth(np.column_stack([s, t, h]))
     result = mesh_instance(points, "box_girder", 1, "sweep", axis, SweepHint(template=grown))
-    assert "moved 1.0 px" in result.params["profile"]
+    # registered onto the points first, the outline comes back by about its grown pixel
+    shrink = float(result.params["profile"].split("moved ")[1].split(" px")[0])
+    assert shrink == pytest.approx(1.0, abs=0.15)
     assert mesh_volume(result.mesh) == pytest.approx((8.0 - 4.48) * 40.0, rel=0.03)
 
 
