@@ -64,13 +64,18 @@ def scanned(preset: str, incomplete: float):
     return bridge, cloud
 
 
-def segmented(bridge, cloud, templates):
-    """The cloud labeled by template matching and its ``instances.json`` records."""
+def segmented(bridge, cloud, templates, estimate_axis: bool = False):
+    """The cloud labeled by template matching, its ``instances.json`` records and the
+    axis frame segment used: the design axis, or (``estimate_axis``, as the pipeline
+    does without an axis file) the one it estimates from the cloud."""
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.segment.config import SegmentConfig
     from bridgetwin.segment.files import instance_records
     from bridgetwin.segment.run import segment_cloud
 
-    result = segment_cloud(cloud, templates, bridge.alignment, decisions=None)
-    return result.cloud, instance_records(result)
+    config = SegmentConfig(uncertain="accept")  # the demo project's policy
+    result = segment_cloud(cloud, templates, None if estimate_axis else bridge.alignment, config, decisions=None)
+    return result.cloud, instance_records(result), axis_frame(result.alignment)
 
 
 def truth_of(cloud_true, members: np.ndarray, class_name: str) -> str | None:
@@ -92,8 +97,12 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
     templates = design_templates(bridge, template_pixel)
     print(f"# {preset} incomplete={incomplete} labels={label_kind}: scan {time.perf_counter() - start:.0f} s, "
           f"{len(cloud)} points", flush=True)
-    work, made = (cloud, None) if label_kind == "truth" else segmented(bridge, cloud, templates)
     axis = bridge.frame()
+    made = None
+    if label_kind == "truth":
+        work = cloud
+    else:  # "segmented": design axis; "pipeline": the axis segment estimates, as `bridgetwin demo` runs
+        work, made, axis = segmented(bridge, cloud, templates, estimate_axis=label_kind == "pipeline")
     truth = {e.name: e for e in bridge.elements}
     found = instances(work)
     hints = hints_from_templates(work, templates, axis, made)
@@ -114,7 +123,9 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                       "points": len(xyz), "seconds": result.seconds,
                       "error": result.error, "components": result.params.get("components"),
                       "dropped": result.params.get("dropped"), "profile": result.params.get("profile"),
-                      "template": result.params.get("template")}
+                      "template": result.params.get("template"),
+                      "completion": result.params.get("completion"), "surface": result.params.get("surface"),
+                      "warnings": list(result.warnings)}
             if result.ok:
                 m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, config.deviation_sample)
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation,
@@ -168,6 +179,10 @@ def summarise(details):
             "volume_error_half_seen": float(np.mean(half)) if half else None,
             "volume_error_above_ground_half_seen": float(np.mean(above)) if above else None,
             "half_seen": len(half), "seconds": float(sum(r["seconds"] for r in items)),
+            "surface_from_points": float(np.mean([r["surface"]["points"] for r in items if r.get("surface")]))
+            if any(r.get("surface") for r in items) else None,
+            "surface_from_design": float(np.mean([r["surface"]["design"] for r in items if r.get("surface")]))
+            if any(r.get("surface") for r in items) else None,
             "failed": [f"{r['class']}_{r['instance']}: {r['error']}" for r in items if r["error"]],
         })
     return table
@@ -218,8 +233,15 @@ def overall(details):
         half = [abs(r["volume_error"]) for r in auto if r.get("volume_error") is not None and r.get("seen", 0) >= 0.5]
         above = [abs(r["volume_error_above_ground"]) for r in auto
                  if r.get("volume_error_above_ground") is not None and r.get("seen", 0) >= 0.5]
+        half_dev = [r["mean_deviation"] for r in auto
+                    if r["mean_deviation"] is not None and r.get("seen", 0) >= 0.5]
         out[f"{preset} {inc} {labels}"] = {
             "watertight": float(np.mean([r["watertight"] for r in auto])),
+            "mean_deviation_max_half_seen": float(np.max(half_dev)) if half_dev else None,
+            "elements_half_seen_within_1cm": float(np.mean(np.array(half_dev) <= 0.01)) if half_dev else None,
+            "volume_within_5pct_above_ground_all": float(np.mean(np.array(
+                [abs(r["volume_error_above_ground"]) for r in auto if r.get("volume_error_above_ground") is not None])
+                <= 0.05)),
             "mean_deviation_all": float(np.mean(dev)) if dev else None,
             "mean_deviation_planar": float(np.mean(planar)) if planar else None,
             # without the points the mesh left out as isolated specks (labeling errors)
@@ -234,19 +256,39 @@ def overall(details):
     return out
 
 
+def print_instances(details):
+    """One row per instance of the ``auto`` meshes: volume error against the true volume
+    above the ground and the whole one, mean and p95 deviation, surface shares."""
+    print(f"{'case':28s} {'instance':16s} {'method':9s} {'seen':>5s} {'dVa%':>7s} {'dV%':>7s} {'dev cm':>7s} "
+          f"{'p95 cm':>7s} {'pts%':>5s} {'des%':>5s} {'wt':>3s} completion")
+    for r in auto_rows(details):
+        case = f"{r['preset']} {r['incomplete']:.1f} {r['labels']}"
+        surface = r.get("surface") or {}
+        completion = r.get("completion") or {}
+        print(f"{case:28s} {r['class'] + '_' + str(r['instance']):16s} {r['method']:9s} {_cell(r.get('seen'), digits=0):>5s} "
+              f"{_cell(r.get('volume_error_above_ground')):>7s} {_cell(r.get('volume_error')):>7s} "
+              f"{_cell(r['mean_deviation'], digits=2):>7s} {_cell(r['p95_deviation'], digits=2):>7s} "
+              f"{_cell(surface.get('points'), digits=0):>5s} {_cell(surface.get('design'), digits=0):>5s} "
+              f"{'y' if r['watertight'] else 'n':>3s} {completion.get('status', '')}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--presets", default="demo,curved-350")
     parser.add_argument("--incomplete", default="0,0.4,0.6")
-    parser.add_argument("--labels", default="truth,segmented")
+    parser.add_argument("--labels", default="truth,segmented",
+                        help="truth, segmented (on the design axis) and/or pipeline (segmented on the "
+                             "axis segment estimates, as `bridgetwin demo` runs)")
     parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
     parser.add_argument("--template-pixel", type=float, default=0.10,
                         help="pixel size of the design templates, metres (segmentation and sweep)")
-    parser.add_argument("--design-small", action="store_true",
-                        help="place small elements (bearings) as their design solid (MeshConfig.small_from_design)")
+    parser.add_argument("--hull-small", action="store_true",
+                        help="mesh small elements (bearings) from their points instead of placing their design solid")
+    parser.add_argument("--no-completion", action="store_true",
+                        help="sweep templates as matched, without registering them onto the points")
     parser.add_argument("--out", default="bench/results/mesh.json")
     args = parser.parse_args()
-    config = MeshConfig(small_from_design=args.design_small)
+    config = MeshConfig(small_from_design=not args.hull_small, complete_from_design=not args.no_completion)
     rows, details = [], []
     for preset in args.presets.split(","):
         for incomplete in (float(v) for v in args.incomplete.split(",")):
@@ -255,6 +297,7 @@ def main() -> None:
                          args.template_pixel)
     table = summarise(details)
     print_table(table)
+    print_instances(details)
     targets = overall(details)
     print(json.dumps(targets, indent=2))
     with atomic_path(Path(args.out)) as tmp:

@@ -356,6 +356,8 @@ def mesh_command(
     console.print(f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}")
     for result in failed:
         console.print(f"  {result.name}: failed: {result.error}")
+    for line in (line for result in results for line in result.warnings):
+        console.print(f"  warning: {line}")
 
 
 @evaluate_app.command("mesh")

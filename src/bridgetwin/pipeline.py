@@ -303,6 +303,8 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     )
     failed = [r.name for r in results if not r.ok]
     say(f"mesh: {len(results) - len(failed)} of {len(results)} instances meshed" + (f"; failed: {', '.join(failed)}" if failed else ""))
+    for line in (line for result in results for line in result.warnings):
+        say(f"mesh: warning: {line}")
     return {"instances": len(results), "failed": failed}
 
 

@@ -119,6 +119,10 @@ class MeshMetrics:
     volume_error : (volume - true_volume) / true_volume, or None
     true_volume_above_ground : of the truth mesh above the ground surface (None without
         a terrain); volume_error_above_ground : (volume - that) / that, or None
+    truth : the true element compared with (``<class>_<n>``: the one of its class whose
+        centre lies nearest, as segmented instances are numbered in their own order)
+    surface_from_points, surface_from_design : shares of the mesh surface on the points
+        and completed from the template's design (``meshes.json``), or None
     """
 
     class_name: str
@@ -138,6 +142,9 @@ class MeshMetrics:
     error: str | None = None
     true_volume_above_ground: float | None = None
     volume_error_above_ground: float | None = None
+    truth: str | None = None
+    surface_from_points: float | None = None
+    surface_from_design: float | None = None
 
     def to_dict(self) -> dict:
         record = asdict(self)
@@ -217,21 +224,51 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
     terrain = None
     if truth_folder is not None and (Path(truth_folder) / "ground_1.ply").is_file():
         terrain = read_mesh(Path(truth_folder) / "ground_1.ply")
+    truths = _truth_meshes(truth_folder)
     rows = []
     for record in read_index(folder):
         name = f"{record['class']}_{record['instance']}"
-        truth = None
-        if truth_folder is not None and (Path(truth_folder) / f"{name}.ply").is_file():
-            truth = read_mesh(Path(truth_folder) / f"{name}.ply")
-        if record.get("status") != "ok" or not record.get("file"):
+        mesh = read_mesh(folder / record["file"]) if record.get("status") == "ok" and record.get("file") else None
+        where = mesh.vertices.mean(axis=0) if mesh is not None else (
+            points[name].mean(axis=0) if name in points and len(points[name]) else None)
+        true_name = nearest_truth(truths, record["class"], where, name)
+        truth = None if true_name is None else truths[true_name]
+        shares = (record.get("params") or {}).get("surface") or {}
+        extra = {"truth": true_name, "surface_from_points": shares.get("points"),
+                 "surface_from_design": shares.get("design")}
+        if mesh is None:
             true_volume = None if truth is None else mesh_volume(truth)
             row = failed_metrics(record["class"], record["instance"], record.get("method", ""),
                                  record.get("points", 0), record.get("error") or "no mesh", true_volume)
             if truth is not None and terrain is not None:
                 row = replace(row, true_volume_above_ground=volume_above_ground(truth, terrain))
-            rows.append(row)
+            rows.append(replace(row, **extra))
             continue
-        mesh = read_mesh(folder / record["file"])
-        rows.append(evaluate_mesh(mesh, points.get(name), truth, record.get("method", ""),
-                                  record.get("seconds"), sample, terrain=terrain))
+        row = evaluate_mesh(mesh, points.get(name), truth, record.get("method", ""),
+                            record.get("seconds"), sample, terrain=terrain)
+        rows.append(replace(row, **extra))
     return rows
+
+
+def _truth_meshes(truth_folder) -> dict[str, ElementMesh]:
+    """The true element meshes ``<class>_<n>.ply`` of a truth folder (not the ground)."""
+    from pathlib import Path
+
+    from bridgetwin.io.mesh import read_mesh
+
+    if truth_folder is None:
+        return {}
+    return {path.stem: read_mesh(path) for path in sorted(Path(truth_folder).glob("*_*.ply"))
+            if path.stem != "ground_1"}
+
+
+def nearest_truth(truths: dict[str, ElementMesh], class_name: str, where: np.ndarray | None,
+                  name: str) -> str | None:
+    """The true element of ``class_name`` whose vertex centre lies nearest ``where`` (3,),
+    metres; ``name`` itself when ``where`` is unknown and it is a true element's name.
+    Segmented instances are numbered in the order segment found them, not as the truth."""
+    own = {key: mesh for key, mesh in truths.items() if mesh.class_name == class_name or
+           key.rsplit("_", 1)[0] == class_name}
+    if where is None or not own:
+        return name if name in truths else None
+    return min(own, key=lambda key: float(np.linalg.norm(own[key].vertices.mean(axis=0) - where)))

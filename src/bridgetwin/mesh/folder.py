@@ -31,6 +31,7 @@ def result_record(result: MeshResult) -> dict:
         "watertight": bool(is_watertight(result.mesh)) if result.ok else False,
         "seconds": round(result.seconds, 4),
         "params": result.params,
+        "warnings": list(result.warnings),
     }
 
 
@@ -70,6 +71,10 @@ RECORD_SPEC = {"class": str, "instance": int, "status": str, "file": (str, None)
                "watertight?": bool, "error?": (str, None), "params?": dict}
 
 
+#: the shares of a mesh's surface on its points, from the design and from closing its hull
+SURFACE_SPEC = {"points": float, "design": float, "closed": float}
+
+
 def read_index(folder: str | Path) -> list[dict]:
     """The records of ``meshes.json`` in ``folder``, checked against :data:`RECORD_SPEC`;
     the file of an ``ok`` record must be a safe name inside the folder."""
@@ -83,4 +88,10 @@ def read_index(folder: str | Path) -> list[dict]:
             raise InputFileError(f"{path}: status {record['status']!r} of {record['class']}_{record['instance']} must be ok or failed; {fix}")
         if record["status"] == "ok" and not is_safe_name(record["file"]):
             raise InputFileError(f"{path}: mesh file {record['file']!r} is not a plain file name in the folder; {fix}")
+        surface = (record.get("params") or {}).get("surface")
+        if surface is not None:
+            check_records([surface], SURFACE_SPEC, f"{path}: surface of {record['class']}_{record['instance']}", fix)
+            if not all(0 <= surface[key] <= 1 for key in ("points", "design", "closed")):
+                raise InputFileError(f"{path}: surface shares of {record['class']}_{record['instance']} must lie "
+                                     f"in [0, 1]; {fix}")
     return records

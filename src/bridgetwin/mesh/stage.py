@@ -170,14 +170,14 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
         source += f"; {report.describe()}"
     if config.complete_from_design:
-        fitted, cut = clip_to_points(fitted, sth[:, 1:], config)
-        if cut:
-            record["cut_to_points"] = cut
         try:
             record["reach"] = round(check_reach(fitted, sth[:, 1:], config, name), 4)
         except MeshError as error:
             record.update(status="refused", reason=str(error))
             return None, f"points (completion from template {template.name} refused)", record
+        fitted, cut = clip_to_points(fitted, sth[:, 1:], config)
+        if cut:
+            record["cut_to_points"] = cut
     return fitted, source, record
 
 

@@ -51,6 +51,9 @@ class MeshRecord:
     watertight : as reported by the mesh stage, or None
     mean_deviation : mean distance of the element's points to its mesh, metres, or None
     file : mesh file name, or None
+    completion : how hidden parts were completed ("design" from template T, "points
+        only"), or None; surface_points, surface_design : shares of the mesh surface on
+        the points and from the design, or None
     """
 
     class_name: str
@@ -59,6 +62,9 @@ class MeshRecord:
     watertight: bool | None = None
     mean_deviation: float | None = None
     file: str | None = None
+    completion: str | None = None
+    surface_points: float | None = None
+    surface_design: float | None = None
 
 
 def stable_guid(project_name: str, *parts: object) -> str:
@@ -320,6 +326,12 @@ class _Writer:
             values["Method"] = f.createIfcLabel(record.method)
         if record is not None and record.mean_deviation is not None:
             values["MeanDeviation"] = f.createIfcLengthMeasure(float(record.mean_deviation))
+        if record is not None and record.completion is not None:
+            values["Completion"] = f.createIfcLabel(record.completion)
+        if record is not None and record.surface_points is not None:
+            values["SurfaceFromPoints"] = f.createIfcNormalisedRatioMeasure(float(record.surface_points))
+        if record is not None and record.surface_design is not None:
+            values["SurfaceFromDesign"] = f.createIfcNormalisedRatioMeasure(float(record.surface_design))
         return values
 
     def _quantities(self, entity, spec: ElementClass, prepared: PreparedMesh) -> None:

@@ -48,6 +48,19 @@ def _record(item: dict) -> MeshRecord:
             deviation = float(value)
             break
     method = item.get("method")
+    params = item.get("params") if isinstance(item.get("params"), dict) else {}
+    completion = params.get("completion") if isinstance(params.get("completion"), dict) else {}
+    surface = params.get("surface") if isinstance(params.get("surface"), dict) else {}
+
+    def share(key: str) -> float | None:
+        value = surface.get(key)
+        ok = isinstance(value, (int, float)) and not isinstance(value, bool) and 0 <= value <= 1
+        return float(value) if ok else None
+
+    label = None
+    if isinstance(completion.get("status"), str):
+        template = completion.get("template")
+        label = completion["status"] + (f" (template {template})" if isinstance(template, str) else "")
     return MeshRecord(
         class_name=item["class"],
         instance=item["instance"],
@@ -55,6 +68,9 @@ def _record(item: dict) -> MeshRecord:
         watertight=item.get("watertight"),
         mean_deviation=deviation,
         file=item["file"],
+        completion=label,
+        surface_points=share("points"),
+        surface_design=share("design"),
     )
 
 

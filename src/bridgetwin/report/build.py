@@ -73,6 +73,8 @@ def _deviation_table(rows) -> Table:
             _percent(r.volume_error),
             "" if r.true_volume_above_ground is None else round(r.true_volume_above_ground, 2),
             _percent(r.volume_error_above_ground),
+            _percent(r.surface_from_points),
+            _percent(r.surface_from_design),
             r.triangles,
             r.error or "",
         ]
@@ -81,7 +83,8 @@ def _deviation_table(rows) -> Table:
     return Table(
         "Meshes: deviation of the points from their mesh",
         ["instance", "method", "watertight", "mean [cm]", "p95 [cm]", "volume [m3]", "true volume [m3]",
-         "volume error [%]", "true volume above ground [m3]", "error above ground [%]", "triangles", "error"],
+         "volume error [%]", "true volume above ground [m3]", "error above ground [%]",
+         "surface from points [%]", "surface from design [%]", "triangles", "error"],
         body,
         "paper: 7.5 cm mean deviation (Cyclone 3DR), < 1 cm for planar elements; with truth, the volume "
         "against the whole true element and against its part above the ground surface (never scanned below)",

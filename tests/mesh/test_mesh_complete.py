@@ -1,0 +1,99 @@
+"""Hidden parts completed from the template's design section, registered onto the points."""
+
+import numpy as np
+import pytest
+
+from bridgetwin.core.types import Template
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.geometry import is_watertight, mesh_volume
+from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.axis.frame import axis_frame
+from bridgetwin.core.types import Alignment
+
+PX = 0.1
+
+
+def curved_axis(radius=100.0, length=40.0):
+    angle = np.linspace(0.0, length / radius, 50)
+    return axis_frame(Alignment(np.column_stack([radius * np.sin(angle), radius * (1 - np.cos(angle)), np.zeros(50)])))
+
+# a 4.0 m x 2.0 m box with a 3.2 m x 1.4 m inner cell, top at h = 0, centred on the axis
+OUTER, CELL = (4.0, 2.0), (3.2, 1.4)
+TRUE_AREA = OUTER[0] * OUTER[1] - CELL[0] * CELL[1]
+
+
+def _box_template(anchor=(-2.2, 0.2)) -> Template:
+    """The hollow box's mask drawn as synth draws masks: grown 1 px on the top and left
+    faces, 2 px on the bottom and right ones (1.5 px on average), its cell likewise."""
+    mask = np.zeros((30, 50), bool)
+    mask[1:24, 1:44] = True  # outer: rows 0.1 m above the top to 0.2 m below the bottom
+    mask[6:17, 7:36] = False  # cell: the walls grown into it likewise
+    return Template(mask.astype(np.uint8) * 255, mask, "box_girder", PX, anchor=anchor, name="box")
+
+
+def _outer_faces(rng, length=10.0, count=60000, shift=(0.0, 0.0)):
+    """(N, 3) station/offset/height points, about 5 cm apart as in the demo scan, on the box's outer faces only (the cell is
+    never seen), moved by ``shift`` (t, h) metres."""
+    s = rng.uniform(0, length, count)
+    u = rng.uniform(-1, 1, count)
+    side = rng.integers(0, 4, count)
+    w, d = OUTER[0] / 2, OUTER[1]
+    t = np.select([side == 0, side == 1], [np.full_like(u, -w), np.full_like(u, w)], w * u)
+    h = np.select([side == 0, side == 1, side == 2], [-d / 2 + d / 2 * u] * 2 + [np.zeros_like(u)], np.full_like(u, -d))
+    return np.column_stack([s, t + shift[0], h + shift[1] + rng.normal(0, 0.003, count)])
+
+
+@pytest.mark.parametrize("shift", [(0.0, 0.0), (0.12, -0.1)])
+def test_the_inner_cell_is_completed_from_the_design_even_when_the_axis_lies_off(rng, shift):
+    axis = curved_axis()
+    # the points lie ``shift`` off where the template's anchor puts the box, as they do
+    # on an axis estimated from the cloud
+    sth = _outer_faces(rng, shift=shift)
+    result = mesh_instance(axis.from_sth(sth), "box_girder", 1, "sweep", axis, SweepHint(template=_box_template()))
+    assert result.ok and is_watertight(result.mesh)
+    assert result.params["voids"] == 1  # the cell no scanner saw
+    assert result.params["completion"]["status"] == "design"
+    # moved onto the points (and by half a pixel for the mask grown unevenly)
+    assert result.params["completion"]["shift"] == pytest.approx(np.hypot(*shift), abs=0.1)
+    length = np.ptp(sth[:, 0])
+    assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * length, rel=0.04)
+    surface = result.params["surface"]
+    # the cell's faces are design, the outer faces points
+    cell_share = 2 * (CELL[0] + CELL[1]) / (2 * (CELL[0] + CELL[1]) + 2 * (OUTER[0] + OUTER[1]))
+    assert surface["design"] == pytest.approx(cell_share, abs=0.08)
+    assert surface["points"] + surface["design"] == pytest.approx(1.0, abs=1e-3) and surface["closed"] == 0.0
+    as_matched = mesh_instance(axis.from_sth(sth), "box_girder", 1, "sweep", axis, SweepHint(template=_box_template()),
+                               MeshConfig(complete_from_design=False))
+    if shift != (0.0, 0.0):  # without registering, the matched place leaves the section off the points
+        off = abs(mesh_volume(as_matched.mesh) / (TRUE_AREA * length) - 1)
+        assert off > abs(mesh_volume(result.mesh) / (TRUE_AREA * length) - 1)
+
+
+def test_a_design_section_reaching_far_beyond_the_points_is_refused_with_a_warning(rng):
+    axis = curved_axis()
+    sth = _outer_faces(rng)
+    deep = np.zeros((50, 50), bool)  # the template of a box 2 m deeper than the one scanned
+    deep[1:44, 1:44] = True
+    deep[6:37, 7:36] = False
+    template = Template(deep.astype(np.uint8) * 255, deep, "box_girder", PX, anchor=(-2.2, 0.2), name="deep_box")
+    result = mesh_instance(axis.from_sth(sth), "box_girder", 1, "sweep", axis, SweepHint(template=template))
+    assert result.ok and is_watertight(result.mesh)
+    completion = result.params["completion"]
+    assert completion["status"] == "refused" and completion["template"] == "deep_box"
+    assert "completion_reach" in completion["reason"]
+    assert result.params["profile"].startswith("points")
+    assert result.params["surface"]["design"] == 0.0
+    assert len(result.warnings) == 1 and "deep_box" in result.warnings[0] and "points alone" in result.warnings[0]
+
+
+def test_a_template_with_no_outline_is_named_and_the_element_meshed_from_its_points(rng):
+    axis = curved_axis()
+    sth = _outer_faces(rng)
+    empty = np.zeros((30, 50), bool)
+    empty[3, 3] = True  # a speck: no outline survives the inward shift
+    template = Template(empty.astype(np.uint8) * 255, empty, "box_girder", PX, anchor=(-2.2, 0.2), name="speck")
+    result = mesh_instance(axis.from_sth(sth), "box_girder", 1, "sweep", axis, SweepHint(template=template))
+    assert result.ok
+    assert result.params["completion"]["template"] == "speck"
+    assert result.params["completion"]["status"] in ("points only", "refused")
+    assert result.warnings and "speck" in result.warnings[0]
