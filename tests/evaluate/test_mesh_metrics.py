@@ -69,3 +69,21 @@ def test_a_mesh_of_the_seen_part_has_no_volume_error_above_the_ground():
     assert metrics.volume_error == pytest.approx(3.2 / 8.0 - 1)
     assert metrics.true_volume_above_ground == pytest.approx(3.2)
     assert metrics.volume_error_above_ground == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_segmented_instance_is_compared_with_the_true_element_at_its_place():
+    import trimesh
+
+    from bridgetwin.core.types import ElementMesh
+    from bridgetwin.evaluate.mesh import nearest_truth
+
+    def box(x: float, number: int) -> ElementMesh:
+        solid = trimesh.creation.box((0.8, 0.8, 0.3))
+        solid.apply_translation((x, 0.0, 0.0))
+        return ElementMesh(np.asarray(solid.vertices), np.asarray(solid.faces), "bearing", number)
+
+    truths = {"bearing_1": box(0.0, 1), "bearing_2": box(40.0, 2)}
+    # segment numbered the bearing at x = 40 first
+    assert nearest_truth(truths, "bearing", np.array([39.9, 0.1, 0.0]), "bearing_1") == "bearing_2"
+    assert nearest_truth(truths, "bearing", None, "bearing_1") == "bearing_1"
+    assert nearest_truth(truths, "pier", np.zeros(3), "pier_1") is None

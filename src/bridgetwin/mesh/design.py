@@ -3,13 +3,12 @@
 A bearing is seen by a few dozen points on its side faces; a hull of them is a sliver.
 Its design is known: the cross-section template's mask gives its width across the axis
 and its height, the elevation template's mask (if there is one) its length along the
-axis. The solid is that section carried along the axis over that length, centred on the
-points (the middle of their 0.5-99.5 % range in station, offset and height), so the
-axis orients it and the points place it. Template pixels (0.1 m) are coarse against a
-bearing's 0.3 m height, and masks are drawn grown for matching, so where the points span
-most of the design's size in a direction (any face but the hidden top and bottom spans a
-bearing's width or height), that size is the points' range, bounded by the design's;
-elsewhere the design's (:func:`_sized`).
+axis. The solid is that section carried along the axis over that length, so the axis
+orients it. Its size is the design's: the mask less the pixels it was grown by for matching (``completion_shrink`` each side). Its place is
+where its faces meet the points best (:func:`_box_centre`), so a few points of the pier
+or girder lent to it by labeling do not pull it. With ``design_seen_share`` below 1, a
+direction the points span at least that share of is sized by their range instead
+(:func:`_sized`).
 """
 
 from __future__ import annotations
