@@ -171,6 +171,10 @@ class MeshConfig:
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
+        completion_piece : an element longer than 1.5 times this is swept in pieces of
+            about this length, metres, each registered onto its own points (an estimated
+            axis drifts off the design's along a long, curved bridge)
+        completion_overlap : the pieces overlap by this, metres, and are united
         surface_reach : a mesh surface point within this distance of a scanned point is
             "from points", metres (about one point spacing of the demo scans, 5 cm, plus noise)
         surface_sample : surface points (area-weighted) sampled for those shares
@@ -308,6 +312,8 @@ class MeshConfig:
     completion_reach: float = 0.3
     completion_margin: float = 0.01
     completion_seen_share: float = 0.5
+    completion_piece: float = 30.0
+    completion_overlap: float = 0.02
     surface_reach: float = 0.06
     surface_sample: int = 4000
 

@@ -40,6 +40,7 @@ from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
 from bridgetwin.mesh.profile import (
+    Profile,
     fit_template_profiles,
     profiles_from_points,
     sweep_mesh,
@@ -154,8 +155,9 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         shrinks = config.template_shrinks
         if config.complete_from_design:
             anchor, shift, _, thin = register_anchor(template, sth[:, 1:], anchor, config)
-            # a part thinner than the grown pixels keeps what registering it left
-            shrinks = tuple(v for v in shrinks if v <= thin) or (thin,)
+            # a part thinner than the grown pixels (a pavement layer under a 0.1 m pixel)
+            # keeps the one pixel registering it left: no fit can tell its thickness
+            shrinks = (thin,) if thin < config.completion_shrink else shrinks
             record["shift"] = round(shift, 4)
         fitted, shrink, misfit = fit_template_profiles(template, sth, config.profile_epsilon, shrinks, anchor)
     except (MeshError, ParameterError) as error:
@@ -200,7 +202,15 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         else:
             completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
-        profiles, source, completion = _template_profiles(sth, template, hint.anchor, config, f"{class_name}_{instance}")
+        stations = sweep_stations((lo, hi), config.sweep_station_step, hint.stations)
+        if config.complete_from_design and stations[-1] - stations[0] > 1.5 * config.completion_piece:
+            mesh, params = _sweep_in_pieces(sth, template, hint, axis, stations, config, class_name, instance)
+            if mesh is not None:
+                return mesh, params
+            profiles, source, completion = params
+        else:
+            profiles, source, completion = _template_profiles(sth, template, hint.anchor, config,
+                                                              f"{class_name}_{instance}")
     if profiles is None:
         profiles = profiles_from_points(sth, config)
     stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)
@@ -215,6 +225,70 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     if completion is not None:
         params["completion"] = completion
     return mesh, params
+
+
+def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: np.ndarray, config: MeshConfig,
+                     class_name: str, instance: int):
+    """A long element swept in pieces of about ``completion_piece`` metres.
+
+    An estimated axis drifts off the design axis along a long (curved) bridge, so one
+    shift of the design section does not fit it all: it is registered onto each piece's
+    points, the points are moved by the piece's shift off the median one (so all pieces
+    line up), the section is fitted once to all of them, and each piece is swept with that
+    section moved back by its shift. The pieces overlap by ``completion_overlap`` and are
+    united. Returns the mesh and its parameters; falls back to :func:`_template_profiles`
+    on the whole element (no pieces) when a piece cannot be registered."""
+    import manifold3d
+
+    from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
+
+    name = f"{class_name}_{instance}"
+    count = int(np.ceil((stations[-1] - stations[0]) / config.completion_piece))
+    edges = np.linspace(stations[0], stations[-1], count + 1)
+    piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
+    anchors = []
+    try:
+        for k in range(count):
+            sub = sth[piece_of == k, 1:]
+            if len(sub) < config.fit_min_points:
+                raise MeshError(f"{name}: piece {k} of its sweep holds {len(sub)} points")
+            anchors.append(register_anchor(template, sub, hint.anchor, config)[0])
+    except MeshError:
+        anchors = []
+    if not anchors:
+        profiles, source, completion = _template_profiles(sth, template, hint.anchor, config, name)
+        return None, (profiles, source, completion)
+    anchors = np.array(anchors)
+    reference = np.median(anchors, axis=0)
+    moves = anchors - reference  # (count, 2) the shift of each piece off the median one
+    straight = sth.copy()
+    straight[:, 1:] -= moves[piece_of]
+    profiles, source, completion = _template_profiles(straight, template, tuple(reference), config, name)
+    if profiles is None:
+        return None, (None, source, completion)
+    completion["pieces"] = [{"stations": [round(float(a), 2), round(float(b), 2)],
+                             "move": [round(float(v), 3) for v in move]}
+                            for a, b, move in zip(edges[:-1], edges[1:], moves)]
+    solids, centre = [], None
+    for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
+        inside = stations[(stations > a) & (stations < b)]
+        piece = np.concatenate([[a - config.completion_overlap * (k > 0)], inside,
+                                [b + config.completion_overlap * (k < count - 1)]])
+        moved = [Profile(p.outer + moves[k], tuple(h + moves[k] for h in p.holes)) for p in profiles]
+        mesh = sweep_mesh(moved, axis, piece, class_name, instance)
+        centre = mesh.vertices.mean(axis=0) if centre is None else centre
+        solids.append(to_manifold(ElementMesh(mesh.vertices - centre, mesh.faces, class_name, instance)))
+    union = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add)
+    vertices, faces = manifold_to_arrays(union)
+    params = {
+        "profile": f"{source}; in {count} pieces of {edges[1] - edges[0]:.1f} m, each moved onto its points",
+        "template": {"name": template.name, "from": hint.source},
+        "profile_area": float(sum(p.area for p in profiles)),
+        "voids": int(sum(len(p.holes) for p in profiles)),
+        "stations": [float(stations[0]), float(stations[-1])],
+        "completion": completion,
+    }
+    return ElementMesh(vertices + centre, faces, class_name, instance), params
 
 
 def _across(xyz, class_name, instance, axis, config: MeshConfig):
