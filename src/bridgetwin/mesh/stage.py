@@ -341,8 +341,11 @@ def mesh_instance(
         elif chosen == "sweep":
             mesh, params = _sweep(xyz, class_name, instance, axis, hint, config)
         if chosen == "partition":
-            frame = element_frame(xyz, class_name, axis, AXIS_CLASSES) if len(xyz) else None
-            mesh, p = partition_mesh(xyz, frame, class_name, instance, config, cells, overlap)
+            part = xyz
+            if config.partition_sample and len(xyz) > config.partition_sample:  # hulls need the extremes, not every point
+                part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition_sample, replace=False)]
+            frame = element_frame(part, class_name, axis, AXIS_CLASSES) if len(part) else None
+            mesh, p = partition_mesh(part, frame, class_name, instance, config, cells, overlap)
             params = {**params, "frame": frame.kind, **p.to_dict()}
         elif chosen not in ("sweep", "design"):
             check_instance_points(xyz, f"{class_name}_{instance}")
