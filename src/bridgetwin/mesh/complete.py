@@ -20,6 +20,8 @@ hidden faces are taken from there, the seen ones from the points:
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import cv2
 import numpy as np
 from scipy.spatial import cKDTree
@@ -68,6 +70,18 @@ def _thickest_shrink(mask: np.ndarray) -> float:
     return max(float(inside.max()) - 1.0, 0.0)
 
 
+class Registration(NamedTuple):
+    """Where the design section fits the points: ``anchor`` (t, h) metres, the
+    ``shift`` from the start (metres), the capped rms distance ``score`` there and
+    ``unmoved`` at the start (metres), and the ``shrink`` used (pixels)."""
+
+    anchor: tuple[float, float]
+    shift: float
+    score: float
+    shrink: float
+    unmoved: float
+
+
 def design_shrink(template: Template, config: MeshConfig) -> float:
     """Pixels the template's outline is moved inward to lie on the design faces:
     ``completion_shrink``, or less for a part so thin that it would vanish
@@ -77,7 +91,7 @@ def design_shrink(template: Template, config: MeshConfig) -> float:
 
 def register_anchor(
     template: Template, th: np.ndarray, anchor: tuple[float, float] | None, config: MeshConfig,
-) -> tuple[tuple[float, float], float, float, float]:
+) -> Registration:
     """The anchor that puts the template's design outline on the points.
 
     th : (N, 2) float64 (t, h) of the instance's points, metres, axis frame
@@ -87,8 +101,8 @@ def register_anchor(
     fine; the shift whose outline lies closest to the points (root mean square, distances capped
     at ``completion_cap``: points of another element must not pull it) wins, ties to the
     smallest shift. Only the translation is fitted, so the hidden faces (a box girder's
-    inner cell) keep their design place relative to the seen ones. Returns the anchor,
-    the shift's length and that capped distance there (metres) and the shrink (px).
+    inner cell) keep their design place relative to the seen ones. Returns a
+    :class:`Registration`.
     Raises :class:`MeshError` when the template has no anchor or its mask no outline.
     """
     start = template.anchor if anchor is None else anchor
@@ -99,7 +113,7 @@ def register_anchor(
     if not profiles:
         raise MeshError(f"template {template.name}: its mask gives no outline")
     if len(th) == 0:
-        return (float(start[0]), float(start[1])), 0.0, float("nan"), shrink
+        return Registration((float(start[0]), float(start[1])), 0.0, float("nan"), shrink, float("nan"))
     pick = th if len(th) <= config.completion_sample else th[
         np.random.default_rng(0).choice(len(th), config.completion_sample, replace=False)]
     resolution, reach = config.completion_resolution, config.completion_search
@@ -113,8 +127,10 @@ def register_anchor(
         score = _scores(field, t0, h0, resolution, pick, grid, config.completion_cap) \
             + 1e-3 * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
-    final = float(_scores(field, t0, h0, resolution, pick, best[None], config.completion_cap)[0])
-    return (float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)), final, shrink
+    final, unmoved = (float(v) for v in _scores(field, t0, h0, resolution, pick, np.array([best, [0.0, 0.0]]),
+                                                 config.completion_cap))
+    return Registration((float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)),
+                        final, shrink, unmoved)
 
 
 def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) -> tuple[list[Profile], list[str]]:

@@ -178,6 +178,8 @@ class MeshConfig:
             about this length, metres, each registered onto its own points (an estimated
             axis drifts off the design's along a long, curved bridge)
         completion_overlap : the pieces overlap by this, metres, and are united
+        completion_piece_gain : a piece moves off the whole element's registration only
+            when that lowers its points' distance to the outline by this share
         surface_reach : a mesh surface point within this distance of a scanned point is
             "from points", metres (about one point spacing of the demo scans, 5 cm, plus noise)
         surface_sample : surface points (area-weighted) sampled for those shares
@@ -318,6 +320,7 @@ class MeshConfig:
     completion_seen_share: float = 0.5
     completion_piece: float = 30.0
     completion_overlap: float = 0.02
+    completion_piece_gain: float = 0.3
     surface_reach: float = 0.06
     surface_sample: int = 4000
 

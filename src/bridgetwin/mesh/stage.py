@@ -154,7 +154,7 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     try:
         shrinks = config.template_shrinks
         if config.complete_from_design:
-            anchor, shift, _, thin = register_anchor(template, sth[:, 1:], anchor, config)
+            anchor, shift, _, thin, _ = register_anchor(template, sth[:, 1:], anchor, config)
             # a part thinner than the grown pixels (a pavement layer under a 0.1 m pixel)
             # keeps the one pixel registering it left: no fit can tell its thickness
             shrinks = (thin,) if thin < config.completion_shrink else shrinks
@@ -232,12 +232,13 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     """A long element swept in pieces of about ``completion_piece`` metres.
 
     An estimated axis drifts off the design axis along a long (curved) bridge, so one
-    shift of the design section does not fit it all: it is registered onto each piece's
-    points, the points are moved by the piece's shift off the median one (so all pieces
-    line up), the section is fitted once to all of them, and each piece is swept with that
+    shift of the design section does not fit it all: it is registered onto the whole
+    element, then onto each piece's points (a piece moves only where that fits its
+    points better by ``completion_piece_gain``), the points are moved back by their
+    piece's move (so all pieces line up), the section is fitted once to all of them, and each piece is swept with that
     section moved back by its shift. The pieces overlap by ``completion_overlap`` and are
-    united. Returns the mesh and its parameters; falls back to :func:`_template_profiles`
-    on the whole element (no pieces) when a piece cannot be registered."""
+    united. Returns the mesh and its parameters, or None and what
+    :func:`_template_profiles` gives for the whole element when no piece moves."""
     import manifold3d
 
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
@@ -246,24 +247,29 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     count = int(np.ceil((stations[-1] - stations[0]) / config.completion_piece))
     edges = np.linspace(stations[0], stations[-1], count + 1)
     piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
-    anchors = []
     try:
+        whole = register_anchor(template, sth[:, 1:], hint.anchor, config)
+        moves = np.zeros((count, 2))
         for k in range(count):
             sub = sth[piece_of == k, 1:]
             if len(sub) < config.fit_min_points:
-                raise MeshError(f"{name}: piece {k} of its sweep holds {len(sub)} points")
-            anchors.append(register_anchor(template, sub, hint.anchor, config)[0])
+                continue  # too few points to move it: it stays with the whole
+            piece = register_anchor(template, sub, whole.anchor, config)
+            # a piece moves only where that fits its points clearly better: a piece seen
+            # on one face alone fits many places about as well
+            if piece.shift > 2 * config.completion_resolution and \
+                    piece.score < (1 - config.completion_piece_gain) * piece.unmoved:
+                moves[k] = np.subtract(piece.anchor, whole.anchor)
     except MeshError:
-        anchors = []
-    if not anchors:
+        moves = None
+    if moves is None or not moves.any():
         profiles, source, completion = _template_profiles(sth, template, hint.anchor, config, name)
         return None, (profiles, source, completion)
-    anchors = np.array(anchors)
-    reference = np.median(anchors, axis=0)
-    moves = anchors - reference  # (count, 2) the shift of each piece off the median one
+    reference = np.asarray(whole.anchor)
     straight = sth.copy()
     straight[:, 1:] -= moves[piece_of]
-    profiles, source, completion = _template_profiles(straight, template, tuple(reference), config, name)
+    profiles, source, completion = _template_profiles(straight, template, (float(reference[0]), float(reference[1])),
+                                                      config, name)
     if profiles is None:
         return None, (None, source, completion)
     completion["pieces"] = [{"stations": [round(float(a), 2), round(float(b), 2)],
