@@ -363,9 +363,11 @@ def mesh_instance(
         # cut the section's area
         round_profile = str(params.get("profile", "")).startswith("circle")
         if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
-            before = len(mesh.faces)
+            unsimplified = mesh
             mesh = simplify_mesh(mesh, config.simplify_tolerance, "manifold", config.simplify_max_area_change)
-            params["triangles_before_simplify"] = before
+            params["triangles_before_simplify"] = len(unsimplified.faces)
+            if not is_watertight(mesh) and is_watertight(unsimplified):  # keep the closed one
+                mesh, params["simplify"] = unsimplified, "not used: the simplified mesh was not closed"
         if chosen in ("partition", "sweep", "design") and not is_watertight(mesh):
             mesh = convex_hull_mesh(mesh)
             params["fallback"] = "convex hull: the union touched itself at a vertex or an edge"
