@@ -108,8 +108,9 @@ class MeshConfig:
             across first, then along
         union_precision : manifold3d tolerance of the hull union, metres
         partition_sample : an instance with more points is partitioned from this many of
-            them (a seeded random subset; 0 = all): a pier of 200 000 points took 12 s,
-            and its cell hulls need the faces' extent, not every point
+            them (a seeded random subset; 0 = all): a pier of 200 000 points took 12 s;
+            a demo pier of 57 000 points: 4.2 s, -0.7 % volume above ground; from 30 000:
+            2.5 s, -1.4 %, the same mean deviation
 
     Scattered instances (a labeling error spreading one instance over several elements)
         component_gap_spacings : points closer than this many point spacings belong to one
@@ -291,7 +292,7 @@ class MeshConfig:
     flat_fill: float = 0.1
     flat_share: float = 0.2
     union_precision: float = 1e-6
-    partition_sample: int = 60000
+    partition_sample: int = 30000
     component_gap_spacings: float = 10.0
     component_min_points: int = 8
     component_min_share: float = 0.02
