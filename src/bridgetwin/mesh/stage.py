@@ -286,6 +286,9 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
         solids.append(to_manifold(ElementMesh(mesh.vertices - centre, mesh.faces, class_name, instance)))
     union = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add)
     vertices, faces = manifold_to_arrays(union)
+    mesh = ElementMesh(vertices + centre, faces, class_name, instance)
+    if not is_watertight(mesh):  # the pieces met at an edge: one registration for the whole
+        return None, _template_profiles(sth, template, hint.anchor, config, name)
     params = {
         "profile": f"{source}; in {count} pieces of {edges[1] - edges[0]:.1f} m, each moved onto its points",
         "template": {"name": template.name, "from": hint.source},
@@ -294,7 +297,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
         "stations": [float(stations[0]), float(stations[-1])],
         "completion": completion,
     }
-    return ElementMesh(vertices + centre, faces, class_name, instance), params
+    return mesh, params
 
 
 def _across(xyz, class_name, instance, axis, config: MeshConfig):
