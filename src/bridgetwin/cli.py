@@ -443,10 +443,12 @@ def mesh_command(
                              allow_partial=allow_partial, instances=instances)
     failed = [r for r in results if not r.ok]
     rows = [{"name": r.name, "class": r.class_name, "instance": r.instance, "method": r.method, "ok": r.ok,
-             "points": r.points, "seconds": r.seconds, "error": r.error} for r in results]
+             "points": r.points, "seconds": r.seconds, "error": r.error,
+             "warnings": list(r.warnings)} for r in results]
     _emit(as_json, {"output": output, "meshed": len(results) - len(failed), "instances": rows}, _said,
            f"{len(results) - len(failed)} of {len(results)} instances meshed into {output}",
-           *(f"  {result.name}: failed: {result.error}" for result in failed))
+           *(f"  {result.name}: failed: {result.error}" for result in failed),
+           *(f"  warning: {line}" for result in results for line in result.warnings))
 
 
 @evaluate_app.command("mesh")

@@ -385,14 +385,14 @@ def _geometry_section(files: RunFiles, rows, truth: bool) -> Section:
     deviation_columns = ["element", "method", "closed", "points", "mean distance [cm]", "95 % of points within [cm]"]
     if truth:
         deviation_columns += ["mesh to true surface, mean [cm]", "mesh to true surface, 95 % within [cm]"]
-    deviation_columns += ["triangles", "problem"]
+    deviation_columns += ["surface on points [%]", "surface from design [%]", "triangles", "problem"]
     body = []
     for r in rows:
         row = [f"{_label(r.class_name)} {r.instance}", r.method, r.watertight, r.points,
                _pct(r.mean_deviation, 2), _pct(r.p95_deviation, 2)]
         if truth:
             row += [_pct(r.truth_mean, 2), _pct(r.truth_p95, 2)]
-        row += [r.triangles, r.error or ""]
+        row += [_pct(r.surface_from_points, 0), _pct(r.surface_from_design, 0), r.triangles, r.error or ""]
         body.append(row)
     tables = [Table("Distance of the points from their element's mesh", deviation_columns, body,
                     "the BridgeTwin paper reports 7.5 cm mean deviation (Cyclone 3DR) and under 1 cm for planar elements")]
@@ -401,6 +401,8 @@ def _geometry_section(files: RunFiles, rows, truth: bool) -> Section:
         "closed": "the mesh encloses a volume without holes (watertight), so its volume is defined",
         "mean distance": "average distance from the element's points to its mesh (a sample of up to 3000 points)",
         "95 % of points within": "the distance that 95 % of those points do not exceed",
+        "surface from design": "share of the mesh surface completed from the template's design section where no "
+                               "point was seen (a box girder's cell, a pavement's underside, a bearing's hidden faces)",
     }
     paragraphs = ["Each element's shape is a closed mesh made from its points, by sweeping its cross-section along "
                   "the axis (sweep) or from its point cells (partition)."]
