@@ -46,18 +46,3 @@ def test_without_reach_only_the_slice_at_the_station_counts():
     cloud, axis = _abutment_cloud()
     templates = derive_templates(cloud, axis, 21.0, DeriveConfig(reach=0.0))
     assert {t.class_name for t in templates} == {"deck_slab", "back_wall"}
-
-
-def test_an_element_beside_the_station_is_cut_where_its_section_is_typical_not_at_its_end_face():
-    """An approach slab behind the back wall, its top at h = 0 from s = -4 to 0 and its
-    0.6 m front face at s = 0: the first slices to reach it hold that face, a filled
-    rectangle; its section elsewhere is the top line, and that is what is matched."""
-    cloud, axis = _abutment_cloud()
-    slab = np.vstack([_plane(-4.0, 0.0, -4.5, 4.5, 0.0, 0.0), _plane(0.0, 0.0, -4.5, 4.5, -0.6, 0.0)])
-    xyz = np.vstack([cloud.xyz, np.column_stack([slab[:, 0], -slab[:, 1], slab[:, 2]])])
-    label = np.concatenate([cloud.label, np.full(len(slab), 4, np.uint8)])
-    cloud = PointCloud(xyz, label=label, classes={**cloud.classes, 4: "approach_slab"}, source="abutment.laz")
-    config = DeriveConfig(reach=3.0)  # most slices within reach see the slab's top, not its face
-    (slab_template,) = [t for t in derive_templates(cloud, axis, 21.0, config) if t.class_name == "approach_slab"]
-    rows = np.flatnonzero(slab_template.mask.any(axis=1))
-    assert (rows[-1] - rows[0] + 1) * slab_template.pixel_size <= 0.3  # the top, not the 0.6 m face

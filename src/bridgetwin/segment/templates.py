@@ -145,14 +145,12 @@ def derive_templates(
 
 
 def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig) -> list[tuple[int, float]]:
-    """(class id, slice centre station) for every labeled class near ``station``, from the
-    section pixels each class owns per slice (where its points are the most; slices
-    centred within ``reach`` metres, in steps of a tenth of the thickness). A class the
-    station's slice holds, with at least half as many pixels as any slice there, is taken
-    there. One beside the station is taken from the nearest typical slice: one owning
-    ``min_points`` pixels and between half and one and a half times the median of the
-    slices that hold it. The first slices to touch an element show its end face (an
-    approach slab's front, a wing wall's end against the back wall), not its section."""
+    """(class id, slice centre station) for every labeled class near ``station``: the
+    slice nearest to the station, with its centre within ``reach`` metres (searched in
+    steps of a tenth of the thickness), where the class owns ``min_points`` section pixels
+    and at least half as many as in any slice there (a pixel is the class's where its
+    points are the most). The half keeps an element out of a slice that only grazes it:
+    the first slice to touch a wing wall holds the back wall across it."""
     half = config.thickness / 2
     near = (np.abs(sth[:, 0] - station) <= half + config.reach) & (label > 0)
     offsets = np.arange(0.0, config.reach + 1e-9, config.thickness / 10)
@@ -168,15 +166,9 @@ def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: De
     found = []
     for class_id in sorted(set(np.unique(label).tolist())):
         counts = owned[:, class_id]
-        present = counts >= config.min_points
-        if not present.any():
-            continue
-        if counts[0] >= max(config.min_points, 0.5 * counts.max()):
-            found.append((int(class_id), float(station)))
-            continue
-        typical = float(np.median(counts[present]))
-        chosen = present & (counts >= 0.5 * typical) & (counts <= 1.5 * typical)
-        found.append((int(class_id), float(centres[np.argmax(chosen)])))
+        enough = counts >= max(config.min_points, 0.5 * counts.max())
+        if enough.any():
+            found.append((int(class_id), float(centres[np.argmax(enough)])))
     return found
 
 
