@@ -106,7 +106,6 @@ class MeshConfig:
         flat_share : when more than this share of the points lies in flat cells, the cross
             cells are coarsened (the opposite faces were not seen) and the hulls redone;
             across first, then along
-        union_precision : manifold3d tolerance of the hull union, metres
         partition_sample : an instance with more points is partitioned from this many of
             them (a seeded random subset; 0 = all): a pier of 200 000 points took 12 s;
             a demo pier of 57 000 points: 4.2 s, -0.7 % volume above ground; from 30 000:
@@ -291,7 +290,6 @@ class MeshConfig:
     min_cell_points: int = 8
     flat_fill: float = 0.1
     flat_share: float = 0.2
-    union_precision: float = 1e-6
     partition_sample: int = 30000
     component_gap_spacings: float = 10.0
     component_min_points: int = 8
