@@ -329,8 +329,8 @@ def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.nda
 
 def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np.ndarray:
     """(N,) uint8 labels grown into the unlabeled points next to them: an unlabeled point
-    within ``grow_reach`` metres (3D) of labeled points takes the class most of them hold,
-    ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
+    within ``grow_reach`` metres (3D) of labeled points takes the class most of its 8 nearest
+    there hold, ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
     what no match claimed (the face of a wall the template did not fit in one slice). The
     terrain (:func:`ground_points`) is never grown into.
 
