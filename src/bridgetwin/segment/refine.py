@@ -340,20 +340,23 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np
     if config.grow_reach is None or not (label > 0).any():
         return out
     open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
+    # an open point out of reach of every labeled point can only be reached, one step
+    # later, by the points labeled in between: each step searches those alone
+    sources = np.flatnonzero(out > 0)
     for _ in range(config.grow_steps):
         if len(open_points) == 0:
             break
-        labeled = np.flatnonzero(out > 0)
-        distance, index = cKDTree(sth[labeled]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
-                                                       workers=-1)
+        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
+                                                      workers=-1)
         found = np.isfinite(distance)
         taken = found.any(axis=1)
         if not taken.any():
             break
-        near = np.where(found[taken], out[labeled[np.minimum(index[taken], len(labeled) - 1)]], 0)
+        near = np.where(found[taken], out[sources[np.minimum(index[taken], len(sources) - 1)]], 0)
         classes = np.unique(near[near > 0])
         votes = np.stack([(near == c).sum(axis=1) for c in classes], axis=1)
         out[open_points[taken]] = classes[np.argmax(votes, axis=1)]
+        sources = open_points[taken]
         open_points = open_points[~taken]
     return out
 
