@@ -1,21 +1,146 @@
 """Matched pixels -> voxels -> points, and the mapping images (matched pixels in red).
 
-Within one section a pixel claimed by several matches goes to the highest score; the
-element mask grown by ``mask_dilation`` (scan noise around the outline) only takes
-pixels that no match claims with its own mask. A small element's mask gives up the
-straight lines of the section that run through it and beyond (the girder soffit over a
-bearing). Points in unclaimed pixels stay unlabeled.
+Labeling one view is a sequence of passes, each a function of its own (:func:`label_view`
+runs them in this order):
+
+1. :func:`lend` -- every kept match claims pixels of its own section; a match is also lent
+   to the ``spread`` neighbouring sections that hold no match of its template (a small
+   element only where no match of its template lies near it).
+2. :func:`claim_view` -- in every section each pixel goes to the strongest claim
+   (:func:`claim_image`, order :data:`PIXEL_PRECEDENCE`).
+3. :func:`point_claims` -- every point takes its pixel's claim.
+4. :func:`rings_to_cores` -- a point won by a grown ring takes the class of its nearest
+   point won by an own mask.
+5. :func:`slab_faces` -- a larger element's mask filling a slice face-on gives the points
+   beyond its face to what the neighbouring slice holds there.
+6. :func:`small_splits` -- a small element's own claim shares its pixels point by point
+   with the lines it touches and the surface it stands on.
+
+Passes 4-6 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
+:func:`label_view` applies. :func:`merge_view` then merges the views (order
+:data:`VIEW_PRECEDENCE`).
+
+A claim has a kind, its :class:`Source` (matched in this section, lent, lent small) and
+the :class:`Part` of the match it claims with (its own mask, the mask grown by
+``mask_dilation`` for scan noise, its continuation down to the ground), and a score, its
+match's. Precedence is declared, not computed: the kinds' tiers in
+:data:`PIXEL_PRECEDENCE`, the score only within a tier. Points in unclaimed pixels stay
+unlabeled.
 """
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+from enum import Enum
+
 import cv2
 import numpy as np
 
+from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small, through_lines
+from bridgetwin.segment.refine import Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines
+from bridgetwin.segment.sections import Slicing
 
-#: pixels claimed by a match's own mask outrank the dilated rings of every match
-_CORE_BONUS = 2.0
+
+class Source(Enum):
+    """Where a claim's match was found."""
+
+    OWN = "own"  #: in the section it claims pixels of
+    LENT = "lent"  #: in a neighbouring section within ``spread``; this one holds no match of its template
+    LENT_SMALL = "lent small"  #: a small element's, lent where no match of its template lies near (``spread_small``)
+
+
+class Part(Enum):
+    """Which pixels of its match a claim is on."""
+
+    MASK = "mask"  #: the element's own mask (a small element's less the lines running through it)
+    RING = "ring"  #: the mask grown by ``mask_dilation`` (scan noise around the outline)
+    CONTINUATION = "continuation"  #: occupied pixels straight below the window, down to the ground (:func:`continuation`)
+
+
+#: the sources, strongest first (also the codes of ``PointClaims.source``)
+SOURCES: tuple[Source, ...] = (Source.OWN, Source.LENT, Source.LENT_SMALL)
+PARTS: tuple[Part, ...] = (Part.MASK, Part.RING, Part.CONTINUATION)
+
+#: Which claim wins a pixel of a section: tiers of (source, part), strongest first. A
+#: claim of a stronger tier wins whatever the scores; within a tier the higher score wins,
+#: and where two masks meet the smaller one (the more specific element: a pavement layer
+#: on a girder) gets ``tie_margin`` added. Every own mask comes first: the rings and
+#: continuations only take what no mask claims; a lent mask is below every own one (a
+#: section's own match knows its section better), a lent small element below every lent
+#: larger one (a drain pipe lent over an abutment end).
+PIXEL_PRECEDENCE: tuple[tuple[tuple[Source, Part], ...], ...] = (
+    ((Source.OWN, Part.MASK),),
+    ((Source.LENT, Part.MASK),),
+    ((Source.LENT_SMALL, Part.MASK),),
+    ((Source.OWN, Part.RING), (Source.OWN, Part.CONTINUATION)),
+    ((Source.LENT, Part.RING), (Source.LENT, Part.CONTINUATION)),
+    ((Source.LENT_SMALL, Part.RING), (Source.LENT_SMALL, Part.CONTINUATION)),
+)
+
+#: Which view's label a point keeps when several views label it: tiers of (source, only
+#: a small element's), strongest first; within a tier the higher score wins. A small
+#: element's own claim comes first (a bearing seen side-on in an elevation is a more
+#: specific match than the girder mask around it in the cross-section); the part a claim
+#: was on does not count here.
+VIEW_PRECEDENCE: tuple[tuple[Source, bool], ...] = (
+    (Source.OWN, True),
+    (Source.OWN, False),
+    (Source.LENT, False),
+    (Source.LENT_SMALL, False),
+)
+
+_TIER = {kind: rank for rank, tier in enumerate(PIXEL_PRECEDENCE) for kind in tier}
+
+
+@dataclass(frozen=True, eq=False)
+class Claim:
+    """A match claiming pixels of a section, and where it was found. Its score is the
+    match's, lent or not."""
+
+    match: Match
+    source: Source
+
+    @property
+    def score(self) -> float:
+        return self.match.score
+
+
+def _matched_near(match: Match, matches: list[Match]) -> bool:
+    """Whether ``matches`` hold one of ``match``'s template within half its window of it."""
+    h, w = match.shape
+    return any(
+        m.template == match.template and abs(m.row - match.row) <= h // 2 and abs(m.col - match.col) <= w // 2
+        for m in matches
+    )
+
+
+def lend(by_section: dict[int, list[Match]], count: int, reach: int, small: bool = False) -> dict[int, list[Claim]]:
+    """Pass 1: the claims of every section of a view (``count`` sections), section ->
+    claims. Each section's matches claim it (:attr:`Source.OWN`) and are lent to the
+    ``reach`` sections on either side that hold no match of that template (an element seen
+    only in some slices: a round pier is a pair of lines only in its middle slice; an
+    abutment wall cut by two slices), as :attr:`Source.LENT`; with ``small``, small
+    elements too, to sections without a match of their template near them, as
+    :attr:`Source.LENT_SMALL`."""
+    out = {k: [Claim(m, Source.OWN) for m in v] for k, v in by_section.items()}
+    if reach <= 0:
+        return out
+    for k, section_matches in by_section.items():
+        for step in range(1, reach + 1):
+            for near in (k - step, k + step):
+                if not 0 <= near < count:
+                    continue
+                theirs = by_section.get(near, [])
+                own = {m.template for m in theirs}
+                lent = [
+                    Claim(m, Source.LENT) for m in section_matches if m.template not in own and not is_small(m.mask)
+                ] + [
+                    Claim(m, Source.LENT_SMALL) for m in section_matches
+                    if small and is_small(m.mask) and not _matched_near(m, theirs)
+                ]
+                out.setdefault(near, []).extend(lent)
+    return out
 
 
 def continuation(image: np.ndarray, match: Match, gap: int = 2) -> np.ndarray:
@@ -71,76 +196,266 @@ def _off_lines(match: Match, image: np.ndarray | None) -> np.ndarray:
     return kept if kept.any() else match.mask
 
 
-def claim_image(
-    shape: tuple[int, int], matches: list[Match], class_ids: dict[str, int], dilation: int,
-    image: np.ndarray | None = None, tie_margin: float = 0.0, ring: np.ndarray | None = None,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Per-pixel winner of one section's matches.
+@dataclass(frozen=True, eq=False)
+class PixelClaims:
+    """The winning claim of every pixel of one section (:func:`claim_image`).
 
-    image : (H, W) uint8 section image; when given, an element whose mask reaches the
-    bottom edge of its window also claims its :func:`continuation` (at its plain score,
-    below every match's own mask).
-    tie_margin : where two matches' own masks claim a pixel, the smaller mask (the more
-    specific element: a pavement layer on a girder) gets this much added to its score
-    against the larger one, whatever else the section holds; 0 = the higher score wins.
-
-    ring : (H, W) bool filled in place when given: pixels won by a grown ring (the mask
-    grown by ``dilation``) rather than by an own mask or a continuation.
-
-    Returns ``label`` (H, W) uint8 class id (0 = none), ``score`` (H, W) float32 winning
-    score (-1 = none) and ``owner`` (H, W) int32 index into ``matches`` (-1 = none).
+    label : (H, W) uint8 class id (0 = none); score : (H, W) float32 the winning match's
+    score (-1 = none); owner : (H, W) int32 index into the claims (-1 = none); source :
+    (H, W) int8 index into :data:`SOURCES` (-1 = none); part : (H, W) int8 index into
+    :data:`PARTS` (-1 = none); large : (H, W) bool won by a match of an element that is
+    not small (:func:`bridgetwin.segment.match.is_small`)
     """
-    priority = np.full(shape, -1.0, dtype=np.float32)
+
+    label: np.ndarray
+    score: np.ndarray
+    owner: np.ndarray
+    source: np.ndarray
+    part: np.ndarray
+    large: np.ndarray
+
+
+def _wins(tier: int, score: float, area: float, held_tier: np.ndarray, held_score: np.ndarray,
+          held_area: np.ndarray, tie_margin: float) -> np.ndarray:
+    """(h, w) bool: where a claim of ``tier`` and ``score`` beats the claims held
+    (:data:`PIXEL_PRECEDENCE`). area : its mask's pixel count, 0 = not a mask; held_area
+    likewise, so the tie margin goes to the smaller of two masks."""
+    same = held_tier == tier
+    if area > 0 and tie_margin > 0:
+        both = held_area > 0
+        mine = score + np.where(both & (area < held_area), tie_margin, 0.0)
+        theirs = held_score + np.where(both & (held_area < area), tie_margin, 0.0)
+        better = mine > theirs
+    else:
+        better = score > held_score
+    return (tier < held_tier) | (same & better)
+
+
+def claim_image(
+    shape: tuple[int, int], claims: list[Claim], class_ids: dict[str, int], dilation: int,
+    image: np.ndarray | None = None, tie_margin: float = 0.0,
+) -> PixelClaims:
+    """Per-pixel winner of one section's claims, by :data:`PIXEL_PRECEDENCE`: each claim
+    claims its match's mask (:attr:`Part.MASK`), that mask grown by ``dilation`` pixels
+    (:attr:`Part.RING`) and, when ``image`` (H, W) uint8 is given and the mask reaches the
+    bottom edge of its window, its :func:`continuation` (:attr:`Part.CONTINUATION`).
+    Claims are taken in turn; a later one takes a pixel only when it beats the one holding
+    it (an equal claim does not).
+
+    tie_margin : where two masks of one tier claim a pixel, the smaller mask gets this much
+    added to its score against the larger one, whatever else the section holds; 0 = the
+    higher score wins.
+    """
+    none = len(PIXEL_PRECEDENCE)
+    tier = np.full(shape, none, dtype=np.int8)
+    held = np.full(shape, -1.0, dtype=np.float64)
     owner = np.full(shape, -1, dtype=np.int32)
-    # mask area of the owner of each pixel claimed by an own mask (0 = a ring, a
-    # continuation or nothing): the tie rule compares own masks only
+    part = np.full(shape, -1, dtype=np.int8)
+    # mask area of the owner of each pixel claimed by a mask (0 = a ring, a continuation
+    # or nothing): the tie rule compares masks only
     area = np.zeros(shape, dtype=np.float32)
     pad = max(int(dilation), 0)
     kernel = np.ones((2 * pad + 1, 2 * pad + 1), np.uint8)
-    for index, match in enumerate(matches):
+
+    def take(where: np.ndarray, window: tuple[slice, slice], index: int, claim: Claim, kind: Part, size: float):
+        rank = _TIER[(claim.source, kind)]
+        won = where & _wins(rank, claim.score, size, tier[window], held[window], area[window], tie_margin)
+        tier[window][won] = rank
+        held[window][won] = claim.score
+        area[window][won] = size
+        owner[window][won] = index
+        part[window][won] = PARTS.index(kind)
+
+    for index, claim in enumerate(claims):
+        match = claim.match
         core = np.pad(_off_lines(match, image), pad)
-        size = float(match.mask.sum())
-        layers = [(core, match.score + _CORE_BONUS, size)]
+        layers = [(core, Part.MASK, float(match.mask.sum()))]
         if pad > 0:
-            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, match.score, 0.0))
+            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, Part.RING, 0.0))
         r0, c0 = match.row - pad, match.col - pad
         lr0, lc0 = max(r0, 0), max(c0, 0)
         lr1, lc1 = min(r0 + core.shape[0], shape[0]), min(c0 + core.shape[1], shape[1])
         if lr1 <= lr0 or lc1 <= lc0:
             continue
-        for layer_index, (layer, value, own_area) in enumerate(layers):
-            part = layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0]
-            window = priority[lr0:lr1, lc0:lc1]
-            held = area[lr0:lr1, lc0:lc1]
-            if own_area > 0 and tie_margin > 0:
-                both = held > 0
-                mine = value + np.where(both & (own_area < held), tie_margin, 0.0)
-                theirs = window + np.where(both & (held < own_area), tie_margin, 0.0)
-                take = part & (mine > theirs)
-            else:
-                take = part & (value > window)
-            window[take] = value
-            held[take] = own_area
-            owner[lr0:lr1, lc0:lc1][take] = index
-            if ring is not None:
-                ring[lr0:lr1, lc0:lc1][take] = layer_index == 1
+        for layer, kind, size in layers:
+            take(layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0], (slice(lr0, lr1), slice(lc0, lc1)),
+                 index, claim, kind, size)
         if image is not None:
-            extra = continuation(image, match)
-            take = extra & (match.score > priority)
-            priority[take] = match.score
-            area[take] = 0.0
-            owner[take] = index
-            if ring is not None:
-                ring[take] = False
+            take(continuation(image, match), (slice(None), slice(None)), index, claim, Part.CONTINUATION, 0.0)
     label = np.zeros(shape, dtype=np.uint8)
     score = np.full(shape, -1.0, dtype=np.float32)
     claimed = owner >= 0
     if claimed.any():
-        ids = np.array([class_ids[m.class_name] for m in matches], dtype=np.uint8)
-        scores = np.array([m.score for m in matches], dtype=np.float32)
+        ids = np.array([class_ids[c.match.class_name] for c in claims], dtype=np.uint8)
         label[claimed] = ids[owner[claimed]]
-        score[claimed] = scores[owner[claimed]]
-    return label, score, owner
+        score[claimed] = held[claimed]
+    sources = np.array([SOURCES.index(c.source) for c in claims] + [-1], dtype=np.int8)
+    large = np.array([not is_small(c.match.mask) for c in claims] + [False])
+    return PixelClaims(label, score, owner, sources[owner], part, large[owner])  # (owner -1: the appended entry)
+
+
+@dataclass(frozen=True, eq=False)
+class ViewClaims:
+    """The winning claims of every pixel of one view's sections (:func:`claim_view`):
+    the fields of :class:`PixelClaims` stacked, (K, H, W) each, less ``owner``; ``ring``
+    (K, H, W) bool: won by a grown ring."""
+
+    label: np.ndarray
+    score: np.ndarray
+    source: np.ndarray
+    ring: np.ndarray
+    large: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class PointClaims:
+    """The claim that labels each point of the cloud.
+
+    label : (N,) uint8 class id (0 = none); source : (N,) int8 index into :data:`SOURCES`
+    of the claim (-1 = none); score : (N,) float32 its match's score (-1 = none)
+    """
+
+    label: np.ndarray
+    source: np.ndarray
+    score: np.ndarray
+
+    @classmethod
+    def empty(cls, count: int) -> PointClaims:
+        return cls(np.zeros(count, dtype=np.uint8), np.full(count, -1, dtype=np.int8),
+                   np.full(count, -1.0, dtype=np.float32))
+
+
+def claim_view(slicing: Slicing, claims: dict[int, list[Claim]], class_ids: dict[str, int], dilation: int,
+               tie_margin: float) -> ViewClaims:
+    """Pass 2: :func:`claim_image` in every section of ``slicing`` that ``claims`` (section
+    -> claims, :func:`lend`) reach."""
+    size = slicing.stack.shape
+    out = ViewClaims(np.zeros(size, dtype=np.uint8), np.full(size, -1.0, dtype=np.float32),
+                     np.full(size, -1, dtype=np.int8), np.zeros(size, dtype=bool), np.zeros(size, dtype=bool))
+    for k, section_claims in claims.items():
+        won = claim_image(slicing.shape, section_claims, class_ids, dilation, slicing.stack[k], tie_margin)
+        out.label[k], out.score[k], out.source[k], out.large[k] = won.label, won.score, won.source, won.large
+        out.ring[k] = won.part == PARTS.index(Part.RING)
+    return out
+
+
+def point_claims(view: ViewClaims, flat: np.ndarray) -> PointClaims:
+    """Pass 3: every point takes its pixel's claim. flat : (N,) int64 pixel of every point
+    in ``view``'s stacks raveled (``Slicing.flat_index``, -1 = none)."""
+    out = PointClaims.empty(len(flat))
+    inside = flat >= 0
+    out.label[inside] = view.label.ravel()[flat[inside]]
+    out.source[inside] = view.source.ravel()[flat[inside]]
+    out.score[inside] = view.score.ravel()[flat[inside]]
+    return out
+
+
+def _at_points(pixels: np.ndarray, flat: np.ndarray, shift: int = 0, inside: np.ndarray | None = None) -> np.ndarray:
+    """(N,) values of the (K, H, W) ``pixels`` at every point's pixel ``flat`` (plus
+    ``shift`` in the raveled stack), where ``inside`` (default: every point with a pixel);
+    zero elsewhere."""
+    inside = flat >= 0 if inside is None else inside
+    out = np.zeros(len(flat), dtype=pixels.dtype)
+    out[inside] = pixels.ravel()[flat[inside] + shift]
+    return out
+
+
+def rings_to_cores(view: ViewClaims, flat: np.ndarray, xyz: np.ndarray, label: np.ndarray, reach: float) -> Change:
+    """Pass 4: the points won by a grown ring take the class of their nearest point won by
+    a mask within ``reach`` metres (:func:`bridgetwin.segment.refine.nearest_core`).
+    xyz : (N, 3) float64 point coordinates, metres; label : (N,) uint8 current labels."""
+    return nearest_core(xyz, label, _at_points(view.ring, flat), reach)
+
+
+def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label: np.ndarray) -> Change:
+    """Pass 5 (cross-sections): the points a larger element's own claim won that lie
+    beyond its face across the slab take what the next, then the previous slice holds
+    in their pixel (:func:`bridgetwin.segment.refine.split_depth`). label : (N,) uint8
+    current labels, only read."""
+    flat = slicing.flat_index()
+    inside = flat >= 0
+    own = _at_points(view.large, flat) & (_at_points(view.source, flat) == SOURCES.index(Source.OWN)) & inside
+    work = label.copy()
+    step = view.label[0].size
+    count = len(view.label)
+    for side in (1, -1):  # the larger element the next or the previous slice holds in the same pixel
+        there = inside & (slicing.section + side >= 0) & (slicing.section + side < count)
+        there[there] = _at_points(view.large, flat, side * step, there)[there]
+        beyond = _at_points(view.label, flat, side * step, there)
+        split_depth(context, work, own, beyond, side).apply(work)
+    return Change.between(label, work)
+
+
+def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
+                 label: np.ndarray) -> Change:
+    """Pass 6: every small element's own claim splits the pixels it shares with a line of
+    its section (:func:`bridgetwin.segment.refine.split_lines`) and with the surface it
+    stands on (:func:`bridgetwin.segment.refine.split_feet`), in turn; lent claims and
+    larger elements keep their pixels. label : (N,) uint8 current labels, only read."""
+    work = label.copy()
+    for section_claims in claims.values():
+        for claim in section_claims:
+            if claim.source is not Source.OWN or not is_small(claim.match.mask):
+                continue
+            element = class_ids[claim.match.class_name]
+            split_lines(context, work, claim.match, element).apply(work)
+            split_feet(context, work, claim.match, element).apply(work)
+    return Change.between(label, work)
+
+
+def label_view(
+    slicing: Slicing, matches: dict[int, list[Match]], class_ids: dict[str, int], config: SegmentConfig,
+    uh: np.ndarray, depth: np.ndarray, xyz: np.ndarray,
+) -> tuple[np.ndarray, PointClaims]:
+    """The passes of one view (see the module docstring): ``matches`` (section -> the kept
+    matches found there) -> the label of every pixel, (K, H, W) uint8 (for the mapping
+    images), and the claim of every point. A split that moves a point to an element keeps
+    the claim the point had (its source and score); a point that no claim won stays
+    unlabeled, whatever a split gave it.
+
+    uh : (N, 2) float64 image coordinates of the points (offset or station, height),
+    metres; depth : (N,) float64 coordinate across the slabs (station or offset), metres;
+    xyz : (N, 3) float64 the points in 3D (station, offset, height), metres.
+    """
+    claims = lend(matches, len(slicing.stack), int(round(config.spread / slicing.thickness)), config.spread_small)
+    # an elevation mask is an element's side face: grown, it would only reach into the
+    # faces around it (a pier head, a girder web) that the cross-sections label
+    dilation = config.pixels(config.mask_dilation) if slicing.view == "cross" else 0
+    view = claim_view(slicing, claims, class_ids, dilation, config.tie_margin)
+    flat = slicing.flat_index()
+    points = point_claims(view, flat)
+    label = points.label.copy()
+    if config.ring_reach is not None:
+        rings_to_cores(view, flat, xyz, label, config.ring_reach).apply(label)
+    context = split_context(slicing, uh, depth, config)
+    if config.depth_tolerance is not None and slicing.view == "cross":  # contiguous slabs
+        slab_faces(view, slicing, context, label).apply(label)
+    if config.line_tolerance is not None:
+        small_splits(claims, class_ids, context, label).apply(label)
+    kept = (label > 0) & (points.source >= 0)
+    return view.label, PointClaims(np.where(kept, label, 0).astype(np.uint8), np.where(kept, points.source, -1).astype(np.int8),
+                                   np.where(kept, points.score, -1.0).astype(np.float32))
+
+
+def merge_view(held: PointClaims, new: PointClaims, small: np.ndarray) -> PointClaims:
+    """One view's point claims merged into those ``held`` from the views before, by
+    :data:`VIEW_PRECEDENCE`: a labeled point of ``new`` wins where its tier is stronger,
+    or the same and its score higher. small : (256,) bool over class ids, the small
+    elements' classes (:func:`bridgetwin.segment.run.small_classes`)."""
+    mine, theirs = _view_tier(new, small), _view_tier(held, small)
+    wins = (new.label > 0) & ((mine < theirs) | ((mine == theirs) & (new.score > held.score)))
+    return PointClaims(np.where(wins, new.label, held.label), np.where(wins, new.source, held.source),
+                       np.where(wins, new.score, held.score))
+
+
+def _view_tier(points: PointClaims, small: np.ndarray) -> np.ndarray:
+    """(N,) int8 rank in :data:`VIEW_PRECEDENCE` of every point's claim (its length = none)."""
+    tier = np.full(len(points.label), len(VIEW_PRECEDENCE), dtype=np.int8)
+    for rank in range(len(VIEW_PRECEDENCE) - 1, -1, -1):  # the strongest tier a point is in counts
+        source, only_small = VIEW_PRECEDENCE[rank]
+        hit = (points.label > 0) & (points.source == SOURCES.index(source))
+        tier[hit & small[points.label] if only_small else hit] = rank
+    return tier
 
 
 def mapping_image(image: np.ndarray, label: np.ndarray) -> np.ndarray:

@@ -8,16 +8,24 @@ shares pixels with the lines it touches; :func:`split_lines` gives the line back
 points that lie on it, and :func:`split_feet` gives an element standing on a surface the
 points of its foot above that surface. :func:`split_depth` splits across the slab where a
 wall's mask fills the image of the slice in which the girder ends.
+
+The splits read one view's points and settings from a :class:`SplitContext` (built once
+per view by :func:`split_context`) and return the label changes they make as a
+:class:`Change`; the caller applies them. They never write to the labels they are given.
 """
 
 from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
 
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.match import line_runs
+from bridgetwin.segment.match import Match, line_runs
+from bridgetwin.segment.sections import Slicing
 
 
 def terrain_cells(sth: np.ndarray, cell: float):
@@ -95,11 +103,19 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
 
 class PixelPoints:
     """The points of every pixel of a view: ``of(flat)`` gives the indices of the points
-    in the pixels with those flat indices (``Slicing.flat_index`` convention)."""
+    in the pixels with those flat indices (``Slicing.flat_index`` convention). The points
+    are sorted by pixel on the first call (a view without small elements never needs it)."""
 
     def __init__(self, flat: np.ndarray):
-        self.order = np.argsort(flat, kind="stable")
-        self.sorted = flat[self.order]
+        self.flat = flat
+
+    @cached_property
+    def order(self) -> np.ndarray:
+        return np.argsort(self.flat, kind="stable")
+
+    @cached_property
+    def sorted(self) -> np.ndarray:
+        return self.flat[self.order]
 
     def of(self, pixels: np.ndarray) -> np.ndarray:
         lo = np.searchsorted(self.sorted, pixels, "left")
@@ -107,6 +123,142 @@ class PixelPoints:
         if not (hi > lo).any():
             return np.zeros(0, dtype=np.int64)
         return np.concatenate([self.order[a:b] for a, b in zip(lo, hi) if b > a])
+
+
+@dataclass(frozen=True, eq=False)
+class Change:
+    """New labels for some points, what a split returns: the points ``index`` (n,) int64,
+    sorted and unique, take the class ids ``label`` (n,) uint8.
+
+    >>> change = Change.to(np.array([4, 1]), 7).then(Change.to(np.array([4]), 2))
+    >>> change.index.tolist(), change.label.tolist()
+    ([1, 4], [7, 2])
+    >>> label = np.zeros(6, np.uint8); change.apply(label); label.tolist()
+    [0, 7, 0, 0, 2, 0]
+    """
+
+    index: np.ndarray
+    label: np.ndarray
+
+    @classmethod
+    def of(cls, index: np.ndarray, label: np.ndarray) -> Change:
+        """The changes ``index`` (n,) -> ``label`` (n,); of a point listed twice the later entry counts."""
+        order = np.argsort(index, kind="stable")
+        index, label = np.asarray(index, dtype=np.int64)[order], np.asarray(label, dtype=np.uint8)[order]
+        last = np.ones(len(index), dtype=bool)
+        last[:-1] = index[1:] != index[:-1]
+        return cls(index[last], label[last])
+
+    @classmethod
+    def to(cls, index: np.ndarray, label: int) -> Change:
+        """The points ``index`` (n,) all take class ``label``."""
+        return cls.of(index, np.full(len(index), label, dtype=np.uint8))
+
+    @classmethod
+    def between(cls, before: np.ndarray, after: np.ndarray) -> Change:
+        """The changes that turn labels ``before`` (N,) into ``after`` (N,)."""
+        index = np.flatnonzero(before != after)
+        return cls(index, after[index].astype(np.uint8))
+
+    @classmethod
+    def none(cls) -> Change:
+        return cls(np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.uint8))
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def then(self, later: Change) -> Change:
+        """These changes followed by ``later`` (which wins where both move a point)."""
+        if not len(later):
+            return self
+        if not len(self):
+            return later
+        return Change.of(np.concatenate([self.index, later.index]), np.concatenate([self.label, later.label]))
+
+    def apply(self, label: np.ndarray) -> None:
+        """Write the changes into ``label`` (N,) uint8, in place (the caller's step)."""
+        label[self.index] = self.label
+
+    def over(self, label: np.ndarray) -> Relabeled:
+        """``label`` (N,) as it reads after these changes, without writing to it."""
+        return Relabeled(label, self)
+
+
+@dataclass(frozen=True, eq=False)
+class Relabeled:
+    """Read-only labels ``base`` (N,) uint8 with a :class:`Change` laid over them:
+    ``relabeled[index]`` gives the labels of the points ``index`` after the change (a split
+    made of several runs reads what the runs before it moved)."""
+
+    base: np.ndarray
+    change: Change
+
+    def __getitem__(self, index: np.ndarray) -> np.ndarray:
+        out = self.base[index]
+        if len(self.change) and len(out):
+            at = np.minimum(np.searchsorted(self.change.index, index), len(self.change) - 1)
+            hit = self.change.index[at] == index
+            out = out.copy()
+            out[hit] = self.change.label[at[hit]]
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class SplitContext:
+    """What the line, foot and face splits of one view read, built once per view by
+    :func:`split_context`.
+
+    uh : (N, 2) float64 image coordinates of every point (offset or station, height), metres
+    depth : (N,) float64 coordinate across the slab (station or offset), metres, so a line
+        is a plane; None = lines in the section only (and no face or depth split)
+    section : (N,) int slice of each point (-1 = none)
+    stack : (K, H, W) uint8 section images, occupied > 0
+    points : the points of every pixel of the view
+    line_tolerance, line_reclaim, foot_tolerance, depth_tolerance : from
+        :class:`~bridgetwin.segment.config.SegmentConfig` (metres; None = that split off)
+    foot_reach : metres (None = no foot split); foot_pixels : the same in whole pixels
+    """
+
+    uh: np.ndarray
+    depth: np.ndarray | None
+    section: np.ndarray
+    stack: np.ndarray
+    points: PixelPoints
+    line_tolerance: float | None
+    line_reclaim: bool
+    foot_reach: float | None
+    foot_pixels: int
+    foot_tolerance: float
+    depth_tolerance: float | None
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        """(H, W) of the section images."""
+        return self.stack.shape[1], self.stack.shape[2]
+
+    def occupied(self, section: int) -> np.ndarray:
+        """(H, W) bool occupancy of slice ``section``."""
+        return self.stack[section] > 0
+
+    def depth_of(self, index: np.ndarray) -> np.ndarray | None:
+        """(n,) depth across the slab of the points ``index``; None without depth."""
+        return None if self.depth is None else self.depth[index]
+
+    def xyz(self, index: np.ndarray) -> np.ndarray:
+        """(n, 3) image coordinates and depth of the points ``index`` (:func:`_points3d`)."""
+        return _points3d(self.uh, self.depth, index)
+
+
+def split_context(slicing: Slicing, uh: np.ndarray, depth: np.ndarray | None, config: SegmentConfig) -> SplitContext:
+    """The :class:`SplitContext` of one view: its slicing's points and images, the points'
+    image coordinates ``uh`` (N, 2) and ``depth`` (N,) across the slab (metres, None =
+    none), and the split settings of ``config`` (the one place the splits read it)."""
+    return SplitContext(
+        uh=uh, depth=depth, section=slicing.section, stack=slicing.stack, points=PixelPoints(slicing.flat_index()),
+        line_tolerance=config.line_tolerance, line_reclaim=config.line_reclaim, foot_reach=config.foot_reach,
+        foot_pixels=0 if config.foot_reach is None else config.pixels(config.foot_reach),
+        foot_tolerance=config.foot_tolerance, depth_tolerance=config.depth_tolerance,
+    )
 
 
 def _fit_line(along: np.ndarray, across: np.ndarray, depth: np.ndarray | None = None) -> np.ndarray:
@@ -168,11 +320,7 @@ def _clip_window(occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int
     return rows, cols, window, mask
 
 
-def split_lines(
-    label: np.ndarray, uh: np.ndarray, occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int],
-    section: int, shape: tuple[int, int], points: PixelPoints, element: int, config: SegmentConfig,
-    depth: np.ndarray | None = None,
-) -> None:
+def split_lines(context: SplitContext, label: np.ndarray, match: Match, element: int) -> Change:
     """Where a straight line of the section (a girder soffit, a deck top, a pier top) runs
     through a small element's mask and on beyond it, split the shared pixels point by
     point: the points within ``line_tolerance`` of the line (fitted to its points outside
@@ -180,28 +328,26 @@ def split_lines(
     drain pipe hanging 3 cm under a cantilever does not take the soffit's points); with
     ``line_reclaim`` the points farther from the line on the element's side (the side of
     the element's other points: a bearing's top under the soffit) go to the element,
-    whichever of the two held the pixel. Other points keep their label. Changes ``label``
-    in place.
+    whichever of the two held the pixel. Other points keep their label. Returns the
+    changes; ``label`` is only read.
 
-    uh : (N, 2) float64 image coordinates of every point (offset or station, height),
-        metres; occupied : (H, W) bool section occupancy; match_mask : (h, w) bool mask
-        at top-left ``origin`` (row, col); section : slice index; shape : (H, W);
-        element : class id of the small element (only its points, the line's and
-        unlabeled ones move); depth : (N,) float64 coordinate across the slab (station
-        or offset), metres, so the line is a plane; None = a line in the section
+    label : (N,) uint8 class ids of the view's points; match : the small element's match
+    (its mask at its row, col in its section); element : its class id (only its points,
+    the line's and unlabeled ones move). With ``context.depth`` the line is a plane.
     """
-    height, width = shape
-    clipped = _clip_window(occupied, match_mask, origin)
+    height, width = context.shape
+    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
     if clipped is None:
-        return
+        return Change.none()
     rows, cols, window, mask = clipped
-    base = section * height * width
+    base = match.section * height * width
     mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
     # a row line touching the mask's top or bottom is shared too: the labeling mask leaves
     # out the soffit row that a drain pipe's top reaches into
     tall = ndimage.binary_dilation(mask, structure=np.ones((3, 1), dtype=bool))
     runs = [run for run in line_runs(window, tall, bridge=True) if run[0] == 0]
     runs += [run for run in line_runs(window, mask, bridge=True) if run[0] == 1]
+    change = Change.none()
     for axis, line, start, stop, thin in runs:  # axis 0: rows, 1: columns
         grid_mask = tall if axis == 0 else mask.T
         inside = grid_mask[line, start:stop]
@@ -211,100 +357,104 @@ def split_lines(
         else:
             r, c = rows[cells], np.full(len(cells), cols[line])
         flat = base + r * width + c
-        if thin:
-            _split_run(label, uh, depth, points, flat[~inside], flat[inside], mask_flat, axis, element, config)
-        else:
-            _split_face(label, uh, depth, points, flat[~inside], flat[inside], mask_flat, element, config)
+        run = _Run(flat[~inside], flat[inside], mask_flat, axis, element)
+        split = _split_run if thin else _split_face
+        change = change.then(split(context, change.over(label), run))  # a run reads what the runs before it moved
+    return change
 
 
-def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
-               outside: np.ndarray, inside: np.ndarray, mask_flat: np.ndarray, axis: int, element: int,
-               config: SegmentConfig) -> None:
-    """One line run of :func:`split_lines`: ``outside`` / ``inside`` flat pixels of the run
-    out of and in the mask, ``mask_flat`` every occupied mask pixel."""
-    out_points = points.of(outside)
-    in_points = points.of(inside)
+@dataclass(frozen=True, eq=False)
+class _Run:
+    """One line run of :func:`split_lines`: ``outside`` / ``inside`` (n,) flat pixels of the
+    run out of and in the mask, ``mask_flat`` every occupied pixel of the mask, ``axis`` 0
+    for a row run and 1 for a column run, ``element`` the small element's class id."""
+
+    outside: np.ndarray
+    inside: np.ndarray
+    mask_flat: np.ndarray
+    axis: int
+    element: int
+
+
+def _split_run(context: SplitContext, label: np.ndarray | Relabeled, run: _Run) -> Change:
+    """One thin line run of :func:`split_lines`."""
+    points, uh, tolerance = context.points, context.uh, context.line_tolerance
+    out_points = points.of(run.outside)
+    in_points = points.of(run.inside)
     if len(out_points) < 3 or len(in_points) == 0:
-        return
-    along, across = (0, 1) if axis == 0 else (1, 0)
-
-    def dig(index):
-        return None if depth is None else depth[index]
-
-    coef, _, _, rms = _refit_line(uh[out_points, along], uh[out_points, across], dig(out_points), config.line_tolerance)
+        return Change.none()
+    along, across = (0, 1) if run.axis == 0 else (1, 0)
+    dig = context.depth_of
+    coef, _, _, rms = _refit_line(uh[out_points, along], uh[out_points, across], dig(out_points), tolerance)
     plane = None
-    if rms > config.line_tolerance and depth is not None:
+    if rms > tolerance and context.depth is not None:
         # not a line in the section but a plane in 3D (the edge row of a face seen side-on,
         # a pier head in an elevation; a soffit sloping within the slab), or neither
-        plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
+        plane = _robust_plane(context.xyz(out_points), tolerance)
         if plane is None:
-            _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
-            return
+            return _split_nearest(context, label, run, out_points, in_points)
 
     def distance(index: np.ndarray) -> np.ndarray:
         if plane is None:
             return _line_distance(coef, uh[index, along], uh[index, across], dig(index))
-        return (_points3d(uh, depth, index) - plane[0]) @ plane[1]
+        return (context.xyz(index) - plane[0]) @ plane[1]
 
+    element = run.element
     owner = int(np.bincount(label[out_points]).argmax())
-    movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
+    movable = in_points[np.isin(label[in_points], (element, 0, owner) if context.line_reclaim else (element, 0))]
     off = distance(movable)
-    on = np.abs(off) <= config.line_tolerance
-    if config.line_reclaim and owner != element:
-        rest = points.of(np.setdiff1d(mask_flat, inside))
+    on = np.abs(off) <= tolerance
+    change = Change.none()
+    if context.line_reclaim and owner != element:
+        rest = points.of(np.setdiff1d(run.mask_flat, run.inside))
         rest = rest[label[rest] == element]
         if len(rest):
             side = np.sign(np.median(distance(rest)))
-            label[movable[~on & (np.sign(off) == side) & (side != 0)]] = element
-    label[movable[on]] = owner
+            change = Change.to(movable[~on & (np.sign(off) == side) & (side != 0)], element)
+    return change.then(Change.to(movable[on], owner))
 
 
-def _split_nearest(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, points: PixelPoints,
-                   out_points: np.ndarray, in_points: np.ndarray, mask_flat: np.ndarray, inside: np.ndarray,
-                   element: int) -> None:
+def _split_nearest(context: SplitContext, label: np.ndarray | Relabeled, run: _Run, out_points: np.ndarray,
+                   in_points: np.ndarray) -> Change:
     """A run of :func:`split_lines` that is no line but the edge row of a face seen side-on
     (a pier head or a girder web in an elevation): each point of the shared pixels goes to
     whichever lies nearer in 3D, the run's points outside the mask (the face) or the
-    element's points in the rest of its mask."""
-    rest = points.of(np.setdiff1d(mask_flat, inside))
-    rest = rest[label[rest] == element]
-    movable = in_points[label[in_points] == element]  # points an earlier run gave away stay so
+    element's points in the rest of its mask. ``out_points`` / ``in_points`` : the points
+    of the run's pixels out of and in the mask."""
+    rest = context.points.of(np.setdiff1d(run.mask_flat, run.inside))
+    rest = rest[label[rest] == run.element]
+    movable = in_points[label[in_points] == run.element]  # points an earlier run gave away stay so
     if len(rest) == 0 or len(movable) == 0:
-        return
-    to_face, _ = cKDTree(_points3d(uh, depth, out_points)).query(_points3d(uh, depth, movable))
-    to_element, _ = cKDTree(_points3d(uh, depth, rest)).query(_points3d(uh, depth, movable))
+        return Change.none()
+    to_face, _ = cKDTree(context.xyz(out_points)).query(context.xyz(movable))
+    to_element, _ = cKDTree(context.xyz(rest)).query(context.xyz(movable))
     owner = int(np.bincount(label[out_points]).argmax())
-    label[movable[to_face < to_element]] = owner
-    label[movable[to_face >= to_element]] = element
+    return Change.to(movable[to_face < to_element], owner).then(Change.to(movable[to_face >= to_element], run.element))
 
 
-def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, points: PixelPoints,
-                outside: np.ndarray, inside: np.ndarray, mask_flat: np.ndarray, element: int,
-                config: SegmentConfig) -> None:
+def _split_face(context: SplitContext, label: np.ndarray | Relabeled, run: _Run) -> Change:
     """A run of :func:`split_lines` across a filled area (a pier-head or wall face seen in
     a thick slice): when the run's points outside the mask lie on one plane (rms distance
     at most ``line_tolerance``), the points of the shared pixels within ``line_tolerance``
     of that plane go to it (the face); the rest keep their label (the element in front
     of the face). When they do not, each shared point goes to the nearer of the two
-    (:func:`_split_nearest`). ``outside`` / ``inside`` : flat pixels of the run out of and
-    in the mask; ``mask_flat`` : every occupied pixel of the mask."""
-    if depth is None:
-        return
-    out_points = points.of(outside)
-    in_points = points.of(inside)
+    (:func:`_split_nearest`)."""
+    if context.depth is None:
+        return Change.none()
+    out_points = context.points.of(run.outside)
+    in_points = context.points.of(run.inside)
     if len(out_points) < 3 or len(in_points) == 0:
-        return
-    plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
+        return Change.none()
+    plane = _robust_plane(context.xyz(out_points), context.line_tolerance)
     owner = int(np.bincount(label[out_points]).argmax())
-    movable = in_points[np.isin(label[in_points], (element, 0))]
+    movable = in_points[np.isin(label[in_points], (run.element, 0))]
     if plane is None:
         # not one plane (a column through a girder web, a bearing and the pier head under
         # it in an elevation): each shared point goes to the nearer of the two
-        _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
-        return
+        return _split_nearest(context, label, run, out_points, in_points)
     centre, normal = plane
-    near = np.abs((_points3d(uh, depth, movable) - centre) @ normal) <= config.line_tolerance
-    label[movable[near]] = owner
+    near = np.abs((context.xyz(movable) - centre) @ normal) <= context.line_tolerance
+    return Change.to(movable[near], owner)
 
 
 def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.ndarray] | None:
@@ -361,19 +511,19 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np
     return out
 
 
-def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: float) -> None:
+def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: float) -> Change:
     """A point won by a grown ring (the element mask grown for scan noise) takes the class
     of its nearest point won by an own mask, in 3D within ``reach`` metres: the ring of a
     guardrail over the cantilever tip gives the tip's points back to the girder while the
     guardrail's own noisy points stay guardrail. Points with no such neighbour keep their
-    label. Changes ``label`` in place.
+    label. Returns the changes; ``label`` is only read.
 
     xyz : (N, 3) float64 point coordinates, metres (any frame); label : (N,) uint8 class
     ids; ring : (N,) bool points whose label came from a ring
     """
     chosen = np.flatnonzero(ring & (label > 0))
     if len(chosen) == 0:
-        return
+        return Change.none()
     # the own-mask points in the voxels around the ring points, for a small tree
     low = xyz.min(axis=0)
     dims = np.floor((xyz.max(axis=0) - low) / reach).astype(np.int64) + 3
@@ -386,10 +536,10 @@ def nearest_core(xyz: np.ndarray, label: np.ndarray, ring: np.ndarray, reach: fl
     core = np.flatnonzero((label > 0) & ~ring)
     core = core[np.isin(key[core], around)]
     if len(core) == 0:
-        return
+        return Change.none()
     distance, index = cKDTree(xyz[core]).query(xyz[chosen], k=1, distance_upper_bound=reach)
     found = np.isfinite(distance)
-    label[chosen[found]] = label[core[index[found]]]
+    return Change.of(chosen[found], label[core[index[found]]])
 
 
 def foot_band(mask: np.ndarray, reach: int) -> np.ndarray:
@@ -408,11 +558,7 @@ def foot_band(mask: np.ndarray, reach: int) -> np.ndarray:
     return band & ~mask
 
 
-def split_feet(
-    label: np.ndarray, uh: np.ndarray, occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int, int],
-    section: int, shape: tuple[int, int], points: PixelPoints, element: int, config: SegmentConfig,
-    depth: np.ndarray | None = None,
-) -> None:
+def split_feet(context: SplitContext, label: np.ndarray, match: Match, element: int) -> Change:
     """Where a small element stands on a surface (a road divider or a guardrail kerb on the
     pavement), split the pixels between its mask and that surface point by point. The
     surface is a thin straight row run of the section (:func:`line_runs`) through the
@@ -424,106 +570,119 @@ def split_feet(
     points (in 3D) go to the element; those within ``foot_tolerance`` of it, over the run
     (or within ``foot_reach`` of its ends: the foot may overhang where the element hides
     the surface), go to the surface (its most common label among the fitted points).
-    Points below the plane, and points of other classes, keep their label. Changes
-    ``label`` in place.
+    Points below the plane, and points of other classes, keep their label. Returns the
+    changes; ``label`` is only read.
 
-    Arguments as in :func:`split_lines`; ``match_mask`` is the element's labeling mask.
+    Arguments as in :func:`split_lines`; ``match.mask`` is the element's labeling mask.
     """
-    if config.foot_reach is None:
-        return
-    height, width = shape
-    clipped = _clip_window(occupied, match_mask, origin)
+    if context.foot_reach is None:
+        return Change.none()
+    height, width = context.shape
+    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
     if clipped is None:
-        return
+        return Change.none()
     rows, cols, window, mask = clipped
-    reach = config.pixels(config.foot_reach)
+    reach = context.foot_pixels
     band = foot_band(mask, reach)
     # runs through the band or ending within reach of it (the foot overhangs the run's end)
     wide = ndimage.binary_dilation(band, np.ones((1, 2 * reach + 1), dtype=bool)) & ~mask
     runs = [(line, start, stop) for axis, line, start, stop, thin in line_runs(window, wide) if axis == 0 and thin]
     if not runs:
-        return
+        return Change.none()
     line = min(run[0] for run in runs)  # the surface right under the element: the highest run
     on_line = np.zeros_like(band)
     over = np.zeros(band.shape[1], dtype=bool)
     for _, start, stop in (run for run in runs if run[0] == line):
         on_line[line, start:stop] = True
         over[max(start - reach, 0) : stop + reach] = True  # the foot may overhang the run's end
-    flat = section * height * width + (rows[:, None] * width + cols[None, :])
+    flat = match.section * height * width + (rows[:, None] * width + cols[None, :])
+    points = context.points
     surface = points.of(flat[on_line & ~wide])
     shared = band & window
     shared[line + 1 :] = False  # from the mask down to the surface
     own = points.of(flat[mask & window])
     own = own[label[own] == element]
-    if len(surface) >= 3 and len(own) and shared.any():
-        on_run, off_run = points.of(flat[shared & over[None, :]]), points.of(flat[shared & ~over[None, :]])
-        moving = np.concatenate([on_run, off_run])
-        _stand_on(label, uh, depth, surface, own, moving, np.arange(len(moving)) < len(on_run), element, config)
+    if len(surface) < 3 or len(own) == 0 or not shared.any():
+        return Change.none()
+    on_run, off_run = points.of(flat[shared & over[None, :]]), points.of(flat[shared & ~over[None, :]])
+    moving = np.concatenate([on_run, off_run])
+    foot = _Foot(surface, own, moving, np.arange(len(moving)) < len(on_run), element)
+    return _stand_on(context, label, foot)
 
 
-def _stand_on(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, surface: np.ndarray, own: np.ndarray,
-              moving: np.ndarray, over: np.ndarray, element: int, config: SegmentConfig) -> None:
-    """The split of :func:`split_feet`: ``surface`` indices of the surface's points away
-    from the element, ``own`` of the element's points in its mask, ``moving`` of the
+@dataclass(frozen=True, eq=False)
+class _Foot:
+    """The points of one :func:`split_feet`: ``surface`` indices of the surface's points
+    away from the element, ``own`` of the element's points in its mask, ``moving`` of the
     points of the shared pixels, ``over`` (len(moving),) bool: over the surface itself
-    (only those may go to it). A point goes up to the element only within ``foot_reach``
-    of one of its own points, in 3D: a foot is part of the element above it (a pier face
-    under a bearing's misplaced mask is not)."""
-    if len(moving) == 0:
-        return
+    (only those may go to it); ``element`` the element's class id."""
 
-    def dig(index):
-        return None if depth is None else depth[index]
+    surface: np.ndarray
+    own: np.ndarray
+    moving: np.ndarray
+    over: np.ndarray
+    element: int
 
-    coef, _, kept, rms = _refit_line(uh[surface, 0], uh[surface, 1], dig(surface), config.foot_tolerance)
-    surface = surface[kept]
-    if rms > config.foot_tolerance:
-        return  # not one plane (a pier top seen with its faces in a thick slice): no surface
+
+def _stand_on(context: SplitContext, label: np.ndarray, foot: _Foot) -> Change:
+    """The split of :func:`split_feet`. A point goes up to the element only within
+    ``foot_reach`` of one of its own points, in 3D: a foot is part of the element above it
+    (a pier face under a bearing's misplaced mask is not)."""
+    if len(foot.moving) == 0:
+        return Change.none()
+    uh, dig, tolerance = context.uh, context.depth_of, context.foot_tolerance
+    coef, _, kept, rms = _refit_line(uh[foot.surface, 0], uh[foot.surface, 1], dig(foot.surface), tolerance)
+    surface = foot.surface[kept]
+    if rms > tolerance:
+        return Change.none()  # not one plane (a pier top seen with its faces in a thick slice): no surface
     owner = int(np.bincount(label[surface]).argmax())
-    keep = np.isin(label[moving], (element, 0, owner))
-    movable, over = moving[keep], over[keep]
+    keep = np.isin(label[foot.moving], (foot.element, 0, owner))
+    movable, over = foot.moving[keep], foot.over[keep]
     off = _line_distance(coef, uh[movable, 0], uh[movable, 1], dig(movable))
-    up = movable[off > config.foot_tolerance]
+    up = movable[off > tolerance]
+    change = Change.none()
     if len(up):
-        distance, _ = cKDTree(_points3d(uh, depth, own)).query(
-            _points3d(uh, depth, up), k=1, distance_upper_bound=config.foot_reach
-        )
-        label[up[np.isfinite(distance)]] = element
+        distance, _ = cKDTree(context.xyz(foot.own)).query(context.xyz(up), k=1, distance_upper_bound=context.foot_reach)
+        change = Change.to(up[np.isfinite(distance)], foot.element)
     if owner != 0:
-        label[movable[(np.abs(off) <= config.foot_tolerance) & over]] = owner
+        change = change.then(Change.to(movable[(np.abs(off) <= tolerance) & over], owner))
+    return change
 
 
-def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: np.ndarray, own: np.ndarray,
-                beyond: np.ndarray, side: int, config: SegmentConfig) -> None:
+def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyond: np.ndarray, side: int) -> Change:
     """A larger element whose mask fills a slice's image face-on (an abutment wall in the
     slice where the girder ends) ends at its face: when its other points in the slice lie
     on one face across the slab (within ``depth_tolerance``, rms, of a plane
     depth = a + b u + c h fitted to them), its points more than ``depth_tolerance``
     beyond that face towards the neighbouring slice on ``side`` take the class that
     slice holds in their pixel (the girder, the pavement, the guardrail beyond the wall).
-    Changes ``label`` in place.
+    Returns the changes; ``label`` is only read.
 
-    uh : (N, 2) float64 image coordinates (offset or station, height), metres; depth :
-    (N,) float64 coordinate across the slab, metres; section : (N,) int slice of each
-    point (-1 = none); own : (N,) bool point in a pixel won by a larger element's own
-    match; beyond : (N,) uint8 class of the larger element (own match or lent) that wins
-    the point's pixel in the neighbouring slice on ``side`` (+1 the next slice, higher
-    depth; -1 the previous one); 0 = none.
+    label : (N,) uint8 class ids; own : (N,) bool point in a pixel won by a larger
+    element's own match; beyond : (N,) uint8 class of the larger element (own match or
+    lent) that wins the point's pixel in the neighbouring slice on ``side`` (+1 the next
+    slice, higher depth; -1 the previous one); 0 = none. Needs ``context.depth``.
     """
-    if config.depth_tolerance is None:
-        return
+    if context.depth_tolerance is None or context.depth is None:
+        return Change.none()
+    uh, depth, section, tolerance = context.uh, context.depth, context.section, context.depth_tolerance
     chosen = np.flatnonzero(own & (beyond > 0) & (label > 0) & (beyond != label) & (section >= 0))
     if len(chosen) == 0:
-        return
+        return Change.none()
+    label = label.copy()  # the faces of one slice are found in turn: each sees what the one before moved
+    moves = []
     for k, winner in np.unique(np.column_stack([section[chosen], label[chosen]]), axis=0):
         mine = chosen[(section[chosen] == k) & (label[chosen] == winner)]
         rest = np.flatnonzero((section == k) & (label == winner) & own & ((beyond == 0) | (beyond == winner)))
-        plane = _face_plane(uh, depth, rest, config.depth_tolerance)
+        plane = _face_plane(uh, depth, rest, tolerance)
         if plane is None:
             continue
         off = depth[mine] - (plane[0] + plane[1] * uh[mine, 0] + plane[2] * uh[mine, 1])
-        moved = mine[off * side > config.depth_tolerance]
+        moved = mine[off * side > tolerance]
         label[moved] = beyond[moved]
+        moves.append(moved)
+    moved = np.concatenate(moves) if moves else np.zeros(0, dtype=np.int64)
+    return Change.of(moved, label[moved])
 
 
 def _face_plane(uh: np.ndarray, depth: np.ndarray, index: np.ndarray, tolerance: float) -> np.ndarray | None:

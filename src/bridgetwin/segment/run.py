@@ -17,13 +17,11 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import bearers, uncarried, unsupported
 from bridgetwin.segment.instances import InstanceInfo, number_instances
-from bridgetwin.segment.label import claim_image, mapping_image
+from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import (
-    PixelPoints, drop_ground, grow_labels, nearest_core, split_depth, split_feet, split_lines,
-)
+from bridgetwin.segment.refine import drop_ground, grow_labels
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -39,7 +37,10 @@ class SegmentationResult:
     kept : (len(matches),) bool, whether the match labels points (accepted, or uncertain
         and accepted by a decision or the ``uncertain`` policy)
     labels : view -> (K, H, W) uint8 winning class per pixel (for the mapping images)
-    score : (N,) float32 winning score of each point's label (-1 = unlabeled)
+    score : (N,) float32 score of the match whose claim labeled each point (lent or not;
+        -1 = no claim: unlabeled, or labeled by growing)
+    source : (N,) int8 where that claim's match was found, index into
+        :data:`bridgetwin.segment.label.SOURCES` (-1 = no claim)
     instances : the instances found
     templates : the templates used, in matching order
     operations : number of (section, template) matchings run
@@ -54,6 +55,7 @@ class SegmentationResult:
     kept: np.ndarray
     labels: dict[str, np.ndarray]
     score: np.ndarray
+    source: np.ndarray
     instances: list[InstanceInfo]
     templates: tuple[Template, ...]
     operations: int
@@ -161,122 +163,6 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
     )
 
 
-#: a lent small element scores this share of its own score, minus 1: in [-1, -0.75], below
-#: every lent larger element ([t2 - 1, 0]) even with the tie margin added
-_SMALL_LENT = 0.25
-
-
-def _matched_near(match: Match, matches: list[Match]) -> bool:
-    """Whether ``matches`` hold one of ``match``'s template within half its window of it."""
-    h, w = match.shape
-    return any(
-        m.template == match.template and abs(m.row - match.row) <= h // 2 and abs(m.col - match.col) <= w // 2
-        for m in matches
-    )
-
-
-def _spread(by_section: dict[int, list[Match]], count: int, reach: int,
-            small: bool = False) -> dict[int, list[Match]]:
-    """Lend each section's matches to the ``reach`` sections on either side that hold no
-    match of that template (an element seen only in some slices: a round pier is a pair of
-    lines only in its middle slice; an abutment wall cut by two slices), one below every
-    match of their own (score - 1); with ``small``, small elements too, to sections without
-    a match of their template near them, below every lent larger element (:data:`_SMALL_LENT`)."""
-    if reach <= 0:
-        return by_section
-    out = {k: list(v) for k, v in by_section.items()}
-    for k, section_matches in by_section.items():
-        for step in range(1, reach + 1):
-            for near in (k - step, k + step):
-                if not 0 <= near < count:
-                    continue
-                theirs = by_section.get(near, [])
-                own = {m.template for m in theirs}
-                lent = [
-                    replace(m, score=m.score - 1.0) for m in section_matches
-                    if m.template not in own and not is_small(m.mask)
-                ] + [  # below every lent larger element too: a drain pipe lent over an abutment end
-                    replace(m, score=_SMALL_LENT * m.score - 1.0) for m in section_matches
-                    if small and is_small(m.mask) and not _matched_near(m, theirs)
-                ]
-                out.setdefault(near, []).extend(lent)
-    return out
-
-
-def _split_lines(slicing: Slicing, by_section: dict[int, list[Match]], class_ids: dict[str, int],
-                 config: SegmentConfig, flat: np.ndarray, uh: np.ndarray, label: np.ndarray,
-                 depth: np.ndarray | None = None) -> None:
-    """Sub-pixel split of the pixels a small element shares with a line of its section
-    (:func:`bridgetwin.segment.refine.split_lines`) and of those between it and the surface
-    it stands on (:func:`bridgetwin.segment.refine.split_feet`), for every small element's
-    own match."""
-    points = None
-    for k, section_matches in by_section.items():
-        for match in section_matches:
-            if match.score < 0 or not is_small(match.mask):
-                continue  # lent matches (score - 1) and large elements keep their pixels
-            if points is None:
-                points = PixelPoints(flat)
-            element = class_ids[match.class_name]
-            split_lines(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
-                        slicing.shape, points, element, config, depth)
-            split_feet(label, uh, slicing.stack[k] > 0, match.mask, (match.row, match.col), k,
-                       slicing.shape, points, element, config, depth)
-
-
-def _label_view(
-    slicing: Slicing, matches: list[Match], kept: np.ndarray, class_ids: dict[str, int],
-    config: SegmentConfig, point_label: np.ndarray, point_score: np.ndarray, uh: np.ndarray,
-    depth: np.ndarray | None = None, sth: np.ndarray | None = None,
-) -> np.ndarray:
-    """Label the points of one view in place (higher score wins); returns the label stack.
-    uh : (N, 2) float64 image coordinates of the points (offset or station, height), metres;
-    depth : (N,) float64 coordinate across the slabs (station or offset), metres;
-    sth : (N, 3) float64 station, offset, height of the points (for 3D neighbours)."""
-    stack = np.zeros(slicing.stack.shape, dtype=np.uint8)
-    scores = np.full(slicing.stack.shape, -1.0, dtype=np.float32)
-    by_section: dict[int, list[Match]] = {}
-    for match, keep in zip(matches, kept):
-        if keep and match.view == slicing.view:
-            by_section.setdefault(match.section, []).append(match)
-    by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)),
-                         config.spread_small)
-    rings = np.zeros(slicing.stack.shape, dtype=bool)
-    large = np.zeros(slicing.stack.shape, dtype=bool)  # pixels won by a larger element (own match or lent)
-    for k, section_matches in by_section.items():
-        stack[k], scores[k], owner = claim_image(
-            slicing.shape, section_matches, class_ids, config.pixels(config.mask_dilation), slicing.stack[k],
-            config.tie_margin, rings[k],
-        )
-        wide = np.array([not is_small(m.mask) for m in section_matches] + [False])
-        large[k] = wide[owner]  # (owner -1 = none: the appended False)
-    flat = slicing.flat_index()
-    inside = flat >= 0
-    label = np.zeros(len(flat), dtype=np.uint8)
-    score = np.full(len(flat), -1.0, dtype=np.float32)
-    label[inside] = stack.ravel()[flat[inside]]
-    score[inside] = scores.ravel()[flat[inside]]
-    if config.ring_reach is not None and sth is not None:
-        ring = np.zeros(len(flat), dtype=bool)
-        ring[inside] = rings.ravel()[flat[inside]]
-        nearest_core(sth, label, ring, config.ring_reach)
-    if config.depth_tolerance is not None and depth is not None and slicing.view == "cross":  # contiguous slabs
-        own = np.zeros(len(flat), dtype=bool)  # won by a larger element's own match
-        own[inside] = large.ravel()[flat[inside]] & (score[inside] >= 0)
-        for side in (1, -1):  # the larger element the next or the previous slice holds in the same pixel
-            beyond = np.zeros(len(flat), dtype=np.uint8)
-            there = inside & (slicing.section + side >= 0) & (slicing.section + side < len(stack))
-            there[there] = large.ravel()[flat[there] + side * stack[0].size]
-            beyond[there] = stack.ravel()[flat[there] + side * stack[0].size]
-            split_depth(label, uh, depth, slicing.section, own, beyond, side, config)
-    if config.line_tolerance is not None:
-        _split_lines(slicing, by_section, class_ids, config, flat, uh, label, depth)
-    better = (label > 0) & (score > point_score)
-    point_label[better] = label[better]
-    point_score[better] = score[better]
-    return stack
-
-
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
     in context (:func:`bridgetwin.segment.match.is_small`), such as bearings."""
@@ -285,20 +171,6 @@ def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.nd
         own = [t for t in templates if t.class_name == name]
         small[key] = bool(own) and all(is_small(t.mask) for t in own)
     return small
-
-
-def merge_view(label: np.ndarray, score: np.ndarray, view_label: np.ndarray, view_score: np.ndarray,
-               small: np.ndarray) -> None:
-    """Merge one view's point labels into ``label``/``score`` in place. A small element's
-    own match (score >= 0, not lent) wins over a larger element's label from another view:
-    a bearing seen side-on in an elevation is a more specific match than the girder mask
-    around it in the cross-section; otherwise the higher score wins."""
-    new = view_label > 0
-    rank_new = small[view_label] & (view_score >= 0)
-    rank_old = small[label] & (score >= 0)
-    wins = new & ((rank_new & ~rank_old) | ((rank_new == rank_old) & (view_score > score)))
-    label[wins] = view_label[wins]
-    score[wins] = view_score[wins]
 
 
 def anchored_in(template: Template, frame: AxisFrame) -> Template:
@@ -395,28 +267,29 @@ def segment_cloud(
     reviewed = np.array([m.key in decisions for m in matches], dtype=bool)
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
-    point_label = np.zeros(len(cloud), dtype=np.uint8)
-    point_score = np.full(len(cloud), -1.0, dtype=np.float32)
     small = small_classes(templates, class_ids)
+    points = PointClaims.empty(len(cloud))
     labels = {}
     for view, slicing in slicings.items():
-        view_label = np.zeros(len(cloud), dtype=np.uint8)
-        view_score = np.full(len(cloud), -1.0, dtype=np.float32)
-        # an elevation mask is an element's side face: grown, it would only reach into the
-        # faces around it (a pier head, a girder web) that the cross-sections label
-        view_config = config if view == "cross" else replace(config, mask_dilation=0.0)
-        labels[view] = _label_view(
-            slicing, matches, kept, class_ids, view_config, view_label, view_score,
-            sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1], sth,
+        by_section: dict[int, list[Match]] = {}
+        for match, keep in zip(matches, kept):
+            if keep and match.view == view:
+                by_section.setdefault(match.section, []).append(match)
+        cross = view == "cross"
+        labels[view], view_points = label_view(
+            slicing, by_section, class_ids, config, sth[:, 1:] if cross else sth[:, [0, 2]],
+            sth[:, 0] if cross else sth[:, 1], sth,
         )
-        merge_view(point_label, point_score, view_label, view_score, small)
+        points = merge_view(points, view_points, small)
     lap("labeling")
 
+    point_label, point_source, point_score = points.label, points.source, points.score
     ground = drop_ground(sth, point_label, classes, config)
     point_label[ground] = 0
-    point_score[ground] = -1.0
     grown = grow_labels(sth, point_label, config)
-    point_score[grown != point_label] = -1.0
+    unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
+    point_source[unclaimed] = -1
+    point_score[unclaimed] = -1.0
     point_label = grown
     lap("refinement")
 
@@ -424,6 +297,6 @@ def segment_cloud(
     lap("instances")
     labeled = cloud.with_labels(point_label, instance, classes)
     return SegmentationResult(
-        labeled, alignment, sth, slicings, tuple(matches), kept, labels, point_score, infos,
+        labeled, alignment, sth, slicings, tuple(matches), kept, labels, point_score, point_source, infos,
         tuple(templates), operations, timings,
     )
