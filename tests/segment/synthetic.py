@@ -119,3 +119,13 @@ def design_templates() -> list[Template]:
         design_template("guardrail_right", "guardrail", GUARD_RIGHT, (4.5, -0.8, 6.5, 1.3), 1),
         design_template("pier", "pier", PIER, (-3.0, -11.5, 3.0, -2.0), 1),
     ]
+
+
+def element_match(mask: np.ndarray, origin: tuple[int, int], section: int = 0, class_name: str = "bearing",
+                  score: float = 0.9):
+    """An accepted cross-section match of an element whose (h, w) bool ``mask`` has its
+    top-left at ``origin`` (row, col) of slice ``section``."""
+    from bridgetwin.segment.match import Match
+
+    return Match("cross", section, class_name, class_name, score, int(origin[0]), int(origin[1]), mask, 0.0, 1.0,
+                 "accepted")

@@ -6,9 +6,17 @@ import pytest
 
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.refine import ground_points, split_depth
+from bridgetwin.segment.refine import ground_points, split_context, split_depth
+from bridgetwin.segment.sections import Slicing
 
 WALL, GIRDER = 4, 1
+
+
+def _context(uh, depth, section, config=SegmentConfig()):
+    """The split context of points ``uh`` (N, 2) at ``depth`` (N,) in slices ``section`` (N,)."""
+    none = np.full(len(uh), -1, np.int32)
+    slicing = Slicing("cross", np.zeros(1), 1.0, section, none, none, np.zeros((1, 1, 1), np.uint8), ())
+    return split_context(slicing, uh, depth, config)
 
 
 def _slab(rng):
@@ -39,17 +47,19 @@ def test_a_girder_end_behind_an_abutment_wall_face_goes_back_to_the_girder(rng):
     own = np.ones(len(uh), bool)  # the wall's own mask won every pixel
     beyond = np.where(in_girder, GIRDER, 0).astype(np.uint8)
     label = np.full(len(uh), WALL, np.uint8)
-    split_depth(label, uh, depth, section, own, beyond, 1, SegmentConfig())
+    change = split_depth(_context(uh, depth, section), label, own, beyond, 1)
+    assert (label == WALL).all()  # the labels it reads stay as they were: the caller applies the change
+    change.apply(label)
     assert (label[truth == GIRDER] == GIRDER).mean() > 0.99
     assert (label[truth == WALL] == WALL).all()  # the face in the shared pixels stays the wall's
     before = np.full(len(uh), WALL, np.uint8)
-    split_depth(before, uh, depth, section, own, beyond, -1, SegmentConfig())
+    split_depth(_context(uh, depth, section), before, own, beyond, -1).apply(before)
     assert (before == WALL).all()  # the slice before the face: nothing of the wall lies beyond it there
     off = np.full(len(uh), WALL, np.uint8)
-    split_depth(off, uh, depth, section, own, beyond, 1, SegmentConfig(depth_tolerance=None))
+    split_depth(_context(uh, depth, section, SegmentConfig(depth_tolerance=None)), off, own, beyond, 1).apply(off)
     assert (off == WALL).all()
     lent = np.full(len(uh), WALL, np.uint8)
-    split_depth(lent, uh, depth, section, np.zeros(len(uh), bool), beyond, 1, SegmentConfig())
+    split_depth(_context(uh, depth, section), lent, np.zeros(len(uh), bool), beyond, 1).apply(lent)
     assert (lent == WALL).all()  # pixels not won by a larger element's own match are left alone
 
 
@@ -57,9 +67,9 @@ def test_a_winner_that_is_no_face_across_the_slab_keeps_its_points(rng):
     uh, depth, truth, in_girder = _slab(rng)
     depth = np.where(truth == WALL, rng.uniform(0.0, 1.0, len(uh)), depth)  # a body filling the slab
     label = np.full(len(uh), WALL, np.uint8)
-    split_depth(label, uh, depth, np.zeros(len(uh), np.int32), np.ones(len(uh), bool),
-                np.where(in_girder, GIRDER, 0).astype(np.uint8), 1, SegmentConfig())
-    assert (label == WALL).all()
+    change = split_depth(_context(uh, depth, np.zeros(len(uh), np.int32)), label, np.ones(len(uh), bool),
+                         np.where(in_girder, GIRDER, 0).astype(np.uint8), 1)
+    assert len(change) == 0
 
 
 def _embankment(rng):

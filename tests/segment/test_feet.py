@@ -6,8 +6,9 @@ import pytest
 
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.refine import PixelPoints, foot_band, split_feet
-from bridgetwin.segment.sections import cross_sections
+from bridgetwin.segment.refine import foot_band, split_context, split_feet
+from bridgetwin.segment.sections import Slicing, cross_sections
+from synthetic import element_match
 
 PX = 0.1
 ELEMENT, SURFACE, GIRDER = 6, 7, 1
@@ -40,8 +41,8 @@ def _surface(s):
 
 
 def _split(sth, slicing, mask, origin, label, config):
-    split_feet(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-               PixelPoints(slicing.flat_index()), ELEMENT, config, sth[:, 0])
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    split_feet(context, label, element_match(mask, origin), ELEMENT).apply(label)
 
 
 def test_the_foot_band_is_the_pixels_right_under_each_column_of_a_mask():
@@ -130,9 +131,10 @@ def test_a_surface_that_is_not_one_plane_takes_and_gives_nothing(rng):
 def test_feet_are_split_by_pixel_only_when_foot_reach_is_off(rng):
     config = SegmentConfig(foot_reach=None)
     label = np.full(4, SURFACE, np.uint8)
-    split_feet(label, np.zeros((4, 2)), np.ones((10, 10), bool), np.ones((3, 3), bool), (0, 0), 0, (10, 10),
-               PixelPoints(np.arange(4)), ELEMENT, config)
-    assert (label == SURFACE).all()
+    slicing = Slicing("cross", np.zeros(1), 1.0, np.zeros(4, np.int32), np.zeros(4, np.int32),
+                      np.arange(4, dtype=np.int32), np.full((1, 10, 10), 255, np.uint8), ())
+    context = split_context(slicing, np.zeros((4, 2)), None, config)
+    assert len(split_feet(context, label, element_match(np.ones((3, 3), bool), (0, 0)), ELEMENT)) == 0
 
 
 def test_foot_reach_must_be_positive_and_foot_tolerance_not_negative():

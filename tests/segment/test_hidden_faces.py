@@ -12,7 +12,7 @@ from test_segment_precision import _bearing_template, _matches, _support_scene
 
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, side_faces
-from bridgetwin.segment.run import _spread
+from bridgetwin.segment.label import Source, lend
 
 
 def _outer_face_only() -> np.ndarray:
@@ -52,13 +52,13 @@ def _match(section: int, row: int, col: int, score: float = 0.8, small: bool = T
 
 def test_a_small_match_is_lent_to_a_neighbour_slice_without_one_near_it_below_larger_lent_ones():
     by_section = {1: [_match(1, 12, 24)], 2: [_match(2, 12, 120)]}
-    spread = _spread(by_section, 4, 1, small=True)
-    lent0 = [m for m in spread[0] if m.score < 0]
-    assert [(m.row, m.col) for m in lent0] == [(12, 24)]
-    assert -1.0 < lent0[0].score < -0.5  # below every lent larger element (>= t2 - 1)
+    spread = lend(by_section, 4, 1, small=True)
+    lent0 = [c for c in spread[0] if c.source is not Source.OWN]
+    assert [(c.match.row, c.match.col) for c in lent0] == [(12, 24)]
+    assert lent0[0].source is Source.LENT_SMALL and lent0[0].score == 0.8  # lent with its own score
     # section 2 holds the template far from column 24 (it gets that one lent) and section 1
     # far from column 120; neither gets a copy of its own
-    assert sorted((m.col, m.score < 0) for m in spread[2]) == [(24, True), (120, False)]
-    assert sorted((m.col, m.score < 0) for m in spread[1]) == [(24, False), (120, True)]
-    assert [m.col for m in spread[3]] == [120]
-    assert all(not matches for k, matches in _spread(by_section, 4, 1, small=False).items() if k in (0, 3))
+    assert sorted((c.match.col, c.source.value) for c in spread[2]) == [(24, "lent small"), (120, "own")]
+    assert sorted((c.match.col, c.source.value) for c in spread[1]) == [(24, "own"), (120, "lent small")]
+    assert [c.match.col for c in spread[3]] == [120]
+    assert all(not claims for k, claims in lend(by_section, 4, 1, small=False).items() if k in (0, 3))

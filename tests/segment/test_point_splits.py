@@ -7,8 +7,9 @@ import pytest
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import line_runs, through_lines
-from bridgetwin.segment.refine import PixelPoints, nearest_core, split_lines
+from bridgetwin.segment.refine import nearest_core, split_context, split_lines
 from bridgetwin.segment.sections import cross_sections
+from synthetic import element_match
 
 PX = 0.1
 
@@ -79,8 +80,8 @@ def test_a_bearing_top_under_a_soffit_on_a_grade_goes_to_the_bearing_and_the_sof
     label = np.where(is_bearing, 3, 1).astype(np.uint8)
     label[shared] = 1  # the soffit's row went to the girder, pixel by pixel
     in_mask = _in_mask(slicing, mask, origin)
-    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 3, config, sth[:, 0])
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    split_lines(context, label, element_match(mask, origin), 3).apply(label)
     soffit_in_mask = in_mask[:n]
     assert soffit_in_mask.sum() > 200
     assert (label[:n][soffit_in_mask] == 1).mean() > 0.99  # the soffit (a plane rising 2 cm) stays girder
@@ -88,8 +89,8 @@ def test_a_bearing_top_under_a_soffit_on_a_grade_goes_to_the_bearing_and_the_sof
     assert (label[off_line] == 3).mean() > 0.95  # the bearing's top came back to it
     kept = label.copy()
     kept[shared] = 1
-    split_lines(kept, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 3, SegmentConfig(line_reclaim=False), sth[:, 0])
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], SegmentConfig(line_reclaim=False))
+    split_lines(context, kept, element_match(mask, origin), 3).apply(kept)
     assert (kept[shared] == 1).all()  # without line_reclaim the line keeps its pixels
 
 
@@ -106,8 +107,8 @@ def test_a_face_behind_a_bearing_keeps_its_points_and_the_bearing_its_own(rng):
     label = np.where(is_bearing | inside, 3, 2).astype(np.uint8)  # the bearing claimed its whole mask
     face_in_mask = inside[:n]
     assert face_in_mask.sum() > 200
-    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 3, config, sth[:, 0])
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    split_lines(context, label, element_match(mask, origin), 3).apply(label)
     assert (label[:n][face_in_mask] == 2).mean() > 0.99  # the face's points went back to the pier
     assert (label[n:] == 3).mean() > 0.99  # the bearing in front of it kept its own
 
@@ -121,12 +122,12 @@ def test_a_grown_ring_gives_a_cantilever_tip_back_and_keeps_the_guardrails_noise
     ring[(xyz[:, 1] > -0.1) & (xyz[:, 1] < 0.0)] = True  # the guardrail's ring over the tip
     ring[(xyz[:, 2] > 0.1) & (xyz[:, 2] < 0.15) & (label == 5)] = True  # its own noisy rim
     label[ring] = 5
-    nearest_core(xyz, label, ring, 0.2)
+    nearest_core(xyz, label, ring, 0.2).apply(label)
     assert (label[:4000] == 1).all()
     assert (label[4000:] == 5).all()
     far = np.array([[0.5, 5.0, 5.0]])
     lone = np.array([5], np.uint8)
-    nearest_core(far, lone, np.array([True]), 0.2)
+    assert len(nearest_core(far, lone, np.array([True]), 0.2)) == 0
     assert lone[0] == 5  # no own-mask point within reach: the ring keeps it
 
 
@@ -161,7 +162,7 @@ def test_a_pipe_top_in_the_soffit_row_its_labeling_mask_leaves_out_comes_back_to
     top = is_pipe & in_soffit_row
     assert top.sum() > 50
     label = np.where(is_pipe & ~top, 8, 1).astype(np.uint8)  # the soffit row is the girder's
-    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 8, config, sth[:, 0])
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    split_lines(context, label, element_match(mask, origin), 8).apply(label)
     assert (label[top] == 8).mean() > 0.95  # the pipe's top came back to it
     assert (label[:n] == 1).all()  # the soffit stayed girder

@@ -8,11 +8,12 @@ from bridgetwin.axis import axis_frame
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.label import claim_image
+from bridgetwin.segment.label import Claim, Source, claim_image
 from bridgetwin.segment.match import Match, is_one_sided, sided_templates
-from bridgetwin.segment.refine import PixelPoints, ground_points, split_lines
+from bridgetwin.segment.refine import ground_points, split_context, split_lines
 from bridgetwin.segment.run import segment_cloud
 from bridgetwin.segment.sections import cross_sections
+from synthetic import element_match
 
 PX = 0.1
 T0, H0 = -6.0, 3.0  # offset and height of the scene's top-left corner, metres
@@ -99,7 +100,7 @@ def test_the_mirror_of_a_left_bearing_template_finds_the_right_bearing(rng):
 
 
 def _match(name, class_name, score, row, col, mask):
-    return Match("cross", 0, name, class_name, score, row, col, mask, 0.0, 1.0, "accepted")
+    return Claim(Match("cross", 0, name, class_name, score, row, col, mask, 0.0, 1.0, "accepted"), Source.OWN)
 
 
 def test_the_smaller_mask_wins_a_close_tie_whatever_else_the_section_holds():
@@ -107,11 +108,11 @@ def test_the_smaller_mask_wins_a_close_tie_whatever_else_the_section_holds():
     pavement = _match("p", "pavement", 0.75, 0, 0, np.ones((2, 40), bool))
     huge = _match("a", "abutment", 0.60, 20, 0, np.ones((40, 80), bool))
     ids = {"box_girder": 1, "pavement": 7, "abutment": 4}
-    alone, _, _ = claim_image((60, 80), [girder, pavement], ids, 0, tie_margin=0.1)
-    crowded, _, _ = claim_image((60, 80), [girder, pavement, huge], ids, 0, tie_margin=0.1)
+    alone = claim_image((60, 80), [girder, pavement], ids, 0, tie_margin=0.1).label
+    crowded = claim_image((60, 80), [girder, pavement, huge], ids, 0, tie_margin=0.1).label
     assert (alone[0:2, 0:40] == 7).all() and (alone[2:10, 0:40] == 1).all()
     assert np.array_equal(alone[0:10], crowded[0:10])  # a large mask elsewhere changes nothing
-    strict, _, _ = claim_image((60, 80), [girder, pavement], ids, 0, tie_margin=0.0)
+    strict = claim_image((60, 80), [girder, pavement], ids, 0, tie_margin=0.0).label
     assert (strict[0:2, 0:40] == 1).all()  # without the margin the higher score wins
 
 
@@ -158,14 +159,14 @@ def test_a_soffit_line_through_a_drain_pipe_mask_keeps_its_points(rng):
     in_mask = (slicing.row >= row) & (slicing.row < row + 4) & (slicing.col >= col + 4) & (slicing.col < col + 8)
     label = np.where(np.arange(len(sth)) < n, 1, 0).astype(np.uint8)  # girder soffit, pipe unlabeled
     label[in_mask] = 8  # the pipe claims its mask's pixels
-    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, (row, col), 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 8, config)
+    context = split_context(slicing, sth[:, 1:], None, config)
+    split_lines(context, label, element_match(mask, (row, col)), 8).apply(label)
     soffit_in_mask = in_mask[:n]
     assert soffit_in_mask.sum() > 200
     assert (label[:n][soffit_in_mask] == 1).mean() > 0.99  # the soffit's points went back
     assert (label[n:][in_mask[n:]] == 8).all()  # the pipe, 3 cm below the soffit, stays a pipe
     no_split = SegmentConfig(line_tolerance=0.0)
     label[in_mask] = 8
-    split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, (row, col), 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 8, no_split)
+    context = split_context(slicing, sth[:, 1:], None, no_split)
+    split_lines(context, label, element_match(mask, (row, col)), 8).apply(label)
     assert (label[:n][soffit_in_mask] == 8).mean() > 0.99  # a zero tolerance leaves the pixels as they were

@@ -4,7 +4,7 @@ import numpy as np
 
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.label import claim_image
+from bridgetwin.segment.label import Claim, Source, claim_image
 from bridgetwin.segment.match import Match, match_section, prepare_section, variants
 from bridgetwin.core.types import SectionImage
 
@@ -80,8 +80,9 @@ def test_a_pixel_claimed_by_two_templates_goes_to_the_higher_score():
     mask = np.ones((4, 4), bool)
     low = Match("cross", 0, "a", "pier", 0.6, 2, 2, mask, 0.0, 1.0, "uncertain")
     high = Match("cross", 0, "b", "bearing", 0.9, 4, 4, mask, 0.0, 1.0, "accepted")
-    label, score, _ = claim_image((10, 10), [low, high], {"pier": 2, "bearing": 3}, dilation=0)
-    assert label[5, 5] == 3 and score[5, 5] == np.float32(0.9)
+    won = claim_image((10, 10), [Claim(low, Source.OWN), Claim(high, Source.OWN)], {"pier": 2, "bearing": 3}, dilation=0)
+    label = won.label
+    assert label[5, 5] == 3 and won.score[5, 5] == np.float32(0.9)
     assert label[2, 2] == 2
     assert label[7, 7] == 3
     assert label[0, 0] == 0

@@ -7,9 +7,11 @@ import pytest
 from bridgetwin.core.types import Template
 from bridgetwin.io.templates import read_template, write_template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.refine import PixelPoints, split_lines
-from bridgetwin.segment.run import longitudinal_offsets, merge_view
+from bridgetwin.segment.refine import split_context, split_lines
+from bridgetwin.segment.label import SOURCES, PointClaims, Source, merge_view
+from bridgetwin.segment.run import longitudinal_offsets
 from bridgetwin.segment.sections import longitudinal_sections
+from synthetic import element_match
 
 PX = 0.1
 
@@ -41,19 +43,31 @@ def test_elevations_are_cut_at_each_template_offset_and_its_mirror_unless_offset
 def test_a_small_elements_own_match_in_an_elevation_wins_over_the_girder_around_it():
     small = np.zeros(256, bool)
     small[3] = True  # bearing; 1 = box girder, 2 = pier
-    label = np.array([1, 1, 1, 3, 2, 0], np.uint8)  # the cross-sections' labels
-    score = np.array([0.9, 0.9, 0.6, 0.8, 0.7, -1.0], np.float32)
-    view_label = np.array([3, 3, 1, 1, 0, 2], np.uint8)
-    view_score = np.array([0.6, -0.4, 0.7, 0.95, 0.9, 0.5], np.float32)
-    merge_view(label, score, view_label, view_score, small)
-    assert label.tolist() == [
+    own, lent, lent_small = (SOURCES.index(s) for s in (Source.OWN, Source.LENT, Source.LENT_SMALL))
+    held = PointClaims(  # the cross-sections' claims
+        np.array([1, 1, 1, 3, 2, 0, 2, 2], np.uint8),
+        np.array([own, own, own, own, own, -1, lent, lent_small], np.int8),
+        np.array([0.9, 0.9, 0.6, 0.8, 0.7, -1.0, 0.6, 0.9], np.float32),
+    )
+    new = PointClaims(  # an elevation's
+        np.array([3, 3, 1, 1, 0, 2, 1, 1], np.uint8),
+        np.array([own, lent, own, own, -1, own, lent_small, lent], np.int8),
+        np.array([0.6, 0.6, 0.7, 0.95, -1.0, 0.5, 0.99, 0.51], np.float32),
+    )
+    merged = merge_view(held, new, small)
+    assert merged.label.tolist() == [
         3,  # the bearing's own match wins over the girder's higher score
-        1,  # a lent bearing (score - 1) does not
-        1,  # same rank: the higher score keeps its label
+        1,  # a lent bearing does not
+        1,  # same tier: the higher score keeps its label
         3,  # a larger element does not take a bearing's point, whatever its score
         2,  # no label in the elevation: the cross-section's stays
         2,  # an unlabeled point takes the elevation's label
+        2,  # a lent small element is below a lent larger one, whatever its score
+        1,  # a lent larger element is above a lent small one
     ]
+    assert merged.source.tolist() == [own, own, own, own, own, own, lent, lent]
+    assert merged.score[0] == np.float32(0.6) and merged.score[7] == np.float32(0.51)
+    assert held.label.tolist()[:2] == [1, 1]  # the claims held are not written to
 
 
 def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(rng):
@@ -76,8 +90,8 @@ def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(r
     head_in_mask = inside[:n]
     assert head_in_mask.sum() > 50
     label = np.where(is_bearing | inside, 3, 0).astype(np.uint8)  # the elevation labels only the bearing
-    split_lines(label, sth[:, [0, 2]], slicing.stack[0] > 0, mask, (int(r0), int(c0)), 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 3, config, sth[:, 1])
+    context = split_context(slicing, sth[:, [0, 2]], sth[:, 1], config)
+    split_lines(context, label, element_match(mask, (r0, c0)), 3).apply(label)
     assert (label[:n][head_in_mask] == 0).mean() > 0.95  # the head's edge row is the head's
     assert (label[n:] == 3).mean() > 0.95  # the bearing kept its own points
 

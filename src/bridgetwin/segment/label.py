@@ -38,7 +38,9 @@ import numpy as np
 
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small, through_lines
-from bridgetwin.segment.refine import Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines
+from bridgetwin.segment.refine import (
+    Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines,
+)
 from bridgetwin.segment.sections import Slicing
 
 
@@ -55,7 +57,8 @@ class Part(Enum):
 
     MASK = "mask"  #: the element's own mask (a small element's less the lines running through it)
     RING = "ring"  #: the mask grown by ``mask_dilation`` (scan noise around the outline)
-    CONTINUATION = "continuation"  #: occupied pixels straight below the window, down to the ground (:func:`continuation`)
+    #: occupied pixels straight below the window, down to the ground (:func:`continuation`)
+    CONTINUATION = "continuation"
 
 
 #: the sources, strongest first (also the codes of ``PointClaims.source``)
@@ -433,8 +436,10 @@ def label_view(
     if config.line_tolerance is not None:
         small_splits(claims, class_ids, context, label).apply(label)
     kept = (label > 0) & (points.source >= 0)
-    return view.label, PointClaims(np.where(kept, label, 0).astype(np.uint8), np.where(kept, points.source, -1).astype(np.int8),
-                                   np.where(kept, points.score, -1.0).astype(np.float32))
+    return view.label, PointClaims(
+        np.where(kept, label, 0).astype(np.uint8), np.where(kept, points.source, -1).astype(np.int8),
+        np.where(kept, points.score, -1.0).astype(np.float32),
+    )
 
 
 def merge_view(held: PointClaims, new: PointClaims, small: np.ndarray) -> PointClaims:

@@ -642,7 +642,9 @@ def _stand_on(context: SplitContext, label: np.ndarray, foot: _Foot) -> Change:
     up = movable[off > tolerance]
     change = Change.none()
     if len(up):
-        distance, _ = cKDTree(context.xyz(foot.own)).query(context.xyz(up), k=1, distance_upper_bound=context.foot_reach)
+        distance, _ = cKDTree(context.xyz(foot.own)).query(
+            context.xyz(up), k=1, distance_upper_bound=context.foot_reach
+        )
         change = Change.to(up[np.isfinite(distance)], foot.element)
     if owner != 0:
         change = change.then(Change.to(movable[(np.abs(off) <= tolerance) & over], owner))

@@ -1,0 +1,185 @@
+"""The labeling passes one at a time, on small hand-built arrays: the declared precedence
+of claims in a section, claims to points, rings back to their cores, the faces across the
+slab, the small elements' splits, and the label changes the splits return."""
+
+import numpy as np
+
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.label import (
+    PARTS, PIXEL_PRECEDENCE, SOURCES, Claim, Part, Source, ViewClaims, claim_image, claim_view, lend, point_claims,
+    rings_to_cores, slab_faces, small_splits,
+)
+from bridgetwin.segment.match import Match
+from bridgetwin.segment.refine import Change, split_context
+from bridgetwin.segment.sections import Slicing, cross_sections
+from synthetic import element_match
+
+IDS = {"pier": 2, "girder": 1, "bearing": 3, "wall": 4}
+
+
+def _claim(class_name, score, row, col, mask, source=Source.OWN, section=0):
+    match = Match("cross", section, class_name, class_name, score, row, col, mask, 0.0, 1.0, "accepted")
+    return Claim(match, source)
+
+
+def _square(n):
+    return np.ones((n, n), bool)
+
+
+def test_the_precedence_lists_every_kind_of_claim_once_every_mask_before_every_grown_part():
+    kinds = [kind for tier in PIXEL_PRECEDENCE for kind in tier]
+    assert sorted(kinds, key=str) == sorted({(s, p) for s in SOURCES for p in PARTS}, key=str)
+    last_mask = max(i for i, tier in enumerate(PIXEL_PRECEDENCE) if any(p is Part.MASK for _, p in tier))
+    first_grown = min(i for i, tier in enumerate(PIXEL_PRECEDENCE) if any(p is not Part.MASK for _, p in tier))
+    assert last_mask < first_grown
+
+
+def test_an_own_mask_beats_a_lent_one_and_a_lent_larger_element_a_lent_small_one_whatever_the_scores():
+    own = _claim("pier", 0.5, 0, 0, _square(6))
+    lent = _claim("girder", 1.0, 0, 0, _square(6), Source.LENT)
+    won = claim_image((10, 10), [lent, own], IDS, 0)
+    assert (won.label[:6, :6] == 2).all() and (won.source[:6, :6] == SOURCES.index(Source.OWN)).all()
+    assert won.score[0, 0] == np.float32(0.5)  # the winner's own score: no offsets
+    larger = _claim("girder", 0.51, 0, 0, _square(8), Source.LENT)
+    small = _claim("bearing", 1.0, 2, 2, _square(2), Source.LENT_SMALL)
+    # the tie margin favours the smaller mask only within one tier
+    won = claim_image((10, 10), [larger, small], IDS, 0, tie_margin=0.3)
+    assert (won.label[:8, :8] == 1).all()
+    assert not won.large[9, 9] and won.large[0, 0]
+
+
+def test_a_grown_ring_takes_only_what_no_mask_claims():
+    strong = _claim("girder", 1.0, 0, 0, _square(4))
+    weak = _claim("pier", 0.5, 0, 5, _square(4))  # one column apart: the girder's ring reaches into it
+    won = claim_image((10, 10), [strong, weak], IDS, dilation=2)
+    assert (won.label[:4, 5:9] == 2).all()  # the weaker pier's mask beats the girder's ring
+    assert (won.label[:4, 4] == 1).all() and (won.part[:4, 4] == PARTS.index(Part.RING)).all()
+    assert (won.part[:4, :4] == PARTS.index(Part.MASK)).all()
+    assert won.label[9, 9] == 0 and won.owner[9, 9] == -1 and won.source[9, 9] == -1
+
+
+def test_a_wall_continues_down_to_the_ground_below_every_mask():
+    image = np.zeros((12, 10), np.uint8)
+    image[:, 3] = 255  # a wall face from the window's bottom edge down
+    mask = np.zeros((4, 6), bool)
+    mask[:, 2:4] = True
+    wall = _claim("wall", 0.9, 0, 1, mask)
+    foot = _claim("pier", 0.6, 9, 2, np.ones((2, 3), bool))
+    won = claim_image(image.shape, [wall, foot], IDS, 0, image)
+    assert (won.label[4:9, 3] == 4).all() and (won.part[4:9, 3] == PARTS.index(Part.CONTINUATION)).all()
+    assert (won.label[9:11, 3] == 2).all()  # a mask there, of a lower score, wins
+
+
+def test_matches_are_lent_to_neighbours_without_their_template_and_not_at_reach_zero():
+    mask = _square(6)
+    pier = Match("cross", 1, "pier", "pier", 0.7, 0, 0, mask, 0.0, 1.0, "accepted")
+    other = Match("cross", 2, "pier", "pier", 0.6, 0, 0, mask, 0.0, 1.0, "accepted")
+    claims = lend({1: [pier], 2: [other]}, 4, 1)
+    assert [(c.match.section, c.source) for c in claims[0]] == [(1, Source.LENT)]
+    assert [(c.match.section, c.source) for c in claims[1]] == [(1, Source.OWN)]  # section 1 holds its own
+    assert [(c.match.section, c.source) for c in claims[3]] == [(2, Source.LENT)]
+    assert set(lend({1: [pier]}, 4, 0)) == {1}
+
+
+def _two_slices():
+    """A slicing of 2 slices of 1 x 4 pixels and 8 points, two per pixel of slice 0."""
+    section = np.zeros(8, np.int32)
+    col = np.repeat(np.arange(4, dtype=np.int32), 2)
+    stack = np.zeros((2, 1, 4), np.uint8)
+    stack[0] = 255
+    return Slicing("cross", np.array([0.5, 1.5]), 1.0, section, np.zeros(8, np.int32), col, stack, ())
+
+
+def _view(label, source, ring=None, large=None):
+    shape = label.shape
+    score = np.where(label > 0, 0.8, -1.0).astype(np.float32)
+    return ViewClaims(label.astype(np.uint8), score, source.astype(np.int8),
+                      np.zeros(shape, bool) if ring is None else ring, np.ones(shape, bool) if large is None else large)
+
+
+def test_every_point_takes_its_pixels_claim():
+    slicing = _two_slices()
+    label = np.array([[[1, 1, 2, 0]], [[0, 0, 0, 0]]])
+    source = np.array([[[0, 1, 0, -1]], [[-1, -1, -1, -1]]])
+    points = point_claims(_view(label, source), slicing.flat_index())
+    assert points.label.tolist() == [1, 1, 1, 1, 2, 2, 0, 0]
+    assert points.source.tolist() == [0, 0, 1, 1, 0, 0, -1, -1]
+    assert points.score.tolist()[::2] == [np.float32(0.8)] * 3 + [-1.0]
+
+
+def test_ring_points_go_to_their_nearest_core_point():
+    slicing = _two_slices()
+    label = np.array([[[1, 5, 5, 5]], [[0, 0, 0, 0]]])
+    ring = np.zeros((2, 1, 4), bool)
+    ring[0, 0, 1] = True  # the guardrail's ring over the girder's pixel 1
+    xyz = np.column_stack([np.repeat(np.arange(4) * 0.1, 2), np.zeros(8), np.zeros(8)])
+    xyz[2:4, 0] = 0.01  # pixel 1's points lie beside the girder's
+    view = _view(label, np.zeros((2, 1, 4)), ring)
+    points = point_claims(view, slicing.flat_index())
+    change = rings_to_cores(view, slicing.flat_index(), xyz, points.label, 0.05)
+    assert change.index.tolist() == [2, 3] and change.label.tolist() == [1, 1]
+
+
+def test_points_beyond_a_walls_face_take_what_the_next_slice_holds():
+    rng = np.random.default_rng(3)
+    n = 400
+    u = np.where(np.arange(n) < 300, rng.uniform(0, 4, n), rng.uniform(0, 2, n))  # the girder ends in pixels 0, 1
+    depth = np.where(np.arange(n) < 300, 0.2 + rng.normal(0, 0.002, n), rng.uniform(0.5, 1.0, n))  # face, girder end
+    uh = np.column_stack([u, np.zeros(n)])
+    slicing = Slicing("cross", np.array([0.5, 1.5]), 1.0, np.zeros(n, np.int32), np.zeros(n, np.int32),
+                      np.floor(u).astype(np.int32), np.full((2, 1, 4), 255, np.uint8), ())
+    view = _view(np.array([[[4, 4, 4, 4]], [[1, 1, 0, 0]]]), np.zeros((2, 1, 4)))
+    points = point_claims(view, slicing.flat_index())
+    context = split_context(slicing, uh, depth, SegmentConfig())
+    change = slab_faces(view, slicing, context, points.label)
+    assert change.index.tolist() == list(range(300, n)) and (change.label == 1).all()
+    lent = _view(view.label, np.full((2, 1, 4), SOURCES.index(Source.LENT)))
+    assert len(slab_faces(lent, slicing, context, points.label)) == 0  # only an own claim ends at its face
+
+
+def _soffit_and_pipe(rng):
+    """A soffit and a drain pipe whose mask reaches into the soffit's pixel row."""
+    n = 6000
+    soffit = np.column_stack([rng.uniform(0, 1, n), rng.uniform(-2, 2, n), rng.normal(-0.005, 0.002, n)])
+    angle = rng.uniform(0, 2 * np.pi, 2000)
+    pipe = np.column_stack([rng.uniform(0, 1, 2000), 0.1 * np.cos(angle), -0.135 + 0.1 * np.sin(angle)])
+    sth = np.concatenate([soffit, pipe])
+    config = SegmentConfig(pixel_size=0.1, thickness=1.0)
+    slicing = cross_sections(sth, 1.0, config)
+    image = slicing.images[0]
+    row, col = int(np.floor((image.h0 + 0.005) / 0.1)), int(np.floor((-0.6 - image.t0) / 0.1))
+    mask = np.zeros((4, 24), bool)  # a small element: its mask is less than a quarter of its window
+    mask[:, 4:8] = True
+    in_mask = (slicing.row >= row) & (slicing.row < row + 4) & (slicing.col >= col + 4) & (slicing.col < col + 8)
+    label = np.where(np.arange(len(sth)) < n, 1, 0).astype(np.uint8)
+    label[in_mask] = 3
+    return sth, slicing, config, element_match(mask, (row, col)), label, n
+
+
+def test_only_a_small_elements_own_claim_splits_its_pixels(rng):
+    sth, slicing, config, pipe, label, n = _soffit_and_pipe(rng)
+    context = split_context(slicing, sth[:, 1:], None, config)
+    given = label.copy()
+    change = small_splits({0: [Claim(pipe, Source.OWN)]}, IDS, context, label)
+    assert (label == given).all()  # read, not written
+    assert len(change) > 200 and (change.index < n).all() and (change.label == 1).all()  # the soffit's points back
+    assert len(small_splits({0: [Claim(pipe, Source.LENT_SMALL)]}, IDS, context, label)) == 0
+
+
+def test_claim_view_claims_every_section_the_claims_reach():
+    slicing = _two_slices()
+    claims = {1: [_claim("pier", 0.7, 0, 1, np.ones((1, 2), bool), section=1)]}
+    view = claim_view(slicing, claims, IDS, 0, 0.0)
+    assert view.label[1].tolist() == [[0, 2, 2, 0]] and not view.label[0].any()
+    assert (view.large[1, 0, 1:3]).all()
+
+
+def test_changes_keep_the_later_label_of_a_point_and_read_over_the_labels_they_change():
+    change = Change.to(np.array([5, 2, 5]), 7).then(Change.of(np.array([2]), np.array([3])))
+    assert change.index.tolist() == [2, 5] and change.label.tolist() == [3, 7]
+    base = np.zeros(8, np.uint8)
+    assert change.over(base)[np.array([5, 2, 0])].tolist() == [7, 3, 0]
+    assert not base.any()
+    before, after = np.array([1, 2, 3], np.uint8), np.array([1, 4, 3], np.uint8)
+    moved = Change.between(before, after)
+    assert moved.index.tolist() == [1] and moved.label.tolist() == [4]
