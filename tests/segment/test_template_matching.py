@@ -80,7 +80,8 @@ def test_a_pixel_claimed_by_two_templates_goes_to_the_higher_score():
     mask = np.ones((4, 4), bool)
     low = Match("cross", 0, "a", "pier", 0.6, 2, 2, mask, 0.0, 1.0, "uncertain")
     high = Match("cross", 0, "b", "bearing", 0.9, 4, 4, mask, 0.0, 1.0, "accepted")
-    won = claim_image((10, 10), [Claim(low, Source.OWN), Claim(high, Source.OWN)], {"pier": 2, "bearing": 3}, dilation=0)
+    claims = [Claim(low, Source.OWN), Claim(high, Source.OWN)]
+    won = claim_image((10, 10), claims, {"pier": 2, "bearing": 3}, dilation=0)
     label = won.label
     assert label[5, 5] == 3 and won.score[5, 5] == np.float32(0.9)
     assert label[2, 2] == 2
