@@ -29,12 +29,12 @@ CLI = [sys.executable, "-c", "from bridgetwin.cli import main; main()"]
 
 RUN = r"""
 import json, resource, sys, time
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.workflow import segment_files
 from bridgetwin.evaluate.segmentation import evaluate_files
 scan, templates, out, search = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4] == "1"
 start = time.perf_counter()
-result = segment_files(scan, templates, out, None, SegmentConfig(search=search))
+result = segment_files(scan, templates, out, None, SegmentConfig(match=MatchConfig(search=search)))
 total = time.perf_counter() - start
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 report = evaluate_files(f"{out}/labeled.laz", scan).to_dict()

@@ -58,12 +58,12 @@ SPAN_CLEARANCE = 3.0  # metres: no pier or abutment point this near the span sta
 
 RUN = r"""
 import json, resource, sys, time
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.workflow import segment_files
 from bridgetwin.evaluate.segmentation import evaluate_files
 scan, templates, out = sys.argv[1], sys.argv[2], sys.argv[3]
 start = time.perf_counter()
-result = segment_files(scan, templates, out, None, SegmentConfig(uncertain="accept"))
+result = segment_files(scan, templates, out, None, SegmentConfig(match=MatchConfig(uncertain="accept")))
 total = time.perf_counter() - start
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 report = evaluate_files(f"{out}/labeled.laz", scan).to_dict()

@@ -4,7 +4,7 @@
 import numpy as np
 
 from bridgetwin.core.types import SectionImage, Template
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.deck import bearers, unsupported
 from bridgetwin.segment.match import Match, match_section, prepare_section, variants
 
@@ -30,7 +30,7 @@ def _pier_top() -> Template:
 def _matches(image, template, config=None):
     config = config or SegmentConfig()
     found = variants(template, 0.1, config)
-    section = prepare_section(image, max(template.image.shape), config.blur_pixels, config.pixels(config.support_reach))
+    section = prepare_section(image, max(template.image.shape), config.blur_pixels, config.pixels(config.match.support_reach))
     return match_section(section, SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0), 0, found, config)
 
 
@@ -40,7 +40,7 @@ def test_a_pier_head_is_found_where_its_shaft_goes_on_below_and_not_over_nothing
     assert (match.row, match.col) == (6, 20)
     assert _matches(_pier_scene(False), template) == []
     # the same window without the check: the look-alike is matched
-    (lookalike,) = _matches(_pier_scene(False), template, SegmentConfig(continue_reach=None))
+    (lookalike,) = _matches(_pier_scene(False), template, SegmentConfig(match=MatchConfig(continue_reach=None)))
     assert (lookalike.row, lookalike.col) == (6, 20)
 
 
@@ -71,8 +71,8 @@ def _match(section: int, template: str, class_name: str) -> Match:
 
 def test_the_pavement_rests_on_the_girder_and_not_on_an_abutment_wall():
     assert bearers(_deck_templates(), SegmentConfig()) == {"pavement": {"box_girder"}}
-    assert bearers(_deck_templates(), SegmentConfig(deck_width=None)) == {}
-    assert bearers(_deck_templates(), SegmentConfig(deck_width=13.0)) == {}  # none is that wide
+    assert bearers(_deck_templates(), SegmentConfig(match=MatchConfig(deck_width=None))) == {}
+    assert bearers(_deck_templates(), SegmentConfig(match=MatchConfig(deck_width=13.0))) == {}  # none is that wide
 
 
 def test_a_pavement_is_dropped_in_a_section_without_a_kept_girder_match():
@@ -95,7 +95,7 @@ def test_what_the_deck_carries_stands_only_in_sections_where_a_deck_is_matched()
     end: in section 7 nothing of the deck is matched, so its railing match goes."""
     from bridgetwin.segment.deck import uncarried
 
-    config = SegmentConfig(deck_classes=("deck_slab",), carried_classes=("railing",))
+    config = SegmentConfig(match=MatchConfig(deck_classes=("deck_slab",), carried_classes=("railing",)))
     matches = [_match(5, "slab", "deck_slab"), _match(5, "rail", "railing"), _match(7, "rail", "railing"),
                _match(7, "wall", "wing_wall")]
     class_of = {"slab": "deck_slab", "rail": "railing", "wall": "wing_wall"}
@@ -109,6 +109,6 @@ def test_what_the_deck_carries_stands_only_in_sections_where_a_deck_is_matched()
 
 def test_the_ontology_names_the_deck_classes_and_what_they_carry():
     config = SegmentConfig()
-    assert {"box_girder", "deck_slab"} <= set(config.deck_classes)
-    assert {"railing", "guardrail", "pavement"} <= set(config.carried_classes)
-    assert not set(config.deck_classes) & set(config.carried_classes)
+    assert {"box_girder", "deck_slab"} <= set(config.match.deck_classes)
+    assert {"railing", "guardrail", "pavement"} <= set(config.match.carried_classes)
+    assert not set(config.match.deck_classes) & set(config.match.carried_classes)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import ClaimConfig, GroundConfig, SegmentConfig, SplitConfig
 from bridgetwin.segment.refine import ground_points, split_depth
 
 WALL, GIRDER = 4, 1
@@ -46,7 +46,7 @@ def test_a_girder_end_behind_an_abutment_wall_face_goes_back_to_the_girder(rng):
     split_depth(before, uh, depth, section, own, beyond, -1, SegmentConfig())
     assert (before == WALL).all()  # the slice before the face: nothing of the wall lies beyond it there
     off = np.full(len(uh), WALL, np.uint8)
-    split_depth(off, uh, depth, section, own, beyond, 1, SegmentConfig(depth_tolerance=None))
+    split_depth(off, uh, depth, section, own, beyond, 1, SegmentConfig(split=SplitConfig(depth_tolerance=None)))
     assert (off == WALL).all()
     lent = np.full(len(uh), WALL, np.uint8)
     split_depth(lent, uh, depth, section, np.zeros(len(uh), bool), beyond, 1, SegmentConfig())
@@ -80,7 +80,7 @@ def test_the_terrain_grows_up_a_steep_embankment_but_not_onto_a_seat_top(rng):
     sth, part = _embankment(rng)
     everything = np.ones(len(sth), bool)
     on = ground_points(sth, everything, SegmentConfig())
-    stiff = ground_points(sth, everything, SegmentConfig(ground_step=None))
+    stiff = ground_points(sth, everything, SegmentConfig(ground=GroundConfig(ground_step=None)))
     upper = (part == 0) & (sth[:, 0] > 12)  # the ground at the top of the rise
     rise = (part == 0) & (sth[:, 0] > 11.5) & (sth[:, 0] < 12)
     assert on[upper].mean() > 0.99 and stiff[upper].mean() < 0.9  # the slope test alone stops partway up
@@ -92,9 +92,9 @@ def test_the_terrain_grows_up_a_steep_embankment_but_not_onto_a_seat_top(rng):
 
 def test_ground_step_and_depth_tolerance_are_checked():
     with pytest.raises(ParameterError, match="ground_step"):
-        SegmentConfig(ground_step=0.0)
+        SegmentConfig(ground=GroundConfig(ground_step=0.0))
     with pytest.raises(ParameterError, match="depth_tolerance"):
-        SegmentConfig(depth_tolerance=-0.05)
+        SegmentConfig(split=SplitConfig(depth_tolerance=-0.05))
 
 
 def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terrain():
@@ -109,10 +109,10 @@ def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terr
     sth = np.vstack([wall, terrain, far])
     label = np.zeros(len(sth), np.uint8)
     label[: len(wall)][wall[:, 0] < 2.0] = 7  # the match claimed the first two metres
-    grown = grow_labels(sth, label, SegmentConfig(grow_reach=0.25, grow_steps=4))
+    grown = grow_labels(sth, label, SegmentConfig(claim=ClaimConfig(grow_reach=0.25, grow_steps=4)))
     on_wall = grown[: len(wall)]
     reached = wall[on_wall == 7, 0].max()
     assert 2.6 <= reached <= 2.0 + 4 * 0.25  # four steps of at most 0.25 m (0.2 on this 0.1 m grid)
     assert (grown[len(wall) : len(wall) + len(terrain)] == 0).all()
     assert (grown[-20:] == 0).all()
-    assert (grow_labels(sth, label, SegmentConfig(grow_reach=None)) == label).all()
+    assert (grow_labels(sth, label, SegmentConfig(claim=ClaimConfig(grow_reach=None))) == label).all()

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import SectionConfig, SegmentConfig, SplitConfig
 from bridgetwin.segment.refine import PixelPoints, foot_band, split_feet
 from bridgetwin.segment.sections import cross_sections
 
@@ -64,7 +64,7 @@ def test_a_divider_standing_on_the_pavement_gets_its_foot_back_and_the_pavement_
     divider = _walls(rng, 8000, -0.3, 0.3, 0.8, _surface)
     sth = np.concatenate([pavement, divider])
     is_divider = np.arange(len(sth)) >= len(pavement)
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     pavement_rows = np.unique(slicing.row[: len(pavement)])
     # as a template drawing the pavement two pixels thick: the mask stops above the foot
@@ -75,7 +75,7 @@ def test_a_divider_standing_on_the_pavement_gets_its_foot_back_and_the_pavement_
     label = np.where(above, ELEMENT, SURFACE).astype(np.uint8)  # the pavement's mask took the foot
     _split(sth, slicing, mask, origin, label, config)
     over = sth[:, 2] - _surface(sth[:, 0])
-    assert (label[foot & (over > 2 * config.foot_tolerance)] == ELEMENT).mean() > 0.99
+    assert (label[foot & (over > 2 * config.split.foot_tolerance)] == ELEMENT).mean() > 0.99
     assert (label[: len(pavement)] == SURFACE).all()
     assert (label[above] == ELEMENT).all()
 
@@ -92,7 +92,7 @@ def test_a_kerb_on_the_deck_edge_leaves_the_girder_face_under_it_and_beyond_the_
     sth = np.concatenate([pavement, kerb, tip, soffit])
     truth = np.concatenate([np.full(len(pavement), SURFACE), np.full(len(kerb), ELEMENT),
                             np.full(len(tip) + len(soffit), GIRDER)]).astype(np.uint8)
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     pavement_rows = np.unique(slicing.row[: len(pavement)])
     above = (truth == ELEMENT) & (slicing.row < pavement_rows.min())
@@ -101,7 +101,7 @@ def test_a_kerb_on_the_deck_edge_leaves_the_girder_face_under_it_and_beyond_the_
     label[(truth == ELEMENT) & ~above] = SURFACE  # the pavement's mask took the kerb's foot
     _split(sth, slicing, mask, origin, label, config)
     over = sth[:, 2] - _surface(sth[:, 0])
-    inner = (truth == ELEMENT) & ~above & (over > 2 * config.foot_tolerance)
+    inner = (truth == ELEMENT) & ~above & (over > 2 * config.split.foot_tolerance)
     assert inner.sum() > 100
     assert (label[inner] == ELEMENT).mean() > 0.99  # the kerb's foot above the pavement came back
     assert (label[truth == GIRDER] == GIRDER).all()  # the girder's edge face and soffit stay girder
@@ -117,7 +117,7 @@ def test_a_surface_that_is_not_one_plane_takes_and_gives_nothing(rng):
     post = _walls(rng, 6000, -0.3, 0.3, 0.8, lambda s: np.full_like(s, 0.01))
     sth = np.concatenate([rough, post])
     is_post = np.arange(len(sth)) >= len(rough)
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     above = is_post & (slicing.row < np.unique(slicing.row[: len(rough)]).min() - 1)
     mask, origin = _mask_over(slicing, above)
@@ -128,7 +128,7 @@ def test_a_surface_that_is_not_one_plane_takes_and_gives_nothing(rng):
 
 
 def test_feet_are_split_by_pixel_only_when_foot_reach_is_off(rng):
-    config = SegmentConfig(foot_reach=None)
+    config = SegmentConfig(split=SplitConfig(foot_reach=None))
     label = np.full(4, SURFACE, np.uint8)
     split_feet(label, np.zeros((4, 2)), np.ones((10, 10), bool), np.ones((3, 3), bool), (0, 0), 0, (10, 10),
                PixelPoints(np.arange(4)), ELEMENT, config)
@@ -137,10 +137,10 @@ def test_feet_are_split_by_pixel_only_when_foot_reach_is_off(rng):
 
 def test_foot_reach_must_be_positive_and_foot_tolerance_not_negative():
     with pytest.raises(ParameterError, match="foot_reach"):
-        SegmentConfig(foot_reach=0.0)
+        SegmentConfig(split=SplitConfig(foot_reach=0.0))
     with pytest.raises(ParameterError, match="foot_tolerance"):
-        SegmentConfig(foot_tolerance=-0.01)
-    assert SegmentConfig(foot_reach=None).foot_reach is None
+        SegmentConfig(split=SplitConfig(foot_tolerance=-0.01))
+    assert SegmentConfig(split=SplitConfig(foot_reach=None)).split.foot_reach is None
 
 
 def test_only_points_next_to_the_element_go_up_to_it(rng):
@@ -154,14 +154,14 @@ def test_only_points_next_to_the_element_go_up_to_it(rng):
     lump = np.column_stack([rng.uniform(0.7, 1.0, 800), rng.uniform(-0.3, 0.3, 800), rng.uniform(0.06, 0.1, 800)])
     sth = np.concatenate([pavement, divider, lump])
     kind = np.repeat([SURFACE, ELEMENT, 0], [len(pavement), len(divider), len(lump)])
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     above = (kind == ELEMENT) & (slicing.row < np.unique(slicing.row[: len(pavement)]).min() - 1)
     mask, origin = _mask_over(slicing, above)
     label = np.where(above, ELEMENT, SURFACE).astype(np.uint8)
     _split(sth, slicing, mask, origin, label, config)
     over = sth[:, 2] - _surface(sth[:, 0])
-    foot = (kind == ELEMENT) & ~above & (over > 2 * config.foot_tolerance)
+    foot = (kind == ELEMENT) & ~above & (over > 2 * config.split.foot_tolerance)
     assert foot.sum() > 200
     assert (label[foot] == ELEMENT).mean() > 0.99
     assert (label[kind == 0] == SURFACE).all()  # debris 0.3 m beyond the divider's end is no foot of it

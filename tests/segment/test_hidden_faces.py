@@ -10,7 +10,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 
 from test_segment_precision import _bearing_template, _matches, _support_scene
 
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.match import Match, side_faces
 from bridgetwin.segment.run import _spread
 
@@ -36,7 +36,7 @@ def test_a_bearing_seen_only_by_its_outer_face_is_found_and_an_empty_gap_is_not(
     template = _bearing_template()
     (match,) = _matches(_outer_face_only(), template)
     assert (match.row, match.col) == (12, 24)
-    assert _matches(_outer_face_only(), template, SegmentConfig(side_face=False)) == []
+    assert _matches(_outer_face_only(), template, SegmentConfig(match=MatchConfig(side_face=False))) == []
     for girder_row in (19, 20, 21):  # soffit and pier without the bearing
         assert _matches(_support_scene(False, girder_row), template) == []
 

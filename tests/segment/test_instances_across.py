@@ -4,7 +4,7 @@ is one abutment, while elements side by side or in a row stay apart."""
 import numpy as np
 import pytest
 
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import InstanceConfig, SegmentConfig
 from bridgetwin.segment.instances import number_instances
 
 CLASSES = {
@@ -77,7 +77,7 @@ def test_an_abutment_with_hidden_parts_across_the_bridge_is_one_instance_and_the
     }
     assert _one_to_one(instance, label, element)
     # without the rule across the bridge, the abutments fall apart into their visible parts
-    apart = number_instances(sth, label, CLASSES, SegmentConfig(instance_across_ratio=0.0))[1]
+    apart = number_instances(sth, label, CLASSES, SegmentConfig(instance=InstanceConfig(instance_across_ratio=0.0)))[1]
     assert sum(i.class_name == "abutment" for i in apart) == 2 * (len(hidden) + 1)
 
 
@@ -93,7 +93,7 @@ def test_a_girder_with_a_hole_longer_than_the_merge_gap_is_one_instance_but_pier
     assert sorted(i.class_name for i in infos) == ["box_girder", "pier", "pier"]
     assert set(instance[: len(girder)]) == {1}
     assert set(instance[len(girder):len(girder) + 2000]) == {1} and set(instance[-2000:]) == {2}
-    split = number_instances(sth, label, CLASSES, SegmentConfig(instance_hole_ratio=0.1))[1]
+    split = number_instances(sth, label, CLASSES, SegmentConfig(instance=InstanceConfig(instance_hole_ratio=0.1)))[1]
     assert sum(i.class_name == "box_girder" for i in split) == 2
 
 
@@ -114,7 +114,7 @@ def test_a_short_piece_of_a_guardrail_or_divider_far_from_the_rest_joins_it_but_
     assert set(rail[: len(left) + len(piece)]) == {1} and set(rail[len(left) + len(piece):]) == {2}
     assert set(instance[label == 6]) == {1}
     # a divider piece is no longer than its section many times over: it stays apart
-    short = number_instances(sth, label, CLASSES, SegmentConfig(instance_along_ratio=1e3))[1]
+    short = number_instances(sth, label, CLASSES, SegmentConfig(instance=InstanceConfig(instance_along_ratio=1e3)))[1]
     assert sum(i.class_name == "road_divider" for i in short) == 2
 
 
@@ -123,7 +123,7 @@ def test_a_negative_instance_ratio_is_refused_naming_the_option(name):
     from bridgetwin.core.errors import ParameterError
 
     with pytest.raises(ParameterError, match=name):
-        SegmentConfig(**{name: -1.0})
+        SegmentConfig(instance=InstanceConfig(**{name: -1.0}))
 
 
 def test_the_columns_of_a_bent_stay_apart_while_a_wall_split_by_a_shadow_joins():

@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.core.errors import InputFileError
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.files import instance_records, read_instances, write_outputs
 from bridgetwin.segment.run import segment_cloud
 
@@ -57,7 +57,7 @@ def test_a_mirrored_match_is_recorded_as_mirrored(rng):
     picture = _support_picture()
     cloud, alignment = _cloud(picture, rng)
     result = segment_cloud(cloud, [_left_bearing_template(picture)], alignment,
-                           SegmentConfig(thickness=1.0, uncertain="reject"))
+                           SegmentConfig(section=SectionConfig(thickness=1.0), match=MatchConfig(uncertain="reject")))
     records = [r for r in instance_records(result) if r["class"] == "bearing"]
     sides = {r["mirrored"]: r["matched_anchor"][0] for r in records}
     assert len(records) == 2 and set(sides) == {False, True}

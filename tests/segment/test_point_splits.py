@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import ClaimConfig, SectionConfig, SegmentConfig, SplitConfig
 from bridgetwin.segment.match import line_runs, through_lines
 from bridgetwin.segment.refine import PixelPoints, nearest_core, split_lines
 from bridgetwin.segment.sections import cross_sections
@@ -69,7 +69,7 @@ def test_a_bearing_top_under_a_soffit_on_a_grade_goes_to_the_bearing_and_the_sof
     bearing = _box_faces(rng, 3000, (0.1, 0.9), (-0.4, 0.4), (-0.33, -0.065))
     bearing[:, 2] += 0.02 * bearing[:, 0]  # under the soffit, 1.5 to 3.5 cm below it
     sth = np.concatenate([soffit, bearing])
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     is_bearing = np.arange(len(sth)) >= n
     mask, origin = _mask_over(slicing, is_bearing)
@@ -89,7 +89,7 @@ def test_a_bearing_top_under_a_soffit_on_a_grade_goes_to_the_bearing_and_the_sof
     kept = label.copy()
     kept[shared] = 1
     split_lines(kept, sth[:, 1:], slicing.stack[0] > 0, mask, origin, 0, slicing.shape,
-                PixelPoints(slicing.flat_index()), 3, SegmentConfig(line_reclaim=False), sth[:, 0])
+                PixelPoints(slicing.flat_index()), 3, SegmentConfig(split=SplitConfig(line_reclaim=False)), sth[:, 0])
     assert (kept[shared] == 1).all()  # without line_reclaim the line keeps its pixels
 
 
@@ -98,7 +98,7 @@ def test_a_face_behind_a_bearing_keeps_its_points_and_the_bearing_its_own(rng):
     face = np.column_stack([np.full(n, 0.2) + rng.normal(0, 0.002, n), rng.uniform(-2, 2, n), rng.uniform(-1.5, -0.3, n)])
     bearing = _box_faces(rng, 3000, (0.4, 0.9), (-0.4, 0.4), (-0.3, 0.0))
     sth = np.concatenate([face, bearing])
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     is_bearing = np.arange(len(sth)) >= n
     mask, origin = _mask_over(slicing, is_bearing, below=2)  # two rows into the face
@@ -132,8 +132,8 @@ def test_a_grown_ring_gives_a_cantilever_tip_back_and_keeps_the_guardrails_noise
 
 def test_ring_reach_must_be_positive():
     with pytest.raises(ParameterError, match="ring_reach"):
-        SegmentConfig(ring_reach=0.0)
-    assert SegmentConfig(ring_reach=None).ring_reach is None
+        SegmentConfig(claim=ClaimConfig(ring_reach=0.0))
+    assert SegmentConfig(claim=ClaimConfig(ring_reach=None)).claim.ring_reach is None
 
 
 def test_a_soffit_row_with_holes_is_still_one_line_for_the_split():
@@ -152,7 +152,7 @@ def test_a_pipe_top_in_the_soffit_row_its_labeling_mask_leaves_out_comes_back_to
     angle = rng.uniform(0, 2 * np.pi, 3000)
     pipe = np.column_stack([rng.uniform(0, 1, 3000), -5.0 + 0.1 * np.cos(angle), -0.59 + 0.1 * np.sin(angle)])
     sth = np.concatenate([soffit, pipe])  # the pipe's top is 3 cm under the soffit
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     is_pipe = np.arange(len(sth)) >= n
     soffit_rows = np.unique(slicing.row[:n])

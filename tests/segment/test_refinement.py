@@ -7,7 +7,7 @@ import pytest
 from bridgetwin.axis import axis_frame
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.core.types import Alignment, PointCloud, Template
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import GroundConfig, MatchConfig, SectionConfig, SegmentConfig, SplitConfig
 from bridgetwin.segment.label import claim_image
 from bridgetwin.segment.match import Match, is_one_sided, sided_templates
 from bridgetwin.segment.refine import PixelPoints, ground_points, split_lines
@@ -86,9 +86,9 @@ def test_the_mirror_of_a_left_bearing_template_finds_the_right_bearing(rng):
     picture = _support_picture()
     cloud, alignment = _cloud(picture, rng)
     template = _left_bearing_template(picture)
-    config = SegmentConfig(thickness=1.0, uncertain="reject")
+    config = SegmentConfig(section=SectionConfig(thickness=1.0), match=MatchConfig(uncertain="reject"))
     mirrored = segment_cloud(cloud, [template], alignment, config)
-    plain = segment_cloud(cloud, [template], alignment, SegmentConfig(thickness=1.0, uncertain="reject", mirror=False))
+    plain = segment_cloud(cloud, [template], alignment, SegmentConfig(section=SectionConfig(thickness=1.0), match=MatchConfig(uncertain="reject", mirror=False)))
     left, right = slice(34, 40), slice(80, 86)
     assert _labeled(mirrored, cloud, left) > 0.9 and _labeled(mirrored, cloud, right) > 0.9
     assert all(m.status == "accepted" for m in mirrored.matches) and len(mirrored.matches) == 6
@@ -116,13 +116,13 @@ def test_the_smaller_mask_wins_a_close_tie_whatever_else_the_section_holds():
 
 
 def test_lengths_are_metres_and_become_whole_pixels_of_any_pixel_size():
-    fine, coarse = SegmentConfig(pixel_size=0.05), SegmentConfig(pixel_size=0.10)
-    assert fine.pixels(fine.element_reach) == 2 * coarse.pixels(coarse.element_reach) == 4
+    fine, coarse = SegmentConfig(section=SectionConfig(pixel_size=0.05)), SegmentConfig(section=SectionConfig(pixel_size=0.10))
+    assert fine.pixels(fine.match.element_reach) == 2 * coarse.pixels(coarse.match.element_reach) == 4
     assert fine.blur_pixels == pytest.approx(2 * coarse.blur_pixels)
     with pytest.raises(ParameterError, match="support_reach"):
-        SegmentConfig(support_reach=-0.1)
+        SegmentConfig(match=MatchConfig(support_reach=-0.1))
     with pytest.raises(ParameterError, match="ground_clearance"):
-        SegmentConfig(ground_clearance=-1.0)
+        SegmentConfig(ground=GroundConfig(ground_clearance=-1.0))
 
 
 def test_the_terrain_takes_the_ground_by_a_pier_foot_but_not_the_wall_above_it_or_a_pier_top(rng):
@@ -148,7 +148,7 @@ def test_a_soffit_line_through_a_drain_pipe_mask_keeps_its_points(rng):
     angle = rng.uniform(0, 2 * np.pi, 2000)
     pipe = np.column_stack([rng.uniform(0, 1, 2000), 0.1 * np.cos(angle), -0.135 + 0.1 * np.sin(angle)])
     sth = np.concatenate([soffit, pipe])
-    config = SegmentConfig(pixel_size=PX, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     image = slicing.images[0]
     row = int(np.floor((image.h0 + 0.005) / PX))  # the soffit's pixel row
@@ -164,7 +164,7 @@ def test_a_soffit_line_through_a_drain_pipe_mask_keeps_its_points(rng):
     assert soffit_in_mask.sum() > 200
     assert (label[:n][soffit_in_mask] == 1).mean() > 0.99  # the soffit's points went back
     assert (label[n:][in_mask[n:]] == 8).all()  # the pipe, 3 cm below the soffit, stays a pipe
-    no_split = SegmentConfig(line_tolerance=0.0)
+    no_split = SegmentConfig(split=SplitConfig(line_tolerance=0.0))
     label[in_mask] = 8
     split_lines(label, sth[:, 1:], slicing.stack[0] > 0, mask, (row, col), 0, slicing.shape,
                 PixelPoints(slicing.flat_index()), 8, no_split)

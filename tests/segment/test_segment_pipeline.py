@@ -1,7 +1,7 @@
 import numpy as np
 
 from bridgetwin.axis import axis_frame
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.run import segment_cloud
 from bridgetwin.segment.sections import cross_sections
 
@@ -59,7 +59,7 @@ def test_instances_are_numbered_by_station_and_guardrails_by_side(straight_bridg
 
 def test_uncertain_matches_follow_the_policy_and_the_decisions(straight_bridge, templates):
     cloud, axis = straight_bridge
-    strict = SegmentConfig(t1=0.99, t2=0.5, uncertain="reject")
+    strict = SegmentConfig(match=MatchConfig(t1=0.99, t2=0.5, uncertain="reject"))
     rejected = segment_cloud(cloud, templates, axis, strict)
     uncertain = rejected.uncertain()
     assert uncertain and not rejected.kept[[m.status == "uncertain" for m in rejected.matches]].any()

@@ -14,7 +14,7 @@ from dataclasses import replace
 
 from bridgetwin.axis import axis_frame
 from bridgetwin.core.types import PointCloud, SectionImage, Template
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import InstanceConfig, MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.match import is_small, match_section, offset_allowed, outline, prepare_section, variants
 from bridgetwin.segment.instances import number_instances
 from bridgetwin.segment.run import _in_extent, deck_extent, segment_cloud
@@ -43,7 +43,7 @@ def _bearing_template() -> Template:
 
 def _matches(image, template, config=SegmentConfig()):
     found = variants(template, 0.1, config)
-    section = prepare_section(image, max(template.image.shape), config.blur_pixels, config.pixels(config.support_reach))
+    section = prepare_section(image, max(template.image.shape), config.blur_pixels, config.pixels(config.match.support_reach))
     view = SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0)
     return match_section(section, view, 0, found, config)
 
@@ -64,7 +64,7 @@ def test_a_single_element_is_looked_for_near_its_design_offset_not_at_a_look_ali
     image[:, 120:200] = _support_scene(True)  # the look-alike 12-20 m to the right
     anchored = replace(template, anchor=(2.4, 0.0))  # designed 2.4 m right of the image edge
     assert _matches(image, anchored) == []
-    assert len(_matches(image, anchored, SegmentConfig(offset_reach=None))) == 1
+    assert len(_matches(image, anchored, SegmentConfig(match=MatchConfig(offset_reach=None)))) == 1
     view = SectionImage(image, 0.1, 0.0, 0.0, 0.0, 1.0)
     mirrored = replace(template, anchor=(-17.6, 0.0))  # its mirror image across the axis is there
     allowed = offset_allowed(view, 0, mirrored, 32, 2.0)
@@ -102,9 +102,9 @@ def test_clutter_beyond_the_bridge_ends_is_not_matched(straight_bridge, template
     result = segment_cloud(cluttered, templates, axis)
     assert (result.cloud.label[len(cloud):] == 0).all()
     # without the extent, the guardrail look-alike is still no guardrail: no deck carries it
-    unbounded = segment_cloud(cluttered, templates, axis, SegmentConfig(extent_margin=None))
+    unbounded = segment_cloud(cluttered, templates, axis, SegmentConfig(section=SectionConfig(extent_margin=None)))
     assert (unbounded.cloud.label[len(cloud):] == 0).all()
-    loose = segment_cloud(cluttered, templates, axis, SegmentConfig(extent_margin=None, carried_classes=()))
+    loose = segment_cloud(cluttered, templates, axis, SegmentConfig(section=SectionConfig(extent_margin=None), match=MatchConfig(carried_classes=())))
     assert (loose.cloud.label[len(cloud):] > 0).mean() > 0.3  # the look-alike does match
 
 
@@ -119,7 +119,7 @@ def test_the_deck_extent_spans_the_deck_and_bounds_the_matched_sections(straight
     lo, hi = deck_extent(pieces, SegmentConfig(), (0.0, 60.0))
     assert lo < 0.5 and hi == 60.0
     slicing = cross_sections(sth, 1.0, SegmentConfig())
-    keep = _in_extent(slicing, (lo, hi), SegmentConfig(extent_margin=2.0))
+    keep = _in_extent(slicing, (lo, hi), SegmentConfig(section=SectionConfig(extent_margin=2.0)))
     assert keep[(slicing.centres > lo) & (slicing.centres < hi)].all()
     assert not keep[(slicing.centres < lo - 3.0) | (slicing.centres > hi + 3.0)].any()
 
@@ -140,7 +140,7 @@ def test_fragments_of_one_element_join_one_instance_and_separate_elements_stay_a
     count = {name: sum(i.class_name == name for i in infos) for name in classes.values()}
     assert count == {"drain_pipe": 1, "pier": 2, "bearing": 2}
     assert len(np.unique(instance[label == 8])) == 1
-    apart = number_instances(sth, label, classes, SegmentConfig(instance_merge_gap=1.0, instance_hole_ratio=0.1, instance_along_ratio=1e3))[1]
+    apart = number_instances(sth, label, classes, SegmentConfig(instance=InstanceConfig(instance_merge_gap=1.0, instance_hole_ratio=0.1, instance_along_ratio=1e3)))[1]
     assert sum(i.class_name == "drain_pipe" for i in apart) == 2
 
 
@@ -163,7 +163,7 @@ def test_a_small_match_settles_where_its_own_outline_is():
     template = Template(image, mask, "drain_pipe", 0.1, name="pipe", expected_count=1)
     assert is_small(mask)
     scene = _pipe_scene(1)  # built 10 cm off its design place
-    (still,) = _matches(scene, template, SegmentConfig(refine_reach=0))
+    (still,) = _matches(scene, template, SegmentConfig(match=MatchConfig(refine_reach=0)))
     assert (still.row, still.col) == (2, 18)  # the context holds the whole template in place
     (match,) = _matches(scene, template)
     assert (match.row, match.col) == (2, 19)
@@ -180,7 +180,7 @@ def test_the_rotation_search_leaves_deck_wide_elements_square_to_the_section():
     wide[4:17, 5:135] = True  # 13 m across, like a girder
     narrow = np.zeros(image.shape, bool)
     narrow[4:17, 60:80] = True  # 2 m, like a pier
-    config = SegmentConfig(search=True)
+    config = SegmentConfig(match=MatchConfig(search=True))
     assert len(variants(Template(image, wide, "box_girder", 0.1), 0.1, config)) == 1
     assert len(variants(Template(image, narrow, "pier", 0.1), 0.1, config)) > 1
 

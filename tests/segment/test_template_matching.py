@@ -3,7 +3,7 @@ from dataclasses import replace
 import numpy as np
 
 from bridgetwin.core.types import Template
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.label import claim_image
 from bridgetwin.segment.match import Match, match_section, prepare_section, variants
 from bridgetwin.core.types import SectionImage
@@ -71,7 +71,7 @@ def test_a_rotated_element_is_found_only_with_the_rotation_search(rng):
     matrix = cv2.getRotationMatrix2D((60.0, 36.0), 12.0, 1.0)
     rotated = cv2.warpAffine(image, matrix, (image.shape[1], image.shape[0]), flags=cv2.INTER_NEAREST)
     plain = [m.score for m in matches_of(rotated, template)]
-    searched = matches_of(rotated, template, SegmentConfig(search=True))
+    searched = matches_of(rotated, template, SegmentConfig(match=MatchConfig(search=True)))
     assert max(plain, default=0.0) < 0.75
     assert searched and searched[0].score > 0.75 and abs(searched[0].rotation - 10.0) <= 5.0
 
@@ -107,12 +107,12 @@ def test_a_wall_on_rising_ground_is_found_by_a_template_cut_off_at_its_foot():
     mask[2:52, 3:12] = True
     template = Template(window, mask, "wing_wall", 0.1, name="wall", expected_count=1)
     short = _wall_section(10, 30)
-    config = SegmentConfig(foot_crop_classes=("wing_wall",), foot_crops=(0.65, 0.35))
+    config = SegmentConfig(match=MatchConfig(foot_crop_classes=("wing_wall",), foot_crops=(0.65, 0.35)))
     found = matches_of(short, template, config)
-    assert found and max(m.score for m in found) >= config.t1
+    assert found and max(m.score for m in found) >= config.match.t1
     best = max(found, key=lambda m: m.score)
     assert best.row <= 10 <= best.row + best.mask.shape[0] and best.mask.shape[0] < mask.shape[0]
-    whole_only = matches_of(short, template, SegmentConfig(foot_crop_classes=("wing_wall",), foot_crops=()))
+    whole_only = matches_of(short, template, SegmentConfig(match=MatchConfig(foot_crop_classes=("wing_wall",), foot_crops=())))
     assert max((m.score for m in whole_only), default=0.0) < max(m.score for m in found)
 
 
@@ -123,7 +123,7 @@ def test_a_wall_across_the_section_is_not_tried_cut_off():
     mask = np.zeros(window.shape, bool)
     mask[2:52, 3:94] = True
     template = Template(window, mask, "back_wall", 0.1, name="wall", expected_count=1)
-    config = SegmentConfig(foot_crop_classes=("back_wall",), foot_crops=(0.65, 0.35))
+    config = SegmentConfig(match=MatchConfig(foot_crop_classes=("back_wall",), foot_crops=(0.65, 0.35)))
     assert len(variants(template, 0.1, config)) == 1  # 9.1 m wide: its height is its own
-    narrow = replace(config, foot_crop_width=10.0)
+    narrow = replace(config, match=replace(config.match, foot_crop_width=10.0))
     assert len(variants(template, 0.1, narrow)) == 3

@@ -6,7 +6,7 @@ import pytest
 
 from bridgetwin.core.types import Template
 from bridgetwin.io.templates import read_template, write_template
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.refine import PixelPoints, split_lines
 from bridgetwin.segment.run import longitudinal_offsets, merge_view
 from bridgetwin.segment.sections import longitudinal_sections
@@ -33,8 +33,8 @@ def test_a_longitudinal_template_keeps_its_slab_offset_through_its_sidecar(tmp_p
 def test_elevations_are_cut_at_each_template_offset_and_its_mirror_unless_offsets_are_given():
     templates = [_elevation_template(-3.05), _elevation_template(-3.05), _elevation_template(None)]
     assert longitudinal_offsets(templates, SegmentConfig()) == (-3.05, 3.05)
-    assert longitudinal_offsets(templates, SegmentConfig(mirror=False)) == (-3.05,)
-    assert longitudinal_offsets(templates, SegmentConfig(longitudinal_offsets=(1.0,))) == (1.0,)
+    assert longitudinal_offsets(templates, SegmentConfig(match=MatchConfig(mirror=False))) == (-3.05,)
+    assert longitudinal_offsets(templates, SegmentConfig(section=SectionConfig(longitudinal_offsets=(1.0,)))) == (1.0,)
     assert longitudinal_offsets([_elevation_template(None)], SegmentConfig()) == (0.0,)
 
 
@@ -63,7 +63,7 @@ def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(r
     head = np.column_stack([rng.uniform(-2, 2, n), np.full(n, 3.55), rng.uniform(-1.5, -0.3, n)])
     bearing = np.column_stack([rng.uniform(-0.4, 0.4, 2000), np.full(2000, 3.45), rng.uniform(-0.3, 0.0, 2000)])
     sth = np.concatenate([head, bearing])
-    config = SegmentConfig(pixel_size=PX)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX))
     slicing = longitudinal_sections(sth, [3.5], config)
     is_bearing = np.arange(len(sth)) >= n
     rows, cols = slicing.row[is_bearing], slicing.col[is_bearing]
@@ -85,7 +85,7 @@ def test_the_top_row_of_a_pier_head_face_under_a_bearing_goes_back_to_the_head(r
 def test_an_elevation_spans_the_whole_bridge_however_long(rng):
     n = 30000
     sth = np.column_stack([rng.uniform(0, 300, n), rng.uniform(2.5, 3.5, n), rng.uniform(-3, 0, n)])
-    config = SegmentConfig(pixel_size=PX, max_image_side=2000)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, max_image_side=2000))
     clipped = longitudinal_sections(sth, [3.0], config)
     whole = longitudinal_sections(sth, [3.0], config, stations=(0.0, 300.0))
     assert clipped.stack.shape[2] <= 2000 and (clipped.col < 0).sum() > 0.2 * n  # 3000 columns needed
@@ -111,8 +111,8 @@ def test_an_elevation_finds_the_bearings_of_every_pier_not_only_the_first_eight(
     config = SegmentConfig()
     found = variants(template, PX, config)
     pad = section_pad([found])
-    section = prepare_section(image, pad, config.blur_pixels, config.pixels(config.support_reach))
+    section = prepare_section(image, pad, config.blur_pixels, config.pixels(config.match.support_reach))
     elevation = SectionImage(image, PX, 0.0, 0.0, -3.0, 2.0, "longitudinal")
     matches = match_section(section, elevation, 0, found, config)
-    assert len(matches) == piers > config.max_matches
+    assert len(matches) == piers > config.match.max_matches
     assert sorted(m.col for m in matches) == [30 + 100 * k for k in range(piers)]

@@ -123,6 +123,7 @@ def counts(matching: dict, evaluation: dict | None) -> dict[str, dict[str, Any]]
     found. They measure different things and are never called by one name.
     """
     config = matching.get("inputs", {}).get("config", {})
+    config = config.get("match", config)  # the thresholds' group; flat in older folders
     t1, t2 = config.get("t1", "t1"), config.get("t2", "t2")
     matches = matching.get("matches", [])
     status = Counter((m["status"], m["kept"]) for m in matches)
@@ -292,6 +293,7 @@ def _segmentation_section(project: RunProject, files: RunFiles, colours: ClassCo
                           evaluation: dict | None, numbers: dict) -> Section:
     matching = files.matching
     config = matching.get("inputs", {}).get("config", {})
+    config = config.get("match", config)  # the thresholds' group; flat in older folders
     t1, t2 = config.get("t1"), config.get("t2")
     status = Counter((m["class"], m["status"], m["kept"]) for m in matching.get("matches", []))
     found = Counter(i["class"] for i in files.instances)

@@ -1,4 +1,13 @@
-"""Every threshold and tolerance of the segment stage, in one place."""
+"""Every threshold and tolerance of the segment stage, in one place, grouped by subject
+(the way trimesh groups its tolerances): ``section``, ``match``, ``claim``, ``split``,
+``ground`` and ``instance``. A group is a frozen dataclass; :class:`SegmentConfig` holds one
+of each. Every number declares its bounds (:func:`bridgetwin.core.config.bounded`), checked
+when a :class:`SegmentConfig` is made. In ``project.toml`` and on the command line an option
+is named ``group.key`` (``[segment]`` ``match.t1 = 0.8``, ``--set match.t1=0.8``).
+
+>>> SegmentConfig(match=MatchConfig(t1=0.8)).match.t1
+0.8
+"""
 
 from __future__ import annotations
 
@@ -13,12 +22,28 @@ from bridgetwin.model.ontology import class_kinds
 #: no length option of a bridge's segmentation is longer than this, metres
 MAX_LENGTH = 10_000.0
 
+
+def _length(default, *, above: float | None = None, low: float | None = 0.0):
+    """A length option in metres, at most :data:`MAX_LENGTH`."""
+    return bounded(default, above=above, low=None if above is not None else low, high=MAX_LENGTH)
+
+
+def _share(default):
+    """A score, share or fraction from 0 to 1."""
+    return bounded(default, low=0.0, high=1.0)
+
+
+def _classes(pick):
+    """Class names from the ontology's kinds (a tuple, sorted)."""
+    return field(default_factory=lambda: tuple(sorted(pick(class_kinds()))))
+
+
 @dataclass(frozen=True)
-class SegmentConfig:
-    """Options of template-matching segmentation.
+class SectionConfig:
+    """How the cloud is cut into section images (``section.*``).
 
     Lengths are metres throughout, so one configuration serves every pixel size; those
-    applied on the pixel grid are rounded to whole pixels (:meth:`pixels`).
+    applied on the pixel grid are rounded to whole pixels (:meth:`SegmentConfig.pixels`).
 
     pixel_size : section image pixel (= voxel edge), metres; templates of another pixel
         size are rescaled to it
@@ -39,7 +64,28 @@ class SegmentConfig:
         bridge); None = every section
     deck_band : (half offset width, half height) in metres of the band around the axis
         whose points mark where the deck exists
+    """
+
+    pixel_size: float = _length(0.10, above=0.0)
+    thickness: float | None = _length(None, above=0.0)
+    min_thickness: float = _length(0.5, above=0.0)
+    max_thickness: float = _length(1.0, above=0.0)
+    longitudinal_offsets: tuple[float, ...] = bounded((), low=-MAX_LENGTH, high=MAX_LENGTH)
+    longitudinal_thickness: float = _length(2.0, above=0.0)
+    max_image_side: int = bounded(2000, low=1, high=2**40)
+    max_stack_bytes: int = bounded(2**30, low=1, high=2**40)
+    max_template_pixels: int = bounded(1_000_000, low=1, high=2**40)
+    extent_margin: float | None = _length(2.0)
+    deck_band: tuple[float, float] = _length((3.0, 0.5))
+
+
+@dataclass(frozen=True)
+class MatchConfig:
+    """Which template matches stand (``match.*``): scores, reaches, support, search and
+    the deck rules.
+
     t1, t2 : score > t1 accepted, t2 <= score <= t1 uncertain, score < t2 rejected
+    uncertain : what to do with uncertain matches: accept, reject, or ask a person
     anchor_reach : a template with a design anchor (its place in the design section) is
         looked for within this many metres of the anchor's height; None = everywhere
     offset_reach : a template with a design anchor is looked for within this many metres
@@ -67,12 +113,6 @@ class SegmentConfig:
     min_shape : the element's own outline (a contextual template without its context)
         must score at least this against the section near its mask where it matches
     element_reach : metres the mask grows for that comparison
-    deck_width : a cross-section template whose element is at least this many metres wide
-        spans the deck; one drawn resting on another such element of a class not in
-        ``ground_classes`` (a pavement on the girder: the other's mask covers most of its
-        context below its mask, both placed by their design anchors) is kept in a section
-        only where that other element is matched too (a flat abutment wall top at deck
-        height, guardrails and all, has no girder under it); None = no such rule
     continue_reach : a contextual element whose own pixels reach the bottom row of its
         template window goes on below it (a pier head into its shaft): a match needs a
         point within this many metres below the window, between those bottom pixels'
@@ -91,6 +131,82 @@ class SegmentConfig:
     nms_overlap : a second match of a template must lie at least this fraction of the
         template size away from a better one
     max_matches : cap of matches per template and section when expected_count is unknown
+    search : rotation/scale search for every template (in addition to the ranges a
+        template declares itself)
+    search_rotation : rotation range (degrees) searched when ``search`` is on
+    search_scale : scale range searched when ``search`` is on
+    search_max_width : the search is for elements up to this wide, metres (deck-wide
+        elements lie square to the cross-section by construction)
+    rotation_step : degrees between searched rotations
+    scale_step : step between searched scales
+    foot_crops : shares of its mask height at which a template of ``foot_crop_classes``
+        at most ``foot_crop_width`` metres wide is also tried cut off below: a wall seen
+        edge-on in the section (a wing wall along the axis) shows more or less of its
+        height as the embankment falls along it, where a wall across the section (a back
+        wall, an abutment) keeps its height. () = whole templates only, the default:
+        (0.65, 0.35) on every wall lowered the demo's abutment IoU from 0.96 to 0.79, and
+        on narrow ones only, a cropped wing-wall line matched railing posts (a box-girder
+        bridge's railing IoU 0.96 -> 0.74)
+    foot_crop_classes : default: the ontology's bt:onGround classes that are not
+        "vertical": a pier is told from an abutment seat by its shaft going on down, and
+        cut off, its head alone would match the seat
+    deck_width : a cross-section template whose element is at least this many metres wide
+        spans the deck; one drawn resting on another such element of a class not in
+        ``ground.ground_classes`` (a pavement on the girder: the other's mask covers at
+        least ``bearer_cover`` of its context below its mask, both placed by their design
+        anchors) is kept in a section only where that other element is matched too (a
+        flat abutment wall top at deck height, guardrails and all, has no girder under
+        it); None = no such rule
+    bearer_cover : that share of a resting element's context below it that its bearer's
+        mask must cover
+    deck_classes, carried_classes : classes that carry the deck's load / that the deck
+        carries (structural roles "deck" and "load" in the ontology): a cross-section
+        match of a carried class stands only in a section where a deck class is matched
+        too (a railing template finds posts in the ground and wing-wall tops beyond the
+        deck; a deck it needs); empty = no such rule
+    """
+
+    t1: float = _share(0.75)
+    t2: float = _share(0.50)
+    uncertain: Literal["accept", "reject", "ask"] = "accept"
+    anchor_reach: float | None = _length(2.0)
+    offset_reach: float | None = _length(2.0)
+    along_reach: float | None = _length(0.75)
+    along_classes: tuple[str, ...] = _classes(lambda kinds: kinds.along)
+    blur_sigma: float = _length(0.10)
+    min_contrast: float = _share(0.05)
+    min_support: float = _share(0.3)
+    min_small_support: float = _share(0.7)
+    side_face: bool = True
+    support_reach: float = _length(0.10)
+    min_shape: float = _share(0.4)
+    element_reach: float = _length(0.20)
+    continue_reach: float | None = _length(0.5, above=0.0)
+    min_context: float = _share(0.3)
+    refine_reach: float = _length(0.20)
+    refine_drop: float = _share(0.1)
+    mirror: bool = True
+    nms_overlap: float = bounded(0.5, low=0.0, high=100.0)
+    max_matches: int = bounded(8, low=1, high=100_000)
+    search: bool = False
+    search_rotation: tuple[float, float] = bounded((-15.0, 15.0), low=-180.0, high=180.0)
+    search_scale: tuple[float, float] = bounded((0.8, 1.2), above=0.0, high=100.0)
+    search_max_width: float = _length(8.0)
+    rotation_step: float = _length(7.5, above=0.0)
+    scale_step: float = _length(0.2, above=0.0)
+    foot_crops: tuple[float, ...] = bounded((), above=0.0, high=1.0)
+    foot_crop_width: float = _length(1.5, above=0.0)
+    foot_crop_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground - kinds.vertical)
+    deck_width: float | None = _length(8.0, above=0.0)
+    bearer_cover: float = _share(0.5)
+    deck_classes: tuple[str, ...] = _classes(lambda kinds: kinds.deck)
+    carried_classes: tuple[str, ...] = _classes(lambda kinds: kinds.carried)
+
+
+@dataclass(frozen=True)
+class ClaimConfig:
+    """Which match labels which pixels and points (``claim.*``).
+
     mask_dilation : metres the element mask grows for labeling (scan noise); the grown
         ring only takes pixels no match claims with its own mask
     ring_reach : a point labeled by that grown ring takes the class of its nearest point
@@ -107,15 +223,24 @@ class SegmentConfig:
     tie_margin : where two element masks claim a pixel, the smaller (more specific) mask
         gets this much added to its score against the larger (0 = the higher score
         always wins); the rule looks at the two masks only, not at the rest of the section
-    search : rotation/scale search for every template (in addition to the ranges a
-        template declares itself)
-    search_rotation : rotation range (degrees) searched when ``search`` is on
-    search_scale : scale range searched when ``search`` is on
-    search_max_width : the search is for elements up to this wide, metres (deck-wide
-        elements lie square to the cross-section by construction)
-    rotation_step : degrees between searched rotations
-    scale_step : step between searched scales
-    uncertain : what to do with uncertain matches: accept, reject, or ask a person
+    grow_reach, grow_steps : an unlabeled point off the terrain within ``grow_reach``
+        metres of labeled points takes their majority class, ``grow_steps`` times over
+        (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing
+    """
+
+    mask_dilation: float = _length(0.10)
+    ring_reach: float | None = _length(0.2, above=0.0)
+    spread: float = _length(1.0)
+    spread_small: bool = True
+    tie_margin: float = _share(0.1)
+    grow_reach: float | None = _length(0.25, above=0.0)
+    grow_steps: int = bounded(4, low=1, high=100)
+
+
+@dataclass(frozen=True)
+class SplitConfig:
+    """Pixels that two elements share, split point by point (``split.*``).
+
     line_tolerance : metres; where a straight line of a section (girder soffit, deck top,
         pier top) runs through a small element's mask and beyond, the points of the
         shared pixels within this distance of the line (fitted to its points outside the
@@ -143,27 +268,21 @@ class SegmentConfig:
         the slice, which must lie within this of it) take the class the neighbouring slice
         on that side holds in their pixel (:func:`bridgetwin.segment.refine.split_depth`);
         None = by pixel only
+    """
+
+    line_tolerance: float | None = _length(0.015)
+    line_reclaim: bool = True
+    foot_reach: float | None = _length(0.2, above=0.0)
+    foot_tolerance: float = _length(0.01)
+    depth_tolerance: float | None = _length(0.05)
+
+
+@dataclass(frozen=True)
+class GroundConfig:
+    """The terrain, and the labels of ground classes near it (``ground.*``).
+
     ground_classes : classes of elements founded on the ground (their masks reach it);
         default: those the ontology marks bt:onGround
-    foot_crops : shares of its mask height at which a template of ``foot_crop_classes``
-        at most ``foot_crop_width`` metres wide is also tried cut off below: a wall seen
-        edge-on in the section (a wing wall along the axis) shows more or less of its
-        height as the embankment falls along it, where a wall across the section (a back
-        wall, an abutment) keeps its height. () = whole templates only, the default:
-        (0.65, 0.35) on every wall lowered the demo's abutment IoU from 0.96 to 0.79, and
-        on narrow ones only, a cropped wing-wall line matched railing posts (a box-girder
-        bridge's railing IoU 0.96 -> 0.74)
-    foot_crop_classes : default: the ontology's bt:onGround classes that are not
-        "vertical": a pier is told from an abutment seat by its shaft going on down, and
-        cut off, its head alone would match the seat
-    deck_classes, carried_classes : classes that carry the deck's load / that the deck
-        carries (structural roles "deck" and "load" in the ontology): a cross-section
-        match of a carried class stands only in a section where a deck class is matched
-        too (a railing template finds posts in the ground and wing-wall tops beyond the
-        deck; a deck it needs); empty = no such rule
-    grow_reach, grow_steps : an unlabeled point off the terrain within ``grow_reach``
-        metres of labeled points takes their majority class, ``grow_steps`` times over
-        (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
@@ -175,6 +294,20 @@ class SegmentConfig:
         at most this many metres above a neighbouring terrain cell's (the ground rising
         steeply to an abutment is terrain all the way up; a support top, behind a vertical
         face, is not); None = no growing
+    """
+
+    ground_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground)
+    ground_clearance: float | None = _length(0.1)
+    ground_cell: float = _length(0.25, above=0.0)
+    ground_reach: float = _length(3.0, above=0.0)
+    ground_slope: float = _length(0.5)
+    ground_step: float | None = _length(0.3, above=0.0)
+
+
+@dataclass(frozen=True)
+class InstanceConfig:
+    """How a class's points become element instances (``instance.*``).
+
     instance_gap : voxel edge (metres) of the 26-connected components that make a class's
         points into instances; parts closer than about this join one instance
     instance_merge_gap, instance_merge_reach : components of one class at most
@@ -193,100 +326,55 @@ class SegmentConfig:
         bearing is not; a section is taken as at least ``instance_gap``): the components
         within its offset and height ranges join it, however far along (a road divider
         whose middle was missed)
+    instance_along_share : so does a component spanning more than this share of the
+        class's labeled stations; a class whose every instance does runs along the bridge
     min_instance_points : smaller components keep their class but get no instance
     min_small_instance_points : the same for small elements (bearings), whose every
         component of this many points is an element instance
     """
 
-    pixel_size: float = bounded(0.10, above=0.0, high=MAX_LENGTH)
-    thickness: float | None = bounded(None, above=0.0, high=MAX_LENGTH)
-    min_thickness: float = 0.5
-    max_thickness: float = 1.0
-    longitudinal_offsets: tuple[float, ...] = ()
-    longitudinal_thickness: float = 2.0
-    max_image_side: int = bounded(2000, low=1, high=2**40)
-    max_stack_bytes: int = bounded(2**30, low=1, high=2**40)
-    max_template_pixels: int = bounded(1_000_000, low=1, high=2**40)
-    extent_margin: float | None = bounded(2.0, low=0.0, high=MAX_LENGTH)
-    deck_band: tuple[float, float] = (3.0, 0.5)
-    t1: float = 0.75
-    t2: float = 0.50
-    anchor_reach: float | None = 2.0
-    offset_reach: float | None = bounded(2.0, low=0.0, high=MAX_LENGTH)
-    along_reach: float | None = bounded(0.75, low=0.0, high=MAX_LENGTH)
-    along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
-    blur_sigma: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
-    min_contrast: float = 0.05
-    min_support: float = 0.3
-    min_small_support: float = 0.7
-    side_face: bool = True
-    support_reach: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
-    min_shape: float = 0.4
-    element_reach: float = bounded(0.20, low=0.0, high=MAX_LENGTH)
-    deck_width: float | None = bounded(8.0, above=0.0, high=MAX_LENGTH)
-    continue_reach: float | None = bounded(0.5, above=0.0, high=MAX_LENGTH)
-    min_context: float = 0.3
-    refine_reach: float = bounded(0.20, low=0.0, high=MAX_LENGTH)
-    refine_drop: float = 0.1
-    mirror: bool = True
-    nms_overlap: float = 0.5
-    max_matches: int = 8
-    mask_dilation: float = bounded(0.10, low=0.0, high=MAX_LENGTH)
-    ring_reach: float | None = bounded(0.2, above=0.0, high=MAX_LENGTH)
-    spread: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
-    spread_small: bool = True
-    tie_margin: float = 0.1
-    search: bool = False
-    search_rotation: tuple[float, float] = (-15.0, 15.0)
-    search_scale: tuple[float, float] = (0.8, 1.2)
-    search_max_width: float = 8.0
-    rotation_step: float = bounded(7.5, above=0.0, high=MAX_LENGTH)
-    scale_step: float = bounded(0.2, above=0.0, high=MAX_LENGTH)
-    uncertain: Literal["accept", "reject", "ask"] = "accept"
-    line_tolerance: float | None = 0.015
-    line_reclaim: bool = True
-    foot_reach: float | None = bounded(0.2, above=0.0, high=MAX_LENGTH)
-    foot_tolerance: float = bounded(0.01, low=0.0, high=MAX_LENGTH)
-    depth_tolerance: float | None = bounded(0.05, low=0.0, high=MAX_LENGTH)
-    ground_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().on_ground)))
-    foot_crops: tuple[float, ...] = ()
-    foot_crop_width: float = bounded(1.5, above=0.0, high=MAX_LENGTH)
-    foot_crop_classes: tuple[str, ...] = field(
-        default_factory=lambda: tuple(sorted(class_kinds().on_ground - class_kinds().vertical)))
-    deck_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().deck)))
-    carried_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().carried)))
-    ground_clearance: float | None = bounded(0.1, low=0.0, high=MAX_LENGTH)
-    grow_reach: float | None = bounded(0.25, above=0.0, high=MAX_LENGTH)
-    grow_steps: int = bounded(4, low=1, high=100)
-    ground_cell: float = bounded(0.25, above=0.0, high=MAX_LENGTH)
-    ground_reach: float = bounded(3.0, above=0.0, high=MAX_LENGTH)
-    ground_slope: float = bounded(0.5, low=0.0, high=MAX_LENGTH)
-    ground_step: float | None = bounded(0.3, above=0.0, high=MAX_LENGTH)
-    instance_gap: float = bounded(0.5, above=0.0, high=MAX_LENGTH)
-    instance_merge_gap: float = bounded(6.0, low=0.0, high=MAX_LENGTH)
-    instance_merge_reach: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
-    instance_hole_ratio: float = bounded(1.0, low=0.0, high=MAX_LENGTH)
-    instance_across_ratio: float = bounded(2.0, low=0.0, high=MAX_LENGTH)
-    instance_along_ratio: float = bounded(20.0, low=0.0, high=MAX_LENGTH)
-    min_instance_points: int = bounded(50, low=1)
-    min_small_instance_points: int = bounded(10, low=1)
+    instance_gap: float = _length(0.5, above=0.0)
+    instance_merge_gap: float = _length(6.0)
+    instance_merge_reach: float = _length(1.0)
+    instance_hole_ratio: float = _length(1.0)
+    instance_across_ratio: float = _length(2.0)
+    instance_along_ratio: float = _length(20.0)
+    instance_along_share: float = _share(0.5)
+    min_instance_points: int = bounded(50, low=1, high=2**40)
+    min_small_instance_points: int = bounded(10, low=1, high=2**40)
+
+
+@dataclass(frozen=True)
+class SegmentConfig:
+    """Options of template-matching segmentation, one group per subject.
+
+    section : :class:`SectionConfig`, the section images
+    match : :class:`MatchConfig`, which template matches stand
+    claim : :class:`ClaimConfig`, which match labels which pixels and points
+    split : :class:`SplitConfig`, shared pixels split point by point
+    ground : :class:`GroundConfig`, the terrain
+    instance : :class:`InstanceConfig`, element instances
+    """
+
+    section: SectionConfig = field(default_factory=SectionConfig)
+    match: MatchConfig = field(default_factory=MatchConfig)
+    claim: ClaimConfig = field(default_factory=ClaimConfig)
+    split: SplitConfig = field(default_factory=SplitConfig)
+    ground: GroundConfig = field(default_factory=GroundConfig)
+    instance: InstanceConfig = field(default_factory=InstanceConfig)
 
     def __post_init__(self) -> None:
         check_fields(self, "segment")
-        if not 0.0 <= self.t2 <= self.t1 <= 1.0:
+        if self.match.t2 > self.match.t1:
             raise ParameterError(
-                f"segment: thresholds need 0 <= t2 <= t1 <= 1, got t1={self.t1}, t2={self.t2}"
-            )
-        if self.uncertain not in ("accept", "reject", "ask"):
-            raise ParameterError(
-                f"segment: --uncertain must be accept, reject or ask, got {self.uncertain!r}"
+                f"segment: thresholds need match.t2 <= match.t1, got t1={self.match.t1}, t2={self.match.t2}"
             )
 
     def pixels(self, metres: float) -> int:
-        """A length in metres as whole pixels of ``pixel_size`` (rounded, >= 0)."""
-        return max(int(round(metres / self.pixel_size)), 0)
+        """A length in metres as whole pixels of ``section.pixel_size`` (rounded, >= 0)."""
+        return max(int(round(metres / self.section.pixel_size)), 0)
 
     @property
     def blur_pixels(self) -> float:
-        """``blur_sigma`` in pixels (fractional)."""
-        return self.blur_sigma / self.pixel_size
+        """``match.blur_sigma`` in pixels (fractional)."""
+        return self.match.blur_sigma / self.section.pixel_size

@@ -55,27 +55,23 @@ def covered(points: np.ndarray, template: Template) -> float:
     return float(hits.mean())
 
 
-#: share of a resting element's context below it that its bearer's mask must cover
-_BORNE = 0.5
-
-
 def bearers(templates: list[Template], config: SegmentConfig) -> dict[str, set[str]]:
     """Template name -> names of the templates it rests on: both deck-wide (mask at least
     ``deck_width`` metres wide), of different classes, the bearer not of a ground class
     (an abutment wall is no deck), and the bearer's mask covering most of the resting
     template's context below its mask, both placed by their design anchors (the girder
     under a pavement). Templates resting on nothing are left out."""
-    if config.deck_width is None:
+    if config.match.deck_width is None:
         return {}
     spans = {t.name: mask_span(t) for t in templates}
-    wide = [t for t in templates if spans[t.name] is not None and spans[t.name][0] >= config.deck_width]
+    wide = [t for t in templates if spans[t.name] is not None and spans[t.name][0] >= config.match.deck_width]
     out: dict[str, set[str]] = {}
     for top in wide:
         below = context_below(top)
         under = {
             t.name for t in wide
-            if t.class_name != top.class_name and t.class_name not in config.ground_classes
-            and covered(below, t) >= _BORNE
+            if t.class_name != top.class_name and t.class_name not in config.ground.ground_classes
+            and covered(below, t) >= config.match.bearer_cover
         }
         if under:
             out[top.name] = under
@@ -98,18 +94,18 @@ def unsupported(matches: list[Match], kept: np.ndarray, rests_on: dict[str, set[
 
 def uncarried(matches: list[Match], kept: np.ndarray, class_of: dict[str, str], config: SegmentConfig) -> np.ndarray:
     """(len(matches),) bool: kept cross-section matches of a class the deck carries
-    (``config.carried_classes``) in a section with no kept match of a deck class
-    (``config.deck_classes``). All False when no template is of a deck class: the deck
+    (``config.match.carried_classes``) in a section with no kept match of a deck class
+    (``config.match.deck_classes``). All False when no template is of a deck class: the deck
     was not asked for, so nothing can be required of it.
 
     class_of : template name -> class name
     """
-    decks = set(config.deck_classes)
+    decks = set(config.match.deck_classes)
     out = np.zeros(len(matches), dtype=bool)
     if not decks & set(class_of.values()):
         return out
     with_deck = {m.section for m, k in zip(matches, kept) if k and m.view == "cross" and class_of[m.template] in decks}
-    carried = set(config.carried_classes)
+    carried = set(config.match.carried_classes)
     for i, (match, keep) in enumerate(zip(matches, kept)):
         if keep and match.view == "cross" and class_of[match.template] in carried and match.section not in with_deck:
             out[i] = True

@@ -21,10 +21,6 @@ from scipy.sparse.csgraph import connected_components
 from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.config import SegmentConfig
 
-#: a component spanning more than this fraction of the labeled stations runs "along" the bridge
-_ALONG_FRACTION = 0.5
-
-
 @dataclass(frozen=True)
 class InstanceInfo:
     """One instance: class, number, side ("left"/"right" for along-bridge elements, else
@@ -41,7 +37,7 @@ class InstanceInfo:
 def _components(sth: np.ndarray, config: SegmentConfig) -> np.ndarray:
     """(M,) int32 component id (from 0) of points ``sth`` (M, 3): 26-connected voxels of
     edge ``instance_gap``, so parts closer than about one voxel join."""
-    voxel = config.instance_gap
+    voxel = config.instance.instance_gap
     ijk = np.floor((sth - sth.min(axis=0)) / voxel).astype(np.int64)
     while np.prod(ijk.max(axis=0) + 1) > 60_000_000:  # a very long element: coarser grid
         ijk //= 2
@@ -107,23 +103,23 @@ def _joins(
     # a hole along the axis: the mean offset and height agree and the gap is no longer
     # than the shorter fragment (or than instance_merge_gap)
     shorter = np.minimum(length[:, None], length[None, :])
-    hole = np.maximum(config.instance_merge_gap, config.instance_hole_ratio * shorter)
+    hole = np.maximum(config.instance.instance_merge_gap, config.instance.instance_hole_ratio * shorter)
     same_line = (
-        (np.abs(mean[:, None, 0] - mean[None, :, 0]) <= config.instance_merge_reach)
-        & (np.abs(mean[:, None, 1] - mean[None, :, 1]) <= config.instance_merge_reach)
+        (np.abs(mean[:, None, 0] - mean[None, :, 0]) <= config.instance.instance_merge_reach)
+        & (np.abs(mean[:, None, 1] - mean[None, :, 1]) <= config.instance.instance_merge_reach)
     )
     along_hole = same_line & (gap[0] <= hole)
     # an element running along the bridge collects the pieces on its line, however far
     # (a section is at least one voxel: a speck of points is no line)
-    thick = np.maximum(np.maximum(extent[:, 1], extent[:, 2]), config.instance_gap)
-    long = (length > _ALONG_FRACTION * span) | (length >= config.instance_along_ratio * thick)
-    inside = (gap[1] <= config.instance_gap) & (gap[2] <= config.instance_gap)
+    thick = np.maximum(np.maximum(extent[:, 1], extent[:, 2]), config.instance.instance_gap)
+    long = (length > config.instance.instance_along_share * span) | (length >= config.instance.instance_along_ratio * thick)
+    inside = (gap[1] <= config.instance.instance_gap) & (gap[2] <= config.instance.instance_gap)
     on_line = inside & (long[:, None] | long[None, :])
     # side by side across the bridge: a gap across no wider than a few times the larger
     # fragment's section
-    reach = config.instance_across_ratio * np.maximum(section[:, None], section[None, :])
+    reach = config.instance.instance_across_ratio * np.maximum(section[:, None], section[None, :])
     across = (
-        (gap[0] <= config.instance_gap) & (gap[2] <= config.instance_gap) & (gap[1] <= reach)
+        (gap[0] <= config.instance.instance_gap) & (gap[2] <= config.instance.instance_gap) & (gap[1] <= reach)
         & ~long[:, None] & ~long[None, :]
     )
     return along_hole | on_line | across
@@ -206,7 +202,7 @@ def number_instances(
         component = _components(sth[members], config)
         counts = np.bincount(component)
         is_small = small is not None and bool(small[class_id])
-        big = np.flatnonzero(counts >= (config.min_small_instance_points if is_small else config.min_instance_points))
+        big = np.flatnonzero(counts >= (config.instance.min_small_instance_points if is_small else config.instance.min_instance_points))
         if len(big) == 0:
             continue
         name = classes.get(int(class_id), f"class_{int(class_id)}")
@@ -216,7 +212,7 @@ def number_instances(
         s_max = ndimage.maximum(sth[members, 0], component, big)
         s_mean = ndimage.mean(sth[members, 0], component, big)
         t_mean = ndimage.mean(sth[members, 1], component, big)
-        along = np.all((np.asarray(s_max) - np.asarray(s_min)) > _ALONG_FRACTION * span_all)
+        along = np.all((np.asarray(s_max) - np.asarray(s_min)) > config.instance.instance_along_share * span_all)
         order = np.argsort(t_mean if along else s_mean, kind="stable")
         number_of = np.zeros(len(counts), dtype=np.int32)
         for rank, k in enumerate(order, start=1):

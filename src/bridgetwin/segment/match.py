@@ -110,7 +110,9 @@ class Match:
         return (u_min, h_max - h * px, u_min + w * px, h_max)
 
 
-#: occupied 8-neighbours that make an empty pixel a hole in a filled face
+#: occupied 8-neighbours that make an empty pixel a hole in a filled face. A constant, not
+#: an option: 7 of 8 fills single-pixel pinholes only, whatever the bridge; fewer would
+#: close real gaps between elements
 _HOLE_NEIGHBOURS = 7
 
 
@@ -167,7 +169,8 @@ def _grid(lo: float, hi: float, step: float, neutral: float) -> list[float]:
 
 
 #: a straight run of pixels reaching this far (and at least as far as its part inside the
-#: mask) out of an element's mask is a line of the context, not of the element
+#: mask) out of an element's mask is a line of the context, not of the element. A constant
+#: in pixels, not an option: three pixels is the shortest run the raster tells from noise
 _LINE_OUTSIDE = 3
 
 
@@ -238,7 +241,7 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     labels = mask & ~through & ~touching
     if labels.sum() < 0.5 * (mask & ~through).sum():
         labels = mask & ~through  # the element is mostly such contact (a thin layer)
-    reach = config.pixels(config.support_reach)
+    reach = config.pixels(config.match.support_reach)
     others = (occupied & ~element).astype(np.uint8)
     if reach > 0:
         others = cv2.dilate(others, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8))
@@ -246,7 +249,7 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     squeezed = not own.any()
     if squeezed:  # an element squeezed between context lines: off the lines
         own = element & ~(occupied & ~element)
-    grow = config.pixels(config.element_reach)
+    grow = config.pixels(config.match.element_reach)
     near_mask = cv2.dilate(mask.astype(np.uint8), np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)) > 0
     shape = None
     if context_image is not None:
@@ -306,20 +309,20 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
     sc_lo, sc_hi = template.scale_range
     cols = np.flatnonzero(mask.any(axis=0))
     width = (cols[-1] - cols[0] + 1) * pixel_size if len(cols) else 0.0
-    if config.search and width <= config.search_max_width:
-        rot_lo, rot_hi = min(rot_lo, config.search_rotation[0]), max(rot_hi, config.search_rotation[1])
-        sc_lo, sc_hi = min(sc_lo, config.search_scale[0]), max(sc_hi, config.search_scale[1])
+    if config.match.search and width <= config.match.search_max_width:
+        rot_lo, rot_hi = min(rot_lo, config.match.search_rotation[0]), max(rot_hi, config.match.search_rotation[1])
+        sc_lo, sc_hi = min(sc_lo, config.match.search_scale[0]), max(sc_hi, config.match.search_scale[1])
     out = []
-    for rotation in _grid(rot_lo, rot_hi, config.rotation_step, 0.0):
-        for scale in _grid(sc_lo, sc_hi, config.scale_step, 1.0):
+    for rotation in _grid(rot_lo, rot_hi, config.match.rotation_step, 0.0):
+        for scale in _grid(sc_lo, sc_hi, config.match.scale_step, 1.0):
             if rotation == 0.0 and scale == 1.0:
                 warped, warped_mask = image, mask
             else:
                 warped, warped_mask = _warp(image, mask, rotation, scale)
             if warped_mask.any():
                 out.append(_variant(template, warped, warped_mask, rotation, scale, config))
-    if template.class_name in config.foot_crop_classes and width <= config.foot_crop_width:
-        out.extend(_variant(template, i, m, 0.0, 1.0, config) for i, m in _foot_crops(image, mask, config.foot_crops))
+    if template.class_name in config.match.foot_crop_classes and width <= config.match.foot_crop_width:
+        out.extend(_variant(template, i, m, 0.0, 1.0, config) for i, m in _foot_crops(image, mask, config.match.foot_crops))
     return out
 
 
@@ -401,10 +404,10 @@ def anchor_reaches(template: Template, config: SegmentConfig) -> tuple[float | N
     ``anchor_reach`` and ``offset_reach``, narrowed to ``along_reach`` for a class that
     runs along the axis (``along_classes``): it keeps its place in the section all along
     the bridge, where a pier or a wall stands wherever the bridge needs it."""
-    height, offset = config.anchor_reach, config.offset_reach
-    if config.along_reach is not None and template.class_name in config.along_classes:
-        height = config.along_reach if height is None else min(height, config.along_reach)
-        offset = config.along_reach if offset is None else min(offset, config.along_reach)
+    height, offset = config.match.anchor_reach, config.match.offset_reach
+    if config.match.along_reach is not None and template.class_name in config.match.along_classes:
+        height = config.match.along_reach if height is None else min(height, config.match.along_reach)
+        offset = config.match.along_reach if offset is None else min(offset, config.match.along_reach)
     return height, offset
 
 
@@ -498,12 +501,14 @@ def _ncc_at(section: PreparedSection, template: np.ndarray, row: int, col: int,
 
 
 #: an element whose mask covers more than this share of its window has no context to
-#: speak of (an abutment wall filling its window): only its margin
+#: speak of (an abutment wall filling its window): only its margin. A constant, not an
+#: option: it says what a template is (contextual or not), which every stage must agree on
 _ALL_ELEMENT = 0.75
 
 #: an element whose mask's bounding box covers less than this share of its template
-#: window is small:
-#: it is seen whole in a section, so most of its outline must have points
+#: window is small: it is seen whole in a section, so most of its outline must have
+#: points. A constant, not an option: :func:`is_small` classifies templates for matching,
+#: lending and labeling alike, which must not disagree
 _SMALL_SHARE = 0.25
 
 
@@ -535,7 +540,7 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     near = section.near[row : row + h, col : col + w]
     if near.shape != variant.element.shape:
         return False
-    if float((near * variant.element).sum()) < config.min_support * float(variant.element.sum()):
+    if float((near * variant.element).sum()) < config.match.min_support * float(variant.element.sum()):
         return False
     if variant.foot is not None and not _continues(section, variant, row, col, config):
         return False
@@ -543,16 +548,16 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
         # a small element is seen whole: its own pixels, off the context, hold points
         exact = variant.squeezed and section.occupied is not None
         held = (section.occupied if exact else section.near)[row : row + h, col : col + w]
-        if float((held * variant.own).sum()) < config.min_small_support * float(variant.own.sum()) and not (
-            config.side_face and section.occupied is not None and _face_seen(section, variant, row, col, config)
+        if float((held * variant.own).sum()) < config.match.min_small_support * float(variant.own.sum()) and not (
+            config.match.side_face and section.occupied is not None and _face_seen(section, variant, row, col, config)
         ):
             return False
     if variant.context is not None:
-        if variant.shape is not None and _ncc_at(section, variant.shape, row, col, variant.near_mask) < config.min_shape:
+        if variant.shape is not None and _ncc_at(section, variant.shape, row, col, variant.near_mask) < config.match.min_shape:
             return False
         if variant.mask.mean() > _ALL_ELEMENT:
             return True  # the window is the element and a margin: no context to check
-        return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
+        return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.match.min_context
     return True
 
 
@@ -562,13 +567,13 @@ def _continues(section: PreparedSection, variant: Variant, row: int, col: int,
     the element's outer foot columns (:func:`foot_columns`) widened by ``element_reach``:
     a pier head goes on into its shaft (however it narrows or leans), an abutment seat
     with only the ground inside its window does not."""
-    if config.continue_reach is None:
+    if config.match.continue_reach is None:
         return True
     h = variant.element.shape[0]
     cols = np.flatnonzero(variant.foot)
-    grow = config.pixels(config.element_reach)
+    grow = config.pixels(config.match.element_reach)
     c0, c1 = max(col + cols[0] - grow, 0), col + cols[-1] + grow + 1
-    band = section.occupied[row + h : row + h + max(config.pixels(config.continue_reach), 1), c0:c1]
+    band = section.occupied[row + h : row + h + max(config.pixels(config.match.continue_reach), 1), c0:c1]
     if band.shape[0] == 0:
         return True  # the window reaches the image's bottom edge: nothing to look at
     return bool(band.any())
@@ -582,7 +587,7 @@ def _face_seen(section: PreparedSection, variant: Variant, row: int, col: int,
     occupied = section.occupied[row : row + h, col : col + w]
     if occupied.shape != variant.element.shape:
         return False
-    return any(float((occupied * face).sum()) >= config.min_small_support * float(face.sum()) for face in variant.faces)
+    return any(float((occupied * face).sum()) >= config.match.min_small_support * float(face.sum()) for face in variant.faces)
 
 
 def peaks(scores: np.ndarray, shape: tuple[int, int], floor: float, count: int, overlap: float,
@@ -622,7 +627,7 @@ def refine(section: PreparedSection, variant: Variant, scores: np.ndarray, origi
     scores : the whole template's scores over the search region; origin : the region's
     top-left offset in the padded section; row, col : the match in ``scores``.
     """
-    reach = config.pixels(config.refine_reach)
+    reach = config.pixels(config.match.refine_reach)
     if reach <= 0 or variant.shape is None or not is_small(variant.mask):
         return row, col
     best, place = -1.0, (row, col)
@@ -632,7 +637,7 @@ def refine(section: PreparedSection, variant: Variant, scores: np.ndarray, origi
             r, c = row + dr, col + dc
             if not (0 <= r < scores.shape[0] and 0 <= c < scores.shape[1]):
                 continue
-            if scores[r, c] < top - config.refine_drop:
+            if scores[r, c] < top - config.match.refine_drop:
                 continue
             fit = _ncc_at(section, variant.shape, r + origin[0], c + origin[1], variant.near_mask)
             fit -= 1e-3 * (abs(dr) + abs(dc))  # ties stay nearest the template's own place
@@ -660,7 +665,7 @@ def match_section(
     per template width) are kept. Rows and columns are in image coordinates.
     """
     template = template_variants[0].template
-    cap = template.expected_count or config.max_matches
+    cap = template.expected_count or config.match.max_matches
     if template.expected_count is None and image.view == "longitudinal":
         cap = max(cap, image.image.shape[1] // template.image.shape[1])
     pad = section.pad
@@ -668,7 +673,7 @@ def match_section(
     base = [v for v in template_variants if v.rotation == 0.0 and v.scale == 1.0]
     warped = [v for v in template_variants if not (v.rotation == 0.0 and v.scale == 1.0)]
     for variant in base + warped:
-        if variant is (warped[0] if warped else None) and candidates and max(c[0] for c in candidates) > config.t1:
+        if variant is (warped[0] if warped else None) and candidates and max(c[0] for c in candidates) > config.match.t1:
             break  # the template as drawn is accepted here: no rotation/scale search
         h, w = variant.image.shape
         if h > section.blurred.shape[0] or w > section.blurred.shape[1]:
@@ -677,7 +682,7 @@ def match_section(
         region = search_region(image, pad, template, (h, w), height_reach)
         if region[1] <= region[0] or region[3] <= region[2]:
             continue
-        scores = correlate(section, variant.image, config.min_contrast, region)
+        scores = correlate(section, variant.image, config.match.min_contrast, region)
         allowed = offset_allowed(image, pad, template, w, offset_reach, not variant.sided)
         if allowed is not None:
             scores[:, ~allowed[region[2] : region[2] + scores.shape[1]]] = 0.0
@@ -685,7 +690,7 @@ def match_section(
         def accept(score, row, col, variant=variant, region=region):
             return element_present(section, variant, score, row + region[0], col + region[2], config)
 
-        for score, row, col in peaks(scores, (h, w), config.t2, cap, config.nms_overlap, accept):
+        for score, row, col in peaks(scores, (h, w), config.match.t2, cap, config.match.nms_overlap, accept):
             row, col = refine(section, variant, scores, (region[0], region[2]), row, col, config)
             candidates.append((score, row + region[0] - pad, col + region[2] - pad, variant))
     candidates.sort(key=lambda item: -item[0])
@@ -697,8 +702,8 @@ def match_section(
         for _, krow, kcol, kvariant in kept:
             kh, kw = kvariant.image.shape
             if (
-                abs(centre[0] - (krow + kh / 2.0)) < config.nms_overlap * max(h, kh)
-                and abs(centre[1] - (kcol + kw / 2.0)) < config.nms_overlap * max(w, kw)
+                abs(centre[0] - (krow + kh / 2.0)) < config.match.nms_overlap * max(h, kh)
+                and abs(centre[1] - (kcol + kw / 2.0)) < config.match.nms_overlap * max(w, kw)
             ):
                 clash = True
                 break
@@ -709,7 +714,7 @@ def match_section(
     return [
         Match(
             image.view, index, template.name, template.class_name, score, row, col, variant.labels,
-            variant.rotation, variant.scale, "accepted" if score > config.t1 else "uncertain",
+            variant.rotation, variant.scale, "accepted" if score > config.match.t1 else "uncertain",
         )
         for score, row, col, variant in kept
     ]

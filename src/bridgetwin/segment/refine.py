@@ -49,15 +49,15 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     out = np.zeros(len(sth), dtype=bool)
     if not candidates.any():
         return out
-    index, lowest = terrain_cells(sth, config.ground_cell)
-    reach = max(int(round(config.ground_reach / config.ground_cell)), 1)
+    index, lowest = terrain_cells(sth, config.ground.ground_cell)
+    reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
     finite = np.where(np.isfinite(lowest), lowest, np.inf)
     around = ndimage.minimum_filter(finite, size=2 * reach + 1, mode="constant", cval=np.inf)
-    terrain = np.isfinite(finite) & (finite <= around + config.ground_slope * config.ground_reach)
-    terrain = grow_terrain(finite, terrain, config.ground_step)
+    terrain = np.isfinite(finite) & (finite <= around + config.ground.ground_slope * config.ground.ground_reach)
+    terrain = grow_terrain(finite, terrain, config.ground.ground_step)
     level = np.where(terrain, finite, -np.inf).ravel()
     chosen = np.flatnonzero(candidates)
-    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground_clearance
+    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
     return out
 
 
@@ -87,8 +87,8 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
     (:func:`ground_points`); the caller unlabels them. label : (N,) uint8 class ids."""
-    ids = [key for key, name in classes.items() if name in config.ground_classes]
-    if config.ground_clearance is None or not ids:
+    ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
+    if config.ground.ground_clearance is None or not ids:
         return np.zeros(len(label), dtype=bool)
     return ground_points(sth, np.isin(label, ids), config)
 
@@ -231,12 +231,12 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
     def dig(index):
         return None if depth is None else depth[index]
 
-    coef, _, _, rms = _refit_line(uh[out_points, along], uh[out_points, across], dig(out_points), config.line_tolerance)
+    coef, _, _, rms = _refit_line(uh[out_points, along], uh[out_points, across], dig(out_points), config.split.line_tolerance)
     plane = None
-    if rms > config.line_tolerance and depth is not None:
+    if rms > config.split.line_tolerance and depth is not None:
         # not a line in the section but a plane in 3D (the edge row of a face seen side-on,
         # a pier head in an elevation; a soffit sloping within the slab), or neither
-        plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
+        plane = _robust_plane(_points3d(uh, depth, out_points), config.split.line_tolerance)
         if plane is None:
             _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
             return
@@ -247,10 +247,10 @@ def _split_run(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poin
         return (_points3d(uh, depth, index) - plane[0]) @ plane[1]
 
     owner = int(np.bincount(label[out_points]).argmax())
-    movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.line_reclaim else (element, 0))]
+    movable = in_points[np.isin(label[in_points], (element, 0, owner) if config.split.line_reclaim else (element, 0))]
     off = distance(movable)
-    on = np.abs(off) <= config.line_tolerance
-    if config.line_reclaim and owner != element:
+    on = np.abs(off) <= config.split.line_tolerance
+    if config.split.line_reclaim and owner != element:
         rest = points.of(np.setdiff1d(mask_flat, inside))
         rest = rest[label[rest] == element]
         if len(rest):
@@ -294,7 +294,7 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
     in_points = points.of(inside)
     if len(out_points) < 3 or len(in_points) == 0:
         return
-    plane = _robust_plane(_points3d(uh, depth, out_points), config.line_tolerance)
+    plane = _robust_plane(_points3d(uh, depth, out_points), config.split.line_tolerance)
     owner = int(np.bincount(label[out_points]).argmax())
     movable = in_points[np.isin(label[in_points], (element, 0))]
     if plane is None:
@@ -303,7 +303,7 @@ def _split_face(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, poi
         _split_nearest(label, uh, depth, points, out_points, in_points, mask_flat, inside, element)
         return
     centre, normal = plane
-    near = np.abs((_points3d(uh, depth, movable) - centre) @ normal) <= config.line_tolerance
+    near = np.abs((_points3d(uh, depth, movable) - centre) @ normal) <= config.split.line_tolerance
     label[movable[near]] = owner
 
 
@@ -337,16 +337,16 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids
     """
     out = label.copy()
-    if config.grow_reach is None or not (label > 0).any():
+    if config.claim.grow_reach is None or not (label > 0).any():
         return out
     open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
     # an open point out of reach of every labeled point can only be reached, one step
     # later, by the points labeled in between: each step searches those alone
     sources = np.flatnonzero(out > 0)
-    for _ in range(config.grow_steps):
+    for _ in range(config.claim.grow_steps):
         if len(open_points) == 0:
             break
-        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
+        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.claim.grow_reach,
                                                       workers=-1)
         found = np.isfinite(distance)
         taken = found.any(axis=1)
@@ -429,14 +429,14 @@ def split_feet(
 
     Arguments as in :func:`split_lines`; ``match_mask`` is the element's labeling mask.
     """
-    if config.foot_reach is None:
+    if config.split.foot_reach is None:
         return
     height, width = shape
     clipped = _clip_window(occupied, match_mask, origin)
     if clipped is None:
         return
     rows, cols, window, mask = clipped
-    reach = config.pixels(config.foot_reach)
+    reach = config.pixels(config.split.foot_reach)
     band = foot_band(mask, reach)
     # runs through the band or ending within reach of it (the foot overhangs the run's end)
     wide = ndimage.binary_dilation(band, np.ones((1, 2 * reach + 1), dtype=bool)) & ~mask
@@ -475,22 +475,22 @@ def _stand_on(label: np.ndarray, uh: np.ndarray, depth: np.ndarray | None, surfa
     def dig(index):
         return None if depth is None else depth[index]
 
-    coef, _, kept, rms = _refit_line(uh[surface, 0], uh[surface, 1], dig(surface), config.foot_tolerance)
+    coef, _, kept, rms = _refit_line(uh[surface, 0], uh[surface, 1], dig(surface), config.split.foot_tolerance)
     surface = surface[kept]
-    if rms > config.foot_tolerance:
+    if rms > config.split.foot_tolerance:
         return  # not one plane (a pier top seen with its faces in a thick slice): no surface
     owner = int(np.bincount(label[surface]).argmax())
     keep = np.isin(label[moving], (element, 0, owner))
     movable, over = moving[keep], over[keep]
     off = _line_distance(coef, uh[movable, 0], uh[movable, 1], dig(movable))
-    up = movable[off > config.foot_tolerance]
+    up = movable[off > config.split.foot_tolerance]
     if len(up):
         distance, _ = cKDTree(_points3d(uh, depth, own)).query(
-            _points3d(uh, depth, up), k=1, distance_upper_bound=config.foot_reach
+            _points3d(uh, depth, up), k=1, distance_upper_bound=config.split.foot_reach
         )
         label[up[np.isfinite(distance)]] = element
     if owner != 0:
-        label[movable[(np.abs(off) <= config.foot_tolerance) & over]] = owner
+        label[movable[(np.abs(off) <= config.split.foot_tolerance) & over]] = owner
 
 
 def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: np.ndarray, own: np.ndarray,
@@ -510,7 +510,7 @@ def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: n
     the point's pixel in the neighbouring slice on ``side`` (+1 the next slice, higher
     depth; -1 the previous one); 0 = none.
     """
-    if config.depth_tolerance is None:
+    if config.split.depth_tolerance is None:
         return
     chosen = np.flatnonzero(own & (beyond > 0) & (label > 0) & (beyond != label) & (section >= 0))
     if len(chosen) == 0:
@@ -518,11 +518,11 @@ def split_depth(label: np.ndarray, uh: np.ndarray, depth: np.ndarray, section: n
     for k, winner in np.unique(np.column_stack([section[chosen], label[chosen]]), axis=0):
         mine = chosen[(section[chosen] == k) & (label[chosen] == winner)]
         rest = np.flatnonzero((section == k) & (label == winner) & own & ((beyond == 0) | (beyond == winner)))
-        plane = _face_plane(uh, depth, rest, config.depth_tolerance)
+        plane = _face_plane(uh, depth, rest, config.split.depth_tolerance)
         if plane is None:
             continue
         off = depth[mine] - (plane[0] + plane[1] * uh[mine, 0] + plane[2] * uh[mine, 1])
-        moved = mine[off * side > config.depth_tolerance]
+        moved = mine[off * side > config.split.depth_tolerance]
         label[moved] = beyond[moved]
 
 

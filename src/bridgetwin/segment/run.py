@@ -82,7 +82,7 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
     top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
     follows the deck top, so a deck scanned only in pieces still counts whole). None when
     neither is known (matching is then not restricted)."""
-    half_t, half_h = config.deck_band
+    half_t, half_h = config.section.deck_band
     band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
     if band.sum() < 10:
         return axis_range
@@ -95,10 +95,10 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
 def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
     """(K,) bool: cross-sections reaching within ``extent_margin`` of the deck extent."""
     keep = np.ones(len(slicing.stack), dtype=bool)
-    if extent is None or config.extent_margin is None or slicing.view != "cross":
+    if extent is None or config.section.extent_margin is None or slicing.view != "cross":
         return keep
     half = 0.5 * slicing.thickness
-    lo, hi = extent[0] - config.extent_margin, extent[1] + config.extent_margin
+    lo, hi = extent[0] - config.section.extent_margin, extent[1] + config.section.extent_margin
     return (slicing.centres + half >= lo) & (slicing.centres - half <= hi)
 
 
@@ -106,10 +106,10 @@ def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tu
     """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
     offset of every longitudinal template and, with ``mirror``, its mirror across the axis
     (the bearings right of the axis); else the axis itself."""
-    if config.longitudinal_offsets:
-        return tuple(config.longitudinal_offsets)
+    if config.section.longitudinal_offsets:
+        return tuple(config.section.longitudinal_offsets)
     offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
-    if config.mirror:
+    if config.match.mirror:
         offsets |= {-o for o in offsets}
     return tuple(sorted(offsets)) or (0.0,)
 
@@ -119,12 +119,12 @@ def _match_view(
     extent: tuple[float, float] | None = None, deck: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
     """Every match of ``templates`` in the occupied sections of ``slicing`` within
-    ``extent``, those of a deck class (``config.deck_classes``) within ``deck`` (the
+    ``extent``, those of a deck class (``config.match.deck_classes``) within ``deck`` (the
     structure goes on beyond the deck: wing walls, approach slabs); and the count of
     (section, template variant) pairs tried."""
-    groups = [(t, sided_templates(t) if config.mirror else [t]) for t in templates]
+    groups = [(t, sided_templates(t) if config.match.mirror else [t]) for t in templates]
     prepared = [
-        [replace(v, sided=len(sides) > 1) for v in variants(side, config.pixel_size, config)]
+        [replace(v, sided=len(sides) > 1) for v in variants(side, config.section.pixel_size, config)]
         for _, sides in groups for side in sides
     ]
     owners = [t for t, sides in groups for _ in sides]
@@ -141,11 +141,11 @@ def _match_view(
     operations = 0
     occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
     on_deck = _in_extent(slicing, deck, config)
-    of_deck = [t.class_name in config.deck_classes for t in owners]
+    of_deck = [t.class_name in config.match.deck_classes for t in owners]
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.support_reach))
+        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.match.support_reach))
         for template_variants, deck_class in zip(prepared, of_deck):
             if deck_class and not on_deck[k]:
                 continue
@@ -155,7 +155,7 @@ def _match_view(
 
 
 def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentConfig) -> np.ndarray:
-    default = config.uncertain != "reject"
+    default = config.match.uncertain != "reject"
     return np.array(
         [m.status == "accepted" or decisions.get(m.key, default) for m in matches], dtype=bool
     )
@@ -239,14 +239,14 @@ def _label_view(
     for match, keep in zip(matches, kept):
         if keep and match.view == slicing.view:
             by_section.setdefault(match.section, []).append(match)
-    by_section = _spread(by_section, len(slicing.stack), int(round(config.spread / slicing.thickness)),
-                         config.spread_small)
+    by_section = _spread(by_section, len(slicing.stack), int(round(config.claim.spread / slicing.thickness)),
+                         config.claim.spread_small)
     rings = np.zeros(slicing.stack.shape, dtype=bool)
     large = np.zeros(slicing.stack.shape, dtype=bool)  # pixels won by a larger element (own match or lent)
     for k, section_matches in by_section.items():
         stack[k], scores[k], owner = claim_image(
-            slicing.shape, section_matches, class_ids, config.pixels(config.mask_dilation), slicing.stack[k],
-            config.tie_margin, rings[k],
+            slicing.shape, section_matches, class_ids, config.pixels(config.claim.mask_dilation), slicing.stack[k],
+            config.claim.tie_margin, rings[k],
         )
         wide = np.array([not is_small(m.mask) for m in section_matches] + [False])
         large[k] = wide[owner]  # (owner -1 = none: the appended False)
@@ -256,11 +256,11 @@ def _label_view(
     score = np.full(len(flat), -1.0, dtype=np.float32)
     label[inside] = stack.ravel()[flat[inside]]
     score[inside] = scores.ravel()[flat[inside]]
-    if config.ring_reach is not None and sth is not None:
+    if config.claim.ring_reach is not None and sth is not None:
         ring = np.zeros(len(flat), dtype=bool)
         ring[inside] = rings.ravel()[flat[inside]]
-        nearest_core(sth, label, ring, config.ring_reach)
-    if config.depth_tolerance is not None and depth is not None and slicing.view == "cross":  # contiguous slabs
+        nearest_core(sth, label, ring, config.claim.ring_reach)
+    if config.split.depth_tolerance is not None and depth is not None and slicing.view == "cross":  # contiguous slabs
         own = np.zeros(len(flat), dtype=bool)  # won by a larger element's own match
         own[inside] = large.ravel()[flat[inside]] & (score[inside] >= 0)
         for side in (1, -1):  # the larger element the next or the previous slice holds in the same pixel
@@ -269,7 +269,7 @@ def _label_view(
             there[there] = large.ravel()[flat[there] + side * stack[0].size]
             beyond[there] = stack.ravel()[flat[there] + side * stack[0].size]
             split_depth(label, uh, depth, slicing.section, own, beyond, side, config)
-    if config.line_tolerance is not None:
+    if config.split.line_tolerance is not None:
         _split_lines(slicing, by_section, class_ids, config, flat, uh, label, depth)
     better = (label > 0) & (score > point_score)
     point_label[better] = label[better]
@@ -314,15 +314,15 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
 
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
-    ``config.max_template_pixels``, before it is rescaled."""
+    ``config.section.max_template_pixels``, before it is rescaled."""
     h, w = template.image.shape
-    scale = template.pixel_size / config.pixel_size
+    scale = template.pixel_size / config.section.pixel_size
     scaled = float(h) * float(w) * scale * scale
-    if scaled > config.max_template_pixels:
-        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.pixel_size:g} m,"
+    if scaled > config.section.max_template_pixels:
+        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.section.pixel_size:g} m,"
         raise TemplateError(
             f"template {template.name}: {h} x {w} px{at} is more than max_template_pixels "
-            f"({config.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
+            f"({config.section.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
         )
 
 
@@ -338,7 +338,7 @@ def segment_cloud(
 
     alignment : the bridge axis; None = estimate it from the cloud
     decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
-        others follow ``config.uncertain`` ("ask" keeps them, pending review)
+        others follow ``config.match.uncertain`` ("ask" keeps them, pending review)
     Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
     """
     cloud.require_points("segmentation")
@@ -404,7 +404,7 @@ def segment_cloud(
         view_score = np.full(len(cloud), -1.0, dtype=np.float32)
         # an elevation mask is an element's side face: grown, it would only reach into the
         # faces around it (a pier head, a girder web) that the cross-sections label
-        view_config = config if view == "cross" else replace(config, mask_dilation=0.0)
+        view_config = config if view == "cross" else replace(config, claim=replace(config.claim, mask_dilation=0.0))
         labels[view] = _label_view(
             slicing, matches, kept, class_ids, view_config, view_label, view_score,
             sth[:, 1:] if view == "cross" else sth[:, [0, 2]], sth[:, 0] if view == "cross" else sth[:, 1], sth,

@@ -65,8 +65,8 @@ def auto_thickness(frame: AxisFrame, config: SegmentConfig) -> float:
     The upper bound (1 m by default) keeps slices thinner than the smallest element along
     the axis (bearings, pier heads), so an element is never smeared across a whole slice.
     """
-    if config.thickness is not None:
-        return float(config.thickness)
+    if config.section.thickness is not None:
+        return float(config.section.thickness)
     angle = np.unwrap(np.arctan2(frame.tangents[:, 1], frame.tangents[:, 0]))
     if len(angle) > 2:
         curvature = np.abs(np.gradient(angle, frame.stations))
@@ -75,8 +75,8 @@ def auto_thickness(frame: AxisFrame, config: SegmentConfig) -> float:
         kappa = float(curvature.max())
     else:
         kappa = 0.0
-    limit = np.inf if kappa < 1e-9 else np.sqrt(8.0 * config.pixel_size / kappa)
-    return float(np.clip(limit, config.min_thickness, config.max_thickness))
+    limit = np.inf if kappa < 1e-9 else np.sqrt(8.0 * config.section.pixel_size / kappa)
+    return float(np.clip(limit, config.section.min_thickness, config.section.max_thickness))
 
 
 def _extent(values: np.ndarray, pixel_size: float, max_side: int) -> tuple[float, float]:
@@ -91,13 +91,13 @@ def _extent(values: np.ndarray, pixel_size: float, max_side: int) -> tuple[float
 
 def check_stack_size(count: int, height: int, width: int, config: SegmentConfig) -> None:
     """Refuse ``count`` section images of ``height`` x ``width`` pixels before they are
-    allocated when they would take more than ``config.max_stack_bytes``."""
+    allocated when they would take more than ``config.section.max_stack_bytes``."""
     size = float(count) * float(height) * float(width)
-    if size > config.max_stack_bytes:
+    if size > config.section.max_stack_bytes:
         raise ParameterError(
             f"segment: {count:,} sections of {height:,} x {width:,} px would take {size / 2**30:,.1f} GiB, "
-            f"more than max_stack_bytes ({config.max_stack_bytes / 2**30:g} GiB); raise pixel_size "
-            f"(now {config.pixel_size:g} m) or the section thickness"
+            f"more than max_stack_bytes ({config.section.max_stack_bytes / 2**30:g} GiB); raise pixel_size "
+            f"(now {config.section.pixel_size:g} m) or the section thickness"
         )
 
 
@@ -112,12 +112,12 @@ def _rasterize(
     """Pixels of (u, h) on a grid shared by ``count`` slices; returns row, col, stack, u0, h0.
     u_range : (min, max) of u the images cover, metres; None = the points' extent, within
     ``max_image_side``."""
-    px = config.pixel_size
+    px = config.section.pixel_size
     chosen = section >= 0
     if not chosen.any():
         raise SegmentationError("segment: no point lies in any section; check the axis")
-    u_lo, u_hi = _extent(u[chosen], px, config.max_image_side) if u_range is None else u_range
-    h_lo, h_hi = _extent(h[chosen], px, config.max_image_side)
+    u_lo, u_hi = _extent(u[chosen], px, config.section.max_image_side) if u_range is None else u_range
+    h_lo, h_hi = _extent(h[chosen], px, config.section.max_image_side)
     u0 = np.floor(u_lo / px) * px
     h0 = np.ceil(h_hi / px) * px
     if h0 == h_hi:
@@ -149,7 +149,7 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     centres = start + (np.arange(count) + 0.5) * thickness
     row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config)
     images = tuple(
-        SectionImage(stack[k], config.pixel_size, t0, h0, float(centres[k]), thickness, "cross")
+        SectionImage(stack[k], config.section.pixel_size, t0, h0, float(centres[k]), thickness, "cross")
         for k in range(count)
     )
     return Slicing("cross", centres, thickness, section.astype(np.int32), row, col, stack, images)
@@ -168,7 +168,7 @@ def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig,
     offsets = np.asarray(sorted(float(o) for o in offsets), dtype=np.float64)
     if len(offsets) == 0:
         raise SegmentationError("segment: longitudinal sections need at least one offset")
-    half = 0.5 * config.longitudinal_thickness
+    half = 0.5 * config.section.longitudinal_thickness
     distance = np.abs(sth[:, 1:2] - offsets[None, :])
     nearest = np.argmin(distance, axis=1)
     section = np.where(distance[np.arange(len(sth)), nearest] < half, nearest, -1)
@@ -177,12 +177,12 @@ def longitudinal_sections(sth: np.ndarray, offsets, config: SegmentConfig,
     row, col, stack, s0, h0 = _rasterize(section, sth[:, 0], sth[:, 2], len(offsets), config, stations)
     images = tuple(
         SectionImage(
-            stack[k], config.pixel_size, s0, h0, float(offsets[k]), config.longitudinal_thickness,
+            stack[k], config.section.pixel_size, s0, h0, float(offsets[k]), config.section.longitudinal_thickness,
             "longitudinal",
         )
         for k in range(len(offsets))
     )
     return Slicing(
-        "longitudinal", offsets, config.longitudinal_thickness, section.astype(np.int32), row, col,
+        "longitudinal", offsets, config.section.longitudinal_thickness, section.astype(np.int32), row, col,
         stack, images,
     )

@@ -95,7 +95,7 @@ def segment_files(
         "cloud": str(Path(cloud_path).resolve()),
         "templates": str(Path(templates_dir).resolve()),
         "axis": None if axis_path is None else str(Path(axis_path).resolve()),
-        "config": {k: (list(v) if isinstance(v, tuple) else v) for k, v in asdict(config).items()},
+        "config": asdict(config),  # one table per group
     }
     write_outputs(result, out, inputs, known)
     return result
@@ -103,7 +103,9 @@ def segment_files(
 
 def relabel(out: str | Path) -> SegmentationResult:
     """Re-run the segmentation recorded in ``out/matching.json`` with the axis it used and
-    the decisions of ``out/review.json``, rewriting the outputs."""
+    the decisions of ``out/review.json``, rewriting the outputs. The recorded options
+    (one table per group; flat, as older folders hold them, read too) are checked as any
+    other's."""
     out = Path(out)
     path = out / "matching.json"
     fix = "re-run `bridgetwin segment`"
