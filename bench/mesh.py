@@ -30,7 +30,7 @@ from scipy.spatial import cKDTree
 
 from bridgetwin.evaluate.mesh import evaluate_mesh, volume_above_ground
 from bridgetwin.io.atomic import atomic_path
-from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, MeshConfig
+from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, DesignConfig, MeshConfig
 from bridgetwin.mesh.partition import split_components
 from bridgetwin.mesh.robust import estimate_spacing
 from bridgetwin.mesh.stage import (
@@ -41,6 +41,9 @@ from bridgetwin.mesh.stage import (
 )
 
 PLANAR = {"pier", "bearing", "road_divider"}  # only planar faces (paper, section 5.2)
+
+#: points per instance used for point-to-mesh distances
+DEVIATION_SAMPLE = 20000
 
 
 def seen_share(truth, points: np.ndarray, reach: float = 0.06, sample: int = 4000) -> float:
@@ -69,11 +72,11 @@ def segmented(bridge, cloud, templates, estimate_axis: bool = False):
     axis frame segment used: the design axis, or (``estimate_axis``, as the pipeline
     does without an axis file) the one it estimates from the cloud."""
     from bridgetwin.axis.frame import axis_frame
-    from bridgetwin.segment.config import SegmentConfig
+    from bridgetwin.segment.config import MatchConfig, SegmentConfig
     from bridgetwin.segment.files import instance_records
     from bridgetwin.segment.run import segment_cloud
 
-    config = SegmentConfig(uncertain="accept")  # the demo project's policy
+    config = SegmentConfig(match=MatchConfig(uncertain="accept"))  # the demo project's policy
     result = segment_cloud(cloud, templates, None if estimate_axis else bridge.alignment, config, decisions=None)
     return result.cloud, instance_records(result), axis_frame(result.alignment)
 
@@ -127,14 +130,14 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                       "completion": result.params.get("completion"), "surface": result.params.get("surface"),
                       "warnings": list(result.warnings)}
             if result.ok:
-                m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, config.deviation_sample)
+                m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, DEVIATION_SAMPLE)
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation,
                               p95_deviation=m.p95_deviation, volume=m.volume)
                 record["mean_deviation_kept"] = m.mean_deviation
                 if result.params.get("dropped"):  # the same points without the specks left out
-                    kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.spacing_sample), config)[0])
+                    kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.clean.spacing_sample), config)[0])
                     record["mean_deviation_kept"] = evaluate_mesh(
-                        result.mesh, xyz[kept], None, result.method, result.seconds, config.deviation_sample
+                        result.mesh, xyz[kept], None, result.method, result.seconds, DEVIATION_SAMPLE
                     ).mean_deviation
             else:
                 record.update(watertight=False, mean_deviation=None, p95_deviation=None, volume=None,
@@ -288,7 +291,8 @@ def main() -> None:
                         help="sweep templates as matched, without registering them onto the points")
     parser.add_argument("--out", default="bench/results/mesh.json")
     args = parser.parse_args()
-    config = MeshConfig(small_from_design=not args.hull_small, complete_from_design=not args.no_completion)
+    config = MeshConfig(design=DesignConfig(small_from_design=not args.hull_small,
+                                       complete_from_design=not args.no_completion))
     rows, details = [], []
     for preset in args.presets.split(","):
         for incomplete in (float(v) for v in args.incomplete.split(",")):

@@ -56,5 +56,5 @@ def test_bad_input_exits_with_code_2_and_one_line(tmp_path, labeled):
     method = run("mesh", str(labeled[0]), "-o", str(tmp_path / "m"), "--method", "marching")
     assert method.returncode == 2 and "unknown method" in method.stderr
     cells = run("mesh", str(labeled[0]), "-o", str(tmp_path / "m"), "--cells", "2,x,1")
-    assert cells.returncode == 2 and "--cells" in cells.stderr
+    assert cells.returncode == 2 and "partition.cells" in cells.stderr
     assert not (tmp_path / "m" / "meshes.json").exists()

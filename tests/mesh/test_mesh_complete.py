@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from bridgetwin.core.types import Template
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import DesignConfig, MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.stage import SweepHint, mesh_instance
 from bridgetwin.axis.frame import axis_frame
@@ -63,7 +63,7 @@ def test_the_inner_cell_is_completed_from_the_design_even_when_the_axis_lies_off
     assert surface["design"] == pytest.approx(cell_share, abs=0.08)
     assert surface["points"] + surface["design"] == pytest.approx(1.0, abs=1e-3) and surface["closed"] == 0.0
     as_matched = mesh_instance(axis.from_sth(sth), "box_girder", 1, "sweep", axis, SweepHint(template=_box_template()),
-                               MeshConfig(complete_from_design=False))
+                               MeshConfig(design=DesignConfig(complete_from_design=False)))
     if shift != (0.0, 0.0):  # without registering, the matched place leaves the section off the points
         off = abs(mesh_volume(as_matched.mesh) / (TRUE_AREA * length) - 1)
         assert off > abs(mesh_volume(result.mesh) / (TRUE_AREA * length) - 1)

@@ -5,12 +5,12 @@ import pytest
 
 from bridgetwin.axis import axis_frame
 from bridgetwin.core.types import Alignment, Template
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import DesignConfig, MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.stage import SweepHint, mesh_instance
 
 PX = 0.1
-DESIGN = MeshConfig(small_from_design=True)
+DESIGN = MeshConfig(design=DesignConfig(small_from_design=True))
 WIDTH, HEIGHT, LENGTH = 0.8, 0.3, 0.6  # across, up, along the axis, metres
 CENTRE = (20.0, -1.2, -2.65)  # station, offset, height of the bearing's centre
 
@@ -78,7 +78,7 @@ def test_without_an_elevation_the_length_comes_from_the_points_and_without_a_tem
     assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
     alone = mesh_instance(xyz, "bearing", 1, "auto", frame, None, DESIGN)
     switched_off = mesh_instance(xyz, "bearing", 1, "auto", frame, SweepHint(section, source="segment"),
-                                 MeshConfig(small_from_design=False))
+                                 MeshConfig(design=DesignConfig(small_from_design=False)))
     assert switched_off.method == "partition" and "design" not in switched_off.params
     assert switched_off.params["completion"] == {"template": None, "status": "points only"}
     assert alone.method == "partition" and "solid" not in alone.params

@@ -6,7 +6,7 @@ import shapely
 from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.types import Alignment, Template
 from bridgetwin.evaluate.mesh import point_mesh_distance
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import FitConfig, MeshConfig
 from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.profile import profiles_from_template
@@ -56,7 +56,7 @@ def test_a_profile_fitted_to_the_points_deviates_less_than_the_drawn_template(rn
     xyz = axis.from_sth(sth)
     hint = SweepHint(template=drawn_template(BARRIER, pixel))
     fitted = mesh_instance(xyz, "road_divider", 1, "sweep", axis, hint)
-    drawn = mesh_instance(xyz, "road_divider", 1, "sweep", axis, hint, MeshConfig(fit_profile=False))
+    drawn = mesh_instance(xyz, "road_divider", 1, "sweep", axis, hint, MeshConfig(fit=FitConfig(fit_profile=False)))
     assert fitted.ok and drawn.ok and is_watertight(fitted.mesh)
     deviation = {
         name: point_mesh_distance(xyz[:5000], r.mesh.vertices, r.mesh.faces).mean()
@@ -76,7 +76,7 @@ def test_an_edge_whose_points_bend_is_split_at_the_bend(rng):
     template = drawn_template(box, 0.1)
     th = scanned_faces(roof, rng)[:, 1:]
     profiles = profiles_from_template(template, 0.01, shrink=1.0)
-    fitted, report = fit_profiles_to_points(profiles, th, 0.1, MeshConfig(fit_max_turn_deg=30.0))
+    fitted, report = fit_profiles_to_points(profiles, th, 0.1, MeshConfig(fit=FitConfig(fit_max_turn_deg=30.0)))
     assert report.splits >= 1 and not report.kept_template
     ridge = fitted[0].outer[np.argmax(fitted[0].outer[:, 1])]
     assert ridge == pytest.approx([0.0, 1.3], abs=0.03)

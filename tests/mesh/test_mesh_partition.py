@@ -3,11 +3,11 @@ import pytest
 import trimesh
 
 from bridgetwin.axis.frame import axis_frame
-from bridgetwin.core.errors import MeshError
+from bridgetwin.core.errors import MeshError, ParameterError
 from bridgetwin.core.types import Alignment
 from bridgetwin.mesh.frames import axis_element_frame, pca_frame
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import MeshConfig, PartitionConfig
 from bridgetwin.mesh.partition import choose_partition, partition_mesh
 from bridgetwin.mesh.robust import denoise_to_planes, estimate_spacing
 
@@ -24,7 +24,8 @@ def test_a_noisy_box_gives_a_watertight_mesh_within_three_percent_of_its_volume(
 
 def test_the_partition_parameters_are_recorded_and_can_be_overridden(noisy_box):
     _, points = noisy_box
-    mesh, params = partition_mesh(points, pca_frame(points), "pier", 1, cells=(3, 1, 1), overlap=0.1)
+    given = MeshConfig(partition=PartitionConfig(cells=(3, 1, 1), overlap=0.1))
+    mesh, params = partition_mesh(points, pca_frame(points), "pier", 1, given)
     assert params.cells == (3, 1, 1) and params.overlap == 0.1 and params.source == "given"
     assert params.to_dict()["spacing"] > 0
 
@@ -96,10 +97,9 @@ def test_three_points_or_a_plane_raise_a_mesh_error(rng):
         partition_mesh(nan, pca_frame(rng.random((50, 3))), "bearing", 3)
 
 
-def test_cells_that_are_not_integers_above_zero_raise_a_mesh_error(noisy_box):
-    _, points = noisy_box
-    with pytest.raises(MeshError, match="cells"):
-        partition_mesh(points, pca_frame(points), "pier", 1, cells=(0, 1, 1))
+def test_cells_that_are_not_integers_above_zero_are_refused_naming_the_option():
+    with pytest.raises(ParameterError, match="partition.cells"):
+        MeshConfig(partition=PartitionConfig(cells=(0, 1, 1)))
 
 
 def test_a_gap_along_the_element_is_bridged_by_the_cells_beside_it(rng):
@@ -171,8 +171,8 @@ def test_an_element_seen_by_few_points_is_cut_into_few_cells(rng):
     points = scan_points(bar, 70, 0.002, rng)
     local = pca_frame(points).to_local(points)
     params = choose_partition(local, estimate_spacing(points), MeshConfig())
-    assert np.prod(params.cells) <= 70 // MeshConfig().points_per_cell
-    assert np.prod(choose_partition(local, estimate_spacing(points), MeshConfig(points_per_cell=1)).cells) > 2
+    assert np.prod(params.cells) <= 70 // MeshConfig().partition.points_per_cell
+    assert np.prod(choose_partition(local, estimate_spacing(points), MeshConfig(partition=PartitionConfig(points_per_cell=1))).cells) > 2
     mesh, _ = partition_mesh(points, pca_frame(points), "bearing", 1)
     distance = np.abs(trimesh.proximity.ProximityQuery(mesh.to_trimesh()).signed_distance(points))
     assert distance.max() < 0.01

@@ -61,11 +61,11 @@ def trimesh_mesh_of(box: trimesh.Trimesh):
 
 def test_a_negative_or_nan_mesh_parameter_is_refused_by_name():
     from bridgetwin.core.errors import ParameterError
-    from bridgetwin.mesh.config import MeshConfig
+    from bridgetwin.mesh.config import AcrossConfig, BaselineConfig, MeshConfig, PartitionConfig
 
     with pytest.raises(ParameterError, match="across_side_band"):
-        MeshConfig(across_side_band=-0.1)
+        MeshConfig(across=AcrossConfig(across_side_band=-0.1))
     with pytest.raises(ParameterError, match="overlap_spacings"):
-        MeshConfig(overlap_spacings=float("nan"))
+        MeshConfig(partition=PartitionConfig(overlap_spacings=float("nan")))
     with pytest.raises(ParameterError, match="bpa_radii_spacings"):
-        MeshConfig(bpa_radii_spacings=(1.0, -2.0))
+        MeshConfig(baseline=BaselineConfig(bpa_radii_spacings=(1.0, -2.0)))

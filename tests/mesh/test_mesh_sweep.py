@@ -3,7 +3,7 @@ import pytest
 
 from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.types import Alignment, Template
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import DesignConfig, MeshConfig, SweepConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.profile import profiles_from_points, profiles_from_template, sweep_mesh, sweep_stations
 from bridgetwin.mesh.stage import SweepHint, mesh_instance
@@ -43,7 +43,7 @@ def test_the_sweep_runs_through_the_matched_stations_only():
     s = np.linspace(0, 40, 400)
     points = axis.from_sth(np.column_stack([s, np.where(np.arange(400) % 2, 2.0, -2.0), -2.0 * (s % 1.0)]))
     hint = SweepHint(template=hollow_box_template(), stations=np.array([10.0, 15.0, 30.0]))
-    as_drawn = MeshConfig(template_shrinks=(0.0,), complete_from_design=False)
+    as_drawn = MeshConfig(sweep=SweepConfig(template_shrinks=(0.0,)), design=DesignConfig(complete_from_design=False))
     result = mesh_instance(points, "box_girder", 1, "sweep", axis, hint, as_drawn)
     assert result.ok and result.params["stations"] == [10.0, 30.0]
     assert result.params["profile"].startswith("template box")

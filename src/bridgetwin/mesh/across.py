@@ -115,12 +115,12 @@ def section_pixel(points: np.ndarray, config: MeshConfig) -> float:
     ``across_pixel_spacings`` point spacings of ``points`` (N, 3) when that is coarser, so
     the image's closing joins the points of a sparsely scanned face."""
     if len(points) < 2:
-        return config.sweep_pixel
+        return config.sweep.sweep_pixel
     try:
-        spacing = estimate_spacing(points, config.spacing_sample)
+        spacing = estimate_spacing(points, config.clean.spacing_sample)
     except MeshError:  # all points coincide
-        return config.sweep_pixel
-    return max(config.sweep_pixel, config.across_pixel_spacings * spacing)
+        return config.sweep.sweep_pixel
+    return max(config.sweep.sweep_pixel, config.across.across_pixel_spacings * spacing)
 
 
 def _hull_area(th: np.ndarray) -> float:
@@ -145,31 +145,31 @@ def across_profiles(
     (the caller partitions the element). Seen outline edges are then fitted to all points.
     """
     hull = _hull_area(sth[:, 1:])
-    band = config.across_side_band
-    sides = side_coverage(sth, frame.width, band, config.across_side_pixel)
+    band = config.across.across_side_band
+    sides = side_coverage(sth, frame.width, band, config.across.across_side_pixel)
     # a few points (a fragment) may cover more pixels than their hull's area: at most all
     share = min(max(sides) / hull, 1.0) if hull > 0 else 0.0
-    if share >= config.across_side_share:
+    if share >= config.across.across_side_share:
         on_sides = sth[(sth[:, 0] <= band) | (sth[:, 0] >= frame.width - band)]
         pixel = section_pixel(on_sides, config)
-        bottom = float(sth[:, 2].min()) if config.across_fill_down else None
+        bottom = float(sth[:, 2].min()) if config.across.across_fill_down else None
         profiles = profiles_from_points(
-            on_sides, replace(config, sweep_pixel=pixel), fill_down=bottom,
+            on_sides, replace(config, sweep=replace(config.sweep, sweep_pixel=pixel)), fill_down=bottom,
             overhangs=class_name not in STEPPED_CLASSES,
         )
         source = f"points of the side faces: one shows {share:.0%} of the section ({pixel:.3f} m pixels)"
-        if config.across_fill_down:
+        if config.across.across_fill_down:
             source += ", filled down to the lowest point"
     elif class_name in STEPPED_CLASSES:
         pixel = section_pixel(sth, config)
-        profiles = stepped_profiles_from_points(sth, replace(config, sweep_pixel=pixel), back)
+        profiles = stepped_profiles_from_points(sth, replace(config, sweep=replace(config.sweep, sweep_pixel=pixel)), back)
         source = (
             f"points: no side face shows the section ({share:.0%}); the region behind and below "
             f"the points ({pixel:.3f} m pixels)"
         )
     else:
         return None, f"no side face shows the section ({share:.0%})"
-    if config.fit_profile and profiles:
+    if config.fit.fit_profile and profiles:
         profiles, report = fit_profiles_to_points(profiles, sth[:, 1:], pixel, config)
         # the outline fitted is the points' raster outline, not a template's
         source += "; " + report.describe().replace("template outline", "raster outline")
@@ -185,14 +185,14 @@ def across_sweep(
     Returns the closed mesh and its parameters (frame, profile source, extent across),
     or None and the reason when the section cannot be told (the caller partitions).
     """
-    if len(xyz) > config.sweep_sample:
-        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
+    if len(xyz) > config.sweep.sweep_sample:
+        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep.sweep_sample, replace=False)]
     frame = across_frame(xyz, axis)
-    under = frame.axis.to_sth(xyz)[:, 2] <= config.across_max_height
+    under = frame.axis.to_sth(xyz)[:, 2] <= config.across.across_max_height
     if under.sum() < 4:
         raise MeshError(
             f"{class_name}_{instance}: fewer than 4 points lie under the deck top "
-            f"(across_max_height {config.across_max_height} m above the axis); is the axis right?"
+            f"(across_max_height {config.across.across_max_height} m above the axis); is the axis right?"
         )
     if not under.all():  # points of the guardrail or the pavement edge above it
         xyz = xyz[under]

@@ -27,10 +27,10 @@ def _open3d():
 
 def _cloud(xyz: np.ndarray, config: MeshConfig, normals: bool):
     o3d = _open3d()
-    if len(xyz) > config.baseline_max_points:
+    if len(xyz) > config.baseline.baseline_max_points:
         rng = np.random.default_rng(0)
-        xyz = xyz[rng.choice(len(xyz), config.baseline_max_points, replace=False)]
-    spacing = estimate_spacing(xyz, config.spacing_sample)
+        xyz = xyz[rng.choice(len(xyz), config.baseline.baseline_max_points, replace=False)]
+    spacing = estimate_spacing(xyz, config.clean.spacing_sample)
     centre = xyz.mean(axis=0)
     cloud = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(xyz - centre))
     if normals:
@@ -55,7 +55,7 @@ def alpha_shape_mesh(xyz: np.ndarray, class_name: str, instance: int, config: Me
     """Open3D alpha shape with alpha = ``alpha_spacings`` point spacings."""
     o3d = _open3d()
     cloud, centre, spacing = _cloud(xyz, config, normals=False)
-    mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_alpha_shape(cloud, config.alpha_spacings * spacing)
+    mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_alpha_shape(cloud, config.baseline.alpha_spacings * spacing)
     return _element(mesh, centre, class_name, instance)
 
 
@@ -63,7 +63,7 @@ def ball_pivoting_mesh(xyz: np.ndarray, class_name: str, instance: int, config: 
     """Open3D ball pivoting with radii ``bpa_radii_spacings`` point spacings (normals first)."""
     o3d = _open3d()
     cloud, centre, spacing = _cloud(xyz, config, normals=True)
-    radii = o3d.utility.DoubleVector([r * spacing for r in config.bpa_radii_spacings])
+    radii = o3d.utility.DoubleVector([r * spacing for r in config.baseline.bpa_radii_spacings])
     mesh = o3d.geometry.TriangleMesh.create_from_point_cloud_ball_pivoting(cloud, radii)
     return _element(mesh, centre, class_name, instance)
 
@@ -72,8 +72,8 @@ def poisson_mesh(xyz: np.ndarray, class_name: str, instance: int, config: MeshCo
     """Open3D screened Poisson at ``poisson_depth``; low-density vertices trimmed."""
     o3d = _open3d()
     cloud, centre, _ = _cloud(xyz, config, normals=True)
-    mesh, density = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=config.poisson_depth)
+    mesh, density = o3d.geometry.TriangleMesh.create_from_point_cloud_poisson(cloud, depth=config.baseline.poisson_depth)
     density = np.asarray(density)
     if len(density):
-        mesh.remove_vertices_by_mask(density < np.quantile(density, config.poisson_density_quantile))
+        mesh.remove_vertices_by_mask(density < np.quantile(density, config.baseline.poisson_density_quantile))
     return _element(mesh, centre, class_name, instance)

@@ -42,7 +42,7 @@ def mask_is_disk(mask: np.ndarray, config: MeshConfig = MeshConfig()) -> bool:
     if len(rows) == 0:
         return False
     height, width = rows.max() - rows.min() + 1, cols.max() - cols.min() + 1
-    if min(height, width) < config.disk_min_pixels or abs(int(height) - int(width)) > 1:
+    if min(height, width) < config.circle.disk_min_pixels or abs(int(height) - int(width)) > 1:
         return False
     r, c = np.mgrid[rows.min() : rows.max() + 1, cols.min() : cols.max() + 1]
     centre_r, centre_c = rows.min() + height / 2 - 0.5, cols.min() + width / 2 - 0.5
@@ -50,7 +50,7 @@ def mask_is_disk(mask: np.ndarray, config: MeshConfig = MeshConfig()) -> bool:
     disk = (r - centre_r) ** 2 + (c - centre_c) ** 2 <= radius**2
     own = np.asarray(mask, dtype=bool)[r, c]
     iou = np.count_nonzero(disk & own) / max(np.count_nonzero(disk | own), 1)
-    return bool(iou >= config.disk_min_iou)
+    return bool(iou >= config.circle.disk_min_iou)
 
 
 def template_disk(template: Template, anchor=None) -> tuple[np.ndarray, float]:
@@ -94,24 +94,24 @@ def fit_circle(points: np.ndarray, centre: np.ndarray, radius: float, config: Me
     from scipy.optimize import least_squares
 
     points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
-    near = np.flatnonzero(np.linalg.norm(points - centre, axis=1) <= config.circle_search * radius)
-    if len(near) < config.circle_min_points:
+    near = np.flatnonzero(np.linalg.norm(points - centre, axis=1) <= config.circle.circle_search * radius)
+    if len(near) < config.circle.circle_min_points:
         raise MeshError(
-            f"circle: only {len(near)} points near the template's disk; expected at least {config.circle_min_points}"
+            f"circle: only {len(near)} points near the template's disk; expected at least {config.circle.circle_min_points}"
         )
     rng = np.random.default_rng(0)
     pick = points[near]
     votes = pick
-    if len(pick) > config.circle_sample:
-        votes = pick[rng.choice(len(pick), config.circle_sample, replace=False)]
-    triples = rng.integers(0, len(votes), (config.circle_trials, 3))
+    if len(pick) > config.circle.circle_sample:
+        votes = pick[rng.choice(len(pick), config.circle.circle_sample, replace=False)]
+    triples = rng.integers(0, len(votes), (config.circle.circle_trials, 3))
     centres, radii = _circles_through(votes[triples[:, 0]], votes[triples[:, 1]], votes[triples[:, 2]])
-    valid = (radii >= config.circle_min_scale * radius) & (radii <= config.circle_max_scale * radius)
+    valid = (radii >= config.circle.circle_min_scale * radius) & (radii <= config.circle.circle_max_scale * radius)
     if not valid.any():
         raise MeshError(f"circle: no circle of about the template's radius {radius:.3f} m through the points")
     centres, radii = centres[valid], radii[valid]
     distance = np.hypot(votes[None, :, 0] - centres[:, None, 0], votes[None, :, 1] - centres[:, None, 1])
-    support = (np.abs(distance - radii[:, None]) <= config.circle_band).sum(axis=1)
+    support = (np.abs(distance - radii[:, None]) <= config.circle.circle_band).sum(axis=1)
     best = int(np.argmax(support))
     estimate = np.array([*centres[best], radii[best]])
 
@@ -119,16 +119,16 @@ def fit_circle(points: np.ndarray, centre: np.ndarray, radius: float, config: Me
         return np.hypot(xy[:, 0] - p[0], xy[:, 1] - p[1]) - p[2]
 
     for _ in range(2):  # refine on the points of the circle, then once more on the refined set
-        on = np.abs(residual(estimate, pick)) <= config.circle_band
-        if on.sum() < config.circle_min_points:
+        on = np.abs(residual(estimate, pick)) <= config.circle.circle_band
+        if on.sum() < config.circle.circle_min_points:
             raise MeshError(f"circle: only {int(on.sum())} points lie on the fitted circle")
         estimate = least_squares(residual, estimate, args=(pick[on],)).x
     t, h, r = estimate
     r = abs(float(r))
-    if not config.circle_min_scale * radius <= r <= config.circle_max_scale * radius:
+    if not config.circle.circle_min_scale * radius <= r <= config.circle.circle_max_scale * radius:
         raise MeshError(f"circle: fitted radius {r:.3f} m is far from the template's {radius:.3f} m")
     inliers = np.zeros(len(points), dtype=bool)
-    inliers[near[np.abs(residual(estimate, pick)) <= config.circle_band]] = True
+    inliers[near[np.abs(residual(estimate, pick)) <= config.circle.circle_band]] = True
     rms = float(np.sqrt(np.mean(residual(estimate, points[inliers]) ** 2)))
     return CircleFit(np.array([t, h]), r, inliers, rms)
 

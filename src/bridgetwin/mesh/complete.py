@@ -86,7 +86,7 @@ def design_shrink(template: Template, config: MeshConfig) -> float:
     """Pixels the template's outline is moved inward to lie on the design faces:
     ``completion_shrink``, or less for a part so thin that it would vanish
     (:func:`_thickest_shrink`)."""
-    return min(config.completion_shrink, _thickest_shrink(template.mask))
+    return min(config.design.completion_shrink, _thickest_shrink(template.mask))
 
 
 def register_anchor(
@@ -109,26 +109,26 @@ def register_anchor(
     if start is None:
         raise MeshError(f"template {template.name} has no anchor (t, h); add it to its JSON sidecar")
     shrink = design_shrink(template, config)
-    profiles = profiles_from_template(template, config.profile_epsilon, start, shrink)
+    profiles = profiles_from_template(template, config.sweep.profile_epsilon, start, shrink)
     if not profiles:
         raise MeshError(f"template {template.name}: its mask gives no outline")
     if len(th) == 0:
         return Registration((float(start[0]), float(start[1])), 0.0, float("nan"), shrink, float("nan"))
-    pick = th if len(th) <= config.completion_sample else th[
-        np.random.default_rng(0).choice(len(th), config.completion_sample, replace=False)]
-    resolution, reach = config.completion_resolution, config.completion_search
-    field, t0, h0 = _outline_field(profiles, resolution, reach + config.completion_cap)
+    pick = th if len(th) <= config.design.completion_sample else th[
+        np.random.default_rng(0).choice(len(th), config.design.completion_sample, replace=False)]
+    resolution, reach = config.design.completion_resolution, config.design.completion_search
+    field, t0, h0 = _outline_field(profiles, resolution, reach + config.design.completion_cap)
     best = np.zeros(2)
     for step, span in ((4 * resolution, reach), (resolution, 4 * resolution)):
         offsets = np.arange(-span, span + 1e-9, step)
         grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
         grid = grid[np.abs(grid).max(axis=1) <= reach + 1e-9]
         # a flat face fixes only the shift across it: among equal fits, the smallest shift
-        score = _scores(field, t0, h0, resolution, pick, grid, config.completion_cap) \
+        score = _scores(field, t0, h0, resolution, pick, grid, config.design.completion_cap) \
             + 1e-3 * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
     final, unmoved = (float(v) for v in _scores(field, t0, h0, resolution, pick, np.array([best, [0.0, 0.0]]),
-                                                 config.completion_cap))
+                                                 config.design.completion_cap))
     return Registration((float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)),
                         final, shrink, unmoved)
 
@@ -151,9 +151,9 @@ def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) 
     every = np.concatenate([p.outer for p in profiles])
     d_low, d_high = every.min(axis=0), every.max(axis=0)
     low, high = np.quantile(th, [0.005, 0.995], axis=0)
-    seen = (high - low) >= config.completion_seen_share * (d_high - d_low)
-    cut_low = np.where(seen, np.maximum(d_low, low - config.completion_margin), d_low)
-    cut_high = np.where(seen, np.minimum(d_high, high + config.completion_margin), d_high)
+    seen = (high - low) >= config.design.completion_seen_share * (d_high - d_low)
+    cut_low = np.where(seen, np.maximum(d_low, low - config.design.completion_margin), d_low)
+    cut_high = np.where(seen, np.minimum(d_high, high + config.design.completion_margin), d_high)
     cut_high[1] = d_high[1]
     if np.allclose(cut_low, d_low) and np.allclose(cut_high, d_high):
         return profiles, []
@@ -181,9 +181,9 @@ def check_reach(profiles: list[Profile], th: np.ndarray, config: MeshConfig, nam
     every = np.concatenate([p.outer for p in profiles])
     low, high = np.quantile(th, [0.005, 0.995], axis=0)
     beyond = float(max(np.max(low - every.min(axis=0)), np.max(every.max(axis=0) - high), 0.0))
-    if beyond > config.completion_reach:
+    if beyond > config.design.completion_reach:
         raise MeshError(f"{name}: its design section reaches {beyond:.2f} m beyond its points, more than "
-                        f"completion_reach {config.completion_reach} m")
+                        f"completion_reach {config.design.completion_reach} m")
     return beyond
 
 
@@ -198,10 +198,10 @@ def surface_shares(mesh: ElementMesh, xyz: np.ndarray, completed: bool, config: 
     """
     import trimesh
 
-    surface, _ = trimesh.sample.sample_surface(mesh.to_trimesh(), config.surface_sample, seed=0)
+    surface, _ = trimesh.sample.sample_surface(mesh.to_trimesh(), config.design.surface_sample, seed=0)
     pick = xyz if len(xyz) <= 200_000 else xyz[np.random.default_rng(0).choice(len(xyz), 200_000, replace=False)]
     centre = pick.mean(axis=0)
     distance, _ = cKDTree(pick - centre).query(np.asarray(surface) - centre, workers=-1)
-    seen = float(np.mean(distance <= config.surface_reach))
+    seen = float(np.mean(distance <= config.design.surface_reach))
     rest = round(1.0 - seen, 4)
     return {"points": round(seen, 4), "design": rest if completed else 0.0, "closed": 0.0 if completed else rest}

@@ -21,10 +21,6 @@ from bridgetwin.core.types import ElementMesh, Template
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.profile import Profile, profiles_from_mask, sweep_mesh
 
-#: quantiles of the points taken as their range (robust to a stray point)
-_RANGE_QUANTILES = (0.005, 0.995)
-
-
 def _centred_anchor(mask: np.ndarray, pixel_size: float, u: float, h: float) -> tuple[float, float]:
     """(u, h) of the top-left corner of ``mask`` that puts its pixels' bounding box
     centre at (u, h), metres."""
@@ -45,7 +41,7 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     ``completion_shrink`` pixels each side (a face across it was seen; never more than
     the design), else the design's less those pixels (masks are drawn grown for
     matching). Returns the profiles and the (2,) size, metres."""
-    profiles = profiles_from_mask(mask, pixel_size, anchor, config.profile_epsilon, 0.0)
+    profiles = profiles_from_mask(mask, pixel_size, anchor, config.sweep.profile_epsilon, 0.0)
     if not profiles:
         raise MeshError("design solid: the template's mask gives no outline")
     ring = np.concatenate([p.outer for p in profiles])
@@ -53,8 +49,8 @@ def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], spa
     design = high - low
     # the element without the grown pixels: masks hold the pixels the outline passes
     # through and one more (``completion_shrink``, 1.5 px, each side on average)
-    drawn = np.maximum(design - 2 * config.completion_shrink * pixel_size, pixel_size)
-    seen = span >= config.design_seen_share * drawn
+    drawn = np.maximum(design - 2 * config.design.completion_shrink * pixel_size, pixel_size)
+    seen = span >= config.design.design_seen_share * drawn
     size = np.where(seen, np.minimum(span, drawn), drawn)
     middle, factor = 0.5 * (low + high), size / design
 
@@ -70,14 +66,14 @@ def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: M
     ``completion_cap``), searched ``completion_search`` metres about ``centre``, coarse
     then fine; ties go to the smallest move."""
     best = np.zeros(3)
-    for step, reach in ((4 * config.completion_resolution, config.completion_search),
-                        (config.completion_resolution, 4 * config.completion_resolution)):
+    for step, reach in ((4 * config.design.completion_resolution, config.design.completion_search),
+                        (config.design.completion_resolution, 4 * config.design.completion_resolution)):
         offsets = np.arange(-reach, reach + 1e-9, step)
         grid = best + np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 3)
         local = np.abs(sth[None, :, :] - (centre + grid)[:, None, :]) - half  # (K, N, 3)
         outside = np.linalg.norm(np.maximum(local, 0.0), axis=2)
         inside = np.minimum(np.max(local, axis=2), 0.0)  # minus the distance to the nearest face
-        distance = np.minimum(outside - inside, config.completion_cap)
+        distance = np.minimum(outside - inside, config.design.completion_cap)
         score = np.sqrt(np.mean(np.square(distance), axis=1)) + 1e-3 * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
     return centre + best
@@ -110,7 +106,7 @@ def design_solid(
     if len(xyz) == 0:
         raise MeshError(f"{class_name}_{instance}: no points to place the design solid")
     sth = axis.to_sth(np.asarray(xyz, dtype=np.float64))
-    low, high = np.quantile(sth, _RANGE_QUANTILES, axis=0)
+    low, high = np.quantile(sth, config.design.design_range_quantiles, axis=0)
     # n points spread evenly over a face span (n - 1) / (n + 1) of it on average
     centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
     anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
@@ -132,9 +128,9 @@ def design_solid(
     s0, s1 = float(centre[0] - length / 2), float(centre[0] + length / 2)
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
     misfit = _misfit(xyz, mesh)
-    if misfit > config.design_misfit:  # the points are not the design's (or not all of them)
+    if misfit > config.design.design_misfit:  # the points are not the design's (or not all of them)
         raise MeshError(f"{class_name}_{instance}: its points lie {misfit:.3f} m from the design solid of "
-                        f"template {section.name} (median), more than design_misfit {config.design_misfit} m")
+                        f"template {section.name} (median), more than design_misfit {config.design.design_misfit} m")
     params = {
         "solid": "design",
         "profile": f"template {section.name}, {size[0]:.3f} m across and {size[1]:.3f} m high",

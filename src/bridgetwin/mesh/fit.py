@@ -139,20 +139,20 @@ def fit_profiles_to_points(
 
     rng = np.random.default_rng(0)
     th = np.asarray(th, dtype=np.float64)
-    if len(th) > config.fit_sample:
-        th = th[rng.choice(len(th), config.fit_sample, replace=False)]
-    band = config.fit_band_pixels * pixel_size
-    min_sin = np.sin(np.radians(config.fit_min_corner_deg))
-    max_sin = np.sin(np.radians(config.fit_max_turn_deg))
+    if len(th) > config.fit.fit_sample:
+        th = th[rng.choice(len(th), config.fit.fit_sample, replace=False)]
+    band = config.fit.fit_band_pixels * pixel_size
+    min_sin = np.sin(np.radians(config.fit.fit_min_corner_deg))
+    max_sin = np.sin(np.radians(config.fit.fit_max_turn_deg))
 
     rings: list[np.ndarray] = []
     owner: list[int] = []  # the profile each ring belongs to
-    tolerance = config.fit_simplify_pixels * pixel_size
+    tolerance = config.fit.fit_simplify_pixels * pixel_size
     for i, profile in enumerate(profiles):
         for ring in [profile.outer, *profile.holes]:
             ring = np.asarray(ring, dtype=np.float64)
             seen = _nearest_segment(th, ring, np.roll(ring, -1, axis=0))[1] <= band
-            if seen.sum() >= config.fit_min_points:
+            if seen.sum() >= config.fit.fit_min_points:
                 # only rings with points on them lose their pixel staircases; a ring no
                 # scanner saw (a void) keeps the template's outline exactly
                 simple = np.asarray(shapely.LinearRing(ring).simplify(tolerance).coords)[:-1]
@@ -161,8 +161,8 @@ def fit_profiles_to_points(
             owner.append(i)
 
     splits_done, residuals, fitted_count = 0, [], 0
-    for iteration in range(config.fit_iterations):
-        last = iteration == config.fit_iterations - 1
+    for iteration in range(config.fit.fit_iterations):
+        last = iteration == config.fit.fit_iterations - 1
         a = np.concatenate(rings)
         b = np.concatenate([np.roll(r, -1, axis=0) for r in rings])
         nearest, distance = _nearest_segment(th, a, b)
@@ -175,12 +175,12 @@ def fit_profiles_to_points(
             template_d = (b[e] - a[e]) / max(np.linalg.norm(b[e] - a[e]), 1e-12)
             length = float(np.linalg.norm(b[e] - a[e]))
             line, bend = None, None
-            if len(q) >= config.fit_min_points:
+            if len(q) >= config.fit.fit_min_points:
                 c, d, keep = _fit_line(q)
                 span = float(np.ptp((q[keep] - c) @ d)) if keep.sum() >= 2 else 0.0
                 turn = abs(d[0] * template_d[1] - d[1] * template_d[0])
-                if keep.sum() >= config.fit_min_points and turn <= max_sin and span >= min(
-                    config.fit_min_extent * length, config.fit_min_span
+                if keep.sum() >= config.fit.fit_min_points and turn <= max_sin and span >= min(
+                    config.fit.fit_min_extent * length, config.fit.fit_min_span
                 ):
                     d = d if d @ template_d >= 0 else -d
                     line = (c, d)
@@ -188,7 +188,7 @@ def fit_profiles_to_points(
                     residuals.append(np.abs((q[keep] - c) @ normal))
                     fitted_count += 1
                     if not last:
-                        bend = _bend(q[keep], c, d, config.fit_split_bins, config.fit_split_tolerance)
+                        bend = _bend(q[keep], c, d, config.fit.fit_split_bins, config.fit.fit_split_tolerance)
             lines.append(line)
             bends.append(bend)
         unseen = [None if line is not None else _edge_line(a[e], b[e]) for e, line in enumerate(lines)]
@@ -207,7 +207,7 @@ def fit_profiles_to_points(
             with_bends = []
             for j in range(n):  # a bend goes between the two corners of its edge
                 with_bends.append(out[j])
-                if bends[start + j] is not None and n < config.fit_max_vertices:
+                if bends[start + j] is not None and n < config.fit.fit_max_vertices:
                     with_bends.append(bends[start + j])
                     splits_done += 1
             new_rings.append(np.asarray(with_bends))
@@ -223,7 +223,7 @@ def fit_profiles_to_points(
         if (
             not polygon.is_valid
             or polygon.area <= 0
-            or abs(polygon.area - template_area) > config.fit_max_area_change * template_area
+            or abs(polygon.area - template_area) > config.fit.fit_max_area_change * template_area
         ):
             kept_template = True
             fitted.append(profile)

@@ -131,49 +131,45 @@ def choose_partition(
     spacing: float,
     config: MeshConfig,
     curvature: float = 0.0,
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
 ) -> PartitionParams:
     """Cells per direction and overlap for points ``local`` (N, 3) in the element frame.
 
     Across the element, cells are about as wide as the element is thick, so each cell holds
     opposite faces and its hull is solid, yet a concave (L, T) section is not filled in.
     Along it, cells are ``along_share`` of that, and short enough that a chord of a curved
-    axis stays within ``curvature_tolerance``. ``cells`` and ``overlap`` override.
+    axis stays within ``curvature_tolerance``. ``config.partition.cells`` and
+    ``config.partition.overlap`` override.
     """
     extent = local.max(axis=0) - local.min(axis=0)
-    minimum = config.min_cell_spacings * spacing
+    minimum = config.partition.min_cell_spacings * spacing
     thickness, closed = thickness_of_profile(
-        local[:, 1:], config.profile_spacings * spacing, config.closed_profile_share
+        local[:, 1:], config.partition.profile_spacings * spacing, config.partition.closed_profile_share
     )
     source = "auto"
+    cells, overlap = config.partition.cells, config.partition.overlap
     if cells is None:
         cross = max(thickness, minimum)
-        along = max(min(config.along_share * cross, config.max_along_cell), minimum)
+        along = max(min(config.partition.along_share * cross, config.partition.max_along_cell), minimum)
         if curvature > 0:
-            along = min(along, max(np.sqrt(8 * config.curvature_tolerance / curvature), minimum))
+            along = min(along, max(np.sqrt(8 * config.partition.curvature_tolerance / curvature), minimum))
         n = [
-            int(np.clip(np.ceil(extent[0] / along), 1, config.max_cells_along)),
-            int(np.clip(np.round(extent[1] / cross), 1, config.max_cells_cross)),
-            int(np.clip(np.round(extent[2] / cross), 1, config.max_cells_cross)),
+            int(np.clip(np.ceil(extent[0] / along), 1, config.partition.max_cells_along)),
+            int(np.clip(np.round(extent[1] / cross), 1, config.partition.max_cells_cross)),
+            int(np.clip(np.round(extent[2] / cross), 1, config.partition.max_cells_cross)),
         ]
         # a sparsely seen element (a bearing of a few dozen points) gets fewer, larger
         # cells: a cell of a handful of points gives a flat hull or none
-        budget = max(1, len(local) // config.points_per_cell)
+        budget = max(1, len(local) // config.partition.points_per_cell)
         while n[0] * n[1] * n[2] > budget:
             k = int(np.argmax(n))
             n[k] = max(1, int(np.ceil(n[k] / 2)))
     else:
         source = "given"
         n = [int(c) for c in cells]
-        if len(n) != 3 or min(n) < 1:
-            raise MeshError(f"partition: cells must be 3 integers >= 1, got {cells}; pass e.g. (20, 2, 1)")
     if overlap is None:
-        overlap = config.overlap_spacings * spacing
+        overlap = config.partition.overlap_spacings * spacing
     else:
         source = "given"
-        if not np.isfinite(overlap) or overlap < 0:
-            raise MeshError(f"partition: overlap must be >= 0 metres, got {overlap}")
     size = tuple(float(max(e, 1e-9) / k) for e, k in zip(extent, n))
     occupied, gap = _along_occupancy(local[:, 0], n[0], size[0])
     breaks, steps = section_breaks(local, spacing, config) if source == "auto" else ((), ())
@@ -203,7 +199,7 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
     one spacing inside the narrower part from the step's face (:func:`_step_face`), so
     neither part's cell holds much of the other.
     """
-    width = config.break_slice_spacings * spacing
+    width = config.partition.break_slice_spacings * spacing
     along = local[:, 0]
     lo = along.min()
     index = ((along - lo) / width).astype(int)
@@ -211,24 +207,24 @@ def section_breaks(local: np.ndarray, spacing: float, config: MeshConfig) -> tup
     counts = np.bincount(index)
     bounds = np.concatenate([[0], np.cumsum(counts)])
     previous, found = None, []
-    for k in np.flatnonzero(counts >= config.min_cell_points):
+    for k in np.flatnonzero(counts >= config.partition.min_cell_points):
         cross = local[order[bounds[k] : bounds[k + 1]], 1:]
         low, high = np.quantile(cross, 0.01, axis=0), np.quantile(cross, 0.99, axis=0)
         size = high - low
         if previous is not None:
             change = np.abs(size - previous[0])
-            if np.any((change > config.break_share * np.maximum(size, previous[0])) & (change > 3 * spacing)):
+            if np.any((change > config.partition.break_share * np.maximum(size, previous[0])) & (change > 3 * spacing)):
                 grows = float(np.prod(size)) > float(np.prod(previous[0]))
                 face = _step_face(local, order, bounds, k, previous, (low, high), grows, spacing, width)
                 found.append((face, 1 if grows else -1))
         previous = (size, low, high, k)
-    found = _one_face_per_step(sorted(found), width / 2)[: config.max_cells_along]
+    found = _one_face_per_step(sorted(found), width / 2)[: config.partition.max_cells_along]
     positions = [f[0] for f in found]
     steps = []
-    if len(local) < config.step_min_points:  # too few points to place a step's face
+    if len(local) < config.partition.step_min_points:  # too few points to place a step's face
         return tuple(positions), tuple(0 for _ in positions)
     for i, (position, step) in enumerate(found):
-        near = [abs(position - q) < config.step_isolation_slices * width for j, q in enumerate(positions) if j != i]
+        near = [abs(position - q) < config.partition.step_isolation_slices * width for j, q in enumerate(positions) if j != i]
         steps.append(0 if any(near) else step)
     return tuple(positions), tuple(steps)
 
@@ -365,17 +361,17 @@ def clean_points(xyz: np.ndarray, config: MeshConfig, spacing: float = 0.0) -> t
     Fewer than ``denoise_min_points`` points are not moved: their neighbourhoods reach
     across faces, so their local planes are wrong.
     """
-    if len(xyz) < config.outlier_min_points:  # too few for a statistical test
+    if len(xyz) < config.clean.outlier_min_points:  # too few for a statistical test
         stray = np.zeros(len(xyz), dtype=bool)
     else:
         stray = stray_points(
-            xyz, config.outlier_neighbours, config.outlier_std, config.outlier_support,
-            config.outlier_support_spacings * spacing,
+            xyz, config.clean.outlier_neighbours, config.clean.outlier_std, config.clean.outlier_support,
+            config.clean.outlier_support_spacings * spacing,
         )
     kept = xyz[~stray]
-    if len(kept) < config.denoise_min_points:
+    if len(kept) < config.clean.denoise_min_points:
         return kept, int(stray.sum())
-    return denoise_to_planes(kept, config.denoise_neighbours, config.planarity), int(stray.sum())
+    return denoise_to_planes(kept, config.clean.denoise_neighbours, config.clean.planarity), int(stray.sum())
 
 
 def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams, config: MeshConfig, frame, centre):
@@ -387,9 +383,9 @@ def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams,
     cell_volume = float(np.prod(params.cell_size))
     # an instance of fewer than min_cell_points points (a bearing seen by a handful) is
     # one cell: all its points must then be in it
-    minimum = max(4, min(config.min_cell_points, len(local)))
+    minimum = max(4, min(config.partition.min_cell_points, len(local)))
     hulls, skipped, flat_points = [], 0, 0
-    reach = config.break_slice_spacings * params.spacing  # one slice of the break search
+    reach = config.partition.break_slice_spacings * params.spacing  # one slice of the break search
     for members, extra in partition_cells(local, params, reach):
         if len(members) < minimum:
             skipped += 1
@@ -402,7 +398,7 @@ def _cell_hulls(shifted: np.ndarray, local: np.ndarray, params: PartitionParams,
             skipped += 1
             flat_points += len(members)
             continue
-        if hull.volume() < config.flat_fill * cell_volume:
+        if hull.volume() < config.partition.flat_fill * cell_volume:
             flat_points += len(members)
         hulls.append(hull)
     return hulls, skipped, flat_points
@@ -436,15 +432,15 @@ def split_components(xyz: np.ndarray, spacing: float, config: MeshConfig) -> tup
     """
     if len(xyz) < 8:
         return [np.arange(len(xyz))], 0, False
-    label = point_components(xyz, config.component_gap_spacings * spacing)
+    label = point_components(xyz, config.clean.component_gap_spacings * spacing)
     sizes = np.bincount(label)
     if len(sizes) == 1:
         return [np.arange(len(xyz))], 0, False
     order = np.argsort(-sizes)
     main = np.flatnonzero(label == order[0])
     tree = cKDTree(xyz[main])
-    reach = config.component_apart * float(np.linalg.norm(np.ptp(xyz[main], axis=0)))
-    floor = max(config.component_min_points, config.component_min_share * len(xyz))
+    reach = config.clean.component_apart * float(np.linalg.norm(np.ptp(xyz[main], axis=0)))
+    floor = max(config.clean.component_min_points, config.clean.component_min_share * len(xyz))
     joined, alone, dropped = [main], [], 0
     for k in order[1:]:
         part = np.flatnonzero(label == k)
@@ -464,13 +460,12 @@ def partition_mesh(
     class_name: str,
     instance: int,
     config: MeshConfig = MeshConfig(),
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
 ) -> tuple[ElementMesh, PartitionParams]:
     """One closed, watertight mesh of the points ``xyz`` (N, 3), metres, project CRS.
 
     frame : the element's frame (:func:`bridgetwin.mesh.frames.element_frame`)
-    cells, overlap : override the automatic choice (cells per direction, metres)
+    config.partition.cells, config.partition.overlap : override the automatic choice
+        (cells per direction, metres)
     Points scattered in separate clusters (:func:`split_components`) are meshed cluster
     by cluster and united (a flat cluster, one face seen alone, as a plate one spacing
     thick); isolated specks are dropped (``dropped`` in the parameters).
@@ -480,14 +475,14 @@ def partition_mesh(
 
     what = f"{class_name}_{instance}"
     check_instance_points(xyz, what)
-    spacing = estimate_spacing(xyz, config.spacing_sample)
+    spacing = estimate_spacing(xyz, config.clean.spacing_sample)
     parts, dropped, apart = split_components(xyz, spacing, config)
-    if cells is not None or overlap is not None or len(parts[0]) < 4:
+    if config.partition.cells is not None or config.partition.overlap is not None or len(parts[0]) < 4:
         parts, dropped, apart = [np.arange(len(xyz))], 0, False  # the caller's partition, as given
     if not apart:
         points = xyz[parts[0]]
         own_frame = _own_frame(frame, points, len(xyz))
-        solid, centre, params = _partition_solid(points, spacing, own_frame, what, config, cells, overlap)
+        solid, centre, params = _partition_solid(points, spacing, own_frame, what, config)
         params = PartitionParams(**{**params.to_dict(), "dropped": dropped})
     else:
         solids, centre, params = [], None, None
@@ -495,7 +490,7 @@ def partition_mesh(
             points = xyz[part]
             try:
                 solid, own_centre, own = _partition_solid(
-                    points, spacing, _own_frame(frame, points, len(xyz)), what, config, cells, overlap
+                    points, spacing, _own_frame(frame, points, len(xyz)), what, config
                 )
             except MeshError:  # one flat face seen alone: a plate one spacing thick
                 solid, own_centre = _plate(points, spacing)
@@ -540,7 +535,7 @@ def _own_frame(frame: ElementFrame, points: np.ndarray, total: int) -> ElementFr
     return frame if frame.kind == "axis" or len(points) == total else pca_frame(points)
 
 
-def _partition_solid(xyz, spacing, frame, what, config, cells, overlap):
+def _partition_solid(xyz, spacing, frame, what, config):
     """The union of the cell hulls of one cluster of points: (manifold3d.Manifold around
     ``centre``, centre (3,) metres, :class:`PartitionParams`)."""
     import manifold3d
@@ -550,7 +545,7 @@ def _partition_solid(xyz, spacing, frame, what, config, cells, overlap):
     if len(clean) < 4:
         raise MeshError(f"{what}: fewer than 4 points left after removing stray points")
     local = frame.to_local(clean)
-    params = choose_partition(local, spacing, config, _axis_curvature(frame, local[:, 0]), cells, overlap)
+    params = choose_partition(local, spacing, config, _axis_curvature(frame, local[:, 0]))
     centre = clean.mean(axis=0)
     shifted = clean - centre
     while True:
@@ -558,7 +553,7 @@ def _partition_solid(xyz, spacing, frame, what, config, cells, overlap):
         n = params.cells
         # cells holding a single face (the opposite one was not seen) give flat hulls:
         # the partition is too fine across the element for this data; coarsen it
-        if params.source == "given" or flat_points <= config.flat_share * len(clean) or max(n) == 1:
+        if params.source == "given" or flat_points <= config.partition.flat_share * len(clean) or max(n) == 1:
             break
         if max(n[1:]) == 1:  # then along: a small element seen on few sides (a bearing)
             coarser = (max(n[0] // 2, 1), 1, 1)
@@ -576,7 +571,7 @@ def _partition_solid(xyz, spacing, frame, what, config, cells, overlap):
         hulls, skipped, flat_points = _cell_hulls(shifted, local, params, config, frame, centre)
     if not hulls:
         raise MeshError(
-            f"{what}: no cell holds {config.min_cell_points} non-coplanar points with cells "
+            f"{what}: no cell holds {config.partition.min_cell_points} non-coplanar points with cells "
             f"{params.cells}; use fewer cells or a larger overlap"
         )
     union = manifold3d.Manifold.batch_boolean(hulls, manifold3d.OpType.Add)

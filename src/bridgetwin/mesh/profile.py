@@ -138,7 +138,7 @@ def stepped_profiles_from_points(sth: np.ndarray, config: MeshConfig, back: int)
     """
     if back not in (1, -1):
         raise ParameterError(f"profile: back must be +1 or -1, got {back}")
-    px = config.sweep_pixel
+    px = config.sweep.sweep_pixel
     margin = 2
     t = sth[:, 1] * back  # the back at larger values
     h = sth[:, 2]
@@ -151,7 +151,7 @@ def stepped_profiles_from_points(sth: np.ndarray, config: MeshConfig, back: int)
     mask = np.logical_or.accumulate(np.logical_or.accumulate(mask, axis=1), axis=0)
     mask[rows.max() + 1 :, :] = False
     mask[:, cols.max() + 1 :] = False
-    profiles = profiles_from_mask(mask, px, (t0, h0), config.profile_epsilon)
+    profiles = profiles_from_mask(mask, px, (t0, h0), config.sweep.profile_epsilon)
     profiles = [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
     if back == 1:
         return profiles
@@ -177,9 +177,9 @@ def profiles_from_points(
         above empty space (the girder end over the seat, lent to it by labeling) and a
         stray speck below it.
     """
-    px = config.sweep_pixel
+    px = config.sweep.sweep_pixel
     t, h = sth[:, 1], sth[:, 2]
-    margin = config.sweep_close_pixels + 3  # the closing must not reach the border
+    margin = config.sweep.sweep_close_pixels + 3  # the closing must not reach the border
     t0 = np.floor(t.min() / px) * px - margin * px
     h0 = np.ceil(h.max() / px) * px + margin * px
     cols = np.floor((t - t0) / px).astype(int)
@@ -187,7 +187,7 @@ def profiles_from_points(
     bottom = rows.max() if fill_down is None else max(rows.max(), int(np.floor((h0 - fill_down) / px)))
     image = np.zeros((bottom + margin + 1, cols.max() + margin + 1), dtype=np.uint8)
     image[rows, cols] = 255
-    size = 2 * config.sweep_close_pixels + 1
+    size = 2 * config.sweep.sweep_close_pixels + 1
     image = cv2.morphologyEx(image, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size, size)))
     # points of other elements in the instance (a labeling error) form separate blobs:
     # the section is the connected part of the image that holds most points
@@ -210,7 +210,7 @@ def profiles_from_points(
     mask = (filled > 0) | rows_fill
     if not overhangs:
         # short gaps up a column (a pixel left empty on the outline) do not split its run
-        column = np.ones((2 * config.sweep_close_pixels + 1, 1), dtype=np.uint8)
+        column = np.ones((2 * config.sweep.sweep_close_pixels + 1, 1), dtype=np.uint8)
         closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, column) > 0
         mask = _longest_runs(closed)
     if fill_down is not None:
@@ -219,7 +219,7 @@ def profiles_from_points(
         row_index = np.arange(mask.shape[0])[:, None]
         mask |= mask.any(axis=0)[None, :] & (row_index >= lowest[None, :]) & (row_index <= bottom)
     # the occupied pixels straddle the surface: trace their centres, not their outer edges
-    profiles = profiles_from_mask(mask, px, (t0, h0), config.profile_epsilon)
+    profiles = profiles_from_mask(mask, px, (t0, h0), config.sweep.profile_epsilon)
     return [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
 
 

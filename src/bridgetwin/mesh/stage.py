@@ -140,7 +140,7 @@ def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshCo
         f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
         f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
     )
-    return [circle_profile(circle.centre, circle.radius, config.circle_vertices)], circle.inliers, source
+    return [circle_profile(circle.centre, circle.radius, config.circle.circle_vertices)], circle.inliers, source
 
 
 def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig, name: str):
@@ -152,26 +152,26 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     them by more than ``completion_reach``): the record says why."""
     record = {"template": template.name, "status": "design"}
     try:
-        shrinks = config.template_shrinks
-        if config.complete_from_design:
+        shrinks = config.sweep.template_shrinks
+        if config.design.complete_from_design:
             anchor, shift, _, thin, _ = register_anchor(template, sth[:, 1:], anchor, config)
             # a part thinner than the grown pixels (a pavement layer under a 0.1 m pixel)
             # keeps the one pixel registering it left: no fit can tell its thickness
-            shrinks = (thin,) if thin < config.completion_shrink else shrinks
+            shrinks = (thin,) if thin < config.design.completion_shrink else shrinks
             record["shift"] = round(shift, 4)
-        fitted, shrink, misfit = fit_template_profiles(template, sth, config.profile_epsilon, shrinks, anchor)
+        fitted, shrink, misfit = fit_template_profiles(template, sth, config.sweep.profile_epsilon, shrinks, anchor)
     except (MeshError, ParameterError) as error:
         record.update(status="points only", reason=str(error))
         return None, f"points (template {template.name} gives no section: {error})", record
-    if misfit > config.template_misfit:  # the points are not where the template is (a stray fragment)
+    if misfit > config.sweep.template_misfit:  # the points are not where the template is (a stray fragment)
         reason = f"template {template.name} lies {misfit:.2f} m from them on average"
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
-    if config.fit_profile:
+    if config.fit.fit_profile:
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
         source += f"; {report.describe()}"
-    if config.complete_from_design:
+    if config.design.complete_from_design:
         try:
             record["reach"] = round(check_reach(fitted, sth[:, 1:], config, name), 4)
         except MeshError as error:
@@ -187,8 +187,8 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     if axis is None:
         raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
     check_instance_points(xyz, f"{class_name}_{instance}")
-    if len(xyz) > config.sweep_sample:
-        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
+    if len(xyz) > config.sweep.sweep_sample:
+        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
     profiles, source, completion = None, "points", None
@@ -202,8 +202,8 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
         else:
             completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
-        stations = sweep_stations((lo, hi), config.sweep_station_step, hint.stations)
-        if config.complete_from_design and stations[-1] - stations[0] > 1.5 * config.completion_piece:
+        stations = sweep_stations((lo, hi), config.sweep.sweep_station_step, hint.stations)
+        if config.design.complete_from_design and stations[-1] - stations[0] > 1.5 * config.design.completion_piece:
             mesh, params = _sweep_in_pieces(sth, template, hint, axis, stations, config, class_name, instance)
             if mesh is not None:
                 return mesh, params
@@ -213,7 +213,7 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
                                                               f"{class_name}_{instance}")
     if profiles is None:
         profiles = profiles_from_points(sth, config)
-    stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)
+    stations = sweep_stations((lo, hi), config.sweep.sweep_station_step, None if hint is None else hint.stations)
     mesh = sweep_mesh(profiles, axis, stations, class_name, instance)
     params = {
         "profile": source,
@@ -244,7 +244,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 
     name = f"{class_name}_{instance}"
-    count = int(np.ceil((stations[-1] - stations[0]) / config.completion_piece))
+    count = int(np.ceil((stations[-1] - stations[0]) / config.design.completion_piece))
     edges = np.linspace(stations[0], stations[-1], count + 1)
     piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
     try:
@@ -252,13 +252,13 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
         moves = np.zeros((count, 2))
         for k in range(count):
             sub = sth[piece_of == k, 1:]
-            if len(sub) < config.fit_min_points:
+            if len(sub) < config.fit.fit_min_points:
                 continue  # too few points to move it: it stays with the whole
             piece = register_anchor(template, sub, whole.anchor, config)
             # a piece moves only where that fits its points clearly better: a piece seen
             # on one face alone fits many places about as well
-            if piece.shift > 2 * config.completion_resolution and \
-                    piece.score < (1 - config.completion_piece_gain) * piece.unmoved:
+            if piece.shift > 2 * config.design.completion_resolution and \
+                    piece.score < (1 - config.design.completion_piece_gain) * piece.unmoved:
                 moves[k] = np.subtract(piece.anchor, whole.anchor)
     except MeshError:
         moves = None
@@ -278,8 +278,8 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     solids, centre = [], None
     for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
         inside = stations[(stations > a) & (stations < b)]
-        piece = np.concatenate([[a - config.completion_overlap * (k > 0)], inside,
-                                [b + config.completion_overlap * (k < count - 1)]])
+        piece = np.concatenate([[a - config.design.completion_overlap * (k > 0)], inside,
+                                [b + config.design.completion_overlap * (k < count - 1)]])
         moved = [Profile(p.outer + moves[k], tuple(h + moves[k] for h in p.holes)) for p in profiles]
         mesh = sweep_mesh(moved, axis, piece, class_name, instance)
         centre = mesh.vertices.mean(axis=0) if centre is None else centre
@@ -316,9 +316,6 @@ def mesh_instance(
     axis: AxisFrame | None = None,
     hint: SweepHint | None = None,
     config: MeshConfig = MeshConfig(),
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
 ) -> MeshResult:
     """Mesh one instance's points ``xyz`` (N, 3), metres, project CRS.
 
@@ -330,7 +327,7 @@ def mesh_instance(
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     try:
         params = {}
-        design = (method == "auto" and config.small_from_design and class_name in SMALL_CLASSES
+        design = (method == "auto" and config.design.small_from_design and class_name in SMALL_CLASSES
                   and axis is not None and hint is not None and hint.template is not None)
         if design:
             try:
@@ -351,10 +348,10 @@ def mesh_instance(
             mesh, params = _sweep(xyz, class_name, instance, axis, hint, config)
         if chosen == "partition":
             part = xyz
-            if config.partition_sample and len(xyz) > config.partition_sample:  # hulls need the extremes, not every point
-                part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition_sample, replace=False)]
+            if config.partition.partition_sample and len(xyz) > config.partition.partition_sample:  # hulls need the extremes, not every point
+                part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition.partition_sample, replace=False)]
             frame = element_frame(part, class_name, axis, AXIS_CLASSES) if len(part) else None
-            mesh, p = partition_mesh(part, frame, class_name, instance, config, cells, overlap)
+            mesh, p = partition_mesh(part, frame, class_name, instance, config)
             params = {**params, "frame": frame.kind, **p.to_dict()}
         elif chosen not in ("sweep", "design"):
             check_instance_points(xyz, f"{class_name}_{instance}")
@@ -365,9 +362,9 @@ def mesh_instance(
         # a round profile is already as coarse as its circle allows: decimating it would
         # cut the section's area
         round_profile = str(params.get("profile", "")).startswith("circle")
-        if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
+        if config.simplify.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
             unsimplified = mesh
-            mesh = simplify_mesh(mesh, config.simplify_tolerance, "manifold", config.simplify_max_area_change)
+            mesh = simplify_mesh(mesh, config.simplify.simplify_tolerance, "manifold", config.simplify.simplify_max_area_change)
             params["triangles_before_simplify"] = len(unsimplified.faces)
             if not is_watertight(mesh) and is_watertight(unsimplified):  # keep the closed one
                 mesh, params["simplify"] = unsimplified, "not used: the simplified mesh was not closed"
@@ -463,9 +460,6 @@ def mesh_cloud(
     axis: AxisFrame | None = None,
     hints: dict[str, SweepHint] | None = None,
     config: MeshConfig = MeshConfig(),
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
     progress=None,
 ) -> list[MeshResult]:
     """One :class:`MeshResult` per element instance of the labeled ``cloud``.
@@ -487,9 +481,7 @@ def mesh_cloud(
             progress(f"{name}_{number}")
         hint = hints.get(f"{name}_{number}", hints.get(name))
         try:
-            result = mesh_instance(
-                cloud.xyz[members], name, number, method, axis, hint, config, cells, overlap, simplify
-            )
+            result = mesh_instance(cloud.xyz[members], name, number, method, axis, hint, config)
         except BridgetwinError as error:  # an instance-level failure of another kind
             result = MeshResult(name, number, method, None, len(members), 0.0, {}, str(error))
         except Exception as error:  # noqa: BLE001 - a library failing on one instance's points

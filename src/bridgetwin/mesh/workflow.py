@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from bridgetwin.core.errors import MeshError, ParameterError, PartialResultError
+from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.stage import MeshResult, hints_from_templates, mesh_cloud, resolve_method
-
-
-#: an explicit partition finer than this many cells per instance (each one a convex hull
-#: and a boolean union) would run for hours
-MAX_PARTITION_CELLS = 20_000
-#: cells overlapping by more than this are no partition any more
-MAX_OVERLAP = 100.0
 
 
 def mesh_files(
@@ -22,9 +15,7 @@ def mesh_files(
     method: str = "auto",
     axis: str | Path | None = None,
     templates: str | Path | None = None,
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
+    config: MeshConfig = MeshConfig(),
     progress=None,
     allow_partial: bool = False,
     instances: str | Path | None = None,
@@ -33,6 +24,7 @@ def mesh_files(
 
     axis : axis CSV, needed by the sweep and by elements that follow the axis
     templates : template folder; the matched masks give the sweep profiles
+    config : the options, partition cells and overlap and simplification among them
     instances : the segment's ``instances.json`` (or its output folder), naming the
         template that made each instance; None = the one beside ``labeled`` when it sits
         in a segment output folder, else the template is guessed from the offsets
@@ -48,7 +40,7 @@ def mesh_files(
     from bridgetwin.io.templates import read_templates
     from bridgetwin.mesh.folder import write_results
 
-    check_mesh_options(method, cells, overlap)
+    check_mesh_options(method)
     if templates is not None and axis is None:
         raise ParameterError("templates: the sweep needs the axis as well; give the axis CSV")
     frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
@@ -56,9 +48,7 @@ def mesh_files(
     made = _instances_made(labeled, instances) if template_list else None
     cloud = read_cloud(labeled)
     hints = hints_from_templates(cloud, template_list, frame, made) if template_list else {}
-    results = mesh_cloud(
-        cloud, method, frame, hints, cells=cells, overlap=overlap, simplify=simplify, progress=progress
-    )
+    results = mesh_cloud(cloud, method, frame, hints, config, progress=progress)
     with output_lock(output, folder=True):
         write_results(results, output)
     check_failures(results, output, allow_partial)
@@ -76,19 +66,10 @@ def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[d
     return read_instances(instances)
 
 
-def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap: float | None) -> None:
-    """Raise :class:`ParameterError` for a method, partition or overlap that cannot work;
-    the pipeline calls it before any data is read."""
+def check_mesh_options(method: str) -> None:
+    """Raise :class:`ParameterError` for a method that does not exist; the pipeline calls
+    it before any data is read (a :class:`MeshConfig` checks its options when made)."""
     resolve_method(method, "", None)
-    if cells is not None and (len(cells) != 3 or min(cells) < 1):
-        raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
-    if cells is not None and math.prod(cells) > MAX_PARTITION_CELLS:
-        raise ParameterError(
-            f"cells: {','.join(map(str, cells))} makes {math.prod(cells):,} partition cells per instance, "
-            f"more than {MAX_PARTITION_CELLS:,} can be meshed in reasonable time; give fewer cells"
-        )
-    if overlap is not None and not (0 <= overlap <= MAX_OVERLAP):
-        raise ParameterError(f"overlap: must be a length from 0 to {MAX_OVERLAP:g} metres, got {overlap}")
 
 
 def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
