@@ -923,23 +923,29 @@ def run_cases(base: Path, canary: Path) -> list[Case]:
                                                                         "output": f"../../../../{TOKEN}_out"}}),
                       out, "ifc", expect="any", explicit_outside=True))
 
-    def numeric_fields(cls) -> list[str]:
-        return [f.name for f in dataclasses.fields(cls) if str(f.type).replace(" | None", "") in ("float", "int")]
+    def numeric_fields(cls, prefix: str = "") -> list[str]:
+        names = []
+        for f in dataclasses.fields(cls):
+            if dataclasses.is_dataclass(f.default_factory if callable(f.default_factory) else None):
+                names += numeric_fields(f.default_factory, f"{prefix}{f.name}.")  # a group of options
+            elif str(f.type).replace(" | None", "") in ("float", "int"):
+                names.append(prefix + f.name)
+        return names
 
     for key in numeric_fields(PrepareConfig):
         for literal in ("nan",) + (("inf", "-1", "0", "1e300") if key in ("spacing", "sor_k", "tile_points") else ()):
             text = raw(project_table("three.laz"), "prepare", key, literal)
             cases.append(Case("run", f"[prepare] {key}={literal}", ["run", toml], project(text=text), out, "ifc",
                               expect="any", about=key))
-    for key in numeric_fields(SegmentConfig)[::3] + ["max_template_pixels", "ground_cell"]:
-        for literal in ("nan",) + (("-1", "1e300", "0") if key in ("pixel_size", "thickness", "max_image_side",
-                                                                  "max_stack_bytes", "max_template_pixels",
-                                                                  "ground_cell") else ()):
+    for key in numeric_fields(SegmentConfig)[::3] + ["section.max_template_pixels", "ground.ground_cell"]:
+        for literal in ("nan",) + (("-1", "1e300", "0") if key.split(".")[-1] in (
+                "pixel_size", "thickness", "max_image_side", "max_stack_bytes", "max_template_pixels",
+                "ground_cell") else ()):
             text = raw(project_table("three.laz"), "segment", key, literal)
             cases.append(Case("run", f"[segment] {key}={literal}", ["run", toml], project(text=text), out, "ifc",
                               expect="any", about=key))
     for literal in ("nan", "inf", "-1"):
-        text = raw(project_table("three.laz"), "mesh", "overlap", literal)
+        text = raw(project_table("three.laz"), "mesh", "partition.overlap", literal)
         cases.append(Case("run", f"[mesh] overlap={literal}", ["run", toml], project(text=text), out, "ifc",
                           expect="error", about="overlap"))
     # a finished run with broken bookkeeping: state.json, meshes.json, index.json

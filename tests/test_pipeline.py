@@ -65,7 +65,7 @@ def test_a_second_run_reuses_every_stage_and_a_changed_option_reruns_from_its_st
     project = load_project(write_project_file(small_bridge / "project.toml", project_values()))
     again = run_project(project)
     assert again.ran == [] and again.reused == ["prepare", "segment", "mesh", "build"]
-    changed = load_project(write_project_file(small_bridge / "project.toml", project_values(simplify=False)))
+    changed = load_project(write_project_file(small_bridge / "project.toml", project_values(**{"simplify.simplify_tolerance": 0.0})))
     third = run_project(changed)
     assert third.reused == ["prepare", "segment"] and third.ran == ["mesh", "build"]
 
@@ -74,7 +74,10 @@ def test_a_second_run_reuses_every_stage_and_a_changed_option_reruns_from_its_st
     "section, key, value, message",
     [
         ("prepare", "spacin", 0.05, r"\[prepare\]: unknown option 'spacin'"),
-        ("segment", "t1", "high", r"\[segment\].t1: expected a number"),
+        ("segment", "match.t1", "high", r"\[segment\].match.t1: expected a number"),
+        ("segment", "match.t9", 0.8, r"\[segment\].match: unknown option 't9'; did you mean t1"),
+        ("segment", "matc.t1", 0.8, r"\[segment\]: unknown group 'matc'"),
+        ("mesh", "partition.cells", "2,0,1", r"\[mesh\] mesh: partition.cells must be"),
         ("project", "cloud", "missing.laz", r"cloud = 'missing.laz'.*not found"),
         ("project", "epsg", 999999, r"999999"),
         ("mesh", "method", "magic", r"magic"),

@@ -268,22 +268,35 @@ def segment_command(
     templates: Path = typer.Option(..., "--templates", help="Folder of templates (PNG + JSON sidecar)."),
     output: Path = typer.Option(..., "-o", "--output", help="Output folder."),
     axis: Path | None = typer.Option(None, "--axis", help="Axis as CSV (x,y,z) or IFC (IfcAlignment); default: estimated."),
-    uncertain: str = typer.Option("accept", "--uncertain", help="Uncertain matches: accept, reject or ask."),
-    t1: float = typer.Option(0.75, "--t1", help="Scores above t1 are accepted."),
-    t2: float = typer.Option(0.50, "--t2", help="Scores below t2 are rejected; between t2 and t1 uncertain."),
-    thickness: float | None = typer.Option(None, "--thickness", help="Section thickness, metres (default: automatic)."),
-    pixel_size: float = typer.Option(0.10, "--pixel-size", help="Section pixel size, metres."),
-    search: bool = typer.Option(False, "--search/--no-search", help="Rotation (+-15 deg) / scale (+-20 %) search."),
+    uncertain: str | None = typer.Option(
+        None, "--uncertain", help="Uncertain matches: accept (the default), reject or ask; sets match.uncertain."
+    ),
+    t1: float | None = typer.Option(None, "--t1", help="Scores above t1 are accepted; sets match.t1."),
+    t2: float | None = typer.Option(
+        None, "--t2", help="Scores below t2 are rejected, between t2 and t1 uncertain; sets match.t2."
+    ),
+    thickness: float | None = typer.Option(
+        None, "--thickness", help="Section thickness, metres (default: automatic); sets section.thickness."
+    ),
+    pixel_size: float | None = typer.Option(None, "--pixel-size", help="Section pixel size, metres; sets section.pixel_size."),
+    search: bool | None = typer.Option(
+        None, "--search/--no-search", help="Rotation (+-15 deg) / scale (+-20 %) search; sets match.search."
+    ),
+    settings: list[str] = typer.Option(
+        [], "--set", help="Set an option, group.key=value (repeatable), e.g. match.t1=0.8 or split.foot_reach=none; "
+        "groups section, match, claim, split, ground, instance (bridgetwin.segment.config; defaults there).",
+    ),
     as_json: bool = _JSON,
 ) -> None:
     """Label a point cloud by template matching in its cross-sections."""
+    from bridgetwin.core.config import override_config, parse_assignments
     from bridgetwin.segment.config import SegmentConfig
     from bridgetwin.segment.workflow import segment_files
 
-    config = SegmentConfig(
-        pixel_size=pixel_size, thickness=thickness, t1=t1, t2=t2, search=search,
-        uncertain=uncertain,  # type: ignore[arg-type]
-    )
+    given = {"match.uncertain": uncertain, "match.t1": t1, "match.t2": t2, "section.thickness": thickness,
+             "section.pixel_size": pixel_size, "match.search": search}
+    table = {**parse_assignments(settings, "--set"), **{k: v for k, v in given.items() if v is not None}}
+    config = override_config(SegmentConfig(), table, "segment")
     with terminal.progress(f"segment {cloud.name}"):
         result = segment_files(cloud, templates, output, axis, config)
     kept = int(result.kept.sum())
@@ -294,7 +307,7 @@ def segment_command(
             f"{kept} kept, {len(result.uncertain())} uncertain; wrote {output}")
     if not as_json:
         _said(line)
-    if uncertain == "ask" and result.uncertain():
+    if config.match.uncertain == "ask" and result.uncertain():
         summary["review"] = _review_and_relabel(output)
     if as_json:
         _emit(as_json, summary, _said)
@@ -409,9 +422,17 @@ def mesh_command(
     method: str = typer.Option("auto", "--method", help="partition | sweep | auto | alpha | bpa | poisson"),
     axis: Path = typer.Option(None, "--axis", help="Axis CSV (x,y,z); needed by the sweep and curved elements."),
     templates: Path = typer.Option(None, "--templates", help="Template folder; masks give the sweep profiles."),
-    cells: str = typer.Option(None, "--cells", help="Override the partition: cells along,cross,cross (e.g. 20,2,1)."),
-    overlap: float = typer.Option(None, "--overlap", help="Override the partition overlap, metres."),
-    no_simplify: bool = typer.Option(False, "--no-simplify", help="Keep the meshes unsimplified."),
+    cells: str = typer.Option(
+        None, "--cells", help="Override the partition: cells along,cross,cross (e.g. 20,2,1); sets partition.cells."
+    ),
+    overlap: float = typer.Option(None, "--overlap", help="Override the partition overlap, metres; sets partition.overlap."),
+    no_simplify: bool = typer.Option(
+        False, "--no-simplify", help="Keep the meshes unsimplified; sets simplify.simplify_tolerance=0."
+    ),
+    settings: list[str] = typer.Option(
+        [], "--set", help="Set an option, group.key=value (repeatable), e.g. partition.max_cells_along=200; groups "
+        "clean, partition, sweep, design, across, circle, fit, simplify, baseline (bridgetwin.mesh.config; defaults there).",
+    ),
     allow_partial: bool = typer.Option(
         False, "--allow-partial", help="Exit 0 when some instances fail (default: exit 3; none made: exit 2)."
     ),
@@ -423,23 +444,21 @@ def mesh_command(
     as_json: bool = _JSON,
 ) -> None:
     """One closed mesh per labeled element instance (partition-based or profile sweep)."""
-    from bridgetwin.core.errors import ParameterError
+    from bridgetwin.core.config import override_config, parse_assignments
+    from bridgetwin.mesh.config import MeshConfig
     from bridgetwin.mesh.workflow import mesh_files
 
-    cell_counts = None
-    if cells is not None:
-        try:
-            cell_counts = tuple(int(c) for c in cells.split(","))
-        except ValueError:
-            raise ParameterError(f"--cells: expected three integers like 20,2,1, got {cells!r}") from None
+    given = {"partition.cells": cells, "partition.overlap": overlap,
+             "simplify.simplify_tolerance": 0.0 if no_simplify else None}
+    table = {**parse_assignments(settings, "--set"), **{k: v for k, v in given.items() if v is not None}}
+    config = override_config(MeshConfig(), table, "mesh")
     with terminal.progress(f"mesh {labeled.name}") as steps:
         def progress(name: str) -> None:
             steps.advance(f"mesh {name}")
             if terminal.verbosity > 0 or not terminal.shows_progress:
                 terminal.say(f"mesh {name}")
 
-        results = mesh_files(labeled, output, method, axis, templates, cell_counts, overlap,
-                             simplify=not no_simplify, progress=progress,
+        results = mesh_files(labeled, output, method, axis, templates, config, progress=progress,
                              allow_partial=allow_partial, instances=instances)
     failed = [r for r in results if not r.ok]
     rows = [{"name": r.name, "class": r.class_name, "instance": r.instance, "method": r.method, "ok": r.ok,

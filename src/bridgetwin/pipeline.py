@@ -16,11 +16,13 @@ stage's config dataclass, checked (names and types) before any data is read::
     [prepare]                       # bridgetwin.prepare.PrepareConfig
     spacing = 0.05
 
-    [segment]                       # bridgetwin.segment.SegmentConfig
-    uncertain = "accept"
+    [segment]                       # bridgetwin.segment.SegmentConfig, by group
+    match.uncertain = "accept"      # a dotted key, or a table [segment.match]
+    match.t1 = 0.8
 
     [mesh]                          # MeshOptions below
     method = "auto"
+    partition.cells = [20, 2, 1]    # bridgetwin.mesh.MeshConfig, by group
 
     [model]                         # ModelOptions below
     language = "de"                 # names in en (default), de, fr or it
@@ -50,6 +52,7 @@ from bridgetwin.core.run import RunResult
 from bridgetwin.core.schema import check_object, read_json_file
 from bridgetwin.evaluate.timing import StepTimes
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.prepare.config import PrepareConfig
 from bridgetwin.segment.config import SegmentConfig
 
@@ -73,14 +76,24 @@ class ProjectPaths:
 @dataclass(frozen=True)
 class MeshOptions:
     """The ``[mesh]`` section: method (partition | sweep | auto | alpha | bpa | poisson),
-    simplification, optional overrides of the automatic partition, and whether a run in
-    which some instances fail to mesh goes on to build (``allow_partial``)."""
+    whether a run in which some instances fail to mesh goes on to build
+    (``allow_partial``), and every option of :class:`MeshConfig` by group
+    (``partition.cells = [20, 2, 1]``, ``partition.overlap = 0.1``,
+    ``simplify.simplify_tolerance = 0`` to keep the meshes unsimplified)."""
 
     method: str = "auto"
-    simplify: bool = True
-    cells: tuple[int, int, int] | None = None
-    overlap: float | None = None
     allow_partial: bool = False
+    config: MeshConfig = field(default_factory=MeshConfig)
+
+
+def _mesh_options(table: dict[str, Any], where: str) -> MeshOptions:
+    """The ``[mesh]`` section: the stage's own keys, the rest :class:`MeshConfig`'s."""
+    own = {key: table[key] for key in ("method", "allow_partial") if key in table}
+    rest = {key: value for key, value in table.items() if key not in own}
+    if isinstance(rest.get("simplify"), bool):  # the switch of older project files
+        rest["simplify.simplify_tolerance"] = MeshConfig().simplify.simplify_tolerance if rest.pop("simplify") else 0.0
+    options = config_from_table(MeshOptions, own, where)
+    return replace(options, config=config_from_table(MeshConfig, rest, where))
 
 
 @dataclass(frozen=True)
@@ -163,6 +176,14 @@ SECTIONS: dict[str, type] = {
 }
 
 
+def _section(name: str, cls: type, table: dict[str, Any], where: str) -> Any:
+    try:
+        return _mesh_options(table, where) if name == "mesh" else config_from_table(cls, table, where)
+    except BridgetwinError as error:  # a bound a config checks itself names neither file nor section
+        message = str(error)
+        raise ProjectError(message if message.startswith(where) else f"{where} {message}") from None
+
+
 def load_project(path: str | Path, allow_outside: bool = False) -> Project:
     """Read and check ``project.toml``: every option, every input file, the ontology and
     the EPSG code, before any point is read.
@@ -185,7 +206,7 @@ def load_project(path: str | Path, allow_outside: bool = False) -> Project:
         if not isinstance(value, dict):
             raise ProjectError(f"{path}: '{name}' must be a section [{name}]")
     try:
-        configs = {name: config_from_table(cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
+        configs = {name: _section(name, cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
     except BridgetwinError as error:
         raise ProjectError(str(error)) from None
     return _resolve(path, configs, allow_outside)
@@ -265,7 +286,7 @@ def _check_model_inputs(project: Project) -> None:
     if project.epsg is not None:
         check_inputs(settings)
     try:
-        check_mesh_options(project.mesh.method, project.mesh.cells, project.mesh.overlap)
+        check_mesh_options(project.mesh.method)
     except BridgetwinError as error:
         raise ProjectError(f"{project.file}: [mesh] {error}") from None
 
@@ -324,7 +345,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     options = project.mesh
     results = mesh_files(
         project.labeled, project.meshes, options.method, project.axis_used, project.templates,
-        options.cells, options.overlap, options.simplify, allow_partial=options.allow_partial,
+        options.config, allow_partial=options.allow_partial,
         instances=project.segmented,
     )
     failed = [r.name for r in results if not r.ok]
@@ -491,7 +512,7 @@ def run_demo(folder: str | Path, say: Callable[[str], None] = lambda _: None) ->
                 "output": "out",
             },
             "prepare": {"spacing": 0.05},
-            "segment": {"uncertain": "accept"},
+            "segment": {"match.uncertain": "accept"},
             "mesh": {"method": "auto"},
         },
     )

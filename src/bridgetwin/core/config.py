@@ -142,8 +142,12 @@ def _nested(cls: type, table: dict[str, Any], where: str) -> dict[str, Any]:
     hints = typing.get_type_hints(cls)
     fields = [field.name for field in dataclasses.fields(cls)]
     groups = {name: hints[name] for name in fields if is_group(hints[name])}
-    owner = {key: group for group, sub in groups.items() for key in (f.name for f in dataclasses.fields(sub))
-             if key not in fields}
+    owners: dict[str, list[str]] = {}
+    for group, sub in groups.items():
+        for key in (f.name for f in dataclasses.fields(sub)):
+            owners.setdefault(key, []).append(group)
+    # a bare key is read as its group's only where exactly one group has it
+    owner = {key: names[0] for key, names in owners.items() if len(names) == 1 and key not in fields}
     out: dict[str, Any] = {}
 
     def into(group: str, key: str, value: Any) -> None:
@@ -153,6 +157,8 @@ def _nested(cls: type, table: dict[str, Any], where: str) -> dict[str, Any]:
         head, dot, rest = key.partition(".")
         if dot and head in groups:
             into(head, rest, value)
+        elif isinstance(value, dict) and key not in groups:  # a nested table or a dotted key's
+            raise ParameterError(_unknown(cls, f"{key}.{next(iter(value), '')}", where, groups))
         elif key in groups:
             if not isinstance(value, dict):
                 raise ParameterError(
@@ -174,10 +180,10 @@ def _unknown(cls: type, key: str, where: str, groups: dict[str, type]) -> str:
     if dot and groups and head not in groups:
         return f"{where}: unknown group '{head}' in '{key}'; groups: {', '.join(groups)}"
     known = option_names(cls)
-    if not groups:
-        return f"{where}: unknown option '{key}'; known options: {', '.join(sorted(known))}"
     close = difflib.get_close_matches(key, known, n=3)
     hint = f"did you mean {' or '.join(close)}? " if close else ""
+    if not groups:
+        return f"{where}: unknown option '{key}'; {hint}known options: {', '.join(sorted(known))}"
     return (f"{where}: unknown option '{key}'; {hint}options are GROUP.KEY with the groups "
             f"{', '.join(groups)} (each documented in its config class)")
 
