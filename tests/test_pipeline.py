@@ -75,7 +75,7 @@ def test_a_second_run_reuses_every_stage_and_a_changed_option_reruns_from_its_st
     [
         ("prepare", "spacin", 0.05, r"\[prepare\]: unknown option 'spacin'"),
         ("segment", "match.t1", "high", r"\[segment\].match.t1: expected a number"),
-        ("segment", "match.t9", 0.8, r"\[segment\].match: unknown option 't9'; did you mean t1"),
+        ("segment", "match.t11", 0.8, r"\[segment\].match: unknown option 't11'; did you mean t1"),
         ("segment", "matc.t1", 0.8, r"\[segment\]: unknown group 'matc'"),
         ("mesh", "partition.cells", "2,0,1", r"\[mesh\] mesh: partition.cells must be"),
         ("project", "cloud", "missing.laz", r"cloud = 'missing.laz'.*not found"),
