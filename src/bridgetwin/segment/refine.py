@@ -57,15 +57,15 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     out = np.zeros(len(sth), dtype=bool)
     if not candidates.any():
         return out
-    index, lowest = terrain_cells(sth, config.ground_cell)
-    reach = max(int(round(config.ground_reach / config.ground_cell)), 1)
+    index, lowest = terrain_cells(sth, config.ground.ground_cell)
+    reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
     finite = np.where(np.isfinite(lowest), lowest, np.inf)
     around = ndimage.minimum_filter(finite, size=2 * reach + 1, mode="constant", cval=np.inf)
-    terrain = np.isfinite(finite) & (finite <= around + config.ground_slope * config.ground_reach)
-    terrain = grow_terrain(finite, terrain, config.ground_step)
+    terrain = np.isfinite(finite) & (finite <= around + config.ground.ground_slope * config.ground.ground_reach)
+    terrain = grow_terrain(finite, terrain, config.ground.ground_step)
     level = np.where(terrain, finite, -np.inf).ravel()
     chosen = np.flatnonzero(candidates)
-    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground_clearance
+    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
     return out
 
 
@@ -95,8 +95,8 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
     (:func:`ground_points`); the caller unlabels them. label : (N,) uint8 class ids."""
-    ids = [key for key, name in classes.items() if name in config.ground_classes]
-    if config.ground_clearance is None or not ids:
+    ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
+    if config.ground.ground_clearance is None or not ids:
         return np.zeros(len(label), dtype=bool)
     return ground_points(sth, np.isin(label, ids), config)
 
@@ -255,9 +255,9 @@ def split_context(slicing: Slicing, uh: np.ndarray, depth: np.ndarray | None, co
     none), and the split settings of ``config`` (the one place the splits read it)."""
     return SplitContext(
         uh=uh, depth=depth, section=slicing.section, stack=slicing.stack, points=PixelPoints(slicing.flat_index()),
-        line_tolerance=config.line_tolerance, line_reclaim=config.line_reclaim, foot_reach=config.foot_reach,
-        foot_pixels=0 if config.foot_reach is None else config.pixels(config.foot_reach),
-        foot_tolerance=config.foot_tolerance, depth_tolerance=config.depth_tolerance,
+        line_tolerance=config.split.line_tolerance, line_reclaim=config.split.line_reclaim, foot_reach=config.split.foot_reach,
+        foot_pixels=0 if config.split.foot_reach is None else config.pixels(config.split.foot_reach),
+        foot_tolerance=config.split.foot_tolerance, depth_tolerance=config.split.depth_tolerance,
     )
 
 
@@ -487,16 +487,16 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids
     """
     out = label.copy()
-    if config.grow_reach is None or not (label > 0).any():
+    if config.claim.grow_reach is None or not (label > 0).any():
         return out
     open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
     # an open point out of reach of every labeled point can only be reached, one step
     # later, by the points labeled in between: each step searches those alone
     sources = np.flatnonzero(out > 0)
-    for _ in range(config.grow_steps):
+    for _ in range(config.claim.grow_steps):
         if len(open_points) == 0:
             break
-        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
+        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.claim.grow_reach,
                                                       workers=-1)
         found = np.isfinite(distance)
         taken = found.any(axis=1)

@@ -84,7 +84,7 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
     top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
     follows the deck top, so a deck scanned only in pieces still counts whole). None when
     neither is known (matching is then not restricted)."""
-    half_t, half_h = config.deck_band
+    half_t, half_h = config.section.deck_band
     band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
     if band.sum() < 10:
         return axis_range
@@ -97,10 +97,10 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
 def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
     """(K,) bool: cross-sections reaching within ``extent_margin`` of the deck extent."""
     keep = np.ones(len(slicing.stack), dtype=bool)
-    if extent is None or config.extent_margin is None or slicing.view != "cross":
+    if extent is None or config.section.extent_margin is None or slicing.view != "cross":
         return keep
     half = 0.5 * slicing.thickness
-    lo, hi = extent[0] - config.extent_margin, extent[1] + config.extent_margin
+    lo, hi = extent[0] - config.section.extent_margin, extent[1] + config.section.extent_margin
     return (slicing.centres + half >= lo) & (slicing.centres - half <= hi)
 
 
@@ -108,10 +108,10 @@ def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tu
     """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
     offset of every longitudinal template and, with ``mirror``, its mirror across the axis
     (the bearings right of the axis); else the axis itself."""
-    if config.longitudinal_offsets:
-        return tuple(config.longitudinal_offsets)
+    if config.section.longitudinal_offsets:
+        return tuple(config.section.longitudinal_offsets)
     offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
-    if config.mirror:
+    if config.match.mirror:
         offsets |= {-o for o in offsets}
     return tuple(sorted(offsets)) or (0.0,)
 
@@ -121,12 +121,12 @@ def _match_view(
     extent: tuple[float, float] | None = None, deck: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
     """Every match of ``templates`` in the occupied sections of ``slicing`` within
-    ``extent``, those of a deck class (``config.deck_classes``) within ``deck`` (the
+    ``extent``, those of a deck class (``config.match.deck_classes``) within ``deck`` (the
     structure goes on beyond the deck: wing walls, approach slabs); and the count of
     (section, template variant) pairs tried."""
-    groups = [(t, sided_templates(t) if config.mirror else [t]) for t in templates]
+    groups = [(t, sided_templates(t) if config.match.mirror else [t]) for t in templates]
     prepared = [
-        [replace(v, sided=len(sides) > 1) for v in variants(side, config.pixel_size, config)]
+        [replace(v, sided=len(sides) > 1) for v in variants(side, config.section.pixel_size, config)]
         for _, sides in groups for side in sides
     ]
     owners = [t for t, sides in groups for _ in sides]
@@ -143,11 +143,11 @@ def _match_view(
     operations = 0
     occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
     on_deck = _in_extent(slicing, deck, config)
-    of_deck = [t.class_name in config.deck_classes for t in owners]
+    of_deck = [t.class_name in config.match.deck_classes for t in owners]
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.support_reach))
+        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.match.support_reach))
         for template_variants, deck_class in zip(prepared, of_deck):
             if deck_class and not on_deck[k]:
                 continue
@@ -157,7 +157,7 @@ def _match_view(
 
 
 def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentConfig) -> np.ndarray:
-    default = config.uncertain != "reject"
+    default = config.match.uncertain != "reject"
     return np.array(
         [m.status == "accepted" or decisions.get(m.key, default) for m in matches], dtype=bool
     )
@@ -186,15 +186,15 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
 
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
-    ``config.max_template_pixels``, before it is rescaled."""
+    ``config.section.max_template_pixels``, before it is rescaled."""
     h, w = template.image.shape
-    scale = template.pixel_size / config.pixel_size
+    scale = template.pixel_size / config.section.pixel_size
     scaled = float(h) * float(w) * scale * scale
-    if scaled > config.max_template_pixels:
-        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.pixel_size:g} m,"
+    if scaled > config.section.max_template_pixels:
+        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.section.pixel_size:g} m,"
         raise TemplateError(
             f"template {template.name}: {h} x {w} px{at} is more than max_template_pixels "
-            f"({config.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
+            f"({config.section.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
         )
 
 
@@ -210,7 +210,7 @@ def segment_cloud(
 
     alignment : the bridge axis; None = estimate it from the cloud
     decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
-        others follow ``config.uncertain`` ("ask" keeps them, pending review)
+        others follow ``config.match.uncertain`` ("ask" keeps them, pending review)
     Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
     """
     cloud.require_points("segmentation")
