@@ -33,7 +33,7 @@ from bridgetwin.io.atomic import atomic_path
 from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, MeshConfig
 from bridgetwin.mesh.partition import split_components
 from bridgetwin.mesh.robust import estimate_spacing
-from bridgetwin.mesh.stage import (
+from bridgetwin.mesh.objects import (
     SweepHint,
     hints_from_templates,
     instances,
@@ -70,8 +70,8 @@ def segmented(bridge, cloud, templates, estimate_axis: bool = False):
     does without an axis file) the one it estimates from the cloud."""
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.segment.config import SegmentConfig
-    from bridgetwin.segment.files import instance_records
-    from bridgetwin.segment.run import segment_cloud
+    from bridgetwin.segment.folder import instance_records
+    from bridgetwin.segment.objects import segment_cloud
 
     config = SegmentConfig(uncertain="accept")  # the demo project's policy
     result = segment_cloud(cloud, templates, None if estimate_axis else bridge.alignment, config, decisions=None)

@@ -111,7 +111,7 @@ def main() -> None:
     parser.add_argument("--validate", action="store_true", help="run ifc-validate on the outputs")
     parser.add_argument("--work", default="bench-structural", help="work folder for --family")
     args = parser.parse_args()
-    from bridgetwin.structural.files import analyse_ifc, analyse_project
+    from bridgetwin.structural.workflow import analyse_ifc, analyse_project
 
     rows = []
     for project in filter(None, args.projects.split(",")):

@@ -328,7 +328,7 @@ def template_cut_command(
     from bridgetwin.core.errors import ParameterError, TemplateError
     from bridgetwin.core.names import check_name
     from bridgetwin.io.templates import write_template
-    from bridgetwin.segment.files import read_section_index
+    from bridgetwin.segment.folder import read_section_index
     from bridgetwin.segment.templates import cut_template
 
     def load(path: Path):
@@ -616,7 +616,7 @@ def analyse_command(
     as_json: bool = _JSON,
 ) -> None:
     """Derive the analytical model, compute dead load and EN 1991-2 LM1 traffic, write results and plots."""
-    from bridgetwin.structural.files import analyse_project
+    from bridgetwin.structural.workflow import analyse_project
 
     with terminal.progress(f"analyse {project.name}") as steps:
         result = analyse_project(project, say=steps.note)

@@ -253,7 +253,7 @@ def _check_output_apart(project: Project, path: Path, given: str) -> None:
 
 def _check_model_inputs(project: Project) -> None:
     """The ontology and the EPSG code fail here, before any data is read."""
-    from bridgetwin.model.ifc import check_inputs
+    from bridgetwin.model.objects import check_inputs
     from bridgetwin.model.ontology import load_ontology
     from bridgetwin.mesh.workflow import check_mesh_options
 
@@ -298,7 +298,7 @@ class Stage:
 
 
 def _prepare(project: Project, say: Callable[[str], None]) -> dict:
-    from bridgetwin.prepare.stream import prepare_file
+    from bridgetwin.prepare.workflow import prepare_file
 
     report = prepare_file(project.cloud, project.prepared, project.prepare)
     say(f"prepare: {report.points_in:,} -> {report.points_out:,} points")
@@ -335,7 +335,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
 
 
 def _build(project: Project, say: Callable[[str], None]) -> dict:
-    from bridgetwin.model.build import build_ifc_file
+    from bridgetwin.model.workflow import build_ifc_file
 
     settings = replace(_model_settings(project), report=project.report.name)
     result = build_ifc_file(

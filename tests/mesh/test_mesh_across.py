@@ -11,7 +11,7 @@ from bridgetwin.mesh.across import across_frame
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume, to_manifold
 from bridgetwin.mesh.profile import stepped_profiles_from_points
-from bridgetwin.mesh.stage import mesh_instance, resolve_method
+from bridgetwin.mesh.objects import mesh_instance, resolve_method
 
 
 @pytest.fixture(scope="module")

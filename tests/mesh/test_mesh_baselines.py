@@ -1,7 +1,7 @@
 import pytest
 
 from bridgetwin.evaluate.mesh import evaluate_mesh
-from bridgetwin.mesh.stage import mesh_instance
+from bridgetwin.mesh.objects import mesh_instance
 
 pytest.importorskip("open3d")
 

@@ -5,7 +5,7 @@ from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.types import Alignment, Template
 from bridgetwin.mesh.circle import circle_profile, fit_circle, mask_is_disk
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 
 
 def straight_axis(length=40.0):

@@ -6,7 +6,7 @@ import pytest
 from bridgetwin.core.types import Template
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.types import Alignment
 

@@ -8,7 +8,7 @@ from bridgetwin.mesh.frames import pca_frame
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.partition import partition_mesh, split_components
 from bridgetwin.mesh.robust import point_components
-from bridgetwin.mesh.stage import mesh_instance
+from bridgetwin.mesh.objects import mesh_instance
 
 
 def bearing_with_far_clusters(rng):

@@ -7,7 +7,7 @@ from bridgetwin.axis import axis_frame
 from bridgetwin.core.types import Alignment, Template
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 
 PX = 0.1
 DESIGN = MeshConfig(small_from_design=True)

@@ -10,7 +10,7 @@ from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.profile import profiles_from_template
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 
 #: a New-Jersey-like barrier: two sloped faces on each side, flat top, base on the deck
 BARRIER = np.array(

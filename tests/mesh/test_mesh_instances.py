@@ -13,8 +13,8 @@ from synthetic import GIRDER, GUARD_LEFT, GUARD_RIGHT, PIER, design_template, ma
 
 from bridgetwin.io.templates import write_template  # noqa: E402
 from bridgetwin.mesh.workflow import mesh_files  # noqa: E402
-from bridgetwin.segment.files import write_outputs  # noqa: E402
-from bridgetwin.segment.run import segment_cloud  # noqa: E402
+from bridgetwin.segment.folder import write_outputs  # noqa: E402
+from bridgetwin.segment.objects import segment_cloud  # noqa: E402
 
 LENGTH = 30.0
 

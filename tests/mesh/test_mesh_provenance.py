@@ -5,7 +5,7 @@ import numpy as np
 from bridgetwin.axis.frame import axis_frame
 from bridgetwin.core.types import Alignment, Template
 from bridgetwin.mesh.folder import read_index, write_results
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 from bridgetwin.model.inputs import read_mesh_folder
 
 

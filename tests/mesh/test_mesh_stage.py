@@ -8,7 +8,7 @@ from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.partition import partition_mesh
 from bridgetwin.mesh.frames import pca_frame
 from bridgetwin.mesh.simplify import simplify_mesh
-from bridgetwin.mesh.stage import instances, mesh_cloud
+from bridgetwin.mesh.objects import instances, mesh_cloud
 
 
 def labeled_cloud(rng, box_points):

@@ -6,7 +6,7 @@ from bridgetwin.core.types import Alignment, Template
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
 from bridgetwin.mesh.profile import profiles_from_points, profiles_from_template, sweep_mesh, sweep_stations
-from bridgetwin.mesh.stage import SweepHint, mesh_instance
+from bridgetwin.mesh.objects import SweepHint, mesh_instance
 
 
 def curved_axis(radius=100.0, length=40.0):

@@ -1,7 +1,7 @@
 import numpy as np
 
 from bridgetwin.prepare import PrepareConfig
-from bridgetwin.prepare.stream import TileGrid
+from bridgetwin.prepare.workflow import TileGrid
 
 
 def test_each_tile_receives_exactly_its_core_and_halo_voxels(rng):

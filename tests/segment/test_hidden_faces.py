@@ -12,7 +12,7 @@ from test_segment_precision import _bearing_template, _matches, _support_scene
 
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, side_faces
-from bridgetwin.segment.run import _spread
+from bridgetwin.segment.objects import _spread
 
 
 def _outer_face_only() -> np.ndarray:

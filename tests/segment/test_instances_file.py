@@ -8,8 +8,8 @@ import pytest
 
 from bridgetwin.core.errors import InputFileError
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.files import instance_records, read_instances, write_outputs
-from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.folder import instance_records, read_instances, write_outputs
+from bridgetwin.segment.objects import segment_cloud
 
 
 @pytest.fixture(scope="module")

@@ -11,7 +11,7 @@ from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.label import claim_image
 from bridgetwin.segment.match import Match, is_one_sided, sided_templates
 from bridgetwin.segment.refine import PixelPoints, ground_points, split_lines
-from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.sections import cross_sections
 
 PX = 0.1

@@ -2,7 +2,7 @@ import numpy as np
 
 from bridgetwin.axis import axis_frame
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.sections import cross_sections
 
 

@@ -17,7 +17,7 @@ from bridgetwin.core.types import PointCloud, SectionImage, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import is_small, match_section, offset_allowed, outline, prepare_section, variants
 from bridgetwin.segment.instances import number_instances
-from bridgetwin.segment.run import _in_extent, deck_extent, segment_cloud
+from bridgetwin.segment.objects import _in_extent, deck_extent, segment_cloud
 from bridgetwin.segment.sections import cross_sections
 
 

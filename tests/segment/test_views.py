@@ -8,7 +8,7 @@ from bridgetwin.core.types import Template
 from bridgetwin.io.templates import read_template, write_template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.refine import PixelPoints, split_lines
-from bridgetwin.segment.run import longitudinal_offsets, merge_view
+from bridgetwin.segment.objects import longitudinal_offsets, merge_view
 from bridgetwin.segment.sections import longitudinal_sections
 
 PX = 0.1

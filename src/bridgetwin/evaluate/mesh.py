@@ -215,7 +215,7 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
 
     from bridgetwin.io.mesh import read_mesh
     from bridgetwin.mesh.folder import read_index
-    from bridgetwin.mesh.stage import instances
+    from bridgetwin.mesh.objects import instances
 
     folder = Path(folder)
     points = {}

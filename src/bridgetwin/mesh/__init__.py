@@ -8,7 +8,7 @@ from bridgetwin.mesh.config import (
     SWEEP_CLASSES,
     MeshConfig,
 )
-from bridgetwin.mesh.stage import (
+from bridgetwin.mesh.objects import (
     MeshResult,
     SweepHint,
     instances,

@@ -8,7 +8,7 @@ hidden faces are taken from there, the seen ones from the points:
 1. :func:`register_anchor` moves the design section onto the points (a translation in
    (t, h) found on a distance field of its outline), so a template placed by an estimated
    axis, which lies centimetres off the design axis, still sits on the scanned faces.
-2. The sweep (:mod:`bridgetwin.mesh.stage`) fits the seen edges to the points and keeps
+2. The sweep (:mod:`bridgetwin.mesh.objects`) fits the seen edges to the points and keeps
    the design's position for the rest; a small element is placed as its design solid
    (:mod:`bridgetwin.mesh.design`).
 3. :func:`check_reach` refuses a completion whose design section reaches farther than

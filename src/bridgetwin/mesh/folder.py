@@ -12,7 +12,7 @@ from bridgetwin.core.schema import check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.mesh import write_mesh
 from bridgetwin.mesh.geometry import is_watertight
-from bridgetwin.mesh.stage import MeshResult
+from bridgetwin.mesh.objects import MeshResult
 
 INDEX = "meshes.json"
 

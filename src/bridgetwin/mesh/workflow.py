@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from bridgetwin.core.errors import MeshError, ParameterError, PartialResultError
-from bridgetwin.mesh.stage import MeshResult, hints_from_templates, mesh_cloud, resolve_method
+from bridgetwin.mesh.objects import MeshResult, hints_from_templates, mesh_cloud, resolve_method
 
 
 #: an explicit partition finer than this many cells per instance (each one a convex hull
@@ -68,7 +68,7 @@ def mesh_files(
 def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[dict] | None:
     """The records of the segment's ``instances.json``: the one given, else the one beside
     the labeled cloud, else None."""
-    from bridgetwin.segment.files import instances_path, read_instances
+    from bridgetwin.segment.folder import instances_path, read_instances
 
     if instances is None:
         beside = instances_path(Path(labeled).parent)

@@ -1,9 +1,9 @@
 """Model stage: the bridge ontology (OWL 2) and the IFC 4.3 writer."""
 
 from bridgetwin.model.alignment import AlignmentCoverageError
-from bridgetwin.model.build import BuildResult, build_ifc_file
+from bridgetwin.model.workflow import BuildResult, build_ifc_file
 from bridgetwin.model.config import LANGUAGES, ModelSettings
-from bridgetwin.model.ifc import MeshRecord, build_model, stable_guid, write_ifc
+from bridgetwin.model.objects import MeshRecord, build_model, stable_guid, write_ifc
 from bridgetwin.model.layout import Layout, fit_layout
 from bridgetwin.model.ontology import ElementClass, Ontology, SpatialNode, load_ontology
 

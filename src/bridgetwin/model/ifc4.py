@@ -184,7 +184,7 @@ def export_ifc4_file(source: str | Path, output: str | Path, analytical: bool = 
     """
     import ifcopenshell
 
-    from bridgetwin.model.ifc import write_ifc
+    from bridgetwin.model.objects import write_ifc
 
     source = Path(source)
     if not source.is_file():

@@ -7,7 +7,7 @@ from pathlib import Path
 
 from bridgetwin.core.errors import EmptyCloudError, InputFileError
 from bridgetwin.core.types import ElementMesh
-from bridgetwin.model.ifc import MeshRecord
+from bridgetwin.model.objects import MeshRecord
 
 RECORDS_FILE = "meshes.json"
 _DEVIATION_KEYS = ("mean_deviation", "deviation_mean", "mean_distance", "deviation")

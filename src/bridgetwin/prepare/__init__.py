@@ -17,8 +17,8 @@ from bridgetwin.prepare.outliers import (
     remove_statistical_outliers,
     statistical_outlier_mask,
 )
-from bridgetwin.prepare.pipeline import PrepareReport, prepare_cloud
-from bridgetwin.prepare.stream import prepare_file, should_stream
+from bridgetwin.prepare.objects import PrepareReport, prepare_cloud
+from bridgetwin.prepare.workflow import prepare_file, should_stream
 from bridgetwin.prepare.subsample import voxel_subsample, voxel_subsample_index
 
 __all__ = [

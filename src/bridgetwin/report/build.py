@@ -90,7 +90,7 @@ class RunFiles:
         from bridgetwin.io.axis import read_axis_csv
         from bridgetwin.io.mesh import read_mesh
         from bridgetwin.mesh.folder import read_index
-        from bridgetwin.segment.files import read_instances, read_json, read_section_index
+        from bridgetwin.segment.folder import read_instances, read_json, read_section_index
 
         cloud = read_cloud(project.labeled)
         sth = axis_points = None
@@ -361,7 +361,7 @@ def _segmentation_section(project: RunProject, files: RunFiles, colours: ClassCo
 
 def _deviation_picture(files: RunFiles) -> bytes | None:
     from bridgetwin.evaluate.mesh import point_mesh_distance
-    from bridgetwin.mesh.stage import instances
+    from bridgetwin.mesh.objects import instances
 
     if files.sth is None:
         return None
@@ -509,7 +509,7 @@ def _time_section(result: RunResult) -> Section:
 
 
 def _structural_section(project: RunProject, base: Path) -> Section | None:
-    from bridgetwin.structural.files import read_report_parts
+    from bridgetwin.structural.workflow import read_report_parts
 
     structural = read_report_parts(project.output / "structural")
     if structural is None:  # no `bridgetwin analyse` of this project yet

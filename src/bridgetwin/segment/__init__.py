@@ -7,6 +7,6 @@ it from files to an output folder.
 """
 
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.run import SegmentationResult, segment_cloud
+from bridgetwin.segment.objects import SegmentationResult, segment_cloud
 
 __all__ = ["SegmentConfig", "SegmentationResult", "segment_cloud"]

@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from pathlib import Path
 
-from bridgetwin.segment.files import read_review, record_decision
+from bridgetwin.segment.folder import read_review, record_decision
 
 
 def pending(out: str | Path) -> list[dict]:

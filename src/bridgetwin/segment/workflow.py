@@ -1,6 +1,6 @@
 """Segmentation from files to files: what ``bridgetwin segment`` and ``bridgetwin review``
-run. Reads inputs, calls :func:`bridgetwin.segment.run.segment_cloud`, writes the output
-folder (:mod:`bridgetwin.segment.files`)."""
+run. Reads inputs, calls :func:`bridgetwin.segment.objects.segment_cloud`, writes the output
+folder (:mod:`bridgetwin.segment.folder`)."""
 
 from __future__ import annotations
 
@@ -13,8 +13,8 @@ from bridgetwin.core.errors import InputFileError, ParameterError, SegmentationE
 from bridgetwin.core.schema import check_object
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.files import read_decisions, read_json, write_outputs
-from bridgetwin.segment.run import SegmentationResult, check_template_size, segment_cloud
+from bridgetwin.segment.folder import read_decisions, read_json, write_outputs
+from bridgetwin.segment.objects import SegmentationResult, check_template_size, segment_cloud
 from bridgetwin.segment.templates import DeriveConfig, derive_at_stations
 
 

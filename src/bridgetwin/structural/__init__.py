@@ -6,7 +6,7 @@
 - ``sections``: sections cut from meshes and their properties (sectionproperties)
 - ``solve``: load cases (dead load, EN 1991-2 LM1) and the PyNite frame analysis
 - ``ifc``: the analytical model, loads and results in an IFC file
-- ``files``: the stage on files (``bridgetwin analyse``), :class:`StructuralOutput`
+- ``workflow``: the stage on files (``bridgetwin analyse``), :class:`StructuralOutput`
 - ``handcalc``: hand models to check against
 """
 

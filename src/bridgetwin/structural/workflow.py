@@ -116,7 +116,7 @@ def analyse_ifc(ifc_path: str | Path, folder: str | Path, axis: str | Path | Non
     import ifcopenshell
 
     from bridgetwin.axis.read import read_alignment
-    from bridgetwin.model.ifc import write_ifc
+    from bridgetwin.model.objects import write_ifc
     from bridgetwin.model.ifc4 import to_ifc4
     from bridgetwin.model.ontology import load_ontology
     from bridgetwin.structural.ifc import write_analytical_model

@@ -35,7 +35,7 @@ from bridgetwin.core.types import PointCloud
 from bridgetwin.prepare.config import PrepareConfig
 from bridgetwin.prepare.crop import crop_mask
 from bridgetwin.prepare.outliers import MomentSum
-from bridgetwin.prepare.pipeline import (
+from bridgetwin.prepare.objects import (
     PrepareReport,
     Scores,
     empty_crop_error,

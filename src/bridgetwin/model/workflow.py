@@ -19,7 +19,7 @@ from bridgetwin.core.types import Alignment
 from bridgetwin.model.config import ModelSettings, parse_epsg
 from bridgetwin.model.crs import epsg_of
 from bridgetwin.io.lock import output_lock
-from bridgetwin.model.ifc import build_model, check_inputs, write_ifc
+from bridgetwin.model.objects import build_model, check_inputs, write_ifc
 from bridgetwin.model.inputs import cloud_crs, read_mesh_folder
 from bridgetwin.model.ontology import Ontology, load_ontology
 

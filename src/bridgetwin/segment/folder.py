@@ -25,7 +25,7 @@ from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.lock import output_lock
 from bridgetwin.segment.instances import instance_sources
 from bridgetwin.segment.match import Match
-from bridgetwin.segment.run import SegmentationResult
+from bridgetwin.segment.objects import SegmentationResult
 
 THUMBNAIL_MARGIN = 10  # pixels of section around a match in its thumbnail
 THUMBNAIL_ZOOM = 4

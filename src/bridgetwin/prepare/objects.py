@@ -1,7 +1,7 @@
 """The prepare stage on a cloud in memory: crop -> voxel subsampling -> outlier tests.
 
 The per-region scoring (:func:`score_points`) is shared with the streamed version in
-:mod:`bridgetwin.prepare.stream`, which runs it tile by tile.
+:mod:`bridgetwin.prepare.workflow`, which runs it tile by tile.
 """
 
 from __future__ import annotations
