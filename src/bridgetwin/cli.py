@@ -251,14 +251,16 @@ def _review_prompt(item: dict) -> str:
 
 
 def _review_and_relabel(out: Path) -> dict:
+    from bridgetwin.segment.folder import SegmentOutput
     from bridgetwin.segment.review import run_review
     from bridgetwin.segment.workflow import relabel
 
+    output = SegmentOutput(out)
     decided, left = run_review(out, _review_prompt)
-    console.print(f"{decided} decision(s) recorded in {out / 'review.json'}, {left} still pending")
+    console.print(f"{decided} decision(s) recorded in {output.review}, {left} still pending")
     if decided:
         relabel(out)
-        console.print(f"re-labeled {out / 'labeled.laz'} with the decisions")
+        console.print(f"re-labeled {output.labeled} with the decisions")
     return {"decided": decided, "pending": left, "relabeled": bool(decided)}
 
 
@@ -328,7 +330,7 @@ def template_cut_command(
     from bridgetwin.core.errors import ParameterError, TemplateError
     from bridgetwin.core.names import check_name
     from bridgetwin.io.templates import write_template
-    from bridgetwin.segment.folder import read_section_index
+    from bridgetwin.segment.folder import SECTION_INDEX, read_section_index
     from bridgetwin.segment.templates import cut_template
 
     def load(path: Path):
@@ -347,7 +349,7 @@ def template_cut_command(
     check_name(class_name, "template cut: --class")
     check_name(name or class_name, "template cut: --name")
     origin, size, view, offset = None, pixel_size, "cross", None
-    if (image.parent / "index.json").is_file():
+    if (image.parent / SECTION_INDEX).is_file():
         for entry in read_section_index(image.parent):
             if entry["file"] == image.name:
                 origin, size = (entry["t0"], entry["h0"]), size or entry["pixel_size"]

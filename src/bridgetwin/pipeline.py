@@ -105,6 +105,62 @@ class ReportOptions:
 
 
 @dataclass(frozen=True)
+class ProjectOutputs:
+    """Where each stage writes in a project's output folder: one output object per stage,
+    each of which owns the layout of what it writes. Stages, the report and the
+    structural analysis ask these objects for paths and records."""
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def prepare(self):
+        """:class:`~bridgetwin.prepare.folder.PrepareOutput` of the project."""
+        from bridgetwin.prepare.folder import PrepareOutput
+
+        return PrepareOutput(self.folder)
+
+    @property
+    def segment(self):
+        """:class:`~bridgetwin.segment.folder.SegmentOutput` of the project."""
+        from bridgetwin.segment.folder import SegmentOutput
+
+        return SegmentOutput(self.folder / "segment")
+
+    @property
+    def mesh(self):
+        """:class:`~bridgetwin.mesh.folder.MeshOutput` of the project."""
+        from bridgetwin.mesh.folder import MeshOutput
+
+        return MeshOutput(self.folder / "meshes")
+
+    @property
+    def model(self):
+        """:class:`~bridgetwin.model.folder.ModelOutput` of the project."""
+        from bridgetwin.model.folder import ModelOutput
+
+        return ModelOutput(self.folder)
+
+    @property
+    def structural(self):
+        """:class:`~bridgetwin.structural.folder.StructuralOutput` of the project."""
+        from bridgetwin.structural.folder import StructuralOutput
+
+        return StructuralOutput(self.folder / "structural")
+
+    @property
+    def report(self) -> Path:
+        return self.folder / "report.html"
+
+    @property
+    def state(self) -> Path:
+        """The fingerprints of the last run's stages."""
+        return self.folder / "state.json"
+
+
+@dataclass(frozen=True)
 class Project:
     """A checked project: resolved paths and one config per stage."""
 
@@ -124,33 +180,38 @@ class Project:
     model: ModelOptions = field(default_factory=ModelOptions)
 
     @property
+    def outputs(self) -> ProjectOutputs:
+        """The output object of every stage in the output folder."""
+        return ProjectOutputs(self.output)
+
+    @property
     def prepared(self) -> Path:
-        return self.output / "prepared.laz"
+        return self.outputs.prepare.cloud
 
     @property
     def segmented(self) -> Path:
-        return self.output / "segment"
+        return self.outputs.segment.folder
 
     @property
     def labeled(self) -> Path:
-        return self.segmented / "labeled.laz"
+        return self.outputs.segment.labeled
 
     @property
     def meshes(self) -> Path:
-        return self.output / "meshes"
+        return self.outputs.mesh.folder
 
     @property
     def ifc(self) -> Path:
-        return self.output / "bridge.ifc"
+        return self.outputs.model.ifc
 
     @property
     def report(self) -> Path:
-        return self.output / "report.html"
+        return self.outputs.report
 
     @property
     def axis_used(self) -> Path:
         """The axis the stages after segmentation use: given, else the estimated one."""
-        return self.axis if self.axis is not None else self.segmented / "axis.csv"
+        return self.axis if self.axis is not None else self.outputs.segment.axis
 
 
 SECTIONS: dict[str, type] = {
@@ -238,7 +299,8 @@ def _resolve(path: Path, configs: dict[str, Any], allow_outside: bool) -> Projec
 def _check_output_apart(project: Project, path: Path, given: str) -> None:
     """The output folder must not lie in an input folder, nor an input in a folder the
     stages write: a run would overwrite its own templates, truth or cloud."""
-    written = [project.output / "segment", project.output / "meshes", project.prepared, project.ifc]
+    outputs = project.outputs
+    written = [outputs.segment.folder, outputs.mesh.folder, outputs.prepare.cloud, outputs.model.ifc]
     for key in ("cloud", "templates", "truth", "axis", "ontology"):
         source = getattr(project, key)
         if source is None:
@@ -289,12 +351,19 @@ def _fingerprint(*parts: Any) -> str:
 
 @dataclass(frozen=True)
 class Stage:
-    """One stage: how to run it, what it reads (for the fingerprint) and what it writes."""
+    """One stage: how to run it, what it reads (for the fingerprint) and its output object
+    in the project (whose ``files()`` a finished run leaves).
+
+    Every stage runs as ``run(project, say) -> summary`` (a JSON-ready dict)."""
 
     name: str
-    run: Callable[[Project, Callable[[str], None]], Any]
+    run: Callable[[Project, Callable[[str], None]], dict]
     inputs: Callable[[Project], list[Any]]
-    outputs: Callable[[Project], list[Path]]
+    output: Callable[[ProjectOutputs], Any]
+
+    def outputs(self, project: Project) -> list[Path]:
+        """The files a finished run of this stage leaves in ``project``."""
+        return self.output(project.outputs).files()
 
 
 def _prepare(project: Project, say: Callable[[str], None]) -> dict:
@@ -360,19 +429,19 @@ def _model_settings(project: Project):
 
 
 PIPELINE: tuple[Stage, ...] = (
-    Stage("prepare", _prepare, lambda p: [_file_stamp(p.cloud), asdict(p.prepare)], lambda p: [p.prepared]),
+    Stage("prepare", _prepare, lambda p: [_file_stamp(p.cloud), asdict(p.prepare)], lambda o: o.prepare),
     Stage(
         "segment",
         _segment,
         lambda p: [_file_stamp(p.templates), _file_stamp(p.axis), asdict(p.segment)],
-        lambda p: [p.labeled, p.segmented / "matching.json", p.segmented / "instances.json"],
+        lambda o: o.segment,
     ),
-    Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda p: [p.meshes / "meshes.json"]),
+    Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda o: o.mesh),
     Stage(
         "build",
         _build,
         lambda p: [p.name, p.epsg, _file_stamp(p.ontology), asdict(p.model)],
-        lambda p: [p.ifc],
+        lambda o: o.model,
     ),
 )
 
@@ -409,7 +478,7 @@ def run_project(project: Project, say: Callable[[str], None] = lambda _: None, f
 
 
 def _run_stages(project: Project, say: Callable[[str], None], force: bool) -> RunResult:
-    state_path = project.output / "state.json"
+    state_path = project.outputs.state
     state = _read_state(state_path, say)
     times = StepTimes()
     ran, reused, summaries = [], [], {}

@@ -32,6 +32,11 @@ class RunProject(Protocol):
     report_options: ReportSettings
 
     @property
+    def outputs(self) -> Any:
+        """The stages' output objects (``bridgetwin.pipeline.ProjectOutputs``): ``.segment``,
+        ``.mesh``, ``.model``, ``.structural``, each owning its folder's layout."""
+
+    @property
     def prepared(self) -> Path: ...
 
     @property

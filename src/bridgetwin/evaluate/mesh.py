@@ -17,52 +17,11 @@ from __future__ import annotations
 from dataclasses import asdict, dataclass, replace
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh
+from bridgetwin.mesh.distance import point_mesh_distance
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-
-
-def _fine_triangles(vertices: np.ndarray, faces: np.ndarray, max_edge: float) -> np.ndarray:
-    """(T, 3, 3) float64 triangles of the mesh subdivided to edges <= ``max_edge``."""
-    import trimesh
-
-    if len(faces) == 0:
-        raise MeshError("deviation: the mesh has no triangles")
-    v, f = trimesh.remesh.subdivide_to_size(vertices, faces, max_edge=max_edge, max_iter=30)
-    return np.asarray(v)[np.asarray(f)]
-
-
-def point_mesh_distance(
-    points: np.ndarray,
-    vertices: np.ndarray,
-    faces: np.ndarray,
-    max_edge: float | None = None,
-    candidates: int = 16,
-) -> np.ndarray:
-    """(N,) float64 distance, metres, from each point (N, 3) to the triangle mesh.
-
-    vertices (V, 3) float64 and faces (F, 3) int64 in the same frame as ``points``.
-    max_edge : subdivision edge, metres; default 1/100 of the mesh's bounding-box diagonal
-    """
-    centre = vertices.mean(axis=0)
-    v = vertices - centre
-    p = np.asarray(points, dtype=np.float64) - centre
-    if max_edge is None:
-        diagonal = float(np.linalg.norm(v.max(axis=0) - v.min(axis=0)))
-        max_edge = max(diagonal / 100.0, 0.02)
-    import trimesh
-
-    triangles = _fine_triangles(v, faces, max_edge)
-    k = min(candidates, len(triangles))
-    _, index = cKDTree(triangles.mean(axis=1)).query(p, k=k, workers=-1)
-    index = index.reshape(len(p), k)
-    best = np.full(len(p), np.inf)
-    for j in range(k):
-        closest = trimesh.triangles.closest_point(triangles[index[:, j]], p)
-        best = np.minimum(best, np.linalg.norm(closest - p, axis=1))
-    return best
 
 
 def ground_solid(terrain: ElementMesh, bottom: float, centre: np.ndarray) -> ElementMesh:
@@ -214,10 +173,10 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
     from pathlib import Path
 
     from bridgetwin.io.mesh import read_mesh
-    from bridgetwin.mesh.folder import read_index
+    from bridgetwin.mesh.folder import MeshOutput
     from bridgetwin.mesh.objects import instances
 
-    folder = Path(folder)
+    output = MeshOutput(folder)
     points = {}
     if cloud is not None:
         points = {f"{n}_{i}": cloud.xyz[m] for n, i, m in instances(cloud)}
@@ -226,9 +185,8 @@ def evaluate_folder(folder, cloud=None, truth_folder=None, sample: int = 20000) 
         terrain = read_mesh(Path(truth_folder) / "ground_1.ply")
     truths = _truth_meshes(truth_folder)
     rows = []
-    for record in read_index(folder):
+    for record, mesh in output.read_meshes():
         name = f"{record['class']}_{record['instance']}"
-        mesh = read_mesh(folder / record["file"]) if record.get("status") == "ok" and record.get("file") else None
         where = mesh.vertices.mean(axis=0) if mesh is not None else (
             points[name].mean(axis=0) if name in points and len(points[name]) else None)
         true_name = nearest_truth(truths, record["class"], where, name)

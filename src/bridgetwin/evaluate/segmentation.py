@@ -188,11 +188,11 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.core.errors import InputFileError
     from bridgetwin.io import read_cloud
-    from bridgetwin.io.axis import read_axis_csv
+    from bridgetwin.segment.folder import SegmentOutput
 
     labeled_path, truth_path = Path(labeled_path), Path(truth_path)
-    folder = labeled_path.parent
-    matching_path = folder / "matching.json"
+    output = SegmentOutput(labeled_path.parent)
+    matching_path = output.matching
     if not matching_path.is_file():
         raise InputFileError(
             f"{matching_path}: not found; evaluate the labeled.laz of a `bridgetwin segment` output folder"
@@ -216,7 +216,7 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
             f"{truth_path}: {len(truth)} points but {labeled_path} has {len(labeled)}; "
             "give the cloud that was segmented"
         )
-    frame = axis_frame(read_axis_csv(folder / "axis.csv"))
+    frame = axis_frame(output.read_axis())
     s = frame.to_sth(labeled.xyz)[:, 0]
     section = np.clip(
         np.floor((s - sections["start"]) / sections["thickness"]).astype(np.int64), 0, sections["count"] - 1

@@ -8,6 +8,7 @@ from bridgetwin.mesh.config import (
     SWEEP_CLASSES,
     MeshConfig,
 )
+from bridgetwin.mesh.folder import MeshOutput
 from bridgetwin.mesh.objects import (
     MeshResult,
     SweepHint,
@@ -22,6 +23,7 @@ __all__ = [
     "METHODS",
     "SWEEP_CLASSES",
     "MeshConfig",
+    "MeshOutput",
     "MeshResult",
     "SweepHint",
     "instances",

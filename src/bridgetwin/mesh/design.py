@@ -87,7 +87,7 @@ def _misfit(xyz: np.ndarray, mesh: ElementMesh, sample: int = 2000) -> float:
     """Median distance, metres, of (at most ``sample`` of) the points ``xyz`` (N, 3) to
     ``mesh``: a few points of the pier or girder lent to the bearing by labeling do not
     move it, a solid most points miss does."""
-    from bridgetwin.evaluate.mesh import point_mesh_distance
+    from bridgetwin.mesh.distance import point_mesh_distance
 
     pick = xyz if len(xyz) <= sample else xyz[np.random.default_rng(0).choice(len(xyz), sample, replace=False)]
     return float(np.median(point_mesh_distance(pick, mesh.vertices, mesh.faces)))

@@ -4,17 +4,55 @@ method, its parameters, time, and for failed instances the reason."""
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError
 from bridgetwin.core.names import child_path, is_safe_name
 from bridgetwin.core.schema import check_records, read_json_file
+from bridgetwin.core.types import ElementMesh
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.mesh import write_mesh
 from bridgetwin.mesh.geometry import is_watertight
 from bridgetwin.mesh.objects import MeshResult
 
 INDEX = "meshes.json"
+
+
+@dataclass(frozen=True)
+class MeshOutput:
+    """The mesh stage's output folder: ``meshes.json`` (the index: one record per
+    instance, made or failed) and one ``<class>_<instance>.ply`` per made instance. The
+    one place that knows these names: readers ask it for the index and the meshes."""
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def index(self) -> Path:
+        """The index ``meshes.json``."""
+        return self.folder / INDEX
+
+    def mesh_path(self, record: dict) -> Path:
+        """The PLY file of an index record whose status is ``ok``."""
+        return self.folder / record["file"]
+
+    def files(self) -> list[Path]:
+        """What a finished run always leaves: the index."""
+        return [self.index]
+
+    def read_index(self) -> list[dict]:
+        """The checked records of the index (see :func:`read_index`)."""
+        return read_index(self.folder)
+
+    def read_meshes(self, records: list[dict] | None = None) -> list[tuple[dict, ElementMesh | None]]:
+        """Every index record (or of ``records``) with its mesh, None for a failed instance."""
+        from bridgetwin.io.mesh import read_mesh
+
+        records = self.read_index() if records is None else records
+        return [(r, read_mesh(self.mesh_path(r)) if r["status"] == "ok" and r.get("file") else None) for r in records]
 
 
 def result_record(result: MeshResult) -> dict:
@@ -50,7 +88,7 @@ def write_results(results: list[MeshResult], folder: str | Path) -> Path:
             path = child_path(folder, result.name, ".ply", "mesh instance")
             write_mesh(result.mesh, path)
             written.add(path.name)
-    index = folder / INDEX
+    index = MeshOutput(folder).index
     with atomic_path(index) as tmp:
         tmp.write_text(json.dumps([result_record(r) for r in results], indent=2))
     for stale in previous - written:
@@ -78,7 +116,7 @@ SURFACE_SPEC = {"points": float, "design": float, "closed": float}
 def read_index(folder: str | Path) -> list[dict]:
     """The records of ``meshes.json`` in ``folder``, checked against :data:`RECORD_SPEC`;
     the file of an ``ok`` record must be a safe name inside the folder."""
-    path = Path(folder) / INDEX
+    path = MeshOutput(folder).index
     fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
     records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)
     if not records:

@@ -68,10 +68,10 @@ def mesh_files(
 def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[dict] | None:
     """The records of the segment's ``instances.json``: the one given, else the one beside
     the labeled cloud, else None."""
-    from bridgetwin.segment.folder import instances_path, read_instances
+    from bridgetwin.segment.folder import SegmentOutput, read_instances
 
     if instances is None:
-        beside = instances_path(Path(labeled).parent)
+        beside = SegmentOutput(Path(labeled).parent).instances
         return read_instances(beside) if beside.is_file() else None
     return read_instances(instances)
 
@@ -97,7 +97,9 @@ def check_failures(results: list[MeshResult], output: str | Path, allow_partial:
     if not failed:
         return
     reasons = "; ".join(f"{r.name}: {r.error}" for r in failed[:3]) + ("; ..." if len(failed) > 3 else "")
-    index = Path(output) / "meshes.json"
+    from bridgetwin.mesh.folder import MeshOutput
+
+    index = MeshOutput(output).index
     if len(failed) == len(results):
         raise MeshError(f"{index}: every one of {len(results)} instances failed to mesh ({reasons})")
     if not allow_partial:

@@ -3,6 +3,7 @@
 from bridgetwin.model.alignment import AlignmentCoverageError
 from bridgetwin.model.workflow import BuildResult, build_ifc_file
 from bridgetwin.model.config import LANGUAGES, ModelSettings
+from bridgetwin.model.folder import ModelOutput
 from bridgetwin.model.objects import MeshRecord, build_model, stable_guid, write_ifc
 from bridgetwin.model.layout import Layout, fit_layout
 from bridgetwin.model.ontology import ElementClass, Ontology, SpatialNode, load_ontology
@@ -14,6 +15,7 @@ __all__ = [
     "LANGUAGES",
     "Layout",
     "MeshRecord",
+    "ModelOutput",
     "ModelSettings",
     "Ontology",
     "SpatialNode",

@@ -1,5 +1,5 @@
-"""The build stage's inputs on disk: a folder of element meshes and its optional
-``meshes.json``, and the CRS of the labeled point cloud."""
+"""The build stage's inputs on disk: the mesh stage's folder (read through its
+:class:`~bridgetwin.mesh.folder.MeshOutput`) and the CRS of the labeled point cloud."""
 
 from __future__ import annotations
 
@@ -9,7 +9,6 @@ from bridgetwin.core.errors import EmptyCloudError, InputFileError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.model.objects import MeshRecord
 
-RECORDS_FILE = "meshes.json"
 _DEVIATION_KEYS = ("mean_deviation", "deviation_mean", "mean_distance", "deviation")
 
 
@@ -21,20 +20,19 @@ def read_mesh_folder(folder: str | Path) -> tuple[list[ElementMesh], dict[tuple[
     Raises :class:`InputFileError` naming the folder when it is missing, has no index or
     lists no mesh.
     """
-    from bridgetwin.io.mesh import read_mesh
-    from bridgetwin.mesh.folder import read_index
+    from bridgetwin.mesh.folder import MeshOutput
 
-    folder = Path(folder)
-    if not folder.is_dir():
+    output = MeshOutput(folder)
+    if not output.folder.is_dir():
         raise InputFileError(f"{folder}: mesh folder not found; give the mesh stage's output folder")
-    made = [item for item in read_index(folder) if item["status"] == "ok"]
+    made = [item for item in output.read_index() if item["status"] == "ok"]
     if not made:
-        raise InputFileError(f"{folder / RECORDS_FILE}: lists no mesh that was made; run `bridgetwin mesh` first")
+        raise InputFileError(f"{output.index}: lists no mesh that was made; run `bridgetwin mesh` first")
     records = {}
     for item in made:
         record = _record(item)
         records[(record.class_name, record.instance)] = record
-    meshes = sorted((read_mesh(folder / item["file"]) for item in made), key=lambda m: (m.class_name, m.instance))
+    meshes = sorted((mesh for _, mesh in output.read_meshes(made)), key=lambda m: (m.class_name, m.instance))
     return meshes, records
 
 

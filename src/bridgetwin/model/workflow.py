@@ -83,7 +83,9 @@ def find_axis(cloud: str | Path | None, axis: str | Path | None) -> Path | None:
             raise InputFileError(f"{path}: axis file not found; give the axis.csv of `bridgetwin segment`")
         return path
     if cloud is not None:
-        beside = Path(cloud).parent / "axis.csv"
+        from bridgetwin.segment.folder import SegmentOutput
+
+        beside = SegmentOutput(Path(cloud).parent).axis
         if beside.is_file():
             return beside
     return None

@@ -17,12 +17,14 @@ from bridgetwin.prepare.outliers import (
     remove_statistical_outliers,
     statistical_outlier_mask,
 )
+from bridgetwin.prepare.folder import PrepareOutput
 from bridgetwin.prepare.objects import PrepareReport, prepare_cloud
 from bridgetwin.prepare.workflow import prepare_file, should_stream
 from bridgetwin.prepare.subsample import voxel_subsample, voxel_subsample_index
 
 __all__ = [
     "PrepareConfig",
+    "PrepareOutput",
     "PrepareReport",
     "box_mask",
     "crop_box",

@@ -88,22 +88,18 @@ class RunFiles:
         from bridgetwin.axis.frame import axis_frame
         from bridgetwin.io import read_cloud
         from bridgetwin.io.axis import read_axis_csv
-        from bridgetwin.io.mesh import read_mesh
-        from bridgetwin.mesh.folder import read_index
-        from bridgetwin.segment.folder import read_instances, read_json, read_section_index
 
-        cloud = read_cloud(project.labeled)
+        segment, mesh = project.outputs.segment, project.outputs.mesh
+        cloud = read_cloud(segment.labeled)
         sth = axis_points = None
         if project.axis_used.is_file():
             alignment = read_axis_csv(project.axis_used)
             axis_points = alignment.points
             sth = axis_frame(alignment).to_sth(cloud.xyz)
-        matching = read_json(project.segmented / "matching.json", "matching table")
-        index = project.segmented / "sections" / "index.json"
-        sections = read_section_index(index.parent) if index.is_file() else []
-        instances = read_instances(project.segmented) if (project.segmented / "instances.json").is_file() else []
-        meshes = [(r, read_mesh(project.meshes / r["file"]) if r["status"] == "ok" else None)
-                  for r in read_index(project.meshes)]
+        matching = segment.read_matching()
+        sections = segment.read_sections() if segment.section_index.is_file() else []
+        instances = segment.read_instances() if segment.instances.is_file() else []
+        meshes = mesh.read_meshes()
         return cls(cloud, sth, matching, sections, instances, meshes, axis_points)
 
     def names(self, pick: np.ndarray | slice = slice(None)) -> np.ndarray:
@@ -265,8 +261,7 @@ def _section_figures(project: RunProject, files: RunFiles, colours: ClassColours
         record = index.get(("cross", k))
         if record is None:
             continue
-        # the segment stage writes each section's mapping image beside it, named after it
-        path = project.segmented / "sections" / f"{Path(record['file']).stem}_mapping.png"
+        path = project.outputs.segment.section_image(record["file"], mapping=True)
         if not path.is_file():
             continue
         bgr = cv2.imread(str(path), cv2.IMREAD_COLOR)
@@ -509,9 +504,9 @@ def _time_section(result: RunResult) -> Section:
 
 
 def _structural_section(project: RunProject, base: Path) -> Section | None:
-    from bridgetwin.structural.workflow import read_report_parts
+    from bridgetwin.structural.folder import read_report_parts
 
-    structural = read_report_parts(project.output / "structural")
+    structural = read_report_parts(project.outputs.structural.folder)
     if structural is None:  # no `bridgetwin analyse` of this project yet
         return None
     facts, tables, figures = structural

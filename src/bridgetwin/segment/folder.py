@@ -14,7 +14,9 @@ Every file is written atomically.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -24,11 +26,104 @@ from bridgetwin.core.schema import check_object, check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.lock import output_lock
 from bridgetwin.segment.instances import instance_sources
-from bridgetwin.segment.match import Match
-from bridgetwin.segment.objects import SegmentationResult
+
+if TYPE_CHECKING:  # annotations only: reading a segment folder needs no matching code
+    from bridgetwin.segment.match import Match
+    from bridgetwin.segment.objects import SegmentationResult
 
 THUMBNAIL_MARGIN = 10  # pixels of section around a match in its thumbnail
 THUMBNAIL_ZOOM = 4
+INSTANCES = "instances.json"
+
+
+@dataclass(frozen=True)
+class SegmentOutput:
+    """The segment stage's output folder: the one place that knows its file names.
+
+    Other stages and the report ask it for a path or a checked record, never join a file
+    name to the folder themselves.
+    """
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def labeled(self) -> Path:
+        """The labeled cloud (class, instance, class table)."""
+        return self.folder / "labeled.laz"
+
+    @property
+    def axis(self) -> Path:
+        """The axis the segmentation used (CSV, x,y,z per vertex)."""
+        return self.folder / "axis.csv"
+
+    @property
+    def matching(self) -> Path:
+        """The matching table: inputs, every match, the cross-sections, instances, timings."""
+        return self.folder / "matching.json"
+
+    @property
+    def instances(self) -> Path:
+        """Per instance its class, number, station range and the template that made it."""
+        return self.folder / INSTANCES
+
+    @property
+    def review(self) -> Path:
+        """The queue of uncertain matches and the decisions taken."""
+        return self.folder / "review.json"
+
+    @property
+    def sections(self) -> Path:
+        """The folder of section images, their mapping images and ``index.json``."""
+        return self.folder / "sections"
+
+    @property
+    def section_index(self) -> Path:
+        """Pixel size, origin and station of every section image."""
+        return self.sections / SECTION_INDEX
+
+    @property
+    def thumbnails(self) -> Path:
+        """The folder of the uncertain matches' thumbnails."""
+        return self.folder / "thumbnails"
+
+    def section_image(self, stem: str, mapping: bool = False) -> Path:
+        """The image of section ``stem`` (``{view}_{k:04d}``, or an index record's ``file``),
+        or its mapping image (matched pixels in red)."""
+        stem = Path(stem).stem
+        return self.sections / (f"{stem}_mapping.png" if mapping else f"{stem}.png")
+
+    def files(self) -> list[Path]:
+        """What a finished run always leaves: labeled cloud, matching table, instances."""
+        return [self.labeled, self.matching, self.instances]
+
+    def read_matching(self) -> dict:
+        """The matching table, checked to be a JSON object."""
+        return read_json(self.matching, "matching table")
+
+    def read_instances(self) -> list[dict]:
+        """The checked records of ``instances.json`` (see :func:`read_instances`)."""
+        return read_instances(self.instances)
+
+    def read_sections(self) -> list[dict]:
+        """The checked section image index (see :func:`read_section_index`)."""
+        return read_section_index(self.sections)
+
+    def read_review(self) -> dict:
+        """The checked review queue (see :func:`read_review`)."""
+        return read_review(self.folder)
+
+    def read_decisions(self) -> dict[str, bool]:
+        """Match key -> accepted, for the decisions already taken."""
+        return read_decisions(self.folder)
+
+    def read_axis(self):
+        """The axis the segmentation used, an :class:`~bridgetwin.core.types.Alignment`."""
+        from bridgetwin.io.axis import read_axis_csv
+
+        return read_axis_csv(self.axis)
 
 
 def _write_json(path: Path, data) -> None:
@@ -95,7 +190,8 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
     from bridgetwin.io import write_cloud
     from bridgetwin.io.axis import write_axis_csv
 
-    (out / "sections").mkdir(parents=True, exist_ok=True)
+    output = SegmentOutput(out)
+    output.sections.mkdir(parents=True, exist_ok=True)
     written: set[str] = set()
     index = []
     for view, slicing in result.slicings.items():
@@ -104,14 +200,14 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
             if not occupied[k]:
                 continue
             stem = f"{view}_{k:04d}"
-            _write_png(out / "sections" / f"{stem}.png", image.image)
-            _write_png(out / "sections" / f"{stem}_mapping.png", result.mapping_image(view, k))
+            _write_png(output.section_image(stem), image.image)
+            _write_png(output.section_image(stem, mapping=True), result.mapping_image(view, k))
             written |= {f"sections/{stem}.png", f"sections/{stem}_mapping.png"}
             index.append({
                 "file": f"{stem}.png", "view": view, "section": k, "pixel_size": image.pixel_size,
                 "t0": image.t0, "h0": image.h0, "station": image.station, "thickness": image.thickness,
             })
-    _write_json(out / "sections" / "index.json", index)
+    _write_json(output.section_index, index)
     items = []
     for match in result.uncertain():
         name = f"thumbnails/{match.key.replace(':', '_')}.png"
@@ -122,7 +218,7 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
         record["thumbnail"] = name
         record["decision"] = None if decision is None else ("accept" if decision else "reject")
         items.append(record)
-    _write_json(out / "review.json", {"items": items})
+    _write_json(output.review, {"items": items})
     cross = result.slicings.get("cross")
     matching = {
         "inputs": inputs,
@@ -145,14 +241,11 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
         ],
         "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
     }
-    _write_json(out / "matching.json", matching)
-    _write_json(out / INSTANCES, instance_records(result))
-    write_axis_csv(result.alignment, out / "axis.csv")
-    write_cloud(result.cloud, out / "labeled.laz")
+    _write_json(output.matching, matching)
+    _write_json(output.instances, instance_records(result))
+    write_axis_csv(result.alignment, output.axis)
+    write_cloud(result.cloud, output.labeled)
     _remove_stale_images(out, written)
-
-
-INSTANCES = "instances.json"
 
 
 def instance_records(result: SegmentationResult) -> list[dict]:
@@ -202,6 +295,8 @@ def read_json(path: Path, what: str) -> dict:
 #: an uncertain match in ``review.json``
 REVIEW_ITEM_SPEC = {"key": str, "decision": (str, None), "template": str, "class": str, "view": str,
                     "section": int, "station": float, "score": float, "bbox": list, "thumbnail": str}
+#: the index of the section images in ``sections/``
+SECTION_INDEX = "index.json"
 #: an image in ``sections/index.json``
 SECTION_SPEC = {"file": str, "view": str, "section": int, "pixel_size": float, "t0": float, "h0": float,
                 "station": float}
@@ -217,7 +312,7 @@ INSTANCE_SPEC = {"class": str, "number": int, "side": str, "s_min": float, "s_ma
 def instances_path(source: str | Path) -> Path:
     """``instances.json`` of a segment output folder, or ``source`` itself when it is a file."""
     source = Path(source)
-    return source / INSTANCES if source.is_dir() else source
+    return SegmentOutput(source).instances if source.is_dir() else source
 
 
 def read_instances(source: str | Path) -> list[dict]:
@@ -244,7 +339,7 @@ def read_instances(source: str | Path) -> list[dict]:
 def read_review(out: str | Path) -> dict:
     """``OUT/review.json``, checked: an object whose ``items`` are uncertain matches, each
     with a decision that is null, "accept" or "reject"."""
-    path = Path(out) / "review.json"
+    path = SegmentOutput(out).review
     fix = "re-run `bridgetwin segment` into this folder"
     review = check_object(read_json(path, "review file"), {"items": list}, str(path), fix)
     check_records(review["items"], REVIEW_ITEM_SPEC, f"{path}: items", fix)
@@ -257,14 +352,14 @@ def read_review(out: str | Path) -> dict:
 def read_section_index(folder: str | Path) -> list[dict]:
     """``sections/index.json`` of a segment output: pixel size, origin and station of
     every section image."""
-    path = Path(folder) / "index.json"
+    path = Path(folder) / SECTION_INDEX
     fix = "re-run `bridgetwin segment` to rewrite the sections"
     return check_records(read_json_file(path, "section index", fix), SECTION_SPEC, str(path), fix)
 
 
 def read_decisions(out: str | Path) -> dict[str, bool]:
     """Decisions already taken in ``OUT/review.json``: match key -> accepted."""
-    if not (Path(out) / "review.json").is_file():
+    if not SegmentOutput(out).review.is_file():
         return {}
     items = read_review(out)["items"]
     return {item["key"]: item["decision"] == "accept" for item in items if item["decision"]}
@@ -277,4 +372,4 @@ def record_decision(out: str | Path, key: str, accept: bool) -> None:
     for item in review["items"]:
         if item["key"] == key:
             item["decision"] = "accept" if accept else "reject"
-    _write_json(Path(out) / "review.json", review)
+    _write_json(SegmentOutput(out).review, review)

@@ -13,7 +13,7 @@ from bridgetwin.core.errors import InputFileError, ParameterError, SegmentationE
 from bridgetwin.core.schema import check_object
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.folder import read_decisions, read_json, write_outputs
+from bridgetwin.segment.folder import SegmentOutput, read_decisions, read_json, write_outputs
 from bridgetwin.segment.objects import SegmentationResult, check_template_size, segment_cloud
 from bridgetwin.segment.templates import DeriveConfig, derive_at_stations
 
@@ -104,8 +104,8 @@ def segment_files(
 def relabel(out: str | Path) -> SegmentationResult:
     """Re-run the segmentation recorded in ``out/matching.json`` with the axis it used and
     the decisions of ``out/review.json``, rewriting the outputs."""
-    out = Path(out)
-    path = out / "matching.json"
+    output = SegmentOutput(out)
+    path = output.matching
     fix = "re-run `bridgetwin segment`"
     matching = check_object(read_json(path, "matching table"), {"inputs": dict}, str(path), fix)
     inputs = check_object(matching["inputs"], INPUTS_SPEC, f"{path}: inputs", fix)
@@ -113,7 +113,7 @@ def relabel(out: str | Path) -> SegmentationResult:
         config = config_from_table(SegmentConfig, inputs["config"], f"{path}: inputs.config")
     except ParameterError as error:
         raise InputFileError(f"{error}; {fix}") from None
-    return segment_files(inputs["cloud"], inputs["templates"], out, out / "axis.csv", config)
+    return segment_files(inputs["cloud"], inputs["templates"], output.folder, output.axis, config)
 
 
 #: what ``matching.json`` records of the run, so that a review can redo it
@@ -147,7 +147,7 @@ def derive_files(
     ontology = load_ontology(ontology_path)
     skip = frozenset(e.key for e in ontology.elements if not e.structural)
     clouds = [read_cloud(path) for path in labeled]
-    beside = Path(labeled[0]).parent / "axis.csv"
+    beside = SegmentOutput(Path(labeled[0]).parent).axis
     if axis_path is not None:
         alignment = read_alignment(axis_path)
     elif beside.is_file():

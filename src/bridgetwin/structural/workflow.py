@@ -1,13 +1,5 @@
 """The structural stage from files: a project (or its output folder, or an IFC model) ->
-``OUT/structural/``.
-
-``StructuralOutput`` owns the folder's layout::
-
-    structural/analysis.json       model summary, loads, results per combination, hand check
-    structural/report.html         plots along the axis and tables (report.json beside it)
-    structural/bridge.ifc          the IFC 4.3 model with its Structural Analysis View and results
-    structural/bridge-ifc4.ifc     the same exported to IFC4
-    structural/along-axis.png      moments, shear and deflection along the axis
+``OUT/structural/`` (its layout: :class:`bridgetwin.structural.folder.StructuralOutput`).
 
 Example::
 
@@ -27,35 +19,9 @@ import numpy as np
 from bridgetwin.core.errors import InputFileError
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.structural.config import StructuralOptions
+from bridgetwin.structural.folder import StructuralOutput, report_parts
 
 PERMANENT = {"self-weight": 1.0, "superimposed": 1.0}
-
-
-@dataclass(frozen=True)
-class StructuralOutput:
-    """Paths of the structural stage's outputs in ``folder``."""
-
-    folder: Path
-
-    @property
-    def summary(self) -> Path:
-        return self.folder / "analysis.json"
-
-    @property
-    def report(self) -> Path:
-        return self.folder / "report.html"
-
-    @property
-    def ifc(self) -> Path:
-        return self.folder / "bridge.ifc"
-
-    @property
-    def ifc4(self) -> Path:
-        return self.folder / "bridge-ifc4.ifc"
-
-    @property
-    def figure(self) -> Path:
-        return self.folder / "along-axis.png"
 
 
 @dataclass(frozen=True)
@@ -81,7 +47,7 @@ class AnalysisResult:
 def resolve_inputs(project: str | Path) -> AnalysisInputs:
     """PROJECT may be a project file, a folder holding ``project.toml``, a project's output
     folder (holding ``bridge.ifc``) or an IFC file."""
-    from bridgetwin.pipeline import load_project
+    from bridgetwin.pipeline import ProjectOutputs, load_project
 
     path = Path(project)
     if path.is_dir() and (path / "project.toml").is_file():
@@ -91,10 +57,11 @@ def resolve_inputs(project: str | Path) -> AnalysisInputs:
         if not loaded.ifc.is_file():
             raise InputFileError(f"{loaded.ifc}: the project has no IFC model yet; run `bridgetwin run {path}` first")
         axis = loaded.axis_used if loaded.axis_used.is_file() else None
-        return AnalysisInputs(loaded.ifc, axis, StructuralOutput(loaded.output / "structural"), loaded.ontology)
-    if path.is_dir() and (path / "bridge.ifc").is_file():
-        axis = path / "segment" / "axis.csv"
-        return AnalysisInputs(path / "bridge.ifc", axis if axis.is_file() else None, StructuralOutput(path / "structural"))
+        return AnalysisInputs(loaded.ifc, axis, loaded.outputs.structural, loaded.ontology)
+    outputs = ProjectOutputs(path)
+    if path.is_dir() and outputs.model.ifc.is_file():
+        axis = outputs.segment.axis
+        return AnalysisInputs(outputs.model.ifc, axis if axis.is_file() else None, outputs.structural)
     if path.is_file() and path.suffix.lower() == ".ifc":
         return AnalysisInputs(path, None, StructuralOutput(path.parent / "structural"))
     raise InputFileError(
@@ -327,61 +294,3 @@ def _write_report(output: StructuralOutput, summary: dict, png: bytes) -> None:
     report = Report("Structural analysis", facts=facts, tables=tables, figures=figures,
                     data={"combinations": list(summary["combinations"])})
     write_report(report, output.report)
-
-
-def read_report_parts(folder: str | Path):
-    """(facts, tables, figures) of the last analysis written in ``folder`` (the project
-    report shows them), or None when there is none."""
-    output = StructuralOutput(Path(folder))
-    if not output.summary.is_file() or not output.figure.is_file():
-        return None
-    try:
-        summary = json.loads(output.summary.read_text(encoding="utf-8"))
-        return report_parts(summary, output.figure.read_bytes())
-    except (OSError, ValueError, KeyError):
-        return None
-
-
-def report_parts(summary: dict, png: bytes):
-    """Facts, tables and figures of an analysis summary, for an HTML report."""
-    from bridgetwin.report.html import Figure, Table
-    model = summary["model"]
-    facts = {
-        "IFC model": summary["source"],
-        "axis": summary["axis"],
-        "curve members / point connections": f"{model['curve_members']} / {model['point_connections']}",
-        "spans [m]": ", ".join(f"{v:.2f}" for v in model["spans"]),
-        "carriageway [m] / lanes": f"{model['carriageway']:.2f} / {model['lanes']}",
-        "self-weight [kN]": round(summary["loads"]["self-weight"] / 1e3, 1),
-        "superimposed dead load [kN]": round(summary["loads"]["superimposed"] / 1e3, 1),
-        "largest |sum of reactions - load| / load": f"{summary['max_relative_error']:.2e}",
-        "IFC model to results [s]": round(summary["timings"]["ifc_to_results"], 2),
-    }
-    dl = summary["combinations"]["DL"]
-    reactions = Table(
-        "Support reactions under dead load (G)",
-        ["support", "node", "FZ [kN]", "FX [kN]", "FY [kN]"],
-        [[r["element"], r["node"], round(r["FZ"] / 1e3, 1), round(r["FX"] / 1e3, 1), round(r["FY"] / 1e3, 1)]
-         for r in dl["reactions"]],
-        f"sum {dl['reaction_sum'] / 1e3:.1f} kN against a load of {dl['total_load'] / 1e3:.1f} kN",
-    )
-    spans = Table(
-        "Mid-span moments",
-        ["span", "length [m]", "G, frame [MN m]", "G, hand continuous beam [MN m]", "difference", "G + LM1 [MN m]"],
-        [[s["span"], round(s["length"], 2), round(s["moment_DL"] / 1e6, 2), round(s["hand_moment_DL"] / 1e6, 2),
-          f"{100 * s['hand_relative_difference']:.1f} %", round((s["moment_DL_LM1"] or 0) / 1e6, 2)] for s in summary["spans"]],
-        "hand model: " + summary["hand_model"]["what"],
-    )
-    piers = Table(
-        "Pier axial forces at the foot [kN]",
-        ["pier", *summary["combinations"].keys()],
-        [[pier, *(round(c["pier_axial"].get(pier, 0.0) / 1e3, 1) for c in summary["combinations"].values())]
-         for pier in dl["pier_axial"]],
-    )
-    bearings = Table(
-        "Bearings", ["bearing", "type", "stands on", "k along / across / vertical [kN/mm]"],
-        [[b["element"], b["condition"], b["stands_on"], " / ".join(f"{k / 1e6:.3g}" for k in b["stiffness"])]
-         for b in model["bearings"]],
-    )
-    figure = Figure("Deck along the axis", png, "dead load and the G + LM1 envelope; dashed: support lines")
-    return facts, [spans, reactions, piers, bearings], [figure]

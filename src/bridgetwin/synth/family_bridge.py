@@ -523,7 +523,7 @@ def build_family_bridge(p: FamilyParams, rng: np.random.Generator | None = None)
     Returns a :class:`bridgetwin.synth.bridge.SynthBridge` whose ``design_stations``
     name the stations design templates are cut at (alignment stations, metres).
     """
-    from bridgetwin.synth.bridge import SynthBridge
+    from bridgetwin.synth.types import SynthBridge
 
     rng = np.random.default_rng(0) if rng is None else rng
     alignment = family_alignment(p)
