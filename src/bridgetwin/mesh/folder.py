@@ -23,7 +23,12 @@ INDEX = "meshes.json"
 class MeshOutput:
     """The mesh stage's output folder: ``meshes.json`` (the index: one record per
     instance, made or failed) and one ``<class>_<instance>.ply`` per made instance. The
-    one place that knows these names: readers ask it for the index and the meshes."""
+    one place that knows these names: readers ask it for the index and the meshes.
+
+    >>> out = MeshOutput("out/meshes")
+    >>> out.index.as_posix(), out.mesh_path({"file": "pier_1.ply"}).as_posix()
+    ('out/meshes/meshes.json', 'out/meshes/pier_1.ply')
+    """
 
     folder: Path
 
@@ -56,7 +61,17 @@ class MeshOutput:
 
 
 def result_record(result: MeshResult) -> dict:
-    """The JSON object of one instance in ``meshes.json``."""
+    """The JSON object of one instance in ``meshes.json``.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> record = result_record(pier)
+    >>> record["file"], record["status"], record["triangles"], record["watertight"]
+    ('pier_1.ply', 'ok', 12, True)
+    """
     return {
         "class": result.class_name,
         "instance": result.instance,
@@ -78,6 +93,17 @@ def write_results(results: list[MeshResult], folder: str | Path) -> Path:
 
     Meshes that the folder's previous index listed and this run did not make are removed,
     so the folder holds exactly what the new index lists.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = tempfile.mkdtemp()
+    >>> write_results([pier], folder).name
+    'meshes.json'
+    >>> [(record, mesh.class_name) for record, mesh in MeshOutput(folder).read_meshes()][0][1]
+    'pier'
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -115,7 +141,18 @@ SURFACE_SPEC = {"points": float, "design": float, "closed": float}
 
 def read_index(folder: str | Path) -> list[dict]:
     """The records of ``meshes.json`` in ``folder``, checked against :data:`RECORD_SPEC`;
-    the file of an ``ok`` record must be a safe name inside the folder."""
+    the file of an ``ok`` record must be a safe name inside the folder.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = tempfile.mkdtemp()
+    >>> _ = write_results([pier], folder)
+    >>> [(r["class"], r["instance"], r["status"]) for r in read_index(folder)]
+    [('pier', 1, 'ok')]
+    """
     path = MeshOutput(folder).index
     fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
     records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)

@@ -115,7 +115,11 @@ class MeshResult:
 def resolve_method(method: str, class_name: str, axis: AxisFrame | None) -> str:
     """The concrete method: with a known axis, ``auto`` sweeps prismatic classes along it
     (SWEEP_CLASSES) and prisms across the bridge across it (ACROSS_CLASSES); it
-    partitions the other classes, and every class when the axis is unknown."""
+    partitions the other classes, and every class when the axis is unknown.
+
+    >>> resolve_method("auto", "pier", None)  # no axis: every class is partitioned
+    'partition'
+    """
     if method not in METHODS:
         raise ParameterError(f"mesh: unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if method != "auto":
@@ -324,6 +328,12 @@ def mesh_instance(
 
     A :class:`MeshError` or :class:`ParameterError` for this instance is caught and
     returned in the result's ``error``; an unknown ``method`` raises.
+
+    >>> import numpy as np
+    >>> xyz = np.random.default_rng(0).uniform((-1, -1, 0), (1, 1, 6), (3000, 3))
+    >>> result = mesh_instance(xyz, "pier", 1, method="partition", cells=(1, 1, 1))
+    >>> result.ok, result.method, result.points
+    (True, 'partition', 3000)
     """
     chosen = resolve_method(method, class_name, axis)
     start = time.perf_counter()
@@ -392,6 +402,13 @@ def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
 
     Classes in :data:`NOT_ELEMENTS` are skipped. Points with instance 0 count as one
     instance 1 when their class has no numbered instances, and are left out otherwise.
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> cloud = PointCloud(np.zeros((4, 3)), label=np.array([0, 3, 3, 3], np.uint8),
+    ...                    instance=np.array([0, 1, 1, 2], np.int32), classes={3: "pier"})
+    >>> [(name, number, index.tolist()) for name, number, index in instances(cloud)]
+    [('pier', 1, [1, 2]), ('pier', 2, [3])]
     """
     if cloud.label is None:
         raise MeshError(f"{cloud.source}: the point cloud has no class labels; run `bridgetwin segment` first")
@@ -425,6 +442,10 @@ def hints_from_templates(
     The stations come from the instance's points. For classes in
     :data:`POINT_PROFILE_CLASSES` the template is used only when its mask is a disk (a
     circle is then fitted to the points); otherwise their profile comes from their points.
+
+    >>> hints = hints_from_templates(cloud, read_templates("templates"), axis_frame(read_axis_csv("axis.csv")))  # doctest: +SKIP
+    >>> hints["box_girder_1"].template.name, hints["box_girder_1"].source  # doctest: +SKIP
+    ('box_girder', 'nearest offset')
     """
     from bridgetwin.segment.match import mirror_template
 
@@ -473,6 +494,13 @@ def mesh_cloud(
     hints : per class name (or ``<class>_<instance>``) what template matching found,
         used by the sweep; without one the profile comes from the points
     progress : optional callable(name) told before each instance
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> xyz = np.random.default_rng(0).uniform((-1, -1, 0), (1, 1, 6), (3000, 3))
+    >>> cloud = PointCloud(xyz, label=np.full(3000, 3, np.uint8), instance=np.ones(3000, np.int32), classes={3: "pier"})
+    >>> [(r.name, r.ok) for r in mesh_cloud(cloud, "partition", cells=(1, 1, 1))]
+    [('pier_1', True)]
     """
     resolve_method(method, "", axis)
     found = instances(cloud)

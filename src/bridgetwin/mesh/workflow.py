@@ -40,6 +40,11 @@ def mesh_files(
         :class:`PartialResultError` (the meshes made are written either way)
     Every option is checked before the cloud is read. When every instance fails the index
     is written (it says why) and :class:`MeshError` is raised.
+
+    >>> results = mesh_files("out/segment/labeled.laz", "out/meshes", axis="out/segment/axis.csv",
+    ...                      templates="templates")  # doctest: +SKIP
+    >>> [r.name for r in results if not r.ok]  # doctest: +SKIP
+    []
     """
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.io.axis import read_axis_csv
@@ -78,7 +83,14 @@ def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[d
 
 def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap: float | None) -> None:
     """Raise :class:`ParameterError` for a method, partition or overlap that cannot work;
-    the pipeline calls it before any data is read."""
+    the pipeline calls it before any data is read.
+
+    >>> check_mesh_options("auto", (20, 2, 1), 0.1)
+    >>> check_mesh_options("partition", (1000, 100, 1), None)
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.ParameterError: cells: 1000,100,1 makes 100,000 partition cells per instance, ...
+    """
     resolve_method(method, "", None)
     if cells is not None and (len(cells) != 3 or min(cells) < 1):
         raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
@@ -92,7 +104,14 @@ def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap:
 
 
 def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
-    """Raise when every instance failed, or some did and ``allow_partial`` is False."""
+    """Raise when every instance failed, or some did and ``allow_partial`` is False.
+
+    >>> failed = MeshResult("bearing", 3, "partition", None, points=4, seconds=0.0, error="too few points")
+    >>> check_failures([failed], "out/meshes", allow_partial=True)
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.MeshError: out/meshes/meshes.json: every one of 1 instances failed to mesh (bearing_3: too few points)
+    """
     failed = [r for r in results if not r.ok]
     if not failed:
         return

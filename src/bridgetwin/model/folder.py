@@ -8,7 +8,11 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class ModelOutput:
-    """Where the build stage writes in ``folder``: the one place that knows the name."""
+    """Where the build stage writes in ``folder``: the one place that knows the name.
+
+    >>> ModelOutput("out").ifc.as_posix()
+    'out/bridge.ifc'
+    """
 
     folder: Path
 

@@ -19,6 +19,20 @@ def read_mesh_folder(folder: str | Path) -> tuple[list[ElementMesh], dict[tuple[
 
     Raises :class:`InputFileError` naming the folder when it is missing, has no index or
     lists no mesh.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.mesh.folder import write_results
+    >>> from bridgetwin.mesh.objects import MeshResult
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = write_results([pier], folder)
+    >>> meshes, records = read_mesh_folder(folder)
+    >>> [(m.class_name, m.instance) for m in meshes], records[("pier", 1)].method
+    ([('pier', 1)], 'partition')
     """
     from bridgetwin.mesh.folder import MeshOutput
 
@@ -74,7 +88,17 @@ def _record(item: dict) -> MeshRecord:
 
 def cloud_crs(path: str | Path) -> str | None:
     """The CRS identifier stored in a labeled point cloud (LAS/LAZ header), or None for
-    formats that do not carry one. Raises :class:`InputFileError` when the file is missing."""
+    formats that do not carry one. Raises :class:`InputFileError` when the file is missing.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.io import write_cloud
+    >>> path = write_cloud(PointCloud(np.zeros((3, 3))), Path(tempfile.mkdtemp()) / "labeled.xyz")
+    >>> cloud_crs(path) is None
+    True
+    """
     path = Path(path)
     if not path.is_file():
         raise InputFileError(f"{path}: point cloud not found; give the labeled cloud of `bridgetwin segment`")

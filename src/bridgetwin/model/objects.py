@@ -76,7 +76,12 @@ class MeshRecord:
 
 def stable_guid(project_name: str, *parts: object) -> str:
     """A 22-character IFC GlobalId derived from ``project_name`` and ``parts``
-    (uuid5, compressed with ``ifcopenshell.guid.compress``); the same input gives the same id."""
+    (uuid5, compressed with ``ifcopenshell.guid.compress``); the same input gives the same id.
+
+    >>> guid = stable_guid("Viaduc du Lac", "pier", 1)
+    >>> len(guid), guid == stable_guid("Viaduc du Lac", "pier", 1), guid == stable_guid("Viaduc du Lac", "pier", 2)
+    (22, True, False)
+    """
     import ifcopenshell.guid
 
     key = "/".join([project_name, *(str(part) for part in parts)])
@@ -89,6 +94,10 @@ def check_inputs(settings: ModelSettings) -> ProjectedCRS | None:
 
     Returns the CRS, or None for a model in the scan's local frame (``epsg`` None);
     raises ParameterError with one clear line.
+
+    >>> from bridgetwin.model.config import ModelSettings
+    >>> check_inputs(ModelSettings(epsg=2056)).description
+    'CH1903+ / LV95'
     """
     return None if settings.epsg is None else projected_crs(settings.epsg)
 
@@ -111,6 +120,16 @@ def build_model(
         alignment, local placements
     Raises ModelError naming the mesh when a class is unknown or a mesh is unusable, and
     AlignmentCoverageError naming the element when it lies beyond the axis.
+
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.model.config import ModelSettings
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = ElementMesh(box.vertices, box.faces, "pier", 1)
+    >>> model = build_model([pier], load_ontology(), ModelSettings(project_name="demo"))
+    >>> model.schema_identifier, [e.is_a() for e in model.by_type("IfcColumn")]
+    ('IFC4X3_ADD2', ['IfcColumn'])
     """
     crs = check_inputs(settings)
     if not meshes:
@@ -132,7 +151,13 @@ def build_model(
 
 def along_alignment(ontology: Ontology, spec: ElementClass) -> bool:
     """Elements in the facility (under the IfcBridge) are placed along its axis; those
-    contained directly in the site (terrain) keep a local placement."""
+    contained directly in the site (terrain) keep a local placement.
+
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> ontology = load_ontology()
+    >>> along_alignment(ontology, ontology.element("pier"))
+    True
+    """
     key = spec.container
     while key is not None:
         node = ontology.node(key)
@@ -148,7 +173,10 @@ def covering_layout(meshes: list[ElementMesh], ontology: Ontology, settings: Mod
     """The layout fitted to the axis ``points`` (M, 3) (local frame), carried on along
     its end tangents as far as the elements placed along it reach (at most
     ``settings.alignment_extension``, whole metres); AlignmentCoverageError names an
-    element whose centre lies further beyond an end."""
+    element whose centre lies further beyond an end.
+
+    >>> layout = covering_layout(meshes, load_ontology(), ModelSettings(), axis.points - origin, origin)  # doctest: +SKIP
+    """
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.model.alignment import covering
     from bridgetwin.model.layout import extend_layout, fit_layout
@@ -166,7 +194,15 @@ def covering_layout(meshes: list[ElementMesh], ontology: Ontology, settings: Mod
 
 
 def write_ifc(model, path: str | Path) -> Path:
-    """Write ``model`` to ``path`` atomically (a failure leaves no file); returns the path."""
+    """Write ``model`` to ``path`` atomically (a failure leaves no file); returns the path.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import ifcopenshell
+    >>> model = ifcopenshell.file(schema="IFC4X3_ADD2")
+    >>> write_ifc(model, Path(tempfile.mkdtemp()) / "bridge.ifc").name
+    'bridge.ifc'
+    """
     path = Path(path)
     if path.suffix.lower() != ".ifc":
         raise ModelError(f"{path}: the output must be an .ifc file; name it e.g. bridge.ifc")

@@ -60,6 +60,9 @@ def resolve_epsg(explicit: str | int | None, cloud: str | Path | None) -> int | 
 
     Raises ParameterError when the cloud's CRS is given but has no EPSG code (a WKT of
     a CRS the EPSG database lacks): then the frame is known but cannot be written.
+
+    >>> resolve_epsg("EPSG:2056", None), resolve_epsg(None, None)
+    (2056, None)
     """
     if explicit is not None:
         return parse_epsg(explicit)
@@ -76,7 +79,17 @@ def resolve_epsg(explicit: str | int | None, cloud: str | Path | None) -> int | 
 
 def find_axis(cloud: str | Path | None, axis: str | Path | None) -> Path | None:
     """The axis file to fit the IfcAlignment to: ``axis`` if given (it must exist), else
-    ``axis.csv`` beside the labeled cloud when there is one, else None."""
+    ``axis.csv`` beside the labeled cloud when there is one, else None.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> find_axis(folder / "labeled.laz", None) is None
+    True
+    >>> _ = (folder / "axis.csv").write_text("x,y,z\\n0,0,10\\n50,0,10\\n")
+    >>> find_axis(folder / "labeled.laz", None).name
+    'axis.csv'
+    """
     if axis is not None:
         path = Path(axis)
         if not path.is_file():
@@ -92,7 +105,17 @@ def find_axis(cloud: str | Path | None, axis: str | Path | None) -> Path | None:
 
 
 def read_axis(path: Path | None) -> Alignment | None:
-    """The axis polyline of ``path`` (.csv or .ifc), or None."""
+    """The axis polyline of ``path`` (.csv or .ifc), or None.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> path = Path(tempfile.mkdtemp()) / "axis.csv"
+    >>> _ = path.write_text("x,y,z\\n0,0,10\\n50,0,10\\n")
+    >>> read_axis(path).points.tolist()
+    [[0.0, 0.0, 10.0], [50.0, 0.0, 10.0]]
+    >>> read_axis(None) is None
+    True
+    """
     if path is None:
         return None
     from bridgetwin.axis.read import read_alignment
@@ -108,7 +131,13 @@ def prepare_build(
     epsg: str | int | None = None,
 ) -> tuple[Ontology, ModelSettings]:
     """Load and check the ontology and the EPSG code; check the mesh folder exists.
-    Returns the ontology and the settings with the resolved EPSG code and source cloud."""
+    Returns the ontology and the settings with the resolved EPSG code and source cloud.
+
+    >>> import tempfile
+    >>> ontology, settings = prepare_build(None, tempfile.mkdtemp(), None, ModelSettings(), epsg=2056)
+    >>> ontology.has_element("pier"), settings.epsg
+    (True, 2056)
+    """
     ontology = load_ontology(ontology_path)
     if cloud is not None:
         cloud_crs(cloud)  # a missing, empty or broken cloud fails here, even when the CRS is given
@@ -142,6 +171,20 @@ def build_ifc_file(
     axis : axis file (.csv or .ifc) for the IfcAlignment; None = ``axis.csv`` beside the
         cloud if there is one
     alignment : False builds without IfcAlignment (local placements only)
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.mesh.folder import write_results
+    >>> from bridgetwin.mesh.objects import MeshResult
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> _ = write_results([pier], folder / "meshes")
+    >>> result = build_ifc_file(None, folder / "meshes", folder / "bridge.ifc", epsg=2056)
+    >>> result.counts, result.path.name, result.axis
+    ({'pier': 1}, 'bridge.ifc', None)
     """
     settings = settings or ModelSettings()
     if Path(output).suffix.lower() != ".ifc":

@@ -8,7 +8,11 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class PrepareOutput:
-    """Where the prepare stage writes in ``folder``: the one place that knows the name."""
+    """Where the prepare stage writes in ``folder``: the one place that knows the name.
+
+    >>> PrepareOutput("out").cloud.as_posix()
+    'out/prepared.laz'
+    """
 
     folder: Path
 

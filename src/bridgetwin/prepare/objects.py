@@ -65,6 +65,13 @@ def score_points(xyz: np.ndarray, query: np.ndarray, config: PrepareConfig) -> S
 
     xyz : (N, 3) float64, metres, project CRS: subsampled points (a tile with its halo)
     query : (Q,) int64 indices into ``xyz``
+
+    >>> import numpy as np
+    >>> from bridgetwin.prepare.config import PrepareConfig
+    >>> xyz = np.vstack([np.random.default_rng(0).uniform(0, 1, (300, 3)), [[9.0, 9.0, 9.0]]])
+    >>> scores = score_points(xyz, np.arange(len(xyz)), PrepareConfig())
+    >>> scores.mean_distance.shape, bool(scores.mean_distance[-1] > scores.mean_distance[:-1].max())
+    ((301,), True)
     """
     sor_k = config.sor_k
     ror_n = config.ror_min_neighbours
@@ -77,7 +84,13 @@ def score_points(xyz: np.ndarray, query: np.ndarray, config: PrepareConfig) -> S
 
 
 def inlier_mask(scores: Scores, threshold: float) -> np.ndarray:
-    """(Q,) bool, True for points both outlier tests keep."""
+    """(Q,) bool, True for points both outlier tests keep.
+
+    >>> import numpy as np
+    >>> scores = Scores(mean_distance=np.array([0.05, 0.06, 0.9]), radius_ok=np.array([True, False, True]))
+    >>> inlier_mask(scores, threshold=0.5).tolist()
+    [True, False, False]
+    """
     keep = scores.radius_ok.copy()
     if len(scores.mean_distance):
         keep &= scores.mean_distance <= threshold
@@ -85,13 +98,26 @@ def inlier_mask(scores: Scores, threshold: float) -> np.ndarray:
 
 
 def apply_crop(cloud: PointCloud, config: PrepareConfig) -> PointCloud:
-    """``cloud`` cut to the config's crop box and polygon."""
+    """``cloud`` cut to the config's crop box and polygon.
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.prepare.config import PrepareConfig
+    >>> cloud = PointCloud(np.array([[0.0, 0.0, 0.0], [5.0, 0.0, 0.0], [20.0, 0.0, 0.0]]))
+    >>> len(apply_crop(cloud, PrepareConfig(crop_box=(-1, -1, -1, 10, 1, 1))))
+    2
+    """
     mask = crop_mask(cloud.xyz, config.crop_box, config.crop_polygon)
     return cloud if mask is None else cloud.subset(mask)
 
 
 def empty_crop_error(source: str, config: PrepareConfig) -> EmptyCloudError:
-    """The error raised when the crop leaves no point."""
+    """The error raised when the crop leaves no point.
+
+    >>> from bridgetwin.prepare.config import PrepareConfig
+    >>> print(empty_crop_error("scan.laz", PrepareConfig(crop_box=(0, 0, 0, 1, 1, 1))))
+    scan.laz: the crop box ... removes every point; check its coordinates against the cloud's extent (bridgetwin info)
+    """
     return EmptyCloudError(
         f"{source}: the {describe_crop(config.crop_box, config.crop_polygon)} removes every "
         "point; check its coordinates against the cloud's extent (bridgetwin info)"
@@ -104,6 +130,14 @@ def prepare_cloud(
     """Crop, subsample and clean ``cloud`` in memory; all attributes follow the points.
 
     Returns the prepared cloud (points in their original order) and a report.
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.prepare.config import PrepareConfig
+    >>> cloud = PointCloud(np.random.default_rng(0).uniform(0, 2, (5000, 3)))
+    >>> prepared, report = prepare_cloud(cloud, PrepareConfig(spacing=0.2))
+    >>> report.points_in, report.points_out == len(prepared), report.points_subsampled <= 1000
+    (5000, True, True)
     """
     cloud.require_points("prepare")
     cropped = apply_crop(cloud, config)

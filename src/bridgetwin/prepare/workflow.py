@@ -80,6 +80,17 @@ def prepare_file(
     work_dir : folder for the temporary tiles (default: beside ``out_path``); removed after.
 
     The output is written atomically: after a failure nothing is left under ``out_path``.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.io import write_cloud
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = write_cloud(PointCloud(np.random.default_rng(0).uniform(0, 2, (5000, 3))), folder / "scan.laz")
+    >>> report = prepare_file(folder / "scan.laz", folder / "prepared.laz", PrepareConfig(spacing=0.2))
+    >>> report.points_in, report.streamed, Path(report.out_path).name
+    (5000, False, 'prepared.laz')
     """
     from bridgetwin.io.registry import format_of
 
@@ -104,7 +115,17 @@ def prepare_file(
 
 
 def should_stream(path: str | Path, config: PrepareConfig = PrepareConfig()) -> bool:
-    """True when the LAS/LAZ file ``path`` is too large to prepare in memory now."""
+    """True when the LAS/LAZ file ``path`` is too large to prepare in memory now.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.io import write_cloud
+    >>> path = write_cloud(PointCloud(np.zeros((10, 3))), Path(tempfile.mkdtemp()) / "scan.laz")
+    >>> should_stream(path)
+    False
+    """
     import psutil
 
     from bridgetwin.io.las import las_info

@@ -42,6 +42,12 @@ class SegmentOutput:
 
     Other stages and the report ask it for a path or a checked record, never join a file
     name to the folder themselves.
+
+    >>> out = SegmentOutput("out/segment")
+    >>> out.labeled.as_posix(), out.matching.name, out.section_image("cross_0012", mapping=True).as_posix()
+    ('out/segment/labeled.laz', 'matching.json', 'out/segment/sections/cross_0012_mapping.png')
+    >>> [path.name for path in out.files()]
+    ['labeled.laz', 'matching.json', 'instances.json']
     """
 
     folder: Path
@@ -138,7 +144,12 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 
 
 def thumbnail(result: SegmentationResult, match: Match) -> np.ndarray:
-    """(h, w, 3) uint8 BGR: the match's neighbourhood, its element pixels in red."""
+    """(h, w, 3) uint8 BGR: the match's neighbourhood, its element pixels in red.
+
+    >>> result = segment_cloud(cloud, templates)  # doctest: +SKIP
+    >>> thumbnail(result, result.uncertain()[0]).shape  # doctest: +SKIP
+    (168, 128, 3)
+    """
     image = result.slicings[match.view].stack[match.section]
     h, w = match.mask.shape
     r0, c0 = max(match.row - THUMBNAIL_MARGIN, 0), max(match.col - THUMBNAIL_MARGIN, 0)
@@ -179,7 +190,14 @@ def write_outputs(
 ) -> Path:
     """Write the whole output folder; ``inputs`` (cloud, templates, axis paths, options)
     goes into matching.json. Returns ``out``. A second run writing the same folder at once
-    is refused (:class:`OutputBusyError`)."""
+    is refused (:class:`OutputBusyError`).
+
+    >>> result = segment_cloud(cloud, templates)  # doctest: +SKIP
+    >>> write_outputs(result, "out/segment", {"cloud": "scan.laz"})  # doctest: +SKIP
+    PosixPath('out/segment')
+    >>> SegmentOutput("out/segment").read_matching()["operations"]  # doctest: +SKIP
+    1220
+    """
     out = Path(out)
     with output_lock(out, folder=True):
         _write_folder(result, out, inputs, decisions or {})
@@ -254,7 +272,12 @@ def instance_records(result: SegmentationResult) -> list[dict]:
     whose masks hold most of its points; null when no match holds any), ``view``,
     ``anchor`` (the template's design top-left (u, h), metres, or null), ``matched_anchor``
     (median top-left of its matched windows), ``mirrored``, ``share`` of the instance's
-    matched points in that template's masks, mean ``score`` and ``matches``."""
+    matched points in that template's masks, mean ``score`` and ``matches``.
+
+    >>> records = instance_records(segment_cloud(cloud, templates))  # doctest: +SKIP
+    >>> records[0]["class"], records[0]["template"]  # doctest: +SKIP
+    ('abutment', 'abutment')
+    """
     cloud = result.cloud
     sources = instance_sources(cloud.label, cloud.instance, cloud.classes, result.slicings, result.matches,
                                result.kept, result.templates)
@@ -287,7 +310,18 @@ def _remove_stale_images(out: Path, written: set[str]) -> None:
 
 def read_json(path: Path, what: str) -> dict:
     """Read a JSON object of the output folder; :class:`InputFileError` naming it if it is
-    missing, broken or not an object."""
+    missing, broken or not an object.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> _ = out.matching.write_text(json.dumps({"operations": 3}))
+    >>> read_json(out.matching, "matching table")
+    {'operations': 3}
+    >>> read_json(out.review, "review file")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.InputFileError: .../review.json: ...
+    """
     fix = "re-run `bridgetwin segment` into this folder"
     return check_object(read_json_file(path, what, fix), {}, str(path), fix)
 
@@ -310,7 +344,11 @@ INSTANCE_SPEC = {"class": str, "number": int, "side": str, "s_min": float, "s_ma
 
 
 def instances_path(source: str | Path) -> Path:
-    """``instances.json`` of a segment output folder, or ``source`` itself when it is a file."""
+    """``instances.json`` of a segment output folder, or ``source`` itself when it is a file.
+
+    >>> instances_path("out/segment/instances.json").as_posix()  # a file is taken as it is
+    'out/segment/instances.json'
+    """
     source = Path(source)
     return SegmentOutput(source).instances if source.is_dir() else source
 
@@ -318,7 +356,17 @@ def instances_path(source: str | Path) -> Path:
 def read_instances(source: str | Path) -> list[dict]:
     """``instances.json`` of a segment output (the folder or the file), checked: a list of
     instances as :data:`INSTANCE_SPEC`, each anchor a pair of numbers, each (class, number)
-    once."""
+    once.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> record = {"class": "pier", "number": 1, "side": "", "s_min": 20.1, "s_max": 21.9, "points": 5200,
+    ...           "template": "pier", "view": "cross", "anchor": [-1.0, -2.0], "matched_anchor": [-1.02, -2.0],
+    ...           "mirrored": False, "share": 0.93, "score": 0.88, "matches": 4}
+    >>> _ = out.instances.write_text(json.dumps([record]))
+    >>> [(r["class"], r["number"], r["template"]) for r in read_instances(out.folder)]
+    [('pier', 1, 'pier')]
+    """
     path = instances_path(source)
     fix = "re-run `bridgetwin segment` into this folder"
     records = check_records(read_json_file(path, "instances file", fix), INSTANCE_SPEC, str(path), fix)
@@ -338,7 +386,17 @@ def read_instances(source: str | Path) -> list[dict]:
 
 def read_review(out: str | Path) -> dict:
     """``OUT/review.json``, checked: an object whose ``items`` are uncertain matches, each
-    with a decision that is null, "accept" or "reject"."""
+    with a decision that is null, "accept" or "reject".
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> [(i["key"], i["decision"]) for i in read_review(out.folder)["items"]]
+    [('cross:12:bearing:0', None)]
+    """
     path = SegmentOutput(out).review
     fix = "re-run `bridgetwin segment` into this folder"
     review = check_object(read_json(path, "review file"), {"items": list}, str(path), fix)
@@ -351,14 +409,37 @@ def read_review(out: str | Path) -> dict:
 
 def read_section_index(folder: str | Path) -> list[dict]:
     """``sections/index.json`` of a segment output: pixel size, origin and station of
-    every section image."""
+    every section image.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> out.sections.mkdir()
+    >>> entry = {"file": "cross_0012.png", "view": "cross", "section": 12, "pixel_size": 0.1, "t0": -8.0,
+    ...          "h0": 1.0, "station": 24.5, "thickness": 1.0}
+    >>> _ = out.section_index.write_text(json.dumps([entry]))
+    >>> [(e["file"], e["pixel_size"]) for e in read_section_index(out.sections)]
+    [('cross_0012.png', 0.1)]
+    """
     path = Path(folder) / SECTION_INDEX
     fix = "re-run `bridgetwin segment` to rewrite the sections"
     return check_records(read_json_file(path, "section index", fix), SECTION_SPEC, str(path), fix)
 
 
 def read_decisions(out: str | Path) -> dict[str, bool]:
-    """Decisions already taken in ``OUT/review.json``: match key -> accepted."""
+    """Decisions already taken in ``OUT/review.json``: match key -> accepted.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> read_decisions(out.folder)
+    {}
+    >>> record_decision(out.folder, "cross:12:bearing:0", accept=False)
+    >>> read_decisions(out.folder)
+    {'cross:12:bearing:0': False}
+    """
     if not SegmentOutput(out).review.is_file():
         return {}
     items = read_review(out)["items"]
@@ -367,7 +448,18 @@ def read_decisions(out: str | Path) -> dict[str, bool]:
 
 def record_decision(out: str | Path, key: str, accept: bool) -> None:
     """Store one decision in ``OUT/review.json`` at once (atomically), so an interrupted
-    review keeps every decision taken so far."""
+    review keeps every decision taken so far.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> record_decision(out.folder, "cross:12:bearing:0", accept=True)
+    >>> read_review(out.folder)["items"][0]["decision"]
+    'accept'
+    """
     review = read_review(out)
     for item in review["items"]:
         if item["key"] == key:

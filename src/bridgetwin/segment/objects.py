@@ -81,7 +81,13 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
     quantiles of the points within ``deck_band`` of the axis (the axis runs on the deck
     top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
     follows the deck top, so a deck scanned only in pieces still counts whole). None when
-    neither is known (matching is then not restricted)."""
+    neither is known (matching is then not restricted).
+
+    >>> import numpy as np
+    >>> sth = np.column_stack([np.linspace(0.0, 50.0, 1001), np.zeros(1001), np.zeros(1001)])
+    >>> [round(s, 2) for s in deck_extent(sth, SegmentConfig())]
+    [0.05, 49.95]
+    """
     half_t, half_h = config.deck_band
     band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
     if band.sum() < 10:
@@ -105,7 +111,13 @@ def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: Seg
 def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tuple[float, ...]:
     """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
     offset of every longitudinal template and, with ``mirror``, its mirror across the axis
-    (the bearings right of the axis); else the axis itself."""
+    (the bearings right of the axis); else the axis itself.
+
+    >>> longitudinal_offsets([], SegmentConfig())  # no longitudinal template: the axis itself
+    (0.0,)
+    >>> longitudinal_offsets([], SegmentConfig(longitudinal_offsets=(-3.0, 3.0)))
+    (-3.0, 3.0)
+    """
     if config.longitudinal_offsets:
         return tuple(config.longitudinal_offsets)
     offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
@@ -279,7 +291,12 @@ def _label_view(
 
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
-    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings."""
+    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings.
+
+    >>> small = small_classes([], {"pier": 3})
+    >>> small.shape, bool(small.any())
+    ((256,), False)
+    """
     small = np.zeros(256, dtype=bool)
     for name, key in class_ids.items():
         own = [t for t in templates if t.class_name == name]
@@ -292,7 +309,14 @@ def merge_view(label: np.ndarray, score: np.ndarray, view_label: np.ndarray, vie
     """Merge one view's point labels into ``label``/``score`` in place. A small element's
     own match (score >= 0, not lent) wins over a larger element's label from another view:
     a bearing seen side-on in an elevation is a more specific match than the girder mask
-    around it in the cross-section; otherwise the higher score wins."""
+    around it in the cross-section; otherwise the higher score wins.
+
+    >>> import numpy as np
+    >>> label, score = np.array([1, 1, 0], np.uint8), np.array([0.8, 0.6, -1.0])
+    >>> merge_view(label, score, np.array([2, 2, 2], np.uint8), np.array([0.7, 0.7, 0.5]), np.zeros(256, bool))
+    >>> label.tolist(), score.tolist()
+    ([1, 2, 2], [0.8, 0.7, 0.5])
+    """
     new = view_label > 0
     rank_new = small[view_label] & (view_score >= 0)
     rank_old = small[label] & (score >= 0)
@@ -305,7 +329,16 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
     """``template`` with its anchor in the frame of the axis used: a cross-section template
     derived from a scan knows where its anchor lies in the project CRS, so the axis it was
     derived with (an estimate) and the one segmenting (a design axis, at another height or
-    a little aside) may differ."""
+    a little aside) may differ.
+
+    >>> import numpy as np
+    >>> from bridgetwin.axis.frame import axis_frame
+    >>> frame = axis_frame(Alignment(np.array([[0.0, 0.0, 10.0], [50.0, 0.0, 10.0]])))
+    >>> box = np.ones((4, 4), bool)
+    >>> derived = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, anchor_xyz=(20.0, -1.0, 8.0))
+    >>> [round(v, 3) for v in anchored_in(derived, frame).anchor]  # (t, h): right of the axis, under it
+    [1.0, -2.0]
+    """
     if template.anchor_xyz is None or template.view != "cross":
         return template
     _, t, h = frame.to_sth(np.array([template.anchor_xyz]))[0]
@@ -314,7 +347,17 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
 
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
-    ``config.max_template_pixels``, before it is rescaled."""
+    ``config.max_template_pixels``, before it is rescaled.
+
+    >>> import numpy as np
+    >>> box = np.ones((40, 40), bool)
+    >>> pier = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, name="pier")
+    >>> check_template_size(pier, SegmentConfig())
+    >>> check_template_size(pier, SegmentConfig(max_template_pixels=1000))
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.TemplateError: template pier: 40 x 40 px is more than max_template_pixels (1,000); ...
+    """
     h, w = template.image.shape
     scale = template.pixel_size / config.pixel_size
     scaled = float(h) * float(w) * scale * scale
@@ -340,6 +383,12 @@ def segment_cloud(
     decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
         others follow ``config.uncertain`` ("ask" keeps them, pending review)
     Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
+
+    >>> from bridgetwin.synth.run import synthesize  # doctest: +SKIP
+    >>> made = synthesize("demo")  # doctest: +SKIP
+    >>> result = segment_cloud(made.cloud, made.templates, made.bridge.alignment)  # doctest: +SKIP
+    >>> sorted(set(result.cloud.classes.values()))[:3]  # doctest: +SKIP
+    ['abutment', 'bearing', 'box_girder']
     """
     cloud.require_points("segmentation")
     if not templates:

@@ -19,7 +19,16 @@ from bridgetwin.segment.templates import DeriveConfig, derive_at_stations
 
 
 def check_sidecars(templates_dir: str | Path) -> None:
-    """Raise :class:`TemplateError` for a template image without its JSON sidecar."""
+    """Raise :class:`TemplateError` for a template image without its JSON sidecar.
+
+    >>> import tempfile
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = (folder / "pier.png").write_bytes(b"")
+    >>> check_sidecars(folder)
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.TemplateError: .../pier.png: template image without its JSON sidecar; add NAME.json (class, pixel_size) or remove the image
+    """
     folder = Path(templates_dir)
     if not folder.is_dir():
         return  # read_templates names the missing folder
@@ -46,7 +55,17 @@ def check_sidecars(templates_dir: str | Path) -> None:
 
 def check_template_classes(templates: list[Template], ontology, where: str) -> None:
     """Raise :class:`TemplateError` for a template whose class the ontology lacks: its
-    labels could never become model elements."""
+    labels could never become model elements.
+
+    >>> import numpy as np
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> box = np.ones((4, 4), bool)
+    >>> ufo = Template(box.astype(np.uint8) * 255, box, "spaceship", 0.1, name="ufo")
+    >>> check_template_classes([ufo], load_ontology(), "templates")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.TemplateError: templates: template ufo has class 'spaceship', which the ontology ... does not know (known: ...); rename the class or add it to the ontology
+    """
     for template in templates:
         if not ontology.has_element(template.class_name):
             known = ", ".join(sorted(e.key for e in ontology.elements))
@@ -69,6 +88,10 @@ def segment_files(
 
     Every input is read and the whole segmentation runs before anything is written, so a
     bad input leaves ``out`` untouched. Decisions already in ``out/review.json`` are kept.
+
+    >>> result = segment_files("scan.laz", "templates", "out/segment")  # doctest: +SKIP
+    >>> len(result.matches), len(result.uncertain())  # doctest: +SKIP
+    (412, 3)
     """
     from bridgetwin.axis.read import read_alignment
     from bridgetwin.io import read_cloud
@@ -103,7 +126,11 @@ def segment_files(
 
 def relabel(out: str | Path) -> SegmentationResult:
     """Re-run the segmentation recorded in ``out/matching.json`` with the axis it used and
-    the decisions of ``out/review.json``, rewriting the outputs."""
+    the decisions of ``out/review.json``, rewriting the outputs.
+
+    >>> record_decision("out/segment", "cross:12:bearing:0", accept=False)  # doctest: +SKIP
+    >>> result = relabel("out/segment")  # doctest: +SKIP
+    """
     output = SegmentOutput(out)
     path = output.matching
     fix = "re-run `bridgetwin segment`"
@@ -134,6 +161,10 @@ def derive_files(
     else estimated from it. Classes the ontology marks as no part of the bridge get no
     template. Every template is checked before the first is written: a name already in
     ``output`` raises :class:`TemplateError` and nothing is written.
+
+    >>> templates = derive_files(["out/segment/labeled.laz"], [24.0, 60.0], "derived")  # doctest: +SKIP
+    >>> sorted({t.class_name for t in templates})[:3]  # doctest: +SKIP
+    ['abutment', 'bearing', 'box_girder']
     """
     from bridgetwin.axis.estimate import estimate_axis
     from bridgetwin.axis.read import read_alignment

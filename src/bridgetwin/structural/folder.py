@@ -18,7 +18,12 @@ from pathlib import Path
 
 @dataclass(frozen=True)
 class StructuralOutput:
-    """Paths of the structural stage's outputs in ``folder``."""
+    """Paths of the structural stage's outputs in ``folder``.
+
+    >>> output = StructuralOutput(Path("out/structural"))
+    >>> output.summary.as_posix(), output.ifc4.name
+    ('out/structural/analysis.json', 'bridge-ifc4.ifc')
+    """
 
     folder: Path
 
@@ -45,7 +50,12 @@ class StructuralOutput:
 
 def read_report_parts(folder: str | Path):
     """(facts, tables, figures) of the last analysis written in ``folder`` (the project
-    report shows them), or None when there is none."""
+    report shows them), or None when there is none.
+
+    >>> import tempfile
+    >>> read_report_parts(tempfile.mkdtemp()) is None  # no analysis written there yet
+    True
+    """
     output = StructuralOutput(Path(folder))
     if not output.summary.is_file() or not output.figure.is_file():
         return None
@@ -57,7 +67,10 @@ def read_report_parts(folder: str | Path):
 
 
 def report_parts(summary: dict, png: bytes):
-    """Facts, tables and figures of an analysis summary, for an HTML report."""
+    """Facts, tables and figures of an analysis summary, for an HTML report.
+
+    >>> facts, tables, figures = report_parts(json.loads(output.summary.read_text()), output.figure.read_bytes())  # doctest: +SKIP
+    """
     from bridgetwin.report.html import Figure, Table
     model = summary["model"]
     facts = {

@@ -215,7 +215,12 @@ def derive_model(
     source: str = "model",
 ) -> AnalyticalModel:
     """The analytical model of ``elements``; ``alignment`` in model coordinates, or None to
-    fit the axis to the deck. Raises StructuralError naming the element at fault."""
+    fit the axis to the deck. Raises StructuralError naming the element at fault.
+
+    >>> model = derive_model(elements_from_meshes(meshes, ontology), ontology, alignment)  # doctest: +SKIP
+    >>> len(model.members), len(model.bearings)  # doctest: +SKIP
+    (31, 8)
+    """
     from bridgetwin.axis.frame import axis_frame
 
     options = options or StructuralOptions()
@@ -291,7 +296,18 @@ def _materials(elements: list[PhysicalElement], ontology: Ontology) -> dict[str,
 
 def fit_axis(deck: list[PhysicalElement], step: float = 2.0) -> Alignment:
     """An axis through the deck: the middle of its plan extent and its top, every ``step``
-    metres along its principal direction (straight or gently curved decks)."""
+    metres along its principal direction (straight or gently curved decks).
+
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> box = trimesh.creation.box((40.0, 6.0, 2.0))
+    >>> vertices, faces = trimesh.remesh.subdivide_to_size(box.vertices, box.faces, max_edge=1.0)
+    >>> deck = elements_from_meshes([ElementMesh(vertices, faces, "box_girder", 1)], load_ontology())
+    >>> axis = fit_axis(deck, step=10.0)
+    >>> sorted({round(abs(x), 1) for x in axis.points[[0, -1], 0].tolist()}), sorted({round(z, 1) for z in axis.points[:, 2].tolist()})
+    ([20.0], [1.0])
+    """
     points = np.concatenate([e.vertices for e in deck])
     centre = points[:, :2].mean(axis=0)
     _, _, vt = np.linalg.svd(points[:, :2] - centre, full_matrices=False)
@@ -757,7 +773,18 @@ def elements_from_ifc(model, ontology: Ontology) -> list[PhysicalElement]:
     """Every IfcElement with a body whose class the ontology knows (by the provenance set's
     ElementClass, else by IFC class and predefined or object type), as a triangle mesh in
     model coordinates: IfcTriangulatedFaceSet bodies are read directly, other bodies are
-    meshed by IfcOpenShell's geometry engine."""
+    meshed by IfcOpenShell's geometry engine.
+
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.model.config import ModelSettings
+    >>> from bridgetwin.model.objects import build_model
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> model = build_model([ElementMesh(box.vertices, box.faces, "pier", 1)], load_ontology(), ModelSettings())
+    >>> [(e.name, e.spec.key, len(e.faces)) for e in elements_from_ifc(model, load_ontology())]
+    [('pier_1', 'pier', 12)]
+    """
     found = []
     for product in model.by_type("IfcElement"):
         spec = _class_of(product, ontology)
@@ -827,7 +854,13 @@ def _class_of(product, ontology: Ontology) -> ElementClass | None:
 def derive_from_ifc(model, ontology: Ontology | None = None, alignment: Alignment | None = None,
                     options: StructuralOptions | None = None, source: str = "model") -> AnalyticalModel:
     """The analytical model of an IFC bridge model (ifcopenshell.file). ``alignment`` is in
-    the project CRS (the map conversion's origin is subtracted) or None."""
+    the project CRS (the map conversion's origin is subtracted) or None.
+
+    >>> import ifcopenshell
+    >>> model = derive_from_ifc(ifcopenshell.open("out/bridge.ifc"))  # doctest: +SKIP
+    >>> sorted({m.kind for m in model.members})  # doctest: +SKIP
+    ['column', 'deck']
+    """
     from bridgetwin.model.ontology import load_ontology
 
     ontology = ontology or load_ontology()
@@ -847,7 +880,16 @@ def _map_origin(model) -> np.ndarray:
 
 def elements_from_meshes(meshes, ontology: Ontology) -> list[PhysicalElement]:
     """Element meshes (core.ElementMesh, e.g. of the mesh stage) as physical elements; the
-    ones whose class has no structural role are left out."""
+    ones whose class has no structural role are left out.
+
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.model.ontology import load_ontology
+    >>> column, tree = trimesh.creation.box((1.0, 1.0, 6.0)), trimesh.creation.icosphere()
+    >>> meshes = [ElementMesh(column.vertices, column.faces, "pier", 1), ElementMesh(tree.vertices, tree.faces, "vegetation", 1)]
+    >>> [e.name for e in elements_from_meshes(meshes, load_ontology())]  # vegetation carries nothing
+    ['pier_1']
+    """
     found = []
     for mesh in meshes:
         spec = ontology.element(mesh.class_name)

@@ -46,7 +46,16 @@ class AnalysisResult:
 
 def resolve_inputs(project: str | Path) -> AnalysisInputs:
     """PROJECT may be a project file, a folder holding ``project.toml``, a project's output
-    folder (holding ``bridge.ifc``) or an IFC file."""
+    folder (holding ``bridge.ifc``) or an IFC file.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> ifc = Path(tempfile.mkdtemp()) / "bridge.ifc"
+    >>> _ = ifc.write_text("")
+    >>> inputs = resolve_inputs(ifc)
+    >>> inputs.ifc == ifc, inputs.axis, inputs.output.folder.name
+    (True, None, 'structural')
+    """
     from bridgetwin.pipeline import ProjectOutputs, load_project
 
     path = Path(project)
@@ -72,14 +81,24 @@ def resolve_inputs(project: str | Path) -> AnalysisInputs:
 
 def analyse_project(project: str | Path, options: StructuralOptions | None = None, say=lambda _: None) -> AnalysisResult:
     """Derive the analytical model of the project's IFC model, compute it and write the
-    outputs of :class:`StructuralOutput`."""
+    outputs of :class:`StructuralOutput`.
+
+    >>> result = analyse_project("bridgetwin-demo")  # doctest: +SKIP
+    >>> result.output.report  # doctest: +SKIP
+    PosixPath('bridgetwin-demo/out/structural/report.html')
+    """
     inputs = resolve_inputs(project)
     return analyse_ifc(inputs.ifc, inputs.output.folder, inputs.axis, inputs.ontology, options, say)
 
 
 def analyse_ifc(ifc_path: str | Path, folder: str | Path, axis: str | Path | None = None, ontology_path=None,
                 options: StructuralOptions | None = None, say=lambda _: None) -> AnalysisResult:
-    """The whole stage on one IFC model; ``axis`` a .csv/.ifc axis in the project CRS or None."""
+    """The whole stage on one IFC model; ``axis`` a .csv/.ifc axis in the project CRS or None.
+
+    >>> result = analyse_ifc("out/bridge.ifc", "out/structural", axis="out/segment/axis.csv")  # doctest: +SKIP
+    >>> sorted(result.summary["combinations"])[:2]  # doctest: +SKIP
+    ['DL', 'DL+LM1 ...']
+    """
     import ifcopenshell
 
     from bridgetwin.axis.read import read_alignment
@@ -138,7 +157,12 @@ def analyse_ifc(ifc_path: str | Path, folder: str | Path, axis: str | Path | Non
 
 
 def summarise(model, results, cases, options: StructuralOptions, source, axis) -> dict:
-    """A JSON-ready account of the model, its loads and results, and the hand check."""
+    """A JSON-ready account of the model, its loads and results, and the hand check.
+
+    >>> summary = summarise(model, results, cases, StructuralOptions(), "bridge.ifc", "axis.csv")  # doctest: +SKIP
+    >>> summary["combinations"]["DL"]["relative_error"] < 1e-6  # doctest: +SKIP
+    True
+    """
     from bridgetwin.structural.handcalc import continuous_beam
 
     members = [m for m in model.members if m.kind != "bearing"]
@@ -260,7 +284,12 @@ def _jsonable(value):
 
 def along_axis_figure(summary: dict) -> bytes:
     """Bending moment, shear and deflection of the deck along the axis: dead load, and the
-    envelope of dead load + LM1 over the span placements."""
+    envelope of dead load + LM1 over the span placements.
+
+    >>> png = along_axis_figure(result.summary)  # doctest: +SKIP
+    >>> png[:4]  # doctest: +SKIP
+    b'\\x89PNG'
+    """
     from bridgetwin.report.figures import _png, _pyplot
 
     plt = _pyplot()
