@@ -11,7 +11,7 @@ from bridgetwin.segment.config import GroundConfig, MatchConfig, SectionConfig, 
 from bridgetwin.segment.label import Claim, Source, claim_image
 from bridgetwin.segment.match import Match, is_one_sided, sided_templates
 from bridgetwin.segment.refine import ground_points, split_context, split_lines
-from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.sections import cross_sections
 from synthetic import element_match
 

@@ -9,7 +9,7 @@ from bridgetwin.io.templates import read_template, write_template
 from bridgetwin.segment.config import MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.refine import split_context, split_lines
 from bridgetwin.segment.label import SOURCES, PointClaims, Source, merge_view
-from bridgetwin.segment.run import longitudinal_offsets
+from bridgetwin.segment.objects import longitudinal_offsets
 from bridgetwin.segment.sections import longitudinal_sections
 from synthetic import element_match
 

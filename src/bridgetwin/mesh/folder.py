@@ -4,21 +4,74 @@ method, its parameters, time, and for failed instances the reason."""
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
 
 from bridgetwin.core.errors import InputFileError
 from bridgetwin.core.names import child_path, is_safe_name
 from bridgetwin.core.schema import check_records, read_json_file
+from bridgetwin.core.types import ElementMesh
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.mesh import write_mesh
 from bridgetwin.mesh.geometry import is_watertight
-from bridgetwin.mesh.stage import MeshResult
+from bridgetwin.mesh.objects import MeshResult
 
 INDEX = "meshes.json"
 
 
+@dataclass(frozen=True)
+class MeshOutput:
+    """The mesh stage's output folder: ``meshes.json`` (the index: one record per
+    instance, made or failed) and one ``<class>_<instance>.ply`` per made instance. The
+    one place that knows these names: readers ask it for the index and the meshes.
+
+    >>> out = MeshOutput("out/meshes")
+    >>> out.index.as_posix(), out.mesh_path({"file": "pier_1.ply"}).as_posix()
+    ('out/meshes/meshes.json', 'out/meshes/pier_1.ply')
+    """
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def index(self) -> Path:
+        """The index ``meshes.json``."""
+        return self.folder / INDEX
+
+    def mesh_path(self, record: dict) -> Path:
+        """The PLY file of an index record whose status is ``ok``."""
+        return self.folder / record["file"]
+
+    def files(self) -> list[Path]:
+        """What a finished run always leaves: the index."""
+        return [self.index]
+
+    def read_index(self) -> list[dict]:
+        """The checked records of the index (see :func:`read_index`)."""
+        return read_index(self.folder)
+
+    def read_meshes(self, records: list[dict] | None = None) -> list[tuple[dict, ElementMesh | None]]:
+        """Every index record (or of ``records``) with its mesh, None for a failed instance."""
+        from bridgetwin.io.mesh import read_mesh
+
+        records = self.read_index() if records is None else records
+        return [(r, read_mesh(self.mesh_path(r)) if r["status"] == "ok" and r.get("file") else None) for r in records]
+
+
 def result_record(result: MeshResult) -> dict:
-    """The JSON object of one instance in ``meshes.json``."""
+    """The JSON object of one instance in ``meshes.json``.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> record = result_record(pier)
+    >>> record["file"], record["status"], record["triangles"], record["watertight"]
+    ('pier_1.ply', 'ok', 12, True)
+    """
     return {
         "class": result.class_name,
         "instance": result.instance,
@@ -40,6 +93,17 @@ def write_results(results: list[MeshResult], folder: str | Path) -> Path:
 
     Meshes that the folder's previous index listed and this run did not make are removed,
     so the folder holds exactly what the new index lists.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = tempfile.mkdtemp()
+    >>> write_results([pier], folder).name
+    'meshes.json'
+    >>> [(record, mesh.class_name) for record, mesh in MeshOutput(folder).read_meshes()][0][1]
+    'pier'
     """
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
@@ -50,7 +114,7 @@ def write_results(results: list[MeshResult], folder: str | Path) -> Path:
             path = child_path(folder, result.name, ".ply", "mesh instance")
             write_mesh(result.mesh, path)
             written.add(path.name)
-    index = folder / INDEX
+    index = MeshOutput(folder).index
     with atomic_path(index) as tmp:
         tmp.write_text(json.dumps([result_record(r) for r in results], indent=2))
     for stale in previous - written:
@@ -77,8 +141,19 @@ SURFACE_SPEC = {"points": float, "design": float, "closed": float}
 
 def read_index(folder: str | Path) -> list[dict]:
     """The records of ``meshes.json`` in ``folder``, checked against :data:`RECORD_SPEC`;
-    the file of an ``ok`` record must be a safe name inside the folder."""
-    path = Path(folder) / INDEX
+    the file of an ``ok`` record must be a safe name inside the folder.
+
+    >>> import tempfile
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = tempfile.mkdtemp()
+    >>> _ = write_results([pier], folder)
+    >>> [(r["class"], r["instance"], r["status"]) for r in read_index(folder)]
+    [('pier', 1, 'ok')]
+    """
+    path = MeshOutput(folder).index
     fix = f"rerun `bridgetwin mesh LABELED -o {folder}`"
     records = check_records(read_json_file(path, "mesh index", fix), RECORD_SPEC, str(path), fix)
     if not records:

@@ -6,7 +6,7 @@ from pathlib import Path
 
 from bridgetwin.core.errors import MeshError, ParameterError, PartialResultError
 from bridgetwin.mesh.config import MeshConfig
-from bridgetwin.mesh.stage import MeshResult, hints_from_templates, mesh_cloud, resolve_method
+from bridgetwin.mesh.objects import MeshResult, hints_from_templates, mesh_cloud, resolve_method
 
 
 def mesh_files(
@@ -32,6 +32,11 @@ def mesh_files(
         :class:`PartialResultError` (the meshes made are written either way)
     Every option is checked before the cloud is read. When every instance fails the index
     is written (it says why) and :class:`MeshError` is raised.
+
+    >>> results = mesh_files("out/segment/labeled.laz", "out/meshes", axis="out/segment/axis.csv",
+    ...                      templates="templates")  # doctest: +SKIP
+    >>> [r.name for r in results if not r.ok]  # doctest: +SKIP
+    []
     """
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.io.axis import read_axis_csv
@@ -58,27 +63,43 @@ def mesh_files(
 def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[dict] | None:
     """The records of the segment's ``instances.json``: the one given, else the one beside
     the labeled cloud, else None."""
-    from bridgetwin.segment.files import instances_path, read_instances
+    from bridgetwin.segment.folder import SegmentOutput, read_instances
 
     if instances is None:
-        beside = instances_path(Path(labeled).parent)
+        beside = SegmentOutput(Path(labeled).parent).instances
         return read_instances(beside) if beside.is_file() else None
     return read_instances(instances)
 
 
 def check_mesh_options(method: str) -> None:
     """Raise :class:`ParameterError` for a method that does not exist; the pipeline calls
-    it before any data is read (a :class:`MeshConfig` checks its options when made)."""
+    it before any data is read (a :class:`MeshConfig` checks its options when made).
+
+    >>> check_mesh_options("auto")
+    >>> check_mesh_options("marching")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.ParameterError: ...
+    """
     resolve_method(method, "", None)
 
 
 def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
-    """Raise when every instance failed, or some did and ``allow_partial`` is False."""
+    """Raise when every instance failed, or some did and ``allow_partial`` is False.
+
+    >>> failed = MeshResult("bearing", 3, "partition", None, points=4, seconds=0.0, error="too few points")
+    >>> check_failures([failed], "out/meshes", allow_partial=True)
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.MeshError: out/meshes/meshes.json: every one of 1 instances failed to mesh (bearing_3: too few points)
+    """
     failed = [r for r in results if not r.ok]
     if not failed:
         return
     reasons = "; ".join(f"{r.name}: {r.error}" for r in failed[:3]) + ("; ..." if len(failed) > 3 else "")
-    index = Path(output) / "meshes.json"
+    from bridgetwin.mesh.folder import MeshOutput
+
+    index = MeshOutput(output).index
     if len(failed) == len(results):
         raise MeshError(f"{index}: every one of {len(results)} instances failed to mesh ({reasons})")
     if not allow_partial:

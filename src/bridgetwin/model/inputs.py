@@ -1,5 +1,5 @@
-"""The build stage's inputs on disk: a folder of element meshes and its optional
-``meshes.json``, and the CRS of the labeled point cloud."""
+"""The build stage's inputs on disk: the mesh stage's folder (read through its
+:class:`~bridgetwin.mesh.folder.MeshOutput`) and the CRS of the labeled point cloud."""
 
 from __future__ import annotations
 
@@ -7,9 +7,8 @@ from pathlib import Path
 
 from bridgetwin.core.errors import EmptyCloudError, InputFileError
 from bridgetwin.core.types import ElementMesh
-from bridgetwin.model.ifc import MeshRecord
+from bridgetwin.model.objects import MeshRecord
 
-RECORDS_FILE = "meshes.json"
 _DEVIATION_KEYS = ("mean_deviation", "deviation_mean", "mean_distance", "deviation")
 
 
@@ -20,21 +19,34 @@ def read_mesh_folder(folder: str | Path) -> tuple[list[ElementMesh], dict[tuple[
 
     Raises :class:`InputFileError` naming the folder when it is missing, has no index or
     lists no mesh.
-    """
-    from bridgetwin.io.mesh import read_mesh
-    from bridgetwin.mesh.folder import read_index
 
-    folder = Path(folder)
-    if not folder.is_dir():
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import trimesh
+    >>> from bridgetwin.core.types import ElementMesh
+    >>> from bridgetwin.mesh.folder import write_results
+    >>> from bridgetwin.mesh.objects import MeshResult
+    >>> box = trimesh.creation.box((2.0, 2.0, 6.0))
+    >>> pier = MeshResult("pier", 1, "partition", ElementMesh(box.vertices, box.faces, "pier", 1), points=800, seconds=0.1)
+    >>> folder = Path(tempfile.mkdtemp())
+    >>> _ = write_results([pier], folder)
+    >>> meshes, records = read_mesh_folder(folder)
+    >>> [(m.class_name, m.instance) for m in meshes], records[("pier", 1)].method
+    ([('pier', 1)], 'partition')
+    """
+    from bridgetwin.mesh.folder import MeshOutput
+
+    output = MeshOutput(folder)
+    if not output.folder.is_dir():
         raise InputFileError(f"{folder}: mesh folder not found; give the mesh stage's output folder")
-    made = [item for item in read_index(folder) if item["status"] == "ok"]
+    made = [item for item in output.read_index() if item["status"] == "ok"]
     if not made:
-        raise InputFileError(f"{folder / RECORDS_FILE}: lists no mesh that was made; run `bridgetwin mesh` first")
+        raise InputFileError(f"{output.index}: lists no mesh that was made; run `bridgetwin mesh` first")
     records = {}
     for item in made:
         record = _record(item)
         records[(record.class_name, record.instance)] = record
-    meshes = sorted((read_mesh(folder / item["file"]) for item in made), key=lambda m: (m.class_name, m.instance))
+    meshes = sorted((mesh for _, mesh in output.read_meshes(made)), key=lambda m: (m.class_name, m.instance))
     return meshes, records
 
 
@@ -76,7 +88,17 @@ def _record(item: dict) -> MeshRecord:
 
 def cloud_crs(path: str | Path) -> str | None:
     """The CRS identifier stored in a labeled point cloud (LAS/LAZ header), or None for
-    formats that do not carry one. Raises :class:`InputFileError` when the file is missing."""
+    formats that do not carry one. Raises :class:`InputFileError` when the file is missing.
+
+    >>> import tempfile
+    >>> from pathlib import Path
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> from bridgetwin.io import write_cloud
+    >>> path = write_cloud(PointCloud(np.zeros((3, 3))), Path(tempfile.mkdtemp()) / "labeled.xyz")
+    >>> cloud_crs(path) is None
+    True
+    """
     path = Path(path)
     if not path.is_file():
         raise InputFileError(f"{path}: point cloud not found; give the labeled cloud of `bridgetwin segment`")

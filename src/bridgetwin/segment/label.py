@@ -446,7 +446,7 @@ def merge_view(held: PointClaims, new: PointClaims, small: np.ndarray) -> PointC
     """One view's point claims merged into those ``held`` from the views before, by
     :data:`VIEW_PRECEDENCE`: a labeled point of ``new`` wins where its tier is stronger,
     or the same and its score higher. small : (256,) bool over class ids, the small
-    elements' classes (:func:`bridgetwin.segment.run.small_classes`)."""
+    elements' classes (:func:`bridgetwin.segment.objects.small_classes`)."""
     mine, theirs = _view_tier(new, small), _view_tier(held, small)
     wins = (new.label > 0) & ((mine < theirs) | ((mine == theirs) & (new.score > held.score)))
     return PointClaims(np.where(wins, new.label, held.label), np.where(wins, new.source, held.source),

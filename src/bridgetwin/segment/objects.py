@@ -83,7 +83,13 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
     quantiles of the points within ``deck_band`` of the axis (the axis runs on the deck
     top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
     follows the deck top, so a deck scanned only in pieces still counts whole). None when
-    neither is known (matching is then not restricted)."""
+    neither is known (matching is then not restricted).
+
+    >>> import numpy as np
+    >>> sth = np.column_stack([np.linspace(0.0, 50.0, 1001), np.zeros(1001), np.zeros(1001)])
+    >>> [round(s, 2) for s in deck_extent(sth, SegmentConfig())]
+    [0.05, 49.95]
+    """
     half_t, half_h = config.section.deck_band
     band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
     if band.sum() < 10:
@@ -107,7 +113,14 @@ def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: Seg
 def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tuple[float, ...]:
     """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
     offset of every longitudinal template and, with ``mirror``, its mirror across the axis
-    (the bearings right of the axis); else the axis itself."""
+    (the bearings right of the axis); else the axis itself.
+
+    >>> longitudinal_offsets([], SegmentConfig())  # no longitudinal template: the axis itself
+    (0.0,)
+    >>> from bridgetwin.segment.config import SectionConfig
+    >>> longitudinal_offsets([], SegmentConfig(section=SectionConfig(longitudinal_offsets=(-3.0, 3.0))))
+    (-3.0, 3.0)
+    """
     if config.section.longitudinal_offsets:
         return tuple(config.section.longitudinal_offsets)
     offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
@@ -165,7 +178,12 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
 
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
-    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings."""
+    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings.
+
+    >>> small = small_classes([], {"pier": 3})
+    >>> small.shape, bool(small.any())
+    ((256,), False)
+    """
     small = np.zeros(256, dtype=bool)
     for name, key in class_ids.items():
         own = [t for t in templates if t.class_name == name]
@@ -177,7 +195,16 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
     """``template`` with its anchor in the frame of the axis used: a cross-section template
     derived from a scan knows where its anchor lies in the project CRS, so the axis it was
     derived with (an estimate) and the one segmenting (a design axis, at another height or
-    a little aside) may differ."""
+    a little aside) may differ.
+
+    >>> import numpy as np
+    >>> from bridgetwin.axis.frame import axis_frame
+    >>> frame = axis_frame(Alignment(np.array([[0.0, 0.0, 10.0], [50.0, 0.0, 10.0]])))
+    >>> box = np.ones((4, 4), bool)
+    >>> derived = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, anchor_xyz=(20.0, -1.0, 8.0))
+    >>> [round(v, 3) for v in anchored_in(derived, frame).anchor]  # (t, h): right of the axis, under it
+    [1.0, -2.0]
+    """
     if template.anchor_xyz is None or template.view != "cross":
         return template
     _, t, h = frame.to_sth(np.array([template.anchor_xyz]))[0]
@@ -186,7 +213,18 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
 
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
-    ``config.section.max_template_pixels``, before it is rescaled."""
+    ``config.section.max_template_pixels``, before it is rescaled.
+
+    >>> import numpy as np
+    >>> box = np.ones((40, 40), bool)
+    >>> pier = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, name="pier")
+    >>> check_template_size(pier, SegmentConfig())
+    >>> from bridgetwin.segment.config import SectionConfig
+    >>> check_template_size(pier, SegmentConfig(section=SectionConfig(max_template_pixels=1000)))
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.TemplateError: template pier: 40 x 40 px is more than max_template_pixels (1,000); ...
+    """
     h, w = template.image.shape
     scale = template.pixel_size / config.section.pixel_size
     scaled = float(h) * float(w) * scale * scale
@@ -212,6 +250,12 @@ def segment_cloud(
     decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
         others follow ``config.match.uncertain`` ("ask" keeps them, pending review)
     Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
+
+    >>> from bridgetwin.synth.run import synthesize  # doctest: +SKIP
+    >>> made = synthesize("demo")  # doctest: +SKIP
+    >>> result = segment_cloud(made.cloud, made.templates, made.bridge.alignment)  # doctest: +SKIP
+    >>> sorted(set(result.cloud.classes.values()))[:3]  # doctest: +SKIP
+    ['abutment', 'bearing', 'box_girder']
     """
     cloud.require_points("segmentation")
     if not templates:
