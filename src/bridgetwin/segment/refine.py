@@ -86,11 +86,39 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
 
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
-    (:func:`ground_points`); the caller unlabels them. label : (N,) uint8 class ids."""
+    (:func:`ground_points`) at an element's foot (:func:`rises_above`); the caller
+    unlabels them. label : (N,) uint8 class ids."""
     ids = [key for key, name in classes.items() if name in config.ground_classes]
     if config.ground_clearance is None or not ids:
         return np.zeros(len(label), dtype=bool)
-    return ground_points(sth, np.isin(label, ids), config)
+    out = ground_points(sth, np.isin(label, ids), config)
+    if config.ground_rise is None:
+        return out
+    for key in ids:
+        mine = label == key
+        if (out & mine).any():
+            out[mine] &= rises_above(sth[mine], out[mine], config.ground_cell, config.ground_rise)
+    return out
+
+
+def rises_above(sth: np.ndarray, chosen: np.ndarray, cell: float, rise: float) -> np.ndarray:
+    """(n,) bool: the ``chosen`` points of one element class above which the class goes on
+    up by more than ``rise`` metres within one plan ``cell`` around them: the foot of a
+    pier or a wall, where its mask took the ground it stands on. Where nothing of the
+    class rises above, the point on the terrain is the element's own top: an approach slab
+    lying in the road, the top of a back wall or a wing wall level with the embankment
+    behind it (the terrain grows over them from the road).
+
+    sth : (n, 3) float64 station, offset, height of the class's points, metres
+    chosen : (n,) bool the points to test
+    """
+    index, _ = terrain_cells(sth, cell)
+    ij = np.floor((sth[:, :2] - sth[:, :2].min(axis=0)) / cell).astype(np.int64)
+    shape = tuple(int(v) for v in ij.max(axis=0) + 1)
+    highest = np.full(shape[0] * shape[1], -np.inf)
+    np.maximum.at(highest, index, sth[:, 2])
+    around = ndimage.maximum_filter(highest.reshape(shape), size=3, mode="constant", cval=-np.inf).ravel()
+    return chosen & (around[index] > sth[:, 2] + rise)
 
 
 class PixelPoints:
