@@ -3,7 +3,7 @@ one station (what a user does after labelling a single cross-section by hand).""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import ndimage
@@ -13,6 +13,7 @@ from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
+from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.match import is_small
 from bridgetwin.segment.raster import occupancy_image, point_counts
 
@@ -25,7 +26,10 @@ class DeriveConfig:
     morphological closing that turn the element's scanned outline into a filled mask;
     reach : metres either side of the station where a labeled element the slice misses is
     still taken, from the slice nearest the station that holds it (a section labeled at a
-    back wall shows the wing walls behind it; a slice of 1 m holds only the wall)."""
+    back wall shows the wing walls behind it; a slice of 1 m holds only the wall);
+    along_classes : classes that run along the axis (the ontology's shape "along"): such
+    an element is cut, within ``reach``, from the slice where the other classes own the
+    fewest pixels (:func:`_class_slices`)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -33,6 +37,8 @@ class DeriveConfig:
     min_points: int = bounded(20, low=1)
     close: int = bounded(2, low=0, high=50)
     reach: float = bounded(2.0, low=0.0, high=100.0)
+    along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
+    across_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().across)))
 
     def __post_init__(self) -> None:
         check_fields(self, "template derive")
@@ -130,7 +136,9 @@ def derive_templates(
             "which are no part of the bridge; label the bridge's elements in that section"
         )
     templates: list[Template] = []
-    for class_id, centre in _class_slices(sth, cloud.label, station, config):
+    along = {key for key, name in cloud.classes.items() if name in config.along_classes}
+    across = {key for key, name in cloud.classes.items() if name in config.across_classes}
+    for class_id, centre in _class_slices(sth, cloud.label, station, config, along, across):
         name = cloud.classes.get(int(class_id), f"class_{class_id}")
         if name in skip:
             continue
@@ -144,13 +152,20 @@ def derive_templates(
     return templates
 
 
-def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig) -> list[tuple[int, float]]:
+def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig,
+                  along: set[int] = frozenset(), across: set[int] = frozenset()) -> list[tuple[int, float]]:
     """(class id, slice centre station) for every labeled class near ``station``: the
     slice nearest to the station, with its centre within ``reach`` metres (searched in
     steps of a tenth of the thickness), where the class owns ``min_points`` section pixels
     and at least half as many as in any slice there (a pixel is the class's where its
     points are the most). The half keeps an element out of a slice that only grazes it:
-    the first slice to touch a wing wall holds the back wall across it."""
+    the first slice to touch a wing wall holds the back wall across it.
+
+    A class of ``along`` (ids of classes that run along the axis) is cut instead from the
+    slice, among those, where the other classes own the fewest pixels: what it runs along
+    with, not what stands across it at one station. The approach slab under the road at
+    the back wall's station has the wall's face below it; a metre behind, only the wing
+    walls and the ground are around it, as all along it."""
     half = config.thickness / 2
     near = (np.abs(sth[:, 0] - station) <= half + config.reach) & (label > 0)
     offsets = np.arange(0.0, config.reach + 1e-9, config.thickness / 10)
@@ -167,9 +182,22 @@ def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: De
     for class_id in sorted(set(np.unique(label).tolist())):
         counts = owned[:, class_id]
         enough = counts >= max(config.min_points, 0.5 * counts.max())
-        if enough.any():
-            found.append((int(class_id), float(centres[np.argmax(enough)])))
+        if not enough.any():
+            continue
+        if class_id in across:
+            chosen = int(np.argmax(counts >= _WHOLE * counts.max()))
+        elif class_id in along:
+            others = owned.sum(axis=1) - counts
+            chosen = int(np.argmin(np.where(enough, others, np.iinfo(np.int64).max)))
+        else:
+            chosen = int(np.argmax(enough))
+        found.append((int(class_id), float(centres[chosen])))
     return found
+
+
+#: a class that stands across the axis is cut from the slice nearest the station where it
+#: owns at least this share of its most pixels in any slice within reach
+_WHOLE = 0.95
 
 
 def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
