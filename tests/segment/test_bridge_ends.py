@@ -1,0 +1,91 @@
+"""The bridge ends: an approach slab lying in the road and wall tops level with the
+embankment keep their labels on the terrain; derive cuts an approach slab from where it
+runs on alone (not from the back-wall slice) and an abutment seat from the slice holding
+its whole face."""
+
+import numpy as np
+
+from bridgetwin.core.types import Alignment, PointCloud
+from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.refine import drop_ground
+from bridgetwin.segment.templates import DeriveConfig, derive_templates
+
+CLASSES = {1: "deck_slab", 2: "back_wall", 3: "wing_wall", 4: "approach_slab", 5: "abutment", 6: "pier"}
+
+
+def _plane(s, t, h, step=0.05):
+    """Points on an axis-aligned rectangle: each of s, t, h a (lo, hi) range or a value."""
+    axes = [np.arange(v[0], v[1] + 1e-9, step) if isinstance(v, tuple) else np.array([v]) for v in (s, t, h)]
+    grid = np.meshgrid(*axes, indexing="ij")
+    return np.column_stack([g.ravel() for g in grid])
+
+
+def _cloud(parts: dict[int, list[np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
+    sth = np.vstack([np.vstack(p) for p in parts.values()])
+    label = np.concatenate([np.full(sum(len(q) for q in p), k, np.uint8) for k, p in parts.items()])
+    return sth, label
+
+
+def test_an_element_top_at_the_terrain_keeps_its_label_a_foot_gives_the_ground_back(rng):
+    # the road (unlabeled) runs on at h = 0 behind an approach slab lying in it (s -6..-1);
+    # a pier stands on ground at h = -5, and its mask took the ground within 0.2 m of its foot
+    sth, label = _cloud({
+        0: [_plane((-12.0, -6.05), (-5.0, 5.0), 0.0), _plane((-0.95, 20.0), (-9.0, 9.0), -5.0)],
+        4: [_plane((-6.0, -1.0), (-5.0, 5.0), 0.0)],
+        6: [_plane((9.0, 11.0), 0.0, (-4.95, -1.0)), _plane((8.8, 11.2), (-0.2, 0.2), -5.0)],
+    })
+    sth = sth + rng.normal(0.0, 0.003, sth.shape)
+    slab, foot = label == 4, (label == 6) & (sth[:, 2] < -4.9)
+    dropped = drop_ground(sth, label, CLASSES, SegmentConfig())
+    assert dropped[slab].mean() < 0.02  # the slab's top is the road: it stays the slab
+    assert dropped[foot].mean() > 0.9  # the ground at the pier's foot goes back to the ground
+    assert not dropped[(label == 6) & (sth[:, 2] > -4.5)].any()
+    # without the rule every point of the slab counted as terrain
+    assert drop_ground(sth, label, CLASSES, SegmentConfig(ground_rise=None))[slab].mean() > 0.9
+
+
+def _abutment(skew: float = 0.02) -> tuple[PointCloud, Alignment]:
+    """An abutment at s = 0 of an axis along +x: deck on a seat, a back wall face at s = 0,
+    the approach slab behind it at road level (h = 0) between two wing walls, the seat's
+    front face at s = 1.5 + ``skew`` t (the axis a little off square to it)."""
+    def plane(s, t, h):
+        return _plane(s, t, h, step=0.08)
+
+    face = plane(0.0, (-4.8, 4.8), (-3.0, 0.5))
+    face[:, 0] = 1.5 + skew * face[:, 1]
+    sth, label = _cloud({
+        1: [plane((0.1, 10.0), (-5.0, 5.0), 0.5), plane((0.1, 10.0), (-5.0, 5.0), -0.3)],
+        2: [plane(0.0, (-4.8, 4.8), (-0.3, 0.5))],
+        3: [plane((-6.0, 0.0), t, (-3.0, 0.5)) for t in (-5.0, 5.0)],
+        4: [plane((-5.0, -0.05), (-4.8, 4.8), 0.5)],
+        5: [face, plane((0.0, 1.5), (-4.8, 4.8), -0.35), plane(0.0, (-4.8, 4.8), (-3.0, -0.35))],
+    })
+    # (s, t, h) -> (x, y, z) for an axis along +x starting at x = -20: y = -t
+    cloud = PointCloud(np.column_stack([sth[:, 0], -sth[:, 1], sth[:, 2]]), label=label,
+                       classes={k: v for k, v in CLASSES.items() if k != 6}, source="abutment.laz")
+    return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [20.0, 0.0, 0.0]]))
+
+
+def _template(templates, name):
+    return next(t for t in templates if t.class_name == name)
+
+
+def test_an_approach_slab_is_cut_behind_the_back_wall_without_the_wall_face_as_context():
+    cloud, axis = _abutment()
+    templates = derive_templates(cloud, axis, 20.0, DeriveConfig())  # the back wall's station
+    slab = _template(templates, "approach_slab")
+    rows = np.flatnonzero(slab.mask.any(axis=1))
+    cols = np.flatnonzero(slab.mask.any(axis=0))
+    below = slab.image[rows[-1] + 2:, cols[0] + 3 : cols[-1] - 2]
+    # behind the wall nothing lies under the slab: no wall face filling the window below it
+    assert below.size > 0 and (below > 0).mean() < 0.05
+    wall = _template(templates, "back_wall")
+    assert wall.mask.sum() > 0  # the wall itself still gets its template at the station
+
+
+def test_an_abutment_seat_is_cut_from_the_slice_holding_its_whole_face():
+    cloud, axis = _abutment()
+    # the nearest slice to s = 2.2 that reaches the face (centred 2.0) holds only half of it
+    seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
+    cols = np.flatnonzero(seat.mask.any(axis=0))
+    assert (cols[-1] - cols[0] + 1) * seat.pixel_size > 0.9 * 9.6
