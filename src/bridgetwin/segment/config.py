@@ -167,11 +167,13 @@ class SegmentConfig:
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
-    ground_rise : such a point is left unlabeled only where its class goes on up by more
-        than this many metres within one ``ground_cell`` around it (the foot of a pier or
-        a wall); where nothing of the class rises above it, it is the element's own top at
-        the terrain's level (an approach slab in the road, a back wall or wing wall top
-        level with the embankment) and keeps its label; None = every such point is ground
+    ground_rise, ground_rise_reach : such a point is left unlabeled only where its class
+        goes on up by more than ``ground_rise`` metres within ``ground_rise_reach`` metres
+        around it (the foot of a pier or a wall, up to a slice's thickness in front of a
+        wall's face); where nothing of the class rises above it, it is the element's own
+        top at the terrain's level (an approach slab in the road, a back wall or wing wall
+        top level with the embankment) and keeps its label; ground_rise None = every such
+        point is ground
     ground_cell : plan cell edge (metres) of the terrain: the lowest point of each cell
     ground_reach, ground_slope : a cell is terrain only where its lowest point lies at
         most ``ground_slope * ground_reach`` metres above every cell within
@@ -277,6 +279,7 @@ class SegmentConfig:
     min_small_instance_points: int = bounded(10, low=1)
     # group: ground (refinement with ground_clearance, ground_cell ...)
     ground_rise: float | None = bounded(0.3, above=0.0, high=MAX_LENGTH)
+    ground_rise_reach: float = bounded(1.0, above=0.0, high=MAX_LENGTH)
 
     def __post_init__(self) -> None:
         check_fields(self, "segment")

@@ -97,14 +97,16 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
     for key in ids:
         mine = label == key
         if (out & mine).any():
-            out[mine] &= rises_above(sth[mine], out[mine], config.ground_cell, config.ground_rise)
+            out[mine] &= rises_above(sth[mine], out[mine], config.ground_cell, config.ground_rise,
+                                     config.ground_rise_reach)
     return out
 
 
-def rises_above(sth: np.ndarray, chosen: np.ndarray, cell: float, rise: float) -> np.ndarray:
+def rises_above(sth: np.ndarray, chosen: np.ndarray, cell: float, rise: float, reach: float) -> np.ndarray:
     """(n,) bool: the ``chosen`` points of one element class above which the class goes on
-    up by more than ``rise`` metres within one plan ``cell`` around them: the foot of a
-    pier or a wall, where its mask took the ground it stands on. Where nothing of the
+    up by more than ``rise`` metres within ``reach`` metres around them (in plan cells of
+    ``cell``): the foot of a pier or a wall, where its mask took the ground it stands on
+    (up to a slice's thickness in front of a wall seen face-on). Where nothing of the
     class rises above, the point on the terrain is the element's own top: an approach slab
     lying in the road, the top of a back wall or a wing wall level with the embankment
     behind it (the terrain grows over them from the road).
@@ -117,7 +119,8 @@ def rises_above(sth: np.ndarray, chosen: np.ndarray, cell: float, rise: float) -
     shape = tuple(int(v) for v in ij.max(axis=0) + 1)
     highest = np.full(shape[0] * shape[1], -np.inf)
     np.maximum.at(highest, index, sth[:, 2])
-    around = ndimage.maximum_filter(highest.reshape(shape), size=3, mode="constant", cval=-np.inf).ravel()
+    size = 2 * max(int(round(reach / cell)), 1) + 1
+    around = ndimage.maximum_filter(highest.reshape(shape), size=size, mode="constant", cval=-np.inf).ravel()
     return chosen & (around[index] > sth[:, 2] + rise)
 
 
