@@ -27,19 +27,22 @@ def _cloud(parts: dict[int, list[np.ndarray]]) -> tuple[np.ndarray, np.ndarray]:
 
 
 def test_an_element_top_at_the_terrain_keeps_its_label_a_foot_gives_the_ground_back(rng):
-    # the road (unlabeled) runs on at h = 0 behind an approach slab lying in it (s -6..-1);
-    # a pier stands on ground at h = -5, and its mask took the ground within 0.2 m of its foot
+    # the road (unlabeled) runs on at h = 0 behind an approach slab lying in it (s -6..-1)
+    # and past a wall standing on it (s -12..-10); a pier stands on ground at h = -5; the
+    # masks of wall and pier took the ground within 0.2 m of their feet
     sth, label = _cloud({
-        0: [_plane((-12.0, -6.05), (-5.0, 5.0), 0.0), _plane((-0.95, 20.0), (-9.0, 9.0), -5.0)],
+        0: [_plane((-16.0, -6.05), (-5.0, 5.0), 0.0), _plane((-0.95, 20.0), (-9.0, 9.0), -5.0)],
+        3: [_plane((-12.0, -10.0), 0.0, (0.05, 2.0)), _plane((-12.2, -9.8), (-0.2, 0.2), 0.0)],
         4: [_plane((-6.0, -1.0), (-5.0, 5.0), 0.0)],
         6: [_plane((9.0, 11.0), 0.0, (-4.95, -1.0)), _plane((8.8, 11.2), (-0.2, 0.2), -5.0)],
     })
     sth = sth + rng.normal(0.0, 0.003, sth.shape)
-    slab, foot = label == 4, (label == 6) & (sth[:, 2] < -4.9)
+    slab = label == 4
     dropped = drop_ground(sth, label, CLASSES, SegmentConfig())
     assert dropped[slab].mean() < 0.02  # the slab's top is the road: it stays the slab
-    assert dropped[foot].mean() > 0.9  # the ground at the pier's foot goes back to the ground
-    assert not dropped[(label == 6) & (sth[:, 2] > -4.5)].any()
+    for key, foot in ((3, 0.02), (6, -4.9)):  # the ground at a foot goes back to the ground
+        assert dropped[(label == key) & (sth[:, 2] < foot)].mean() > 0.9
+        assert not dropped[(label == key) & (sth[:, 2] > foot + 0.4)].any()
     # without the rule every point of the slab counted as terrain
     assert drop_ground(sth, label, CLASSES, SegmentConfig(ground_rise=None))[slab].mean() > 0.9
 

@@ -167,7 +167,8 @@ class SegmentConfig:
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
-    ground_rise, ground_rise_reach : such a point is left unlabeled only where its class
+    ground_rise, ground_rise_reach : such a point at the road's level (within the half
+        height of ``deck_band`` of the axis) is left unlabeled only where its class
         goes on up by more than ``ground_rise`` metres within ``ground_rise_reach`` metres
         around it (the foot of a pier or a wall, up to a slice's thickness in front of a
         wall's face); where nothing of the class rises above it, it is the element's own

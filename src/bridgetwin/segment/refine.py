@@ -86,19 +86,25 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
 
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
-    (:func:`ground_points`) at an element's foot (:func:`rises_above`); the caller
-    unlabels them. label : (N,) uint8 class ids."""
+    (:func:`ground_points`); the caller unlabels them. At the road's level (within
+    ``deck_band``'s half height of the axis) only those at an element's foot
+    (:func:`rises_above`) count: an approach slab's top is the road, a wing wall's top lies
+    level with the embankment. label : (N,) uint8 class ids."""
     ids = [key for key, name in classes.items() if name in config.ground_classes]
     if config.ground_clearance is None or not ids:
         return np.zeros(len(label), dtype=bool)
     out = ground_points(sth, np.isin(label, ids), config)
     if config.ground_rise is None:
         return out
+    # at the road's level (the axis runs on the deck top) the terrain is the road's own
+    # structure: an element's top there stays the element unless the element rises above it
+    road = out & (np.abs(sth[:, 2]) <= config.deck_band[1])
     for key in ids:
         mine = label == key
-        if (out & mine).any():
-            out[mine] &= rises_above(sth[mine], out[mine], config.ground_cell, config.ground_rise,
-                                     config.ground_rise_reach)
+        if (road & mine).any():
+            top = road[mine] & ~rises_above(sth[mine], road[mine], config.ground_cell, config.ground_rise,
+                                            config.ground_rise_reach)
+            out[np.flatnonzero(mine)[top]] = False
     return out
 
 
