@@ -286,6 +286,14 @@ class GroundConfig:
     ground_clearance : a point of a ground class at most this many metres above the
         terrain is ground and left unlabeled (a section pixel is coarser than where an
         abutment or a pier meets the ground); None = keep every label
+    ground_rise, ground_rise_reach : such a point at the road's level (within the half
+        height of ``deck_band`` of the axis) is left unlabeled only where its class
+        goes on up by more than ``ground_rise`` metres within ``ground_rise_reach`` metres
+        around it (the foot of a pier or a wall, up to a slice's thickness in front of a
+        wall's face); where nothing of the class rises above it, it is the element's own
+        top at the terrain's level (an approach slab in the road, a back wall or wing wall
+        top level with the embankment) and keeps its label; ground_rise None = every such
+        point is ground
     ground_cell : plan cell edge (metres) of the terrain: the lowest point of each cell
     ground_reach, ground_slope : a cell is terrain only where its lowest point lies at
         most ``ground_slope * ground_reach`` metres above every cell within
@@ -298,6 +306,8 @@ class GroundConfig:
 
     ground_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground)
     ground_clearance: float | None = _length(0.1)
+    ground_rise: float | None = _length(0.3, above=0.0)
+    ground_rise_reach: float = _length(1.0, above=0.0)
     ground_cell: float = _length(0.25, above=0.0)
     ground_reach: float = _length(3.0, above=0.0)
     ground_slope: float = _length(0.5)
