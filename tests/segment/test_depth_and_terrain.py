@@ -126,3 +126,8 @@ def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terr
     assert (grown[len(wall) : len(wall) + len(terrain)] == 0).all()
     assert (grown[-20:] == 0).all()
     assert (grow_labels(sth, label, SegmentConfig(claim=ClaimConfig(grow_reach=None))) == label).all()
+    # without a terrain rule the labels grow into the ground next to the wall's foot too
+    no_terrain = grow_labels(sth, label, SegmentConfig(claim=ClaimConfig(grow_reach=0.25, grow_steps=4),
+                                                       ground=GroundConfig(ground_clearance=None)))
+    assert (no_terrain[len(wall) : len(wall) + len(terrain)] == 7).any()
+    assert (no_terrain[-20:] == 0).all()

@@ -51,11 +51,12 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     point is no more than ``ground_slope * ground_reach`` above the lowest of every cell
     within ``ground_reach`` (the top of a pier or abutment, with nothing scanned below it,
     is not terrain: the ground beside it is much lower). A candidate is on the terrain
-    when it lies at most ``ground_clearance`` above its own cell's terrain.
+    when it lies at most ``ground_clearance`` above its own cell's terrain; with
+    ``ground_clearance`` None no point is.
     sth : (N, 3) float64 station, offset, height, metres; candidates : (N,) bool
     """
     out = np.zeros(len(sth), dtype=bool)
-    if not candidates.any():
+    if config.ground.ground_clearance is None or not candidates.any():
         return out
     index, lowest = terrain_cells(sth, config.ground.ground_cell)
     reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
@@ -99,7 +100,7 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
     (:func:`rises_above`) count: an approach slab's top is the road, a wing wall's top lies
     level with the embankment. label : (N,) uint8 class ids."""
     ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
-    if config.ground.ground_clearance is None or not ids:
+    if not ids:
         return np.zeros(len(label), dtype=bool)
     out = ground_points(sth, np.isin(label, ids), config)
     if config.ground.ground_rise is None:
