@@ -35,8 +35,12 @@ def test_wing_walls_behind_the_back_wall_station_get_whole_templates():
     cloud, axis = _abutment_cloud()
     templates = derive_templates(cloud, axis, 21.0, DeriveConfig())
     walls = [t for t in templates if t.class_name == "wing_wall"]
-    assert len(walls) == 2  # one per side
+    # each side's wall (and, a slice farther back where the deck above has ended, its
+    # look there: a variant)
+    sides = {np.sign(t.anchor[0] + t.mask.shape[1] * t.pixel_size / 2) for t in walls}
+    assert sides == {-1.0, 1.0}
     for wall in walls:
+        assert np.ptp(np.flatnonzero(wall.mask.any(axis=0))) * wall.pixel_size < 1.0  # one side only
         rows = np.flatnonzero(wall.mask.any(axis=1))
         assert (rows[-1] - rows[0] + 1) * wall.pixel_size > 0.8 * 3.2  # its whole height
     assert {t.class_name for t in templates} == {"deck_slab", "back_wall", "wing_wall"}

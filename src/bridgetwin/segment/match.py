@@ -53,6 +53,9 @@ class Variant:
     sided : looked for only near its own anchor's offset, not also at the mirror of it
         (the template has a mirrored copy for the other side, :func:`sided_templates`)
     rotation : degrees, counter-clockwise in the image; scale : factor
+    compared : (h, w) bool, where the context alone is compared with the section: off the
+        mask, and only above the mask's top row when the template keeps context only
+        there (:func:`context_rows`); None = off the mask
     """
 
     template: Template
@@ -70,6 +73,7 @@ class Variant:
     sided: bool = False
     faces: tuple[np.ndarray, ...] = ()
     foot: np.ndarray | None = None
+    compared: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -256,7 +260,23 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
         template, blur(image, config.blur_pixels), mask, element.astype(np.float32), context_image,
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
         squeezed, faces=side_faces(own), foot=foot_columns(element, mask, context_image is not None),
+        compared=~mask & context_rows(occupied & ~mask, mask),
     )
+
+
+def context_rows(context: np.ndarray, mask: np.ndarray) -> np.ndarray:
+    """(h, w) bool: the rows of a template window where its context says something.
+    A template that keeps context only above its element (what a deck carries, derived
+    from a labeled section) says nothing of what lies beside or below it: there the
+    section may hold anything (the ground at a pier's foot). Otherwise every row.
+
+    context : (h, w) bool occupied pixels off the mask; mask : (h, w) bool"""
+    rows = np.ones(mask.shape, dtype=bool)
+    mask_rows = np.flatnonzero(mask.any(axis=1))
+    context_rows_ = np.flatnonzero(context.any(axis=1))
+    if len(mask_rows) and len(context_rows_) and context_rows_[-1] < mask_rows[0]:
+        rows[mask_rows[0]:] = False
+    return rows
 
 
 def foot_columns(element: np.ndarray, mask: np.ndarray, contextual: bool) -> np.ndarray | None:
@@ -552,7 +572,8 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
             return False
         if variant.mask.mean() > _ALL_ELEMENT:
             return True  # the window is the element and a margin: no context to check
-        return _ncc_at(section, variant.context, row, col, ~variant.mask) >= config.min_context
+        compared = ~variant.mask if variant.compared is None else variant.compared
+        return _ncc_at(section, variant.context, row, col, compared) >= config.min_context
     return True
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import cv2
 import numpy as np
 from scipy import ndimage
 
@@ -13,7 +14,7 @@ from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
-from bridgetwin.segment.match import is_small
+from bridgetwin.segment.match import blur, is_small
 from bridgetwin.segment.raster import occupancy_image, point_counts
 
 
@@ -25,7 +26,18 @@ class DeriveConfig:
     morphological closing that turn the element's scanned outline into a filled mask;
     reach : metres either side of the station where a labeled element the slice misses is
     still taken, from the slice nearest the station that holds it (a section labeled at a
-    back wall shows the wing walls behind it; a slice of 1 m holds only the wall)."""
+    back wall shows the wing walls behind it; a slice of 1 m holds only the wall);
+    below : pixels of window kept below the slice's lowest point, so an element standing
+        on the ground (the lowest points) does not run out of the bottom of its window,
+        which matching reads as an element going on below (a pier head into its shaft);
+    variant_similarity : within ``reach`` an element also gives a template from every
+    other slice (a thickness apart) where it looks different: its normalized
+    correlation with each template kept of its class is below this (the default is
+    matching's t1: a look the kept templates would not be accepted on). A slice through a
+    pier's face shows a filled area, one through its middle only two side lines;
+    variant_share : such a slice counts only where the element owns at least this share of
+    the labeled pixels in its own extent (one that grazes a wing wall shows the back wall
+    across it)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -33,6 +45,9 @@ class DeriveConfig:
     min_points: int = bounded(20, low=1)
     close: int = bounded(2, low=0, high=50)
     reach: float = bounded(2.0, low=0.0, high=100.0)
+    below: int = bounded(2, low=0, high=100)
+    variant_similarity: float = bounded(0.75, low=0.0, high=1.0)
+    variant_share: float = bounded(0.5, low=0.0, high=1.0)
 
     def __post_init__(self) -> None:
         check_fields(self, "template derive")
@@ -135,10 +150,18 @@ def derive_templates(
         if name in skip:
             continue
         check_name(name, f"{cloud.source}: class", TemplateError)
-        in_slice = np.abs(sth[:, 0] - centre) <= config.thickness / 2
-        for template in _element_templates(sth[in_slice], cloud.label[in_slice], class_id, name, config):
-            place = frame.from_sth(np.array([[centre, *template.anchor]]))[0]
-            templates.append(replace(template, anchor_xyz=tuple(float(v) for v in place)))
+        kept: list[Template] = []
+        near = (np.abs(sth[:, 0] - station) <= config.thickness / 2 + config.reach) & (cloud.label == class_id)
+        for number, at in enumerate([centre, *_variant_slices(sth, cloud.label, station, centre, class_id, config)]):
+            in_slice = np.abs(sth[:, 0] - at) <= config.thickness / 2
+            for template in _element_templates(sth[in_slice], cloud.label[in_slice], class_id, name, config,
+                                               sth[near, 1:]):
+                if number and max((similarity(template, other) for other in kept), default=0.0) >= config.variant_similarity:
+                    continue
+                place = frame.from_sth(np.array([[at, *template.anchor]]))[0]
+                kept.append(replace(template, name=template.name + (f"_v{number}" if number else ""),
+                                    anchor_xyz=tuple(float(v) for v in place)))
+        templates.extend(kept)
     if not templates:
         raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
     return templates
@@ -172,6 +195,51 @@ def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: De
     return found
 
 
+def _variant_slices(sth: np.ndarray, label: np.ndarray, station: float, centre: float, class_id: int,
+                    config: DeriveConfig) -> list[float]:
+    """Centres of the slices a whole thickness apart from ``centre``, within ``reach`` of
+    the station, where class ``class_id`` owns ``min_points`` pixels and at least
+    ``variant_share`` of the labeled pixels within its own extent (offset and height)."""
+    step, half = config.thickness, config.thickness / 2
+    found = []
+    for k in range(1, int(np.floor(2 * config.reach / step)) + 1):
+        for at in (centre - k * step, centre + k * step):
+            if abs(at - station) > config.reach + 1e-9:
+                continue
+            inside = (np.abs(sth[:, 0] - at) <= half) & (label > 0)
+            pixel = np.floor(sth[inside, 1:] / config.pixel_size).astype(np.int64)
+            mine = label[inside] == class_id
+            if not mine.any():
+                continue
+            lo, hi = pixel[mine].min(axis=0), pixel[mine].max(axis=0)
+            within = np.all((pixel >= lo) & (pixel <= hi), axis=1)
+            keys = (pixel[within, 0] << 32) + pixel[within, 1]
+            owned = _owned_pixels(keys, label[inside][within])
+            if owned[class_id] >= config.min_points and owned[class_id] >= config.variant_share * owned.sum():
+                found.append(float(at))
+    return sorted(found, key=lambda at: abs(at - centre))
+
+
+def similarity(a: Template, b: Template, sigma: float = 1.0, shift: int = 2) -> float:
+    """Normalized correlation of two templates' blurred outlines (as matching sees them),
+    each placed at its anchor in one frame, at the best of the shifts up to ``shift``
+    pixels: two looks of one element from slices side by side."""
+    px = a.pixel_size
+    (at, ah), (bt, bh) = a.anchor, b.anchor
+    t0, h0 = min(at, bt), max(ah, bh)
+    place = [(int(round((ah - h0) / -px)), int(round((at - t0) / px))) for ah, at in ((ah, at), (bh, bt))]
+    shape = (max(r + im.shape[0] for (r, _), im in zip(place, (a.image, b.image))) + 2 * shift,
+             max(c + im.shape[1] for (_, c), im in zip(place, (a.image, b.image))) + 2 * shift)
+    canvases = []
+    for (r, c), image in zip(place, (a.image, b.image)):
+        canvas = np.zeros(shape, np.float32)
+        canvas[shift + r : shift + r + image.shape[0], shift + c : shift + c + image.shape[1]] = blur(image, sigma)
+        canvases.append(canvas)
+    moving = canvases[1][shift : shape[0] - shift, shift : shape[1] - shift]
+    scores = cv2.matchTemplate(canvases[0], moving, cv2.TM_CCOEFF_NORMED)
+    return float(np.nan_to_num(scores).max())
+
+
 def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
     """(256,) count of section pixels per class id where that class has the most points.
 
@@ -186,11 +254,14 @@ def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
 
 
 def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: str,
-                       config: DeriveConfig) -> list[Template]:
+                       config: DeriveConfig, extent: np.ndarray | None = None) -> list[Template]:
     """The templates of class ``class_id`` in one slice: one per element, named
     ``<name>[_<part>]``, anchored at their window's (offset, height), metres.
 
     sth : (N, 3) station, offset, height of the slice's points; label : (N,) class ids
+    extent : (M, 2) offset, height of the class's points over a longer stretch, or None:
+        parts of the slice joined there are one element (the two side faces of a pier
+        that a slice through its middle shows apart, joined by its front face)
     """
     px = config.pixel_size
     t, h = sth[:, 1], sth[:, 2]
@@ -207,7 +278,13 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
     filled = ndimage.binary_fill_holes(closed)[config.close : -config.close or None, config.close : -config.close or None]
     filled &= mine >= others
     parts, count = ndimage.label(ndimage.binary_dilation(filled, iterations=2))
-    groups = element_groups(parts, count, filled, t0, px)
+    joined = None
+    if extent is not None:
+        wide = point_counts(extent[:, 0], extent[:, 1], px, t0, h0, shape) > 0
+        wide = ndimage.binary_closing(np.pad(wide | filled, config.close), np.ones((3, 3)), iterations=config.close)
+        joined = ndimage.label(ndimage.binary_fill_holes(wide)[config.close : -config.close or None,
+                                                              config.close : -config.close or None])[0]
+    groups = element_groups(parts, count, filled, t0, px, joined)
     templates = []
     for number, group in enumerate(groups, start=1):
         rows, cols = np.nonzero(group)
@@ -217,7 +294,7 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
         c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
         c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
         r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
-        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)))
+        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + config.below)
         wt0 = t0 + c_lo * px
         wh0 = h0 - r_lo * px
         wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
@@ -249,17 +326,22 @@ def _context_above(image: np.ndarray, own: np.ndarray, mask: np.ndarray) -> np.n
     return kept
 
 
-def element_groups(parts: np.ndarray, count: int, filled: np.ndarray, t0: float, px: float) -> list[np.ndarray]:
+def element_groups(parts: np.ndarray, count: int, filled: np.ndarray, t0: float, px: float,
+                   joined: np.ndarray | None = None) -> list[np.ndarray]:
     """The elements of one class in a slice, as (H, W) bool masks over ``filled``.
 
     parts : (H, W) int labels of the class's connected parts (``count`` of them). When a
     part straddles the axis (offset 0), the class is one element across the bridge (a
     deck whose soffit and girders the scan shows apart, a pier with its cap): all parts
     make one element. Otherwise each part is an element of its own (the railing on each
-    side, the bearings of a row).
+    side, the bearings of a row). ``joined`` (H, W) int labels the class's connected
+    parts over a longer stretch (0 = none): parts of one such label are one element.
     """
     masks = [(parts == k) & filled for k in range(1, count + 1)]
     masks = [m for m in masks if m.any()]
+    if joined is not None and len(masks) > 1:
+        keys = [int(np.bincount(joined[m]).argmax()) if joined[m].any() else -1 - i for i, m in enumerate(masks)]
+        masks = [np.logical_or.reduce([m for m, k in zip(masks, keys) if k == key]) for key in dict.fromkeys(keys)]
 
     def straddles(mask: np.ndarray) -> bool:
         cols = np.flatnonzero(mask.any(axis=0))
