@@ -22,7 +22,8 @@ from bridgetwin.segment.raster import occupancy_image, point_counts
 class DeriveConfig:
     """pixel_size : metres; thickness : slice thickness around the station, metres;
     context : metres of surroundings added around each element's extent; min_points :
-    points of a class in the slice for a template to be made; close : pixels of
+    section pixels a class must own in the slice for a template to be made (a guardrail
+    seen from below the deck owns four or five); close : pixels of
     morphological closing that turn the element's scanned outline into a filled mask;
     reach : metres either side of the station where a labeled element the slice misses is
     still taken, from the slice nearest the station that holds it (a section labeled at a
@@ -42,7 +43,7 @@ class DeriveConfig:
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
     context: float = bounded(1.0, low=0.0, high=100.0)
-    min_points: int = bounded(20, low=1)
+    min_points: int = bounded(4, low=1)
     close: int = bounded(2, low=0, high=50)
     reach: float = bounded(2.0, low=0.0, high=100.0)
     below: int = bounded(2, low=0, high=100)
@@ -163,7 +164,7 @@ def derive_templates(
                                     anchor_xyz=tuple(float(v) for v in place)))
         templates.extend(kept)
     if not templates:
-        raise ParameterError(f"template derive: no class has {config.min_points} points at station {station} m")
+        raise ParameterError(f"template derive: no labeled class owns {config.min_points} section pixels at station {station} m")
     return templates
 
 
