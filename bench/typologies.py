@@ -2,7 +2,7 @@
 derived from three labeled sections (the protocol of the third-party check).
 
     .venv/bin/python bench/typologies.py [--presets beam-slab box-2cell ...] [--random 10]
-        [--seed 0] [--spacing 0.1] [--work DIR]
+        [--seed 0] [--spacing 0.1] [--incomplete 0.7] [--work DIR]
 
 For every type preset (default: every family type of ``bridgetwin.synth.family``) and
 ``--random`` bridges drawn from the whole family (``bridgetwin synth random --seed N`` for
@@ -29,6 +29,12 @@ recorded with the last line of its traceback and the bench goes on. Prints one t
 equal the true ones, axis covers = the class with the smallest share of points within the
 estimated axis, segmentation time) and writes bench/results/typologies.json with every
 figure (instances found / true per class among them).
+
+With ``--incomplete R`` every element of every scan loses the share R of its points in
+one contiguous run along its longest side (``incomplete_mode = "run"``), the labeled
+sections and the truth included; the figures go to ``typologies-inc<R %>.json``, and
+when ``typologies.json`` holds the complete scans' figures for the same bridges, the
+table ends with the share of each bridge's complete mIoU that is kept.
 """
 
 from __future__ import annotations
@@ -72,14 +78,20 @@ print(json.dumps({"points": len(result.cloud), "steps_s": result.timings, "total
 """
 
 
-def synth(name: str, seed: int, spacing: float, folder: Path) -> dict:
-    """Write bridge ``name`` (a preset, or ``random`` with ``seed``) unless it is there."""
+def synth(name: str, seed: int, spacing: float, folder: Path, incomplete: float = 0.0) -> dict:
+    """Write bridge ``name`` (a preset, or ``random`` with ``seed``) unless it is there;
+    ``incomplete`` > 0 takes that share off every element in one run."""
+    from bridgetwin.synth.family import ontology_keys
     from bridgetwin.synth.output import read_truth, write_synth
     from bridgetwin.synth.run import synthesize
 
     if not (folder / "scan.laz").is_file():
         start = time.perf_counter()
-        made = synthesize(name, [], {"spacing": spacing}, seed)
+        options: dict = {"spacing": spacing}
+        if incomplete > 0:
+            elements = tuple(sorted(set(ontology_keys()) - set(DROPPED)))
+            options |= {"incomplete": incomplete, "incomplete_classes": elements, "incomplete_mode": "run"}
+        made = synthesize(name, [], options, seed)
         write_synth(made.bridge, folder, made.cloud, made.templates)
         (folder / "synth_s.txt").write_text(f"{time.perf_counter() - start:.3f}")
     truth = read_truth(folder)
@@ -189,11 +201,11 @@ def derive(scan: Path, axis_csv: Path, folder: Path) -> dict:
             "axis_length_m": frame.length}
 
 
-def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console) -> dict:
+def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console, incomplete: float = 0.0) -> dict:
     label = name if name != "random" else f"random-{seed}"
-    folder = work / label
+    folder = work / (label if incomplete == 0 else f"{label}-inc{100 * incomplete:.0f}")
     console.log(f"{label}: synth")
-    result: dict = {"bridge": label, "seed": seed, **synth(name, seed, spacing, folder)}
+    result: dict = {"bridge": label, "seed": seed, **synth(name, seed, spacing, folder, incomplete)}
     console.log(f"{label}: segment with design templates")
     result["design"] = segment(folder / "scan.laz", folder / "templates", folder / "segment-design")
     console.log(f"{label}: derive templates from three labeled sections")
@@ -258,6 +270,21 @@ def summary(results: list[dict]) -> dict:
     return out
 
 
+def kept_table(incomplete: list[dict], complete: list[dict], share: float) -> Table:
+    """The share of each bridge's mIoU on its complete scan kept on the incomplete one."""
+    before = {r["bridge"]: r for r in complete}
+    t = Table(title=f"mIoU kept with {100 * share:.0f} % of every element missing (incomplete / complete)")
+    for column in ("bridge", "design kept %", "derived kept %"):
+        t.add_column(column, justify="left" if column == "bridge" else "right")
+    for result in incomplete:
+        cells = []
+        for mode in ("design", "derived"):
+            now, then = result.get(mode, {}).get("report"), before.get(result["bridge"], {}).get(mode, {}).get("report")
+            cells.append(f"{100 * now['miou'] / then['miou']:.0f}" if now and then and then["miou"] > 0 else "")
+        t.add_row(result["bridge"], *cells)
+    return t
+
+
 def main() -> None:
     from bridgetwin.synth.family import FAMILY_PRESETS
 
@@ -266,23 +293,30 @@ def main() -> None:
     parser.add_argument("--random", type=int, default=10, help="random bridges from the family")
     parser.add_argument("--seed", type=int, default=0, help="first random seed; presets use it for the scan")
     parser.add_argument("--spacing", type=float, default=0.1, help="scan point spacing, metres")
+    parser.add_argument("--incomplete", type=float, default=0.0,
+                        help="share of every element's points removed in one run, 0..1 (e.g. 0.7)")
     parser.add_argument("--work", type=Path, default=Path("/tmp/bridgetwin-bench-typologies"))
     args = parser.parse_args()
+    if not 0.0 <= args.incomplete < 1.0:
+        parser.error(f"--incomplete must be in [0, 1), got {args.incomplete}")
     console = Console(width=max(Console().width, 200))  # one wide table, also into a file
     bridges = [(name, args.seed) for name in args.presets]
     bridges += [("random", args.seed + k) for k in range(args.random)]
     results = []
     RESULTS.mkdir(exist_ok=True)
-    out = RESULTS / "typologies.json"
+    out = RESULTS / ("typologies.json" if args.incomplete == 0 else f"typologies-inc{100 * args.incomplete:.0f}.json")
     for name, seed in bridges:
         start = time.perf_counter()
-        result = run_bridge(name, seed, args.spacing, args.work, console)
+        result = run_bridge(name, seed, args.spacing, args.work, console, args.incomplete)
         result["wall_s"] = time.perf_counter() - start
         results.append(result)
         with atomic_path(out) as tmp:  # after every bridge, so a stopped run keeps its figures
-            tmp.write_text(json.dumps({"spacing": args.spacing, "seed": args.seed, "summary": summary(results),
-                                       "results": results}, indent=1))
+            tmp.write_text(json.dumps({"spacing": args.spacing, "seed": args.seed, "incomplete": args.incomplete,
+                                       "summary": summary(results), "results": results}, indent=1))
     console.print(table(results))
+    if args.incomplete > 0 and (RESULTS / "typologies.json").is_file():
+        console.print(kept_table(results, json.loads((RESULTS / "typologies.json").read_text())["results"],
+                                 args.incomplete))
     for mode, f in summary(results).items():
         console.print(f"{mode}: mIoU mean {f['miou_mean']:.3f} (min {f['miou_min']:.3f}), Table 1 success "
                       f"{100 * f['success_mean']:.1f} %, {f['bridges']} bridges, {f['crashed']} crashed")
