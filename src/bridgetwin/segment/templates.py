@@ -3,7 +3,7 @@ one station (what a user does after labelling a single cross-section by hand).""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 
 import cv2
 import numpy as np
@@ -14,6 +14,7 @@ from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
+from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.match import blur, is_small
 from bridgetwin.segment.raster import occupancy_image, point_counts
 
@@ -28,9 +29,11 @@ class DeriveConfig:
     reach : metres either side of the station where a labeled element the slice misses is
     still taken, from the slice nearest the station that holds it (a section labeled at a
     back wall shows the wing walls behind it; a slice of 1 m holds only the wall);
-    below : pixels of window kept below the slice's lowest point, so an element standing
-        on the ground (the lowest points) does not run out of the bottom of its window,
-        which matching reads as an element going on below (a pier head into its shaft);
+    below : pixels of window kept below the slice's lowest point for a class of
+        ``variant_classes``, so a pier standing on the ground (the lowest points) does not
+        run out of the bottom of its window, which matching reads as an element going on
+        below (a pier head into its shaft); a wall's template keeps none (the empty rows
+        would have to be empty where the terrain under it is higher);
     variant_similarity : within ``reach`` an element also gives a template from every
     other slice (a thickness apart) where it looks different: its normalized
     correlation with each template kept of its class is below this (the default is
@@ -38,7 +41,10 @@ class DeriveConfig:
     pier's face shows a filled area, one through its middle only two side lines;
     variant_share : such a slice counts only where the element owns at least this share of
     the labeled pixels in its own extent (one that grazes a wing wall shows the back wall
-    across it)."""
+    across it); variant_classes : the classes that get such variants (default: the
+    ontology's vertical and small ones, which stand in a few slices, faces and all; a wall
+    across the axis cut behind its face shows it in pieces between the girders resting on
+    it, a template that took the wing walls' tops for the wall)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -49,6 +55,8 @@ class DeriveConfig:
     below: int = bounded(2, low=0, high=100)
     variant_similarity: float = bounded(0.75, low=0.0, high=1.0)
     variant_share: float = bounded(0.5, low=0.0, high=1.0)
+    variant_classes: tuple[str, ...] = field(
+        default_factory=lambda: tuple(sorted(class_kinds().vertical | class_kinds().small)))
 
     def __post_init__(self) -> None:
         check_fields(self, "template derive")
@@ -153,7 +161,8 @@ def derive_templates(
         check_name(name, f"{cloud.source}: class", TemplateError)
         kept: list[Template] = []
         near = (np.abs(sth[:, 0] - station) <= config.thickness / 2 + config.reach) & (cloud.label == class_id)
-        for number, at in enumerate([centre, *_variant_slices(sth, cloud.label, station, centre, class_id, config)]):
+        looks = _variant_slices(sth, cloud.label, station, centre, class_id, config) if name in config.variant_classes else []
+        for number, at in enumerate([centre, *looks]):
             in_slice = np.abs(sth[:, 0] - at) <= config.thickness / 2
             for template in _element_templates(sth[in_slice], cloud.label[in_slice], class_id, name, config,
                                                sth[near, 1:]):
@@ -266,6 +275,7 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
     """
     px = config.pixel_size
     t, h = sth[:, 1], sth[:, 2]
+    standing = name in config.variant_classes
     members = label == class_id
     t0 = np.floor(t[members].min() / px) * px
     h0 = np.ceil(h[members].max() / px) * px
@@ -295,7 +305,7 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
         c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
         c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
         r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
-        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + config.below)
+        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + (config.below if standing else 0))
         wt0 = t0 + c_lo * px
         wh0 = h0 - r_lo * px
         wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
