@@ -16,11 +16,13 @@ stage's config dataclass, checked (names and types) before any data is read::
     [prepare]                       # bridgetwin.prepare.PrepareConfig
     spacing = 0.05
 
-    [segment]                       # bridgetwin.segment.SegmentConfig
-    uncertain = "accept"
+    [segment]                       # bridgetwin.segment.SegmentConfig, by group
+    match.uncertain = "accept"      # a dotted key, or a table [segment.match]
+    match.t1 = 0.8
 
     [mesh]                          # MeshOptions below
     method = "auto"
+    partition.cells = [20, 2, 1]    # bridgetwin.mesh.MeshConfig, by group
 
     [model]                         # ModelOptions below
     language = "de"                 # names in en (default), de, fr or it
@@ -50,6 +52,7 @@ from bridgetwin.core.run import RunResult
 from bridgetwin.core.schema import check_object, read_json_file
 from bridgetwin.evaluate.timing import StepTimes
 from bridgetwin.io.atomic import atomic_path
+from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.prepare.config import PrepareConfig
 from bridgetwin.segment.config import SegmentConfig
 
@@ -73,14 +76,24 @@ class ProjectPaths:
 @dataclass(frozen=True)
 class MeshOptions:
     """The ``[mesh]`` section: method (partition | sweep | auto | alpha | bpa | poisson),
-    simplification, optional overrides of the automatic partition, and whether a run in
-    which some instances fail to mesh goes on to build (``allow_partial``)."""
+    whether a run in which some instances fail to mesh goes on to build
+    (``allow_partial``), and every option of :class:`MeshConfig` by group
+    (``partition.cells = [20, 2, 1]``, ``partition.overlap = 0.1``,
+    ``simplify.simplify_tolerance = 0`` to keep the meshes unsimplified)."""
 
     method: str = "auto"
-    simplify: bool = True
-    cells: tuple[int, int, int] | None = None
-    overlap: float | None = None
     allow_partial: bool = False
+    config: MeshConfig = field(default_factory=MeshConfig)
+
+
+def _mesh_options(table: dict[str, Any], where: str) -> MeshOptions:
+    """The ``[mesh]`` section: the stage's own keys, the rest :class:`MeshConfig`'s."""
+    own = {key: table[key] for key in ("method", "allow_partial") if key in table}
+    rest = {key: value for key, value in table.items() if key not in own}
+    if isinstance(rest.get("simplify"), bool):  # the switch of older project files
+        rest["simplify.simplify_tolerance"] = MeshConfig().simplify.simplify_tolerance if rest.pop("simplify") else 0.0
+    options = config_from_table(MeshOptions, own, where)
+    return replace(options, config=config_from_table(MeshConfig, rest, where))
 
 
 @dataclass(frozen=True)
@@ -105,6 +118,62 @@ class ReportOptions:
 
 
 @dataclass(frozen=True)
+class ProjectOutputs:
+    """Where each stage writes in a project's output folder: one output object per stage,
+    each of which owns the layout of what it writes. Stages, the report and the
+    structural analysis ask these objects for paths and records."""
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def prepare(self):
+        """:class:`~bridgetwin.prepare.folder.PrepareOutput` of the project."""
+        from bridgetwin.prepare.folder import PrepareOutput
+
+        return PrepareOutput(self.folder)
+
+    @property
+    def segment(self):
+        """:class:`~bridgetwin.segment.folder.SegmentOutput` of the project."""
+        from bridgetwin.segment.folder import SegmentOutput
+
+        return SegmentOutput(self.folder / "segment")
+
+    @property
+    def mesh(self):
+        """:class:`~bridgetwin.mesh.folder.MeshOutput` of the project."""
+        from bridgetwin.mesh.folder import MeshOutput
+
+        return MeshOutput(self.folder / "meshes")
+
+    @property
+    def model(self):
+        """:class:`~bridgetwin.model.folder.ModelOutput` of the project."""
+        from bridgetwin.model.folder import ModelOutput
+
+        return ModelOutput(self.folder)
+
+    @property
+    def structural(self):
+        """:class:`~bridgetwin.structural.folder.StructuralOutput` of the project."""
+        from bridgetwin.structural.folder import StructuralOutput
+
+        return StructuralOutput(self.folder / "structural")
+
+    @property
+    def report(self) -> Path:
+        return self.folder / "report.html"
+
+    @property
+    def state(self) -> Path:
+        """The fingerprints of the last run's stages."""
+        return self.folder / "state.json"
+
+
+@dataclass(frozen=True)
 class Project:
     """A checked project: resolved paths and one config per stage."""
 
@@ -124,33 +193,38 @@ class Project:
     model: ModelOptions = field(default_factory=ModelOptions)
 
     @property
+    def outputs(self) -> ProjectOutputs:
+        """The output object of every stage in the output folder."""
+        return ProjectOutputs(self.output)
+
+    @property
     def prepared(self) -> Path:
-        return self.output / "prepared.laz"
+        return self.outputs.prepare.cloud
 
     @property
     def segmented(self) -> Path:
-        return self.output / "segment"
+        return self.outputs.segment.folder
 
     @property
     def labeled(self) -> Path:
-        return self.segmented / "labeled.laz"
+        return self.outputs.segment.labeled
 
     @property
     def meshes(self) -> Path:
-        return self.output / "meshes"
+        return self.outputs.mesh.folder
 
     @property
     def ifc(self) -> Path:
-        return self.output / "bridge.ifc"
+        return self.outputs.model.ifc
 
     @property
     def report(self) -> Path:
-        return self.output / "report.html"
+        return self.outputs.report
 
     @property
     def axis_used(self) -> Path:
         """The axis the stages after segmentation use: given, else the estimated one."""
-        return self.axis if self.axis is not None else self.segmented / "axis.csv"
+        return self.axis if self.axis is not None else self.outputs.segment.axis
 
 
 SECTIONS: dict[str, type] = {
@@ -161,6 +235,14 @@ SECTIONS: dict[str, type] = {
     "model": ModelOptions,
     "report": ReportOptions,
 }
+
+
+def _section(name: str, cls: type, table: dict[str, Any], where: str) -> Any:
+    try:
+        return _mesh_options(table, where) if name == "mesh" else config_from_table(cls, table, where)
+    except BridgetwinError as error:  # a bound a config checks itself names neither file nor section
+        message = str(error)
+        raise ProjectError(message if message.startswith(where) else f"{where} {message}") from None
 
 
 def load_project(path: str | Path, allow_outside: bool = False) -> Project:
@@ -185,7 +267,7 @@ def load_project(path: str | Path, allow_outside: bool = False) -> Project:
         if not isinstance(value, dict):
             raise ProjectError(f"{path}: '{name}' must be a section [{name}]")
     try:
-        configs = {name: config_from_table(cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
+        configs = {name: _section(name, cls, table.get(name, {}), f"{path}: [{name}]") for name, cls in SECTIONS.items()}
     except BridgetwinError as error:
         raise ProjectError(str(error)) from None
     return _resolve(path, configs, allow_outside)
@@ -238,7 +320,8 @@ def _resolve(path: Path, configs: dict[str, Any], allow_outside: bool) -> Projec
 def _check_output_apart(project: Project, path: Path, given: str) -> None:
     """The output folder must not lie in an input folder, nor an input in a folder the
     stages write: a run would overwrite its own templates, truth or cloud."""
-    written = [project.output / "segment", project.output / "meshes", project.prepared, project.ifc]
+    outputs = project.outputs
+    written = [outputs.segment.folder, outputs.mesh.folder, outputs.prepare.cloud, outputs.model.ifc]
     for key in ("cloud", "templates", "truth", "axis", "ontology"):
         source = getattr(project, key)
         if source is None:
@@ -253,7 +336,7 @@ def _check_output_apart(project: Project, path: Path, given: str) -> None:
 
 def _check_model_inputs(project: Project) -> None:
     """The ontology and the EPSG code fail here, before any data is read."""
-    from bridgetwin.model.ifc import check_inputs
+    from bridgetwin.model.objects import check_inputs
     from bridgetwin.model.ontology import load_ontology
     from bridgetwin.mesh.workflow import check_mesh_options
 
@@ -265,7 +348,7 @@ def _check_model_inputs(project: Project) -> None:
     if project.epsg is not None:
         check_inputs(settings)
     try:
-        check_mesh_options(project.mesh.method, project.mesh.cells, project.mesh.overlap)
+        check_mesh_options(project.mesh.method)
     except BridgetwinError as error:
         raise ProjectError(f"{project.file}: [mesh] {error}") from None
 
@@ -289,16 +372,23 @@ def _fingerprint(*parts: Any) -> str:
 
 @dataclass(frozen=True)
 class Stage:
-    """One stage: how to run it, what it reads (for the fingerprint) and what it writes."""
+    """One stage: how to run it, what it reads (for the fingerprint) and its output object
+    in the project (whose ``files()`` a finished run leaves).
+
+    Every stage runs as ``run(project, say) -> summary`` (a JSON-ready dict)."""
 
     name: str
-    run: Callable[[Project, Callable[[str], None]], Any]
+    run: Callable[[Project, Callable[[str], None]], dict]
     inputs: Callable[[Project], list[Any]]
-    outputs: Callable[[Project], list[Path]]
+    output: Callable[[ProjectOutputs], Any]
+
+    def outputs(self, project: Project) -> list[Path]:
+        """The files a finished run of this stage leaves in ``project``."""
+        return self.output(project.outputs).files()
 
 
 def _prepare(project: Project, say: Callable[[str], None]) -> dict:
-    from bridgetwin.prepare.stream import prepare_file
+    from bridgetwin.prepare.workflow import prepare_file
 
     report = prepare_file(project.cloud, project.prepared, project.prepare)
     say(f"prepare: {report.points_in:,} -> {report.points_out:,} points")
@@ -324,7 +414,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
     options = project.mesh
     results = mesh_files(
         project.labeled, project.meshes, options.method, project.axis_used, project.templates,
-        options.cells, options.overlap, options.simplify, allow_partial=options.allow_partial,
+        options.config, allow_partial=options.allow_partial,
         instances=project.segmented,
     )
     failed = [r.name for r in results if not r.ok]
@@ -335,7 +425,7 @@ def _mesh(project: Project, say: Callable[[str], None]) -> dict:
 
 
 def _build(project: Project, say: Callable[[str], None]) -> dict:
-    from bridgetwin.model.build import build_ifc_file
+    from bridgetwin.model.workflow import build_ifc_file
 
     settings = replace(_model_settings(project), report=project.report.name)
     result = build_ifc_file(
@@ -360,19 +450,19 @@ def _model_settings(project: Project):
 
 
 PIPELINE: tuple[Stage, ...] = (
-    Stage("prepare", _prepare, lambda p: [_file_stamp(p.cloud), asdict(p.prepare)], lambda p: [p.prepared]),
+    Stage("prepare", _prepare, lambda p: [_file_stamp(p.cloud), asdict(p.prepare)], lambda o: o.prepare),
     Stage(
         "segment",
         _segment,
         lambda p: [_file_stamp(p.templates), _file_stamp(p.axis), asdict(p.segment)],
-        lambda p: [p.labeled, p.segmented / "matching.json", p.segmented / "instances.json"],
+        lambda o: o.segment,
     ),
-    Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda p: [p.meshes / "meshes.json"]),
+    Stage("mesh", _mesh, lambda p: [asdict(p.mesh)], lambda o: o.mesh),
     Stage(
         "build",
         _build,
         lambda p: [p.name, p.epsg, _file_stamp(p.ontology), asdict(p.model)],
-        lambda p: [p.ifc],
+        lambda o: o.model,
     ),
 )
 
@@ -409,7 +499,7 @@ def run_project(project: Project, say: Callable[[str], None] = lambda _: None, f
 
 
 def _run_stages(project: Project, say: Callable[[str], None], force: bool) -> RunResult:
-    state_path = project.output / "state.json"
+    state_path = project.outputs.state
     state = _read_state(state_path, say)
     times = StepTimes()
     ran, reused, summaries = [], [], {}
@@ -491,7 +581,7 @@ def run_demo(folder: str | Path, say: Callable[[str], None] = lambda _: None) ->
                 "output": "out",
             },
             "prepare": {"spacing": 0.05},
-            "segment": {"uncertain": "accept"},
+            "segment": {"match.uncertain": "accept"},
             "mesh": {"method": "auto"},
         },
     )

@@ -5,9 +5,9 @@ both sides), and segmentation then labels the pier's middle, not only its faces.
 import numpy as np
 
 from bridgetwin.core.types import Alignment, PointCloud
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
 from bridgetwin.segment.match import context_rows
-from bridgetwin.segment.run import segment_cloud
+from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.templates import DeriveConfig, derive_templates
 
 CLASSES = {1: "deck_slab", 2: "pier", 3: "ground"}
@@ -61,7 +61,7 @@ def test_without_variants_the_middle_of_the_other_pier_stays_unlabeled_with_them
     for name, config in (("one", DeriveConfig(variant_similarity=0.0)), ("variants", DeriveConfig())):
         templates = derive_templates(cloud, axis, 10.4, config, skip=frozenset({"ground"}))
         result = segment_cloud(PointCloud(cloud.xyz, source="scan.laz"), templates, axis,
-                               SegmentConfig(uncertain="accept"))
+                               SegmentConfig(match=MatchConfig(uncertain="accept")))
         names = np.array([result.cloud.classes.get(int(k), "") for k in range(256)], dtype=object)
         found[name] = float((names[result.cloud.label[middle]] == "pier").mean())
     assert found["variants"] > 0.9

@@ -4,7 +4,7 @@ slab, the small elements' splits, and the label changes the splits return."""
 
 import numpy as np
 
-from bridgetwin.segment.config import SegmentConfig
+from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.label import (
     PARTS, PIXEL_PRECEDENCE, SOURCES, Claim, Part, Source, ViewClaims, claim_image, claim_view, lend, point_claims,
     rings_to_cores, slab_faces, small_splits,
@@ -144,7 +144,7 @@ def _soffit_and_pipe(rng):
     angle = rng.uniform(0, 2 * np.pi, 2000)
     pipe = np.column_stack([rng.uniform(0, 1, 2000), 0.1 * np.cos(angle), -0.135 + 0.1 * np.sin(angle)])
     sth = np.concatenate([soffit, pipe])
-    config = SegmentConfig(pixel_size=0.1, thickness=1.0)
+    config = SegmentConfig(section=SectionConfig(pixel_size=0.1, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     image = slicing.images[0]
     row, col = int(np.floor((image.h0 + 0.005) / 0.1)), int(np.floor((-0.6 - image.t0) / 0.1))

@@ -2,18 +2,11 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from bridgetwin.core.errors import MeshError, ParameterError, PartialResultError
-from bridgetwin.mesh.stage import MeshResult, hints_from_templates, mesh_cloud, resolve_method
-
-
-#: an explicit partition finer than this many cells per instance (each one a convex hull
-#: and a boolean union) would run for hours
-MAX_PARTITION_CELLS = 20_000
-#: cells overlapping by more than this are no partition any more
-MAX_OVERLAP = 100.0
+from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.objects import MeshResult, hints_from_templates, mesh_cloud, resolve_method
 
 
 def mesh_files(
@@ -22,9 +15,7 @@ def mesh_files(
     method: str = "auto",
     axis: str | Path | None = None,
     templates: str | Path | None = None,
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
+    config: MeshConfig = MeshConfig(),
     progress=None,
     allow_partial: bool = False,
     instances: str | Path | None = None,
@@ -33,6 +24,7 @@ def mesh_files(
 
     axis : axis CSV, needed by the sweep and by elements that follow the axis
     templates : template folder; the matched masks give the sweep profiles
+    config : the options, partition cells and overlap and simplification among them
     instances : the segment's ``instances.json`` (or its output folder), naming the
         template that made each instance; None = the one beside ``labeled`` when it sits
         in a segment output folder, else the template is guessed from the offsets
@@ -40,6 +32,11 @@ def mesh_files(
         :class:`PartialResultError` (the meshes made are written either way)
     Every option is checked before the cloud is read. When every instance fails the index
     is written (it says why) and :class:`MeshError` is raised.
+
+    >>> results = mesh_files("out/segment/labeled.laz", "out/meshes", axis="out/segment/axis.csv",
+    ...                      templates="templates")  # doctest: +SKIP
+    >>> [r.name for r in results if not r.ok]  # doctest: +SKIP
+    []
     """
     from bridgetwin.axis.frame import axis_frame
     from bridgetwin.io.axis import read_axis_csv
@@ -48,7 +45,7 @@ def mesh_files(
     from bridgetwin.io.templates import read_templates
     from bridgetwin.mesh.folder import write_results
 
-    check_mesh_options(method, cells, overlap)
+    check_mesh_options(method)
     if templates is not None and axis is None:
         raise ParameterError("templates: the sweep needs the axis as well; give the axis CSV")
     frame = axis_frame(read_axis_csv(axis)) if axis is not None else None
@@ -56,9 +53,7 @@ def mesh_files(
     made = _instances_made(labeled, instances) if template_list else None
     cloud = read_cloud(labeled)
     hints = hints_from_templates(cloud, template_list, frame, made) if template_list else {}
-    results = mesh_cloud(
-        cloud, method, frame, hints, cells=cells, overlap=overlap, simplify=simplify, progress=progress
-    )
+    results = mesh_cloud(cloud, method, frame, hints, config, progress=progress)
     with output_lock(output, folder=True):
         write_results(results, output)
     check_failures(results, output, allow_partial)
@@ -68,36 +63,43 @@ def mesh_files(
 def _instances_made(labeled: str | Path, instances: str | Path | None) -> list[dict] | None:
     """The records of the segment's ``instances.json``: the one given, else the one beside
     the labeled cloud, else None."""
-    from bridgetwin.segment.files import instances_path, read_instances
+    from bridgetwin.segment.folder import SegmentOutput, read_instances
 
     if instances is None:
-        beside = instances_path(Path(labeled).parent)
+        beside = SegmentOutput(Path(labeled).parent).instances
         return read_instances(beside) if beside.is_file() else None
     return read_instances(instances)
 
 
-def check_mesh_options(method: str, cells: tuple[int, int, int] | None, overlap: float | None) -> None:
-    """Raise :class:`ParameterError` for a method, partition or overlap that cannot work;
-    the pipeline calls it before any data is read."""
+def check_mesh_options(method: str) -> None:
+    """Raise :class:`ParameterError` for a method that does not exist; the pipeline calls
+    it before any data is read (a :class:`MeshConfig` checks its options when made).
+
+    >>> check_mesh_options("auto")
+    >>> check_mesh_options("marching")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.ParameterError: ...
+    """
     resolve_method(method, "", None)
-    if cells is not None and (len(cells) != 3 or min(cells) < 1):
-        raise ParameterError(f"cells: expected three integers >= 1 like 20,2,1, got {cells!r}")
-    if cells is not None and math.prod(cells) > MAX_PARTITION_CELLS:
-        raise ParameterError(
-            f"cells: {','.join(map(str, cells))} makes {math.prod(cells):,} partition cells per instance, "
-            f"more than {MAX_PARTITION_CELLS:,} can be meshed in reasonable time; give fewer cells"
-        )
-    if overlap is not None and not (0 <= overlap <= MAX_OVERLAP):
-        raise ParameterError(f"overlap: must be a length from 0 to {MAX_OVERLAP:g} metres, got {overlap}")
 
 
 def check_failures(results: list[MeshResult], output: str | Path, allow_partial: bool) -> None:
-    """Raise when every instance failed, or some did and ``allow_partial`` is False."""
+    """Raise when every instance failed, or some did and ``allow_partial`` is False.
+
+    >>> failed = MeshResult("bearing", 3, "partition", None, points=4, seconds=0.0, error="too few points")
+    >>> check_failures([failed], "out/meshes", allow_partial=True)
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.MeshError: out/meshes/meshes.json: every one of 1 instances failed to mesh (bearing_3: too few points)
+    """
     failed = [r for r in results if not r.ok]
     if not failed:
         return
     reasons = "; ".join(f"{r.name}: {r.error}" for r in failed[:3]) + ("; ..." if len(failed) > 3 else "")
-    index = Path(output) / "meshes.json"
+    from bridgetwin.mesh.folder import MeshOutput
+
+    index = MeshOutput(output).index
     if len(failed) == len(results):
         raise MeshError(f"{index}: every one of {len(results)} instances failed to mesh ({reasons})")
     if not allow_partial:

@@ -420,20 +420,20 @@ def label_view(
     metres; depth : (N,) float64 coordinate across the slabs (station or offset), metres;
     xyz : (N, 3) float64 the points in 3D (station, offset, height), metres.
     """
-    claims = lend(matches, len(slicing.stack), int(round(config.spread / slicing.thickness)), config.spread_small)
+    claims = lend(matches, len(slicing.stack), int(round(config.claim.spread / slicing.thickness)), config.claim.spread_small)
     # an elevation mask is an element's side face: grown, it would only reach into the
     # faces around it (a pier head, a girder web) that the cross-sections label
-    dilation = config.pixels(config.mask_dilation) if slicing.view == "cross" else 0
-    view = claim_view(slicing, claims, class_ids, dilation, config.tie_margin)
+    dilation = config.pixels(config.claim.mask_dilation) if slicing.view == "cross" else 0
+    view = claim_view(slicing, claims, class_ids, dilation, config.claim.tie_margin)
     flat = slicing.flat_index()
     points = point_claims(view, flat)
     label = points.label.copy()
-    if config.ring_reach is not None:
-        rings_to_cores(view, flat, xyz, label, config.ring_reach).apply(label)
+    if config.claim.ring_reach is not None:
+        rings_to_cores(view, flat, xyz, label, config.claim.ring_reach).apply(label)
     context = split_context(slicing, uh, depth, config)
-    if config.depth_tolerance is not None and slicing.view == "cross":  # contiguous slabs
+    if config.split.depth_tolerance is not None and slicing.view == "cross":  # contiguous slabs
         slab_faces(view, slicing, context, label).apply(label)
-    if config.line_tolerance is not None:
+    if config.split.line_tolerance is not None:
         small_splits(claims, class_ids, context, label).apply(label)
     kept = (label > 0) & (points.source >= 0)
     return view.label, PointClaims(
@@ -446,7 +446,7 @@ def merge_view(held: PointClaims, new: PointClaims, small: np.ndarray) -> PointC
     """One view's point claims merged into those ``held`` from the views before, by
     :data:`VIEW_PRECEDENCE`: a labeled point of ``new`` wins where its tier is stronger,
     or the same and its score higher. small : (256,) bool over class ids, the small
-    elements' classes (:func:`bridgetwin.segment.run.small_classes`)."""
+    elements' classes (:func:`bridgetwin.segment.objects.small_classes`)."""
     mine, theirs = _view_tier(new, small), _view_tier(held, small)
     wins = (new.label > 0) & ((mine < theirs) | ((mine == theirs) & (new.score > held.score)))
     return PointClaims(np.where(wins, new.label, held.label), np.where(wins, new.source, held.source),

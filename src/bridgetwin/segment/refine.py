@@ -57,15 +57,15 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     out = np.zeros(len(sth), dtype=bool)
     if not candidates.any():
         return out
-    index, lowest = terrain_cells(sth, config.ground_cell)
-    reach = max(int(round(config.ground_reach / config.ground_cell)), 1)
+    index, lowest = terrain_cells(sth, config.ground.ground_cell)
+    reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
     finite = np.where(np.isfinite(lowest), lowest, np.inf)
     around = ndimage.minimum_filter(finite, size=2 * reach + 1, mode="constant", cval=np.inf)
-    terrain = np.isfinite(finite) & (finite <= around + config.ground_slope * config.ground_reach)
-    terrain = grow_terrain(finite, terrain, config.ground_step)
+    terrain = np.isfinite(finite) & (finite <= around + config.ground.ground_slope * config.ground.ground_reach)
+    terrain = grow_terrain(finite, terrain, config.ground.ground_step)
     level = np.where(terrain, finite, -np.inf).ravel()
     chosen = np.flatnonzero(candidates)
-    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground_clearance
+    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
     return out
 
 
@@ -94,11 +94,48 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
 
 def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
-    (:func:`ground_points`); the caller unlabels them. label : (N,) uint8 class ids."""
-    ids = [key for key, name in classes.items() if name in config.ground_classes]
-    if config.ground_clearance is None or not ids:
+    (:func:`ground_points`); the caller unlabels them. At the road's level (within
+    ``deck_band``'s half height of the axis) only those at an element's foot
+    (:func:`rises_above`) count: an approach slab's top is the road, a wing wall's top lies
+    level with the embankment. label : (N,) uint8 class ids."""
+    ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
+    if config.ground.ground_clearance is None or not ids:
         return np.zeros(len(label), dtype=bool)
-    return ground_points(sth, np.isin(label, ids), config)
+    out = ground_points(sth, np.isin(label, ids), config)
+    if config.ground.ground_rise is None:
+        return out
+    # at the road's level (the axis runs on the deck top) the terrain is the road's own
+    # structure: an element's top there stays the element unless the element rises above it
+    road = out & (np.abs(sth[:, 2]) <= config.section.deck_band[1])
+    for key in ids:
+        mine = label == key
+        if (road & mine).any():
+            top = road[mine] & ~rises_above(sth[mine], road[mine], config.ground.ground_cell, config.ground.ground_rise,
+                                            config.ground.ground_rise_reach)
+            out[np.flatnonzero(mine)[top]] = False
+    return out
+
+
+def rises_above(sth: np.ndarray, chosen: np.ndarray, cell: float, rise: float, reach: float) -> np.ndarray:
+    """(n,) bool: the ``chosen`` points of one element class above which the class goes on
+    up by more than ``rise`` metres within ``reach`` metres around them (in plan cells of
+    ``cell``): the foot of a pier or a wall, where its mask took the ground it stands on
+    (up to a slice's thickness in front of a wall seen face-on). Where nothing of the
+    class rises above, the point on the terrain is the element's own top: an approach slab
+    lying in the road, the top of a back wall or a wing wall level with the embankment
+    behind it (the terrain grows over them from the road).
+
+    sth : (n, 3) float64 station, offset, height of the class's points, metres
+    chosen : (n,) bool the points to test
+    """
+    index, _ = terrain_cells(sth, cell)
+    ij = np.floor((sth[:, :2] - sth[:, :2].min(axis=0)) / cell).astype(np.int64)
+    shape = tuple(int(v) for v in ij.max(axis=0) + 1)
+    highest = np.full(shape[0] * shape[1], -np.inf)
+    np.maximum.at(highest, index, sth[:, 2])
+    size = 2 * max(int(round(reach / cell)), 1) + 1
+    around = ndimage.maximum_filter(highest.reshape(shape), size=size, mode="constant", cval=-np.inf).ravel()
+    return chosen & (around[index] > sth[:, 2] + rise)
 
 
 class PixelPoints:
@@ -255,9 +292,9 @@ def split_context(slicing: Slicing, uh: np.ndarray, depth: np.ndarray | None, co
     none), and the split settings of ``config`` (the one place the splits read it)."""
     return SplitContext(
         uh=uh, depth=depth, section=slicing.section, stack=slicing.stack, points=PixelPoints(slicing.flat_index()),
-        line_tolerance=config.line_tolerance, line_reclaim=config.line_reclaim, foot_reach=config.foot_reach,
-        foot_pixels=0 if config.foot_reach is None else config.pixels(config.foot_reach),
-        foot_tolerance=config.foot_tolerance, depth_tolerance=config.depth_tolerance,
+        line_tolerance=config.split.line_tolerance, line_reclaim=config.split.line_reclaim, foot_reach=config.split.foot_reach,
+        foot_pixels=0 if config.split.foot_reach is None else config.pixels(config.split.foot_reach),
+        foot_tolerance=config.split.foot_tolerance, depth_tolerance=config.split.depth_tolerance,
     )
 
 
@@ -487,16 +524,16 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids
     """
     out = label.copy()
-    if config.grow_reach is None or not (label > 0).any():
+    if config.claim.grow_reach is None or not (label > 0).any():
         return out
     open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
     # an open point out of reach of every labeled point can only be reached, one step
     # later, by the points labeled in between: each step searches those alone
     sources = np.flatnonzero(out > 0)
-    for _ in range(config.grow_steps):
+    for _ in range(config.claim.grow_steps):
         if len(open_points) == 0:
             break
-        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.grow_reach,
+        distance, index = cKDTree(sth[sources]).query(sth[open_points], k=8, distance_upper_bound=config.claim.grow_reach,
                                                       workers=-1)
         found = np.isfinite(distance)
         taken = found.any(axis=1)

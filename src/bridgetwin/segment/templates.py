@@ -44,7 +44,10 @@ class DeriveConfig:
     across it); variant_classes : the classes that get such variants (default: the
     ontology's vertical and small ones, which stand in a few slices, faces and all; a wall
     across the axis cut behind its face shows it in pieces between the girders resting on
-    it, a template that took the wing walls' tops for the wall)."""
+    it, a template that took the wing walls' tops for the wall);
+    along_classes : classes that run along the axis (the ontology's shape "along"): such
+    an element is cut, within ``reach``, from the slice where the other classes own the
+    fewest pixels (:func:`_class_slices`)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -57,6 +60,8 @@ class DeriveConfig:
     variant_share: float = bounded(0.5, low=0.0, high=1.0)
     variant_classes: tuple[str, ...] = field(
         default_factory=lambda: tuple(sorted(class_kinds().vertical | class_kinds().small)))
+    along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
+    across_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().across)))
 
     def __post_init__(self) -> None:
         check_fields(self, "template derive")
@@ -154,7 +159,9 @@ def derive_templates(
             "which are no part of the bridge; label the bridge's elements in that section"
         )
     templates: list[Template] = []
-    for class_id, centre in _class_slices(sth, cloud.label, station, config):
+    along = {key for key, name in cloud.classes.items() if name in config.along_classes}
+    across = {key for key, name in cloud.classes.items() if name in config.across_classes}
+    for class_id, centre in _class_slices(sth, cloud.label, station, config, along, across):
         name = cloud.classes.get(int(class_id), f"class_{class_id}")
         if name in skip:
             continue
@@ -177,13 +184,20 @@ def derive_templates(
     return templates
 
 
-def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig) -> list[tuple[int, float]]:
+def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig,
+                  along: set[int] = frozenset(), across: set[int] = frozenset()) -> list[tuple[int, float]]:
     """(class id, slice centre station) for every labeled class near ``station``: the
     slice nearest to the station, with its centre within ``reach`` metres (searched in
     steps of a tenth of the thickness), where the class owns ``min_points`` section pixels
     and at least half as many as in any slice there (a pixel is the class's where its
     points are the most). The half keeps an element out of a slice that only grazes it:
-    the first slice to touch a wing wall holds the back wall across it."""
+    the first slice to touch a wing wall holds the back wall across it.
+
+    A class of ``along`` (ids of classes that run along the axis) is cut instead from the
+    slice, among those, where the other classes own the fewest pixels: what it runs along
+    with, not what stands across it at one station. The approach slab under the road at
+    the back wall's station has the wall's face below it; a metre behind, only the wing
+    walls and the ground are around it, as all along it."""
     half = config.thickness / 2
     near = (np.abs(sth[:, 0] - station) <= half + config.reach) & (label > 0)
     offsets = np.arange(0.0, config.reach + 1e-9, config.thickness / 10)
@@ -200,8 +214,16 @@ def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: De
     for class_id in sorted(set(np.unique(label).tolist())):
         counts = owned[:, class_id]
         enough = counts >= max(config.min_points, 0.5 * counts.max())
-        if enough.any():
-            found.append((int(class_id), float(centres[np.argmax(enough)])))
+        if not enough.any():
+            continue
+        if class_id in across:
+            chosen = int(np.argmax(counts >= _WHOLE * counts.max()))
+        elif class_id in along:
+            others = owned.sum(axis=1) - counts
+            chosen = int(np.argmin(np.where(enough, others, np.iinfo(np.int64).max)))
+        else:
+            chosen = int(np.argmax(enough))
+        found.append((int(class_id), float(centres[chosen])))
     return found
 
 
@@ -248,6 +270,9 @@ def similarity(a: Template, b: Template, sigma: float = 1.0, shift: int = 2) -> 
     moving = canvases[1][shift : shape[0] - shift, shift : shape[1] - shift]
     scores = cv2.matchTemplate(canvases[0], moving, cv2.TM_CCOEFF_NORMED)
     return float(np.nan_to_num(scores).max())
+#: a class that stands across the axis is cut from the slice nearest the station where it
+#: owns at least this share of its most pixels in any slice within reach
+_WHOLE = 0.95
 
 
 def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:

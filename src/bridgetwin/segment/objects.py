@@ -83,8 +83,14 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
     quantiles of the points within ``deck_band`` of the axis (the axis runs on the deck
     top), widened to ``axis_range`` (the stations the axis itself spans: an estimated axis
     follows the deck top, so a deck scanned only in pieces still counts whole). None when
-    neither is known (matching is then not restricted)."""
-    half_t, half_h = config.deck_band
+    neither is known (matching is then not restricted).
+
+    >>> import numpy as np
+    >>> sth = np.column_stack([np.linspace(0.0, 50.0, 1001), np.zeros(1001), np.zeros(1001)])
+    >>> [round(s, 2) for s in deck_extent(sth, SegmentConfig())]
+    [0.05, 49.95]
+    """
+    half_t, half_h = config.section.deck_band
     band = (np.abs(sth[:, 1]) <= half_t) & (np.abs(sth[:, 2]) <= half_h)
     if band.sum() < 10:
         return axis_range
@@ -97,21 +103,28 @@ def deck_extent(sth: np.ndarray, config: SegmentConfig,
 def _in_extent(slicing: Slicing, extent: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
     """(K,) bool: cross-sections reaching within ``extent_margin`` of the deck extent."""
     keep = np.ones(len(slicing.stack), dtype=bool)
-    if extent is None or config.extent_margin is None or slicing.view != "cross":
+    if extent is None or config.section.extent_margin is None or slicing.view != "cross":
         return keep
     half = 0.5 * slicing.thickness
-    lo, hi = extent[0] - config.extent_margin, extent[1] + config.extent_margin
+    lo, hi = extent[0] - config.section.extent_margin, extent[1] + config.section.extent_margin
     return (slicing.centres + half >= lo) & (slicing.centres - half <= hi)
 
 
 def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tuple[float, ...]:
     """Offsets t (metres) of the longitudinal sections: the configured ones; else the slab
     offset of every longitudinal template and, with ``mirror``, its mirror across the axis
-    (the bearings right of the axis); else the axis itself."""
-    if config.longitudinal_offsets:
-        return tuple(config.longitudinal_offsets)
+    (the bearings right of the axis); else the axis itself.
+
+    >>> longitudinal_offsets([], SegmentConfig())  # no longitudinal template: the axis itself
+    (0.0,)
+    >>> from bridgetwin.segment.config import SectionConfig
+    >>> longitudinal_offsets([], SegmentConfig(section=SectionConfig(longitudinal_offsets=(-3.0, 3.0))))
+    (-3.0, 3.0)
+    """
+    if config.section.longitudinal_offsets:
+        return tuple(config.section.longitudinal_offsets)
     offsets = {round(t.offset, 3) for t in templates if t.offset is not None}
-    if config.mirror:
+    if config.match.mirror:
         offsets |= {-o for o in offsets}
     return tuple(sorted(offsets)) or (0.0,)
 
@@ -121,12 +134,12 @@ def _match_view(
     extent: tuple[float, float] | None = None, deck: tuple[float, float] | None = None,
 ) -> tuple[list[Match], int]:
     """Every match of ``templates`` in the occupied sections of ``slicing`` within
-    ``extent``, those of a deck class (``config.deck_classes``) within ``deck`` (the
+    ``extent``, those of a deck class (``config.match.deck_classes``) within ``deck`` (the
     structure goes on beyond the deck: wing walls, approach slabs); and the count of
     (section, template variant) pairs tried."""
-    groups = [(t, sided_templates(t) if config.mirror else [t]) for t in templates]
+    groups = [(t, sided_templates(t) if config.match.mirror else [t]) for t in templates]
     prepared = [
-        [replace(v, sided=len(sides) > 1) for v in variants(side, config.pixel_size, config)]
+        [replace(v, sided=len(sides) > 1) for v in variants(side, config.section.pixel_size, config)]
         for _, sides in groups for side in sides
     ]
     owners = [t for t, sides in groups for _ in sides]
@@ -143,11 +156,11 @@ def _match_view(
     operations = 0
     occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
     on_deck = _in_extent(slicing, deck, config)
-    of_deck = [t.class_name in config.deck_classes for t in owners]
+    of_deck = [t.class_name in config.match.deck_classes for t in owners]
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.support_reach))
+        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.match.support_reach))
         for template_variants, deck_class in zip(prepared, of_deck):
             if deck_class and not on_deck[k]:
                 continue
@@ -157,7 +170,7 @@ def _match_view(
 
 
 def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentConfig) -> np.ndarray:
-    default = config.uncertain != "reject"
+    default = config.match.uncertain != "reject"
     return np.array(
         [m.status == "accepted" or decisions.get(m.key, default) for m in matches], dtype=bool
     )
@@ -165,7 +178,12 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
 
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
-    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings."""
+    in context (:func:`bridgetwin.segment.match.is_small`), such as bearings.
+
+    >>> small = small_classes([], {"pier": 3})
+    >>> small.shape, bool(small.any())
+    ((256,), False)
+    """
     small = np.zeros(256, dtype=bool)
     for name, key in class_ids.items():
         own = [t for t in templates if t.class_name == name]
@@ -177,7 +195,16 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
     """``template`` with its anchor in the frame of the axis used: a cross-section template
     derived from a scan knows where its anchor lies in the project CRS, so the axis it was
     derived with (an estimate) and the one segmenting (a design axis, at another height or
-    a little aside) may differ."""
+    a little aside) may differ.
+
+    >>> import numpy as np
+    >>> from bridgetwin.axis.frame import axis_frame
+    >>> frame = axis_frame(Alignment(np.array([[0.0, 0.0, 10.0], [50.0, 0.0, 10.0]])))
+    >>> box = np.ones((4, 4), bool)
+    >>> derived = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, anchor_xyz=(20.0, -1.0, 8.0))
+    >>> [round(v, 3) for v in anchored_in(derived, frame).anchor]  # (t, h): right of the axis, under it
+    [1.0, -2.0]
+    """
     if template.anchor_xyz is None or template.view != "cross":
         return template
     _, t, h = frame.to_sth(np.array([template.anchor_xyz]))[0]
@@ -186,15 +213,26 @@ def anchored_in(template: Template, frame: AxisFrame) -> Template:
 
 def check_template_size(template: Template, config: SegmentConfig) -> None:
     """Refuse a template that, at the section pixel size, would be larger than
-    ``config.max_template_pixels``, before it is rescaled."""
+    ``config.section.max_template_pixels``, before it is rescaled.
+
+    >>> import numpy as np
+    >>> box = np.ones((40, 40), bool)
+    >>> pier = Template(box.astype(np.uint8) * 255, box, "pier", 0.1, name="pier")
+    >>> check_template_size(pier, SegmentConfig())
+    >>> from bridgetwin.segment.config import SectionConfig
+    >>> check_template_size(pier, SegmentConfig(section=SectionConfig(max_template_pixels=1000)))
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.TemplateError: template pier: 40 x 40 px is more than max_template_pixels (1,000); ...
+    """
     h, w = template.image.shape
-    scale = template.pixel_size / config.pixel_size
+    scale = template.pixel_size / config.section.pixel_size
     scaled = float(h) * float(w) * scale * scale
-    if scaled > config.max_template_pixels:
-        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.pixel_size:g} m,"
+    if scaled > config.section.max_template_pixels:
+        at = "" if scale == 1 else f", {scaled:,.0f} px at the section pixel size {config.section.pixel_size:g} m,"
         raise TemplateError(
             f"template {template.name}: {h} x {w} px{at} is more than max_template_pixels "
-            f"({config.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
+            f"({config.section.max_template_pixels:,}); cut a smaller window around the element, or raise pixel_size"
         )
 
 
@@ -210,8 +248,14 @@ def segment_cloud(
 
     alignment : the bridge axis; None = estimate it from the cloud
     decisions : match key -> accepted?, for uncertain matches a person has reviewed; the
-        others follow ``config.uncertain`` ("ask" keeps them, pending review)
+        others follow ``config.match.uncertain`` ("ask" keeps them, pending review)
     Points not matched stay unlabeled (class 0); the cloud's own labels are replaced.
+
+    >>> from bridgetwin.synth.run import synthesize  # doctest: +SKIP
+    >>> made = synthesize("demo")  # doctest: +SKIP
+    >>> result = segment_cloud(made.cloud, made.templates, made.bridge.alignment)  # doctest: +SKIP
+    >>> sorted(set(result.cloud.classes.values()))[:3]  # doctest: +SKIP
+    ['abutment', 'bearing', 'box_girder']
     """
     cloud.require_points("segmentation")
     if not templates:
