@@ -181,6 +181,10 @@ def sidecar_cases() -> list[object]:
         {"scale": [0, 1]}, {"scale": [1]}, {"scale": [2, 1]}, {"scale": None}, {"scale": [1, inf]},
         {"anchor": [1]}, {"anchor": 5}, {"anchor": [nan, 0]}, {"anchor": ["a", "b"]}, {"anchor": {"t": 1}},
         {"offset": "x"}, {"offset": nan}, {"offset": [1]}, {"offset": inf},
+        {"section": 5}, {"section": []}, {"section": [[]]}, {"section": [[[[0, 0], [1, 0]]]]},
+        {"section": [[[[0, 0], [1, 0], [1, nan]]]]}, {"section": [[[[0, 0], [1, 0], [1, "a"]]]]},
+        {"section": [[[0, 0], [1, 0], [1, 1]]]}, {"section": [[[[0, 0, 0], [1, 0, 0], [1, 1, 0]]]]},
+        {"section": [[[[0, 0], [1, 0], [1, 1]]]] * 1001},
     ]
 
 

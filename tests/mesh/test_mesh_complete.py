@@ -118,3 +118,25 @@ def test_a_long_element_drifting_off_the_axis_is_registered_piece_by_piece(rng):
     pick = xyz[rng.choice(len(xyz), 5000, replace=False)]
     assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.03
     assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * np.ptp(sth[:, 0]), rel=0.04)
+
+
+def test_a_layer_thinner_than_a_pixel_keeps_its_design_thickness_from_the_exact_section(rng):
+    """A pavement 8 cm thick seen only from above: its mask (one 10 cm row, grown for
+    matching) cannot say how thick it is; the template's exact design section can."""
+    axis = curved_axis()
+    count, length = 40000, 10.0
+    sth = np.column_stack([rng.uniform(0, length, count), rng.uniform(-2.0, 2.0, count),
+                           rng.normal(0.0, 0.003, count)])
+    mask = np.zeros((6, 45), bool)
+    mask[1:4, 1:43] = True  # the layer's row (h 0 to -0.1 m) grown by a pixel
+    layer = np.array([[0.2, -0.2], [4.2, -0.2], [4.2, -0.28], [0.2, -0.28]])  # from the corner (-2.2, 0.2)
+    true_volume = 4.0 * 0.08 * np.ptp(sth[:, 0])
+    volumes = {}
+    for name, section in (("mask", None), ("exact", ((layer,),))):
+        template = Template(mask.astype(np.uint8) * 255, mask, "pavement", PX, anchor=(-2.2, 0.2), name=name,
+                            section=section)
+        result = mesh_instance(axis.from_sth(sth), "pavement", 1, "sweep", axis, SweepHint(template=template))
+        assert result.ok and is_watertight(result.mesh)
+        volumes[name] = mesh_volume(result.mesh)
+    assert volumes["exact"] == pytest.approx(true_volume, rel=0.02)
+    assert abs(volumes["mask"] / true_volume - 1) > 0.1  # the mask alone is a pixel off

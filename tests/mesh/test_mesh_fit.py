@@ -80,6 +80,23 @@ def test_an_edge_whose_points_bend_is_split_at_the_bend(rng):
     assert report.splits >= 1 and not report.kept_template
     ridge = fitted[0].outer[np.argmax(fitted[0].outer[:, 1])]
     assert ridge == pytest.approx([0.0, 1.3], abs=0.03)
+    # an exact design section has no merged faces: its edges move, its corners stay its own
+    exact, report = fit_profiles_to_points(profiles, th, 0.1, MeshConfig(fit=FitConfig(fit_max_turn_deg=30.0)),
+                                           exact=True)
+    assert report.splits == 0 and len(exact[0].outer) == len(profiles[0].outer)
+
+
+def test_the_exact_design_section_of_a_barrier_is_swept_onto_its_points(rng):
+    axis = curved_axis()
+    sth = scanned_faces(BARRIER, rng)
+    drawn = drawn_template(BARRIER, 0.10)
+    t0, h0 = drawn.anchor
+    exact = Template(drawn.image, drawn.mask, "road_divider", 0.10, anchor=drawn.anchor, name="exact",
+                     section=((BARRIER - (t0, h0),),))
+    result = mesh_instance(axis.from_sth(sth), "road_divider", 1, "sweep", axis, SweepHint(template=exact))
+    assert result.ok and is_watertight(result.mesh)
+    assert mesh_volume(result.mesh) == pytest.approx(shapely.Polygon(BARRIER).area * LENGTH, rel=0.01)
+    assert point_mesh_distance(axis.from_sth(sth[:5000]), result.mesh.vertices, result.mesh.faces).mean() < 0.004
 
 
 def test_a_void_no_scanner_sees_keeps_the_templates_outline(rng):

@@ -1,6 +1,7 @@
 from dataclasses import replace
 
 import numpy as np
+import pytest
 
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import MatchConfig, SegmentConfig
@@ -129,3 +130,19 @@ def test_a_wall_across_the_section_is_not_tried_cut_off():
     assert len(variants(template, 0.1, config)) == 1  # 9.1 m wide: its height is its own
     narrow = replace(config, match=replace(config.match, foot_crop_width=10.0))
     assert len(variants(template, 0.1, narrow)) == 3
+
+
+def test_a_mirrored_template_carries_its_design_section_mirrored_with_it():
+    from bridgetwin.segment.match import mirror_template
+
+    mask = np.zeros((4, 10), bool)
+    mask[1:3, 1:4] = True  # the element at the left of its window
+    ring = np.array([[0.1, -0.1], [0.4, -0.1], [0.4, -0.3], [0.1, -0.3]])
+    template = Template(mask.astype(np.uint8) * 255, mask, "bearing", 0.1, anchor=(-3.0, 0.5), section=((ring,),))
+    mirrored = mirror_template(template)
+    assert mirrored.anchor == pytest.approx((2.0, 0.5))
+    (outer,), = mirrored.section
+    # in the frame both ways: right of the axis at t = 2.6 .. 2.9, the mirror of -2.9 .. -2.6
+    assert sorted(outer[:, 0] + mirrored.anchor[0]) == pytest.approx(sorted(-(ring[:, 0] + template.anchor[0])))
+    cols = np.flatnonzero(mirrored.mask.any(axis=0))
+    assert (cols.min() * 0.1, (cols.max() + 1) * 0.1) == pytest.approx((outer[:, 0].min(), outer[:, 0].max()))

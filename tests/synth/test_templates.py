@@ -121,6 +121,29 @@ def test_templates_survive_a_write_and_read(templates, tmp_path):
         assert np.array_equal(back[name].mask, t.mask)
         assert back[name].anchor == pytest.approx(t.anchor)
         assert back[name].class_name == t.class_name
+        assert (back[name].section is None) == (t.section is None)
+        if t.section is not None:
+            assert len(back[name].section) == len(t.section)
+            for mine, theirs in zip(back[name].section, t.section):
+                assert all(np.allclose(a, b, atol=1e-6) for a, b in zip(mine, theirs))
+
+
+def test_the_exact_sections_are_the_elements_own_within_their_windows(templates, bridge):
+    def area(t):
+        return sum(Polygon(outer, holes).area for outer, *holes in t.section)
+
+    outer, cell = girder_profile(bridge.params)
+    girder = templates["box_girder"]
+    assert len(girder.section) == 1 and len(girder.section[0]) == 2  # the box and its hollow cell
+    assert area(girder) == pytest.approx(Polygon(outer).area - Polygon(cell).area, rel=1e-3)
+    pavement = templates["pavement"]
+    heights = np.concatenate([r[:, 1] for p in pavement.section for r in p])
+    assert np.ptp(heights) == pytest.approx(bridge.params.pavement_thickness, abs=0.02)  # the cross-fall adds a little
+    pier = templates["pier"]
+    height, width = np.array(pier.mask.shape) * pier.pixel_size
+    every = np.concatenate([r for p in pier.section for r in p])
+    assert every[:, 0].min() >= -1e-9 and every[:, 0].max() <= width + 1e-9  # cut to the window
+    assert every[:, 1].max() <= 1e-9 and every[:, 1].min() >= -height - 1e-9
 
 
 def test_a_non_positive_pixel_size_raises_a_parameter_error(bridge):

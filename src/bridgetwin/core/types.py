@@ -231,6 +231,26 @@ class SectionImage:
         return t, h
 
 
+def _checked_section(section, name: str) -> tuple[tuple[np.ndarray, ...], ...]:
+    """``section`` as a tuple of polygons of (K, 2) float64 rings; TemplateError when a
+    ring is not K >= 3 finite points or a polygon has no ring."""
+    from bridgetwin.core.errors import TemplateError
+
+    polygons = []
+    for polygon in section:
+        rings = tuple(np.asarray(ring, dtype=np.float64) for ring in polygon)
+        if not rings or any(r.ndim != 2 or r.shape[0] < 3 or r.shape[1] != 2 or not np.isfinite(r).all()
+                            for r in rings):
+            raise TemplateError(
+                f"template {name}: every polygon of its design section must be rings of at least 3 finite "
+                "(right, up) points; draw the section again"
+            )
+        polygons.append(rings)
+    if not polygons:
+        raise TemplateError(f"template {name}: its design section has no polygon; leave it out instead")
+    return tuple(polygons)
+
+
 @dataclass(frozen=True, eq=False)
 class Template:
     """An element template: its expected look in a section image.
@@ -253,6 +273,13 @@ class Template:
         from a scan: the segmentation re-expresses the anchor in the frame of the axis it
         uses, so a template derived with one axis is looked for in the right place with
         another (an estimated axis, then a design axis at another height)
+    section : the element's exact design section, when the template was drawn from the
+        design (``bridgetwin synth`` writes it; a derived template has none): polygons,
+        each (outer ring, hole rings ...), every ring (K >= 3, 2) float64 metres from the
+        template's top-left corner, right and up (h <= 0 below the corner); a cross view
+        in (t, h), a longitudinal one in (station, h). The mesh stage builds hidden faces
+        from it instead of from the mask, whose pixels are coarser than a pavement is
+        thick. None = only the mask knows the section
     """
 
     image: np.ndarray
@@ -267,6 +294,7 @@ class Template:
     anchor: tuple[float, float] | None = None
     offset: float | None = None
     anchor_xyz: tuple[float, float, float] | None = None
+    section: tuple[tuple[np.ndarray, ...], ...] | None = None
 
     def __post_init__(self) -> None:
         from bridgetwin.core.errors import TemplateError
@@ -290,3 +318,5 @@ class Template:
             )
         object.__setattr__(self, "image", image)
         object.__setattr__(self, "mask", mask)
+        if self.section is not None:
+            object.__setattr__(self, "section", _checked_section(self.section, self.name))

@@ -172,6 +172,38 @@ def optional(check: Check) -> Check:
     return wrapped
 
 
+def polygons(*, max_polygons: int = 1000, max_rings: int = 1000, max_points: int = 100_000) -> Check:
+    """A list of polygons, each a list of rings (the outer one first, then its holes),
+    each ring a list of at least 3 points of 2 finite numbers: GeoJSON's polygon
+    coordinates. Sizes beyond the bounds are refused (a file is not read into memory
+    without end). Returns a tuple of polygons of tuples of ((x, y), ...) rings."""
+    expected = ("a list of polygons, each a list of rings of at least 3 [x, y] points "
+                f"(at most {max_polygons} polygons, {max_rings} rings each, {max_points} points a ring)")
+    one = number()
+
+    def ring(value: object) -> tuple[tuple[float, float], ...]:
+        if not isinstance(value, list) or not 3 <= len(value) <= max_points:
+            raise Wrong(expected)
+        if not all(isinstance(p, list) and len(p) == 2 for p in value):
+            raise Wrong(expected)
+        return tuple((one(p[0]), one(p[1])) for p in value)
+
+    def check(value: object) -> tuple:
+        if not isinstance(value, list) or not 1 <= len(value) <= max_polygons:
+            raise Wrong(expected)
+        try:
+            out = []
+            for polygon in value:
+                if not isinstance(polygon, list) or not 1 <= len(polygon) <= max_rings:
+                    raise Wrong(expected)
+                out.append(tuple(ring(r) for r in polygon))
+            return tuple(out)
+        except Wrong:
+            raise Wrong(expected) from None
+
+    return check
+
+
 def class_table(value: object) -> dict[int, str]:
     """A class table: an object of class ids 0-255 (written as decimal strings) to
     non-empty names, e.g. ``{"1": "pier"}``."""

@@ -6,8 +6,10 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 ``expected_count`` (int or null), ``rotation_deg`` ([min, max], default [0, 0]),
 ``scale`` ([min, max], default [1, 1]), ``anchor`` ([t, h] of the top-left corner or null),
 ``offset`` (a longitudinal template's slab offset t in metres, or null), ``anchor_xyz``
-([x, y, z] of the anchor in the project CRS for a derived template, or null).
-:data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
+([x, y, z] of the anchor in the project CRS for a derived template, or null), ``section``
+(the exact design section: GeoJSON-style polygons, each [outer ring, hole rings ...], in
+metres from the top-left corner, right and up; a design template carries it, a cut or
+derived one does not). :data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
 """
 
 from __future__ import annotations
@@ -32,6 +34,7 @@ from bridgetwin.io.schema import (
     numbers,
     optional,
     parse_metadata,
+    polygons,
     text,
 )
 
@@ -88,6 +91,7 @@ SIDECAR: Spec = {
     "anchor": optional(numbers(2)),
     "offset": optional(number()),
     "anchor_xyz": optional(numbers(3)),
+    "section": optional(polygons()),
 }
 
 
@@ -130,6 +134,7 @@ def read_template(sidecar: str | Path) -> Template:
         anchor=meta.get("anchor"),
         offset=meta.get("offset"),
         anchor_xyz=meta.get("anchor_xyz"),
+        section=meta.get("section"),
     )
 
 
@@ -177,6 +182,8 @@ def write_template(template: Template, folder: str | Path, overwrite: bool = Tru
         "offset": template.offset,
         "anchor_xyz": None if template.anchor_xyz is None else list(template.anchor_xyz),
     }
+    if template.section is not None:
+        meta["section"] = [[np.round(ring, 6).tolist() for ring in polygon] for polygon in template.section]
     for suffix, image in ((".png", template.image), (".mask.png", template.mask.astype(np.uint8) * 255)):
         with atomic_path(folder / f"{stem}{suffix}") as tmp:
             if not cv2.imwrite(str(tmp), image):

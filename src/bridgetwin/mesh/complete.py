@@ -70,6 +70,29 @@ def _thickest_shrink(mask: np.ndarray) -> float:
     return max(float(inside.max()) - 1.0, 0.0)
 
 
+def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, resolution: float, cap: float,
+                   sample: int = 1000) -> np.ndarray:
+    """(2,) the shift within a cell of ``start`` (metres) whose outline lies closest to
+    the points ``th`` (N, 2) by exact distances (root mean square, capped at ``cap``),
+    to an eighth of ``resolution``: the distance field's cells are a centimetre, and a
+    hidden face keeps its design distance to the seen one only as well as the seen one
+    is placed (a pavement 8 cm thick is 12 % off by a centimetre)."""
+    import shapely
+
+    boundary = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).boundary for p in profiles])
+    shapely.prepare(boundary)
+    pick = th if len(th) <= sample else th[np.random.default_rng(1).choice(len(th), sample, replace=False)]
+    best = np.asarray(start, dtype=np.float64)
+    for step in (resolution / 2, resolution / 8):
+        offsets = np.arange(-2, 3) * step
+        grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
+        scores = [float(np.sqrt(np.mean(np.minimum(shapely.distance(
+            shapely.points(pick[:, 0] - shift[0], pick[:, 1] - shift[1]), boundary), cap) ** 2)))
+            + 1e-3 * float(np.hypot(*shift)) for shift in grid]
+        best = grid[int(np.argmin(scores))]
+    return best
+
+
 class Registration(NamedTuple):
     """Where the design section fits the points: ``anchor`` (t, h) metres, the
     ``shift`` from the start (metres), the capped rms distance ``score`` there and
@@ -85,7 +108,9 @@ class Registration(NamedTuple):
 def design_shrink(template: Template, config: MeshConfig) -> float:
     """Pixels the template's outline is moved inward to lie on the design faces:
     ``completion_shrink``, or less for a part so thin that it would vanish
-    (:func:`_thickest_shrink`)."""
+    (:func:`_thickest_shrink`); none for an exact design section."""
+    if template.section is not None:
+        return 0.0
     return min(config.design.completion_shrink, _thickest_shrink(template.mask))
 
 
@@ -127,6 +152,7 @@ def register_anchor(
         score = _scores(field, t0, h0, resolution, pick, grid, config.design.completion_cap) \
             + 1e-3 * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
+    best = _refined_shift(profiles, pick, best, resolution, config.design.completion_cap)
     final, unmoved = (float(v) for v in _scores(field, t0, h0, resolution, pick, np.array([best, [0.0, 0.0]]),
                                                  config.design.completion_cap))
     return Registration((float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)),

@@ -1,10 +1,11 @@
 """Small elements (bearings) as their design solid.
 
 A bearing is seen by a few dozen points on its side faces; a hull of them is a sliver.
-Its design is known: the cross-section template's mask gives its width across the axis
-and its height, the elevation template's mask (if there is one) its length along the
-axis. The solid is that section carried along the axis over that length, so the axis
-orients it. Its size is the design's: the mask less the pixels it was grown by for matching (``completion_shrink`` each side). Its place is
+Its design is known: the cross-section template's design section (or, without one, its
+mask) gives its width across the axis and its height, the elevation template's (if there
+is one) its length along the axis. The solid is that section carried along the axis over
+that length, so the axis orients it. Its size is the design's: the exact section, or the
+mask less the pixels it was grown by for matching (``completion_shrink`` each side). Its place is
 where its faces meet the points best (:func:`_box_centre`), so a few points of the pier
 or girder lent to it by labeling do not pull it. With ``design_seen_share`` below 1, a
 direction the points span at least that share of is sized by their range instead
@@ -13,43 +14,65 @@ direction the points span at least that share of is sized by their range instead
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh, Template
 from bridgetwin.mesh.config import MeshConfig
-from bridgetwin.mesh.profile import Profile, profiles_from_mask, sweep_mesh
+from bridgetwin.mesh.profile import Profile, profiles_from_mask, profiles_from_section, sweep_mesh
 
-def _centred_anchor(mask: np.ndarray, pixel_size: float, u: float, h: float) -> tuple[float, float]:
-    """(u, h) of the top-left corner of ``mask`` that puts its pixels' bounding box
-    centre at (u, h), metres."""
-    rows, cols = np.nonzero(mask)
-    if len(rows) == 0:
-        raise MeshError("design solid: the template's mask is empty")
-    cu = 0.5 * (cols.min() + cols.max() + 1) * pixel_size
-    ch = 0.5 * (rows.min() + rows.max() + 1) * pixel_size
-    return u - cu, h + ch
+class _Outline(NamedTuple):
+    """A template's element outline with its top-left corner at (0, 0): ``profiles``,
+    the ``grown`` margin each side that is not the element (metres: a mask is drawn grown
+    for matching, an exact design section is not) and the ``least`` size it keeps."""
+
+    profiles: list[Profile]
+    grown: float
+    least: float
 
 
-def _sized(mask: np.ndarray, pixel_size: float, anchor: tuple[float, float], span: np.ndarray,
+def _outline(template: Template, config: MeshConfig) -> _Outline:
+    """The exact design section of ``template`` when it has one, else its mask's outline
+    less ``completion_shrink`` pixels each side (masks hold the pixels the outline passes
+    through and one more, 1.5 px each side on average)."""
+    if template.section is not None:
+        return _Outline(profiles_from_section(template.section, (0.0, 0.0)), 0.0, 0.0)
+    profiles = profiles_from_mask(template.mask, template.pixel_size, (0.0, 0.0), config.sweep.profile_epsilon, 0.0)
+    if not profiles:
+        raise MeshError(f"design solid: the mask of template {template.name} gives no outline")
+    return _Outline(profiles, config.design.completion_shrink * template.pixel_size, template.pixel_size)
+
+
+def _bounds(profiles: list[Profile]) -> tuple[np.ndarray, np.ndarray]:
+    ring = np.concatenate([p.outer for p in profiles])
+    return ring.min(axis=0), ring.max(axis=0)
+
+
+def _centred_anchor(outline: _Outline, u: float, h: float) -> tuple[float, float]:
+    """(u, h) of the top-left corner of ``outline`` that puts its bounding box centre at
+    (u, h), metres."""
+    low, high = _bounds(outline.profiles)
+    middle = 0.5 * (low + high)
+    return float(u - middle[0]), float(h - middle[1])
+
+
+def _sized(outline: _Outline, anchor: tuple[float, float], span: np.ndarray,
            config: MeshConfig) -> tuple[list[Profile], np.ndarray]:
-    """The profiles of ``mask`` scaled about their centre to the size the points show.
+    """The profiles of ``outline``, its corner at ``anchor``, scaled about their centre to
+    the size the points show.
 
     span : (2,) metres, the points' range in (u, h). Per direction the size is the
     points' range where they span at least ``design_seen_share`` of the design's less
-    ``completion_shrink`` pixels each side (a face across it was seen; never more than
-    the design), else the design's less those pixels (masks are drawn grown for
-    matching). Returns the profiles and the (2,) size, metres."""
-    profiles = profiles_from_mask(mask, pixel_size, anchor, config.sweep.profile_epsilon, 0.0)
-    if not profiles:
-        raise MeshError("design solid: the template's mask gives no outline")
-    ring = np.concatenate([p.outer for p in profiles])
-    low, high = ring.min(axis=0), ring.max(axis=0)
+    the grown margin each side (a face across it was seen; never more than the design),
+    else the design's less that margin. Returns the profiles and the (2,) size, metres."""
+    shift = np.asarray(anchor, dtype=np.float64)
+    profiles = [Profile(p.outer + shift, tuple(h + shift for h in p.holes)) for p in outline.profiles]
+    low, high = _bounds(profiles)
     design = high - low
-    # the element without the grown pixels: masks hold the pixels the outline passes
-    # through and one more (``completion_shrink``, 1.5 px, each side on average)
-    drawn = np.maximum(design - 2 * config.design.completion_shrink * pixel_size, pixel_size)
+    drawn = np.maximum(design - 2 * outline.grown, outline.least)
     seen = span >= config.design.design_seen_share * drawn
     size = np.where(seen, np.minimum(span, drawn), drawn)
     middle, factor = 0.5 * (low + high), size / design
@@ -109,12 +132,13 @@ def design_solid(
     low, high = np.quantile(sth, config.design.design_range_quantiles, axis=0)
     # n points spread evenly over a face span (n - 1) / (n + 1) of it on average
     centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
-    anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
-    profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
+    outline = _outline(section, config)
+    anchor = _centred_anchor(outline, centre[1], centre[2])
+    profiles, size = _sized(outline, anchor, span[1:], config)
     along, length = "points' station range", float(span[0])
     if elevation is not None:
-        s_anchor = _centred_anchor(elevation.mask, elevation.pixel_size, centre[0], centre[2])
-        _, side_size = _sized(elevation.mask, elevation.pixel_size, s_anchor, span[[0, 2]], config)
+        side = _outline(elevation, config)
+        _, side_size = _sized(side, _centred_anchor(side, centre[0], centre[2]), span[[0, 2]], config)
         length = float(side_size[0])
         along = f"elevation template {elevation.name}, {length:.3f} m"
     if length < section.pixel_size:  # one face seen: its noise is no length
@@ -123,8 +147,7 @@ def design_solid(
     # the solid of design size goes where its faces meet the points best (a few points
     # of the pier or girder lent to it by labeling do not pull its centre)
     centre = _box_centre(sth, centre, 0.5 * np.array([length, size[0], size[1]]), config)
-    anchor = _centred_anchor(section.mask, section.pixel_size, centre[1], centre[2])
-    profiles, size = _sized(section.mask, section.pixel_size, anchor, span[1:], config)
+    profiles, size = _sized(outline, _centred_anchor(outline, centre[1], centre[2]), span[1:], config)
     s0, s1 = float(centre[0] - length / 2), float(centre[0] + length / 2)
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)
     misfit = _misfit(xyz, mesh)

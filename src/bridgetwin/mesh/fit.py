@@ -123,7 +123,8 @@ def _bend(q: np.ndarray, c: np.ndarray, d: np.ndarray, bins: int, tolerance: flo
 
 
 def fit_profiles_to_points(
-    profiles: list[Profile], th: np.ndarray, pixel_size: float, config: MeshConfig = MeshConfig()
+    profiles: list[Profile], th: np.ndarray, pixel_size: float, config: MeshConfig = MeshConfig(),
+    exact: bool = False,
 ) -> tuple[list[Profile], FitReport]:
     """The template ``profiles`` with their outline edges fitted to the points.
 
@@ -131,6 +132,10 @@ def fit_profiles_to_points(
     th : (N, 2) float64, (t, h) metres, the instance's points projected along the axis
     pixel_size : the template's pixel, metres; the staircase tolerance and the band within
         which points count as lying on an edge are multiples of it (``fit_*`` of MeshConfig)
+    exact : the profiles are the exact design section, not a traced mask: no staircase
+        to simplify and no merged faces to split, so the edges are only moved onto their
+        points (splitting one at a bend of points another element lent it takes a piece
+        out of a guardrail)
     Returns the fitted profiles (the template ones where the fit fails) and a report.
     """
     import shapely
@@ -152,7 +157,7 @@ def fit_profiles_to_points(
         for ring in [profile.outer, *profile.holes]:
             ring = np.asarray(ring, dtype=np.float64)
             seen = _nearest_segment(th, ring, np.roll(ring, -1, axis=0))[1] <= band
-            if seen.sum() >= config.fit.fit_min_points:
+            if seen.sum() >= config.fit.fit_min_points and not exact:
                 # only rings with points on them lose their pixel staircases; a ring no
                 # scanner saw (a void) keeps the template's outline exactly
                 simple = np.asarray(shapely.LinearRing(ring).simplify(tolerance).coords)[:-1]
@@ -187,7 +192,7 @@ def fit_profiles_to_points(
                     normal = np.array([-d[1], d[0]])
                     residuals.append(np.abs((q[keep] - c) @ normal))
                     fitted_count += 1
-                    if not last:
+                    if not last and not exact:
                         bend = _bend(q[keep], c, d, config.fit.fit_split_bins, config.fit.fit_split_tolerance)
             lines.append(line)
             bends.append(bend)

@@ -173,7 +173,8 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
     if config.fit.fit_profile:
-        fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
+        fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config,
+                                                exact=template.section is not None)
         source += f"; {report.describe()}"
     if config.design.complete_from_design:
         try:

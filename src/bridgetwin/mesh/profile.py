@@ -105,11 +105,34 @@ def _to_pixel_edges(outer: np.ndarray, holes: list[np.ndarray], pixel_size: floa
     return Profile(outer, holes)
 
 
-def profiles_from_template(template: Template, epsilon: float, anchor=None, shrink: float = 0.0) -> list[Profile]:
-    """Profiles of a cross-section template's element mask, in the axis frame.
+def profiles_from_section(section, anchor: tuple[float, float]) -> list[Profile]:
+    """The exact design section of a template (:attr:`Template.section`: polygons of rings
+    in metres from its top-left corner, right and up) placed with that corner at
+    ``anchor`` (t, h), outer rings counter-clockwise.
 
-    shrink : pixels by which the outline is moved inward (masks drawn grown for
-        matching); done on the polygon, so thin (one or two pixel) parts survive.
+    >>> ring = np.array([[0.0, -0.2], [4.0, -0.2], [4.0, -0.28], [0.0, -0.28]])
+    >>> [round(p.area, 3) for p in profiles_from_section(((ring,),), (-2.0, 0.1))]
+    [0.32]
+    """
+    from shapely.geometry import Polygon
+    from shapely.geometry.polygon import orient
+
+    shift = np.asarray(anchor, dtype=np.float64)
+    profiles = []
+    for outer, *holes in section:
+        polygon = orient(Polygon(outer + shift, [h + shift for h in holes]), sign=1.0)
+        profiles.append(Profile(np.asarray(polygon.exterior.coords)[:-1],
+                                tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors)))
+    return profiles
+
+
+def profiles_from_template(template: Template, epsilon: float, anchor=None, shrink: float = 0.0) -> list[Profile]:
+    """Profiles of a cross-section template's element, in the axis frame: its exact design
+    section when it has one (:func:`profiles_from_section`), else the outline of its mask.
+
+    shrink : pixels by which a mask's outline is moved inward (masks drawn grown for
+        matching); done on the polygon, so thin (one or two pixel) parts survive. An
+        exact section is not moved.
 
     anchor : (t, h) of the template's top-left corner where it matched; defaults to the
         template's design anchor. Raises :class:`ParameterError` if neither is known.
@@ -121,6 +144,8 @@ def profiles_from_template(template: Template, epsilon: float, anchor=None, shri
         )
     if template.view != "cross":
         raise ParameterError(f"sweep: template {template.name} is a {template.view} view; a cross view is needed")
+    if template.section is not None:
+        return profiles_from_section(template.section, anchor)
     return profiles_from_mask(template.mask, template.pixel_size, anchor, epsilon, shrink)
 
 
@@ -301,6 +326,8 @@ def fit_template_profiles(
     """
     import shapely
 
+    if template.section is not None:
+        shrinks = (0.0,)  # an exact design section is not moved
     rng = np.random.default_rng(0)
     pick = sth if len(sth) <= sample else sth[rng.choice(len(sth), sample, replace=False)]
     points = shapely.points(pick[:, 1], pick[:, 2])

@@ -472,14 +472,15 @@ def offset_allowed(image: SectionImage, pad: int, template: Template, width: int
 
 
 def mirror_template(template: Template) -> Template:
-    """The template flipped left to right across the bridge axis: image and mask
-    mirrored, anchor moved to the mirror of its window (offset t -> -t)."""
-    anchor = None
-    if template.anchor is not None:
-        width = template.image.shape[1] * template.pixel_size
-        anchor = (-(template.anchor[0] + width), template.anchor[1])
+    """The template flipped left to right across the bridge axis: image, mask and design
+    section mirrored, anchor moved to the mirror of its window (offset t -> -t)."""
+    width = template.image.shape[1] * template.pixel_size
+    anchor = None if template.anchor is None else (-(template.anchor[0] + width), template.anchor[1])
+    section = None if template.section is None else tuple(
+        tuple(np.column_stack([width - ring[::-1, 0], ring[::-1, 1]]) for ring in polygon)
+        for polygon in template.section)
     return replace(template, image=np.fliplr(template.image).copy(), mask=np.fliplr(template.mask).copy(),
-                   anchor=anchor)
+                   anchor=anchor, section=section)
 
 
 def is_one_sided(template: Template) -> bool:

@@ -167,6 +167,42 @@ def _filled_mask(frame, section, element: ElementMesh, window: _Window, pixel, c
     return mask > 0
 
 
+def _rings(geometry) -> tuple[tuple[np.ndarray, ...], ...]:
+    """The polygons of a shapely geometry as (outer, holes ...) rings of (K, 2) points."""
+    parts = getattr(geometry, "geoms", [geometry])
+    return tuple((np.asarray(g.exterior.coords)[:-1], *(np.asarray(h.coords)[:-1] for h in g.interiors))
+                 for g in parts if g.geom_type == "Polygon" and not g.is_empty and g.area > 0)
+
+
+def _design_section(area, window: _Window, pixel: float) -> tuple[tuple[np.ndarray, ...], ...] | None:
+    """The exact section ``area`` (a shapely polygon in (t, h) or (station, h)) within
+    ``window``, as :attr:`Template.section` (metres from the window's top-left corner)."""
+    import shapely
+    from shapely.geometry import box
+
+    height, width = window.shape
+    inside = area.intersection(box(window.t0, window.h0 - height * pixel, window.t0 + width * pixel, window.h0))
+    moved = shapely.affinity.translate(inside, -window.t0, -window.h0)
+    return _rings(moved) or None
+
+
+def _cut_area(section: _Section, name: str):
+    """The area an element's section outline encloses (its voids left out)."""
+    import shapely
+    from shapely.geometry import MultiLineString
+
+    return shapely.build_area(MultiLineString([tuple(map(tuple, s)) for s in section.segments[name]]))
+
+
+def _side_area(frame: AxisFrame, element: ElementMesh):
+    """The element's side view: its faces projected onto (station, h), merged."""
+    import shapely
+
+    sth = frame.to_sth(element.vertices)[:, [0, 2]]
+    triangles = shapely.polygons(sth[element.faces])
+    return shapely.union_all(triangles[shapely.area(triangles) > 1e-12]).buffer(0)
+
+
 def _bounds(section: _Section, name: str) -> tuple[float, float, float, float]:
     points = section.segments[name].reshape(-1, 2)
     return points[:, 0].min(), points[:, 0].max(), points[:, 1].min(), points[:, 1].max()
@@ -406,7 +442,8 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
         size = 2 * config.elevation_mask_dilation + 1
         mask = cv2.dilate(mask, np.ones((size, size), np.uint8))
     return Template(image, mask > 0, element.class_name, pixel, view="longitudinal", name=name,
-                    anchor=(window.t0, window.h0), offset=offset)
+                    anchor=(window.t0, window.h0), offset=offset,
+                    section=_design_section(_side_area(frame, element), window, pixel))
 
 
 def design_templates(
@@ -419,7 +456,9 @@ def design_templates(
     pixel_size : metres per pixel, > 0
     Each template's image is the occupancy of all section outlines (elements and ground) in
     its window, 255 on outlines; its mask is the filled section of the target element;
-    ``anchor`` is the (t, h) of the window's top-left corner at the template's station.
+    ``anchor`` is the (t, h) of the window's top-left corner at the template's station;
+    ``section`` is the element's exact section within the window (the mesh stage
+    completes hidden faces from it).
     """
     if config.pier_window not in ("shaft", "full"):
         raise ParameterError(
@@ -483,6 +522,7 @@ def design_templates(
                 name=spec.name,
                 expected_count=spec.expected_count,
                 anchor=(window.t0, window.h0),
+                section=_design_section(_cut_area(section, spec.element.name), window, pixel_size),
             )
         )
     bearings = bridge.of_class("bearing")
