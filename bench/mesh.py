@@ -55,13 +55,19 @@ def seen_share(truth, points: np.ndarray, reach: float = 0.06, sample: int = 400
 
 
 def scanned(preset: str, incomplete: float):
+    """The bridge of ``preset`` (a box-girder preset or a type of the family) and its scan,
+    with the preset's scan options as ``bridgetwin synth`` makes it (a box-girder preset
+    as this benchmark always scanned it)."""
     from bridgetwin.synth.bridge import build_bridge
     from bridgetwin.synth.params import PRESETS
+    from bridgetwin.synth.run import synthesize
     from bridgetwin.synth.scan import ScanConfig, simulate_scan
 
-    bridge = build_bridge(PRESETS[preset])
-    cloud = simulate_scan(bridge, ScanConfig(incomplete=incomplete))
-    return bridge, cloud
+    if preset in PRESETS:
+        bridge = build_bridge(PRESETS[preset])
+        return bridge, simulate_scan(bridge, ScanConfig(incomplete=incomplete))
+    made = synthesize(preset, scan_options={"incomplete": incomplete}, scan=True)
+    return made.bridge, made.cloud
 
 
 def segmented(bridge, cloud, templates, estimate_axis: bool = False):

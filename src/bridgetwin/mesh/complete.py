@@ -133,12 +133,45 @@ def register_anchor(
                         final, shrink, unmoved)
 
 
+def _seen_share(profiles: list[Profile], th: np.ndarray, k: int, config: MeshConfig) -> float:
+    """The largest share of the section's extent in coordinate ``k`` (0 = t, 1 = h) that
+    the points ``th`` (N, 2) span within one strip ``completion_strip`` wide across it.
+
+    Spanning the section's height overall is not seeing it: the points of a crowned slab
+    seen only from above span its crown, in every strip only its top. A face across the
+    direction shows the extent within its strip (a road divider's side, down to the
+    pavement it stands on)."""
+    from shapely.geometry import Polygon, box
+    from shapely.ops import unary_union
+
+    section = unary_union([Polygon(p.outer, list(p.holes)).buffer(0) for p in profiles])
+    other = 1 - k
+    edges = np.arange(th[:, other].min(), th[:, other].max() + config.completion_strip, config.completion_strip)
+    strip = np.clip(np.searchsorted(edges, th[:, other]) - 1, 0, max(len(edges) - 2, 0))
+    best = 0.0
+    for j in np.unique(strip):
+        own = th[strip == j, k]
+        if len(own) < config.fit_min_points:
+            continue
+        a, b = edges[j], edges[j] + config.completion_strip
+        window = box(-1e9, a, 1e9, b) if k == 0 else box(a, -1e9, b, 1e9)
+        part = section.intersection(window)
+        if part.is_empty:
+            continue
+        lo, hi = part.bounds[k], part.bounds[k + 2]
+        if hi > lo:
+            span = np.subtract(*np.quantile(own, [0.995, 0.005]))
+            best = max(best, float(span / (hi - lo)))
+    return best
+
+
 def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) -> tuple[list[Profile], list[str]]:
     """The design section cut to the points' extent where the points show it.
 
     th : (N, 2) float64 points, metres. In t and in h, where the points span at least
-    ``completion_seen_share`` of the section's extent (faces across that direction were
-    seen down to their end: a road divider's sides down to the pavement it stands on),
+    ``completion_seen_share`` of the section's extent within one strip across it
+    (:func:`_seen_share`: faces across that direction were seen down to their end: a
+    road divider's sides down to the pavement it stands on),
     the section is cut to the points' 0.5-99.5 % range grown by ``completion_margin``;
     elsewhere (a pavement seen only from above) the design's extent stays. The top is
     never cut: a hidden top carries another element (the pavement on the box girder),
@@ -151,7 +184,7 @@ def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) 
     every = np.concatenate([p.outer for p in profiles])
     d_low, d_high = every.min(axis=0), every.max(axis=0)
     low, high = np.quantile(th, [0.005, 0.995], axis=0)
-    seen = (high - low) >= config.completion_seen_share * (d_high - d_low)
+    seen = np.array([_seen_share(profiles, th, k, config) >= config.completion_seen_share for k in (0, 1)])
     cut_low = np.where(seen, np.maximum(d_low, low - config.completion_margin), d_low)
     cut_high = np.where(seen, np.minimum(d_high, high + config.completion_margin), d_high)
     cut_high[1] = d_high[1]

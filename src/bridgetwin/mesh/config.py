@@ -46,6 +46,11 @@ ACROSS_CLASSES: frozenset[str] = _KINDS.across
 #: across classes are then partitioned.
 STEPPED_CLASSES: frozenset[str] = _KINDS.stepped
 
+#: Classes along the axis that may be rails or a beam on posts standing apart (shape
+#: "along", ``bt:posted``): when their points show regularly repeating posts, the sweep
+#: meshes the continuous part and a box per post (:mod:`bridgetwin.mesh.posts`).
+POSTED_CLASSES: frozenset[str] = _KINDS.posted
+
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
 
 
@@ -170,7 +175,10 @@ class MeshConfig:
             no scanner sees (a pavement layer under its seen top); the element is then
             meshed from its points alone, with a warning
         completion_seen_share : the points show the element's extent in t or h where they
-            span at least this share of the design section's
+            span at least this share of the design section's, within one strip
+            ``completion_strip`` wide across that direction
+        completion_strip : width of those strips, metres (a face across the direction
+            lies in one)
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
@@ -261,6 +269,25 @@ class MeshConfig:
 
     Evaluation
         deviation_sample : points per instance used for point-to-mesh distances
+
+    Rails on posts (:mod:`bridgetwin.mesh.posts`, classes the ontology marks "posted";
+    group: sweep)
+        posts_cell : (t, h) cell of the section's occupancy, metres
+        posts_station_bin : the element is cut into stretches this long along the axis; a
+            cell's persistence is the share of stretches it holds a point in, metres (about
+            a tenth of a post spacing: a post fills one stretch in ten)
+        posts_continuous : cells at least this share of the highest persistence are the
+            continuous part (rails, a beam); the points more than a cell away from them
+            are post candidates
+        posts_gap : post candidates farther apart along the axis than this are different
+            posts, metres
+        posts_min_points : a post holds at least this many points
+        posts_max_length : a group of candidates longer than this along the axis is no
+            post (a stretch of something else), metres
+        posts_min_count : fewest posts; fewer, or posts at no regular spacing, and the
+            element is swept whole
+        posts_regularity : post distances may differ from a whole multiple of their
+            median distance by this share of it (a post left unseen between two)
     """
 
     outlier_neighbours: int = 8
@@ -366,6 +393,18 @@ class MeshConfig:
     baseline_max_points: int = 60000
 
     deviation_sample: int = 20000
+
+    # sweep: rails or a beam on posts (:mod:`bridgetwin.mesh.posts`, classes "posted")
+    posts_cell: float = 0.05
+    posts_station_bin: float = 0.25
+    posts_continuous: float = 0.3
+    posts_gap: float = 0.3
+    posts_min_points: int = 5
+    posts_max_length: float = 0.6
+    posts_min_count: int = 3
+    posts_regularity: float = 0.2
+    # sweep (completion from design)
+    completion_strip: float = 0.2
 
     def __post_init__(self) -> None:
         # every option is a length, a count, a share or a factor: none is negative

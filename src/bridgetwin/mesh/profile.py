@@ -60,8 +60,13 @@ def profiles_from_mask(
     if pixel_size <= 0:
         raise ParameterError(f"profile: pixel_size must be > 0 metres, got {pixel_size}")
     mask = np.asarray(mask, dtype=bool)
+    # a mask reaching the image's border is an element going on beyond it (a slab cut by
+    # the section image's bottom): the mask is carried on past the border, so moving the
+    # outline inward does not eat into it there, and the outline is cut back at the border
+    border = bool(mask[0].any() or mask[-1].any() or mask[:, 0].any() or mask[:, -1].any())
+    carry = int(np.ceil(max(shrink, 0.0))) + 2 if border else 0
     # pad, so outlines that touch the border close
-    image = np.pad(mask, 1).astype(np.uint8) * 255
+    image = np.pad(np.pad(mask, carry, mode="edge") if carry else mask, 1).astype(np.uint8) * 255
     contours, hierarchy = cv2.findContours(image, cv2.RETR_CCOMP, cv2.CHAIN_APPROX_SIMPLE)
     if hierarchy is None:
         return []
@@ -70,8 +75,8 @@ def profiles_from_mask(
 
     def ring(contour) -> np.ndarray:
         points = cv2.approxPolyDP(contour, eps_px, True)[:, 0, :] if eps_px > 0 else contour[:, 0, :]
-        col = points[:, 0].astype(np.float64) - 1  # undo the pad
-        row = points[:, 1].astype(np.float64) - 1
+        col = points[:, 0].astype(np.float64) - 1 - carry  # undo the pads
+        row = points[:, 1].astype(np.float64) - 1 - carry
         return np.column_stack([t0 + (col + 0.5) * pixel_size, h0 - (row + 0.5) * pixel_size])
 
     profiles = []
@@ -85,7 +90,27 @@ def profiles_from_mask(
             child = hierarchy[0][child][0]
         if len(contours[index]) >= 3:
             profiles.append(_to_pixel_edges(ring(contours[index]), holes, pixel_size, shrink))
-    return [p for p in profiles if p is not None]
+    profiles = [p for p in profiles if p is not None]
+    if carry:
+        height, width = mask.shape
+        profiles = _cut_to_window(profiles, (t0, h0 - height * pixel_size, t0 + width * pixel_size, h0))
+    return profiles
+
+
+def _cut_to_window(profiles: list[Profile], window: tuple[float, float, float, float]) -> list[Profile]:
+    """``profiles`` cut to the rectangle ``window`` (t0, h0, t1, h1), metres."""
+    from shapely.geometry import Polygon, box
+    from shapely.geometry.polygon import orient
+
+    out = []
+    for profile in profiles:
+        part = Polygon(profile.outer, list(profile.holes)).intersection(box(*window))
+        for piece in getattr(part, "geoms", [part]):
+            if piece.geom_type == "Polygon" and not piece.is_empty and piece.area > 0:
+                piece = orient(piece, sign=1.0)
+                out.append(Profile(np.asarray(piece.exterior.coords)[:-1],
+                                   tuple(np.asarray(h.coords)[:-1] for h in piece.interiors)))
+    return out
 
 
 def _to_pixel_edges(outer: np.ndarray, holes: list[np.ndarray], pixel_size: float, shrink: float = 0.0) -> Profile | None:

@@ -32,6 +32,7 @@ from bridgetwin.mesh.config import (
     AXIS_CLASSES,
     METHODS,
     POINT_PROFILE_CLASSES,
+    POSTED_CLASSES,
     SWEEP_CLASSES,
     MeshConfig,
 )
@@ -39,6 +40,7 @@ from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
+from bridgetwin.mesh.posts import posted_mesh, split_posts
 from bridgetwin.mesh.profile import (
     Profile,
     fit_template_profiles,
@@ -193,6 +195,14 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
     profiles, source, completion = None, "points", None
     template = None if hint is None else hint.template
+    split = split_posts(sth, config) if class_name in POSTED_CLASSES else None
+    if split is not None:  # rails on posts: a swept section would be a wall as high as the posts
+        mesh, params = posted_mesh(sth, axis, split, config, class_name, instance)
+        if template is not None:
+            params["template"] = {"name": template.name, "from": hint.source}
+        params["completion"] = {"template": None, "status": "points only",
+                                "shape": f"{params['rails']} rails and {params['posts']} posts from the points"}
+        return mesh, params
     if template is not None and mask_is_disk(template.mask, config):
         profiles, inliers, source = _circle_profiles(sth, template, hint.anchor, config)
         if inliers is not None:
@@ -453,7 +463,13 @@ def hints_from_templates(
             return template.anchor[0] + (cols.mean() + 0.5) * template.pixel_size
 
         best = min(own, key=lambda t: abs(mask_offset(t) - t_points))
-        hints[f"{name}_{number}"] = SweepHint(template=best, source="nearest offset", elevation=side)
+        anchor = None
+        if name in SWEEP_CLASSES and (best.expected_count or 1) > 1:
+            # one drawing of an element that repeats across the section (the girders of a
+            # beam-and-slab deck): drawn at one of them, placed at this one's offset
+            anchor = (float(best.anchor[0] + t_points - mask_offset(best)), float(best.anchor[1]))
+        hints[f"{name}_{number}"] = SweepHint(template=best, anchor=anchor, source="nearest offset",
+                                              elevation=side)
     return hints
 
 

@@ -122,6 +122,7 @@ class ElementClass:
         the bridge, "vertical", "small" or "free"
     round : its section is a circle; stepped : an "across" section that never rises
         towards the span; on_ground : it stands on the ground, its labels stop there
+    posted : an "along" element that may be rails or a beam on posts standing apart
     labels : (language, name) pairs from rdfs:label, e.g. (("de", "Pfeiler"), ("fr", "Pile"))
     kuba_code : the class's code in the KUBA element catalogue (``bt:kubaCode``), or None
     """
@@ -148,6 +149,7 @@ class ElementClass:
     stepped: bool = False
     on_ground: bool = False
     labels: tuple[tuple[str, str], ...] = ()
+    posted: bool = False
     kuba_code: str | None = None
 
     @property
@@ -544,6 +546,7 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 round=_flag(reader, subject, "round", default=False),
                 stepped=_flag(reader, subject, "stepped", default=False),
                 on_ground=_flag(reader, subject, "onGround", default=False),
+                posted=_flag(reader, subject, "posted", default=False),
                 labels=_labels(reader, subject),
                 kuba_code=reader.text(subject, "kubaCode"),
             )
@@ -865,6 +868,7 @@ class ClassKinds:
     not_structural: frozenset[str]
     deck: frozenset[str] = frozenset()
     carried: frozenset[str] = frozenset()
+    posted: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, ontology: "Ontology") -> "ClassKinds":
@@ -882,6 +886,7 @@ class ClassKinds:
             not_structural=where(lambda e: not e.structural),
             deck=where(lambda e: e.structural_role == "deck"),
             carried=where(lambda e: e.structural_role == "load"),
+            posted=where(lambda e: e.posted),
         )
 
 
