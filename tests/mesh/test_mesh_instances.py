@@ -62,7 +62,9 @@ def test_the_mirrored_template_of_instances_json_gives_the_right_guardrail_its_p
     assert right["params"]["profile_area"] == pytest.approx(_area(), rel=0.15)
 
 
-def test_without_instances_json_the_template_is_guessed_and_says_so(segment_folder, tmp_path):
+def test_without_instances_json_a_repeated_template_is_placed_at_each_instance(segment_folder, tmp_path):
+    """The one guardrail template, drawn on the left and expected twice, is mirrored and
+    moved onto the right guardrail's points: its profile is the design section's."""
     seg = tmp_path / "seg"
     shutil.copytree(segment_folder / "seg", seg)
     (seg / "instances.json").unlink()
@@ -71,6 +73,6 @@ def test_without_instances_json_the_template_is_guessed_and_says_so(segment_fold
                allow_partial=True)
     right = _guardrail(out, 2)
     assert right["params"]["template"] == {"name": "guardrail", "from": "nearest offset"}
-    # the unmirrored left template lies 11.6 m from the right guardrail's points
-    assert right["params"]["profile"].startswith("points")
+    assert right["params"]["profile"].startswith("template guardrail")
+    assert right["params"]["profile_area"] == pytest.approx(_area(), rel=0.15)
     assert _guardrail(out, 1)["params"]["profile"].startswith("template guardrail")

@@ -71,18 +71,42 @@ class AcrossFrame:
         }
 
 
-def across_frame(xyz: np.ndarray, axis: AxisFrame, sample: int = 20000) -> AcrossFrame:
+def plan_direction(xy: np.ndarray, right: np.ndarray, min_turn_deg: float) -> np.ndarray:
+    """(2,) unit direction to sweep an across element along: the edge direction of the
+    smallest rectangle around its plan points ``xy`` (N, 2) nearest to the bridge's
+    ``right`` vector (2,), when it turns from it by at least ``min_turn_deg`` degrees (a
+    skewed abutment runs along the skew, a flared wing wall is thin across its flare);
+    else ``right``."""
+    import shapely
+
+    rectangle = shapely.MultiPoint(xy).minimum_rotated_rectangle
+    if rectangle.geom_type != "Polygon":
+        return right
+    corners = np.asarray(rectangle.exterior.coords)[:3]
+    edges = [e / np.hypot(*e) for e in (corners[1] - corners[0], corners[2] - corners[1]) if np.hypot(*e) > 0]
+    if not edges:
+        return right
+    best = max((e if e @ right >= 0 else -e for e in edges), key=lambda e: float(e @ right))
+    turn = np.degrees(np.arccos(np.clip(best @ right, -1.0, 1.0)))
+    return best if min_turn_deg <= turn <= 45.0 else right
+
+
+def across_frame(xyz: np.ndarray, axis: AxisFrame, sample: int = 20000, min_turn_deg: float | None = None) -> AcrossFrame:
     """The across-the-bridge frame of an element with points ``xyz`` (N, 3), metres, CRS.
 
     The frame's station is the median bridge-axis station of (a seeded sample of) the
-    points; its direction the axis's right vector there; its s' range the points' range
-    along that direction. Raises :class:`MeshError` when the points span no width.
+    points; its direction the axis's right vector there, or, with ``min_turn_deg``, the
+    element's own plan direction nearest to it (:func:`plan_direction`); its s' range the
+    points' range along that direction. Raises :class:`MeshError` when the points span
+    no width.
     """
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     pick = xyz if len(xyz) <= sample else xyz[np.random.default_rng(0).choice(len(xyz), sample, replace=False)]
     station = float(np.median(axis.to_sth(pick)[:, 0]))
     position = axis.position(np.array([station]))[0]
     direction = axis.right(np.array([station]))[0]
+    if min_turn_deg is not None:
+        direction = plan_direction(pick[:, :2], direction, min_turn_deg)
     u = (xyz[:, 0] - position[0]) * direction[0] + (xyz[:, 1] - position[1]) * direction[1]
     lo, hi = float(u.min()), float(u.max())
     if not hi - lo > 1e-6:
@@ -187,7 +211,7 @@ def across_sweep(
     """
     if len(xyz) > config.sweep_sample:
         xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
-    frame = across_frame(xyz, axis)
+    frame = across_frame(xyz, axis, min_turn_deg=config.across_min_turn_deg)
     under = frame.axis.to_sth(xyz)[:, 2] <= config.across_max_height
     if under.sum() < 4:
         raise MeshError(
@@ -196,7 +220,7 @@ def across_sweep(
         )
     if not under.all():  # points of the guardrail or the pavement edge above it
         xyz = xyz[under]
-        frame = across_frame(xyz, axis)
+        frame = across_frame(xyz, axis, min_turn_deg=config.across_min_turn_deg)
     sth = frame.axis.to_sth(xyz)
     # t' is minus the distance along the bridge tangent: the span lies at smaller t' for an
     # element in the first half of the axis, so its back is at larger t'

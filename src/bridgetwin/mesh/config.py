@@ -204,6 +204,10 @@ class MeshConfig:
             (STEPPED_CLASSES) or the element is partitioned
         across_fill_down : the section is filled from its top down to the lowest point (an
             element standing in the ground goes on below the ground line that was seen)
+        across_min_turn_deg : the sweep runs along the element's own plan direction (the
+            edge of the smallest rectangle around its plan points nearest the axis's right
+            vector) when that turns from the right vector by at least this, degrees (a
+            skewed abutment, a flared wing wall); else along the right vector
         across_pixel_spacings : pixel of the section's occupancy image, in point spacings of
             the points it is drawn from, when coarser than ``sweep_pixel`` (a face scanned
             at 10 cm still closes into one section)
@@ -269,6 +273,17 @@ class MeshConfig:
 
     Evaluation
         deviation_sample : points per instance used for point-to-mesh distances
+
+    Skewed ends of swept elements (:mod:`bridgetwin.mesh.ends`; group: sweep)
+        trim_skewed_ends : cut a swept element at the skewed end lines its points show
+        end_strips : strips across the element whose first and last stations give the
+            end lines
+        end_min_width : elements narrower than this are not cut, metres
+        end_tolerance : a strip's end within this of the line lies on it, metres
+        end_min_shift : an end is skewed when its line moves this far along the axis over
+            the element's width, metres
+        end_fit_share : ... and at least this share of the strips lies on it (strips whose
+            end was not seen lie inside)
 
     Rails on posts (:mod:`bridgetwin.mesh.posts`, classes the ontology marks "posted";
     group: sweep)
@@ -405,6 +420,15 @@ class MeshConfig:
     posts_regularity: float = 0.2
     # sweep (completion from design)
     completion_strip: float = 0.2
+    # across
+    across_min_turn_deg: float = 3.0
+    # sweep: skewed ends (:mod:`bridgetwin.mesh.ends`)
+    trim_skewed_ends: bool = True
+    end_strips: int = 12
+    end_min_width: float = 1.0
+    end_tolerance: float = 0.1
+    end_min_shift: float = 0.15
+    end_fit_share: float = 0.7
 
     def __post_init__(self) -> None:
         # every option is a length, a count, a share or a factor: none is negative

@@ -21,6 +21,7 @@ from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.complete import check_reach, clip_to_points, register_anchor, surface_shares
 from bridgetwin.mesh.design import design_solid
+from bridgetwin.mesh.ends import end_lines, trim_ends
 from bridgetwin.mesh.circle import (
     circle_profile,
     fit_circle,
@@ -186,12 +187,27 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
 
 
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
+    """The element swept along the axis, cut at its skewed ends (:mod:`bridgetwin.mesh.ends`)."""
     if axis is None:
         raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
     check_instance_points(xyz, f"{class_name}_{instance}")
     if len(xyz) > config.sweep_sample:
         xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
+    mesh, params = _sweep_square(sth, class_name, instance, axis, hint, config)
+    lines = end_lines(sth, config) if config.trim_skewed_ends else []
+    if lines:
+        trimmed = trim_ends(mesh, axis, lines)
+        if is_watertight(trimmed):
+            mesh = trimmed
+            params["skewed_ends"] = [{"side": "start" if e.side < 0 else "end", "station": round(e.a, 3),
+                                      "per_offset": round(e.b, 5)} for e in lines]
+    return mesh, params
+
+
+def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
+    """The element's section swept along the axis between its first and last stations.
+    sth : (N, 3) float64 station, offset, height of its points, metres."""
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
     profiles, source, completion = None, "points", None
     template = None if hint is None else hint.template
@@ -466,7 +482,10 @@ def hints_from_templates(
         anchor = None
         if name in SWEEP_CLASSES and (best.expected_count or 1) > 1:
             # one drawing of an element that repeats across the section (the girders of a
-            # beam-and-slab deck): drawn at one of them, placed at this one's offset
+            # beam-and-slab deck, a guardrail on each side): drawn at one of them, placed at
+            # this one's offset, mirrored across the axis when this one is on the other side
+            if mask_offset(best) * t_points < 0:
+                best = mirror_template(best)
             anchor = (float(best.anchor[0] + t_points - mask_offset(best)), float(best.anchor[1]))
         hints[f"{name}_{number}"] = SweepHint(template=best, anchor=anchor, source="nearest offset",
                                               elevation=side)
