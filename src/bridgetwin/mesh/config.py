@@ -179,6 +179,10 @@ class MeshConfig:
             ``completion_strip`` wide across that direction
         completion_strip : width of those strips, metres (a face across the direction
             lies in one)
+        completion_inside, completion_inside_share : when more than this share of the
+            points lies deeper than ``completion_inside`` metres inside the fitted design
+            section, the scanner saw through it (a thin steel web drawn a few coarse pixels
+            wide): the profile comes from the points
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
@@ -202,8 +206,9 @@ class MeshConfig:
             the instance, such as the girder end in front of a back wall, are not there);
             with neither side face showing it, the section is the stepped one
             (STEPPED_CLASSES) or the element is partitioned
-        across_fill_down : the section is filled from its top down to the lowest point (an
-            element standing in the ground goes on below the ground line that was seen)
+        across_fill_down : the section of a STEPPED_CLASSES element is filled from its top
+            down to the lowest point (an abutment's back stands hidden in the fill behind
+            it); the others keep the section their side face shows
         across_min_turn_deg : the sweep runs along the element's own plan direction (the
             edge of the smallest rectangle around its plan points nearest the axis's right
             vector) when that turns from the right vector by at least this, degrees (a
@@ -420,6 +425,8 @@ class MeshConfig:
     posts_regularity: float = 0.2
     # sweep (completion from design)
     completion_strip: float = 0.2
+    completion_inside: float = 0.03
+    completion_inside_share: float = 0.1
     # across
     across_min_turn_deg: float = 3.0
     # sweep: skewed ends (:mod:`bridgetwin.mesh.ends`)

@@ -170,6 +170,14 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         reason = f"template {template.name} lies {misfit:.2f} m from them on average"
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
+    inside = _share_inside(fitted, sth[:, 1:], config)
+    if inside > config.completion_inside_share:
+        # the scanner saw through the design section (a steel web 2 cm thick drawn two
+        # 0.1 m pixels wide): the points, not the drawing, show the section
+        reason = (f"{inside:.0%} of the points lie more than {config.completion_inside} m inside "
+                  f"template {template.name}'s section")
+        record.update(status="points only", reason=reason)
+        return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
     if config.fit_profile:
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
@@ -184,6 +192,19 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         if cut:
             record["cut_to_points"] = cut
     return fitted, source, record
+
+
+def _share_inside(profiles: list[Profile], th: np.ndarray, config: MeshConfig) -> float:
+    """Share of the points ``th`` (N, 2), metres, lying inside the section ``profiles``
+    more than ``completion_inside`` from its outline (points are on faces, not within)."""
+    import shapely
+
+    pick = th if len(th) <= config.completion_sample else \
+        th[np.random.default_rng(0).choice(len(th), config.completion_sample, replace=False)]
+    section = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).buffer(0) for p in profiles])
+    points = shapely.points(pick)
+    deep = shapely.contains(section, points) & (shapely.distance(section.boundary, points) > config.completion_inside)
+    return float(np.mean(deep)) if len(pick) else 0.0
 
 
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
