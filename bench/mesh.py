@@ -95,19 +95,50 @@ def truth_of(cloud_true, members: np.ndarray, class_name: str) -> str | None:
     return f"{class_name}_{int(numbers[np.argmax(counts)])}"
 
 
-def run_case(preset, incomplete, label_kind, methods, config, rows, details, template_pixel=0.10):
+def from_folder(preset: str, folder: str):
+    """A synth folder made before (``bridgetwin synth PRESET -o DIR`` with its defaults) and
+    a segment folder of its scan: the bridge (rebuilt without a scan), the scan with its
+    true labels, the segmented cloud with the true labels of its points (those of the
+    nearest scan point: segment may have prepared the cloud), the segment's instance
+    records and its axis frame. ``folder`` holds ``{preset}`` (e.g.
+    ``/tmp/typo3/{preset}/segment-design``); the scan is ``scan.laz`` beside it."""
+    from dataclasses import replace
+
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.io.axis import read_axis_csv
+    from bridgetwin.io.registry import read_cloud
+    from bridgetwin.synth.run import synthesize
+
+    seg = Path(folder.format(preset=preset))
+    bridge = synthesize(preset, scan=False).bridge
+    scan = read_cloud(seg.parent / "scan.laz")
+    work = read_cloud(seg / "labeled.laz")
+    _, nearest = cKDTree(scan.xyz).query(work.xyz, workers=-1)
+    cloud = replace(scan, xyz=work.xyz, label=scan.label[nearest], instance=scan.instance[nearest],
+                    intensity=None, rgb=None, normals=None)
+    made = json.loads((seg / "instances.json").read_text())
+    return bridge, cloud, work, made, axis_frame(read_axis_csv(seg / "axis.csv"))
+
+
+def run_case(preset, incomplete, label_kind, methods, config, rows, details, template_pixel=0.10,
+             segment_folder=None):
     from bridgetwin.synth.templates import design_templates
 
     start = time.perf_counter()
-    bridge, cloud = scanned(preset, incomplete)
+    made = None
+    if label_kind == "cached":  # segmented before, read from its folder
+        if incomplete:
+            raise SystemExit("--labels cached: the synth folders hold complete scans; use --incomplete 0")
+        bridge, cloud, work, made, axis = from_folder(preset, segment_folder)
+    else:
+        bridge, cloud = scanned(preset, incomplete)
+        axis = bridge.frame()
     templates = design_templates(bridge, template_pixel)
     print(f"# {preset} incomplete={incomplete} labels={label_kind}: scan {time.perf_counter() - start:.0f} s, "
           f"{len(cloud)} points", flush=True)
-    axis = bridge.frame()
-    made = None
     if label_kind == "truth":
         work = cloud
-    else:  # "segmented": design axis; "pipeline": the axis segment estimates, as `bridgetwin demo` runs
+    elif label_kind != "cached":  # "segmented": design axis; "pipeline": the axis segment estimates
         work, made, axis = segmented(bridge, cloud, templates, estimate_axis=label_kind == "pipeline")
     truth = {e.name: e for e in bridge.elements}
     found = instances(work)
@@ -213,6 +244,44 @@ def print_table(table):
               f"{_cell(r['volume_error_above_ground_half_seen']):>7s} {r['half_seen']:4d} {r['seconds']:6.1f}")
 
 
+def print_markdown(details):
+    """One markdown table per preset and incompleteness, over the ``auto`` meshes (as
+    ``bridgetwin mesh`` makes them): a row per class, the figures of each label kind side
+    by side: instances, signed mean volume error against the true part above the ground
+    and against the whole element (%), mean and p95 deviation (cm, mean over instances),
+    watertight share (%)."""
+    rows = auto_rows(details)
+    cases = sorted({(r["preset"], r["incomplete"]) for r in rows})
+    order = ["truth", "segmented", "pipeline", "cached"]
+    kinds = sorted({r["labels"] for r in rows}, key=order.index)
+
+    def mean(values):
+        values = [v for v in values if v is not None]
+        return float(np.mean(values)) if values else None
+
+    for preset, inc in cases:
+        print(f"\n{preset}, incompleteness {inc:.1f}\n")
+        head = " | ".join(f"{k}: n, dVa %, dV %, dev cm, p95 cm, wt %" for k in kinds)
+        print(f"| class | {head} |")
+        print("|---|" + "---|" * len(kinds))
+        classes = sorted({r["class"] for r in rows if (r["preset"], r["incomplete"]) == (preset, inc)})
+        for name in classes:
+            cells = []
+            for kind in kinds:
+                own = [r for r in rows if (r["preset"], r["incomplete"], r["labels"], r["class"]) ==
+                       (preset, inc, kind, name)]
+                if not own:
+                    cells.append("-")
+                    continue
+                cells.append(
+                    f"{len(own)}, {_cell(mean(r.get('volume_error_above_ground') for r in own))}, "
+                    f"{_cell(mean(r.get('volume_error') for r in own))}, "
+                    f"{_cell(mean(r['mean_deviation'] for r in own), digits=2)}, "
+                    f"{_cell(mean(r['p95_deviation'] for r in own), digits=2)}, "
+                    f"{100 * np.mean([r['watertight'] for r in own]):.0f}")
+            print(f"| {name} | " + " | ".join(cells) + " |")
+
+
 def auto_rows(rows):
     """The rows of ``--methods auto`` when it was run; else sweep for the classes auto
     sweeps (along or across the axis) and partition for the others."""
@@ -283,9 +352,13 @@ def main() -> None:
     parser.add_argument("--presets", default="demo,curved-350")
     parser.add_argument("--incomplete", default="0,0.4,0.6")
     parser.add_argument("--labels", default="truth,segmented",
-                        help="truth, segmented (on the design axis) and/or pipeline (segmented on the "
-                             "axis segment estimates, as `bridgetwin demo` runs)")
+                        help="truth, segmented (on the design axis), pipeline (segmented on the "
+                             "axis segment estimates, as `bridgetwin demo` runs) and/or cached (segmented "
+                             "before: --segment-folder)")
     parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
+    parser.add_argument("--segment-folder", default="/tmp/typo3/{preset}/segment-design",
+                        help="with --labels cached: the segment folder of each preset's synth folder "
+                             "({preset} is replaced), its scan.laz beside it")
     parser.add_argument("--template-pixel", type=float, default=0.10,
                         help="pixel size of the design templates, metres (segmentation and sweep)")
     parser.add_argument("--hull-small", action="store_true",
@@ -300,9 +373,10 @@ def main() -> None:
         for incomplete in (float(v) for v in args.incomplete.split(",")):
             for labels in args.labels.split(","):
                 run_case(preset, incomplete, labels, args.methods.split(","), config, rows, details,
-                         args.template_pixel)
+                         args.template_pixel, args.segment_folder)
     table = summarise(details)
     print_table(table)
+    print_markdown(details)
     print_instances(details)
     targets = overall(details)
     print(json.dumps(targets, indent=2))

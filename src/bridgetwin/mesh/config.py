@@ -181,8 +181,10 @@ class MeshConfig:
             lies in one)
         completion_inside, completion_inside_share : when more than this share of the
             points lies deeper than ``completion_inside`` metres inside the fitted design
-            section, the scanner saw through it (a thin steel web drawn a few coarse pixels
-            wide): the profile comes from the points
+            section (median over stretches along the axis), and the section is more than
+            ``completion_inside_area`` times the area of the points' own section, the
+            scanner saw through it (a thin steel web drawn a few coarse pixels wide): the
+            profile comes from the points
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
@@ -427,6 +429,7 @@ class MeshConfig:
     completion_strip: float = 0.2
     completion_inside: float = 0.03
     completion_inside_share: float = 0.1
+    completion_inside_area: float = 1.5
     # across
     across_min_turn_deg: float = 3.0
     # sweep: skewed ends (:mod:`bridgetwin.mesh.ends`)

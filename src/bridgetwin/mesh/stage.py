@@ -170,12 +170,17 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         reason = f"template {template.name} lies {misfit:.2f} m from them on average"
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
-    inside = _share_inside(fitted, sth[:, 1:], config)
-    if inside > config.completion_inside_share:
+    inside = _share_inside(fitted, sth, config)
+    design_area = float(sum(p.area for p in fitted))
+    if inside > config.completion_inside_share and \
+            design_area > config.completion_inside_area * float(sum(p.area for p in profiles_from_points(sth, config))):
         # the scanner saw through the design section (a steel web 2 cm thick drawn two
-        # 0.1 m pixels wide): the points, not the drawing, show the section
+        # 0.1 m pixels wide): the points, not the drawing, show the section. Points inside
+        # a coarse drawing's sloped faces alone do not refuse it: their own section, rows
+        # filled between the outermost points, is then about as large
         reason = (f"{inside:.0%} of the points lie more than {config.completion_inside} m inside "
-                  f"template {template.name}'s section")
+                  f"template {template.name}'s section, {config.completion_inside_area} times as large "
+                  "as theirs")
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
@@ -194,17 +199,24 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     return fitted, source, record
 
 
-def _share_inside(profiles: list[Profile], th: np.ndarray, config: MeshConfig) -> float:
-    """Share of the points ``th`` (N, 2), metres, lying inside the section ``profiles``
-    more than ``completion_inside`` from its outline (points are on faces, not within)."""
+def _share_inside(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> float:
+    """Share of the points ``sth`` (N, 3), metres, lying inside the section ``profiles``
+    more than ``completion_inside`` from its outline (points are on faces, not within):
+    the median over ``sweep_station_step`` long stretches along the axis, so the end
+    faces of an element (inside its section's outline, seen at its two ends) do not count."""
     import shapely
 
-    pick = th if len(th) <= config.completion_sample else \
-        th[np.random.default_rng(0).choice(len(th), config.completion_sample, replace=False)]
+    pick = sth if len(sth) <= 4 * config.completion_sample else \
+        sth[np.random.default_rng(0).choice(len(sth), 4 * config.completion_sample, replace=False)]
+    if not len(pick):
+        return 0.0
     section = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).buffer(0) for p in profiles])
-    points = shapely.points(pick)
+    points = shapely.points(pick[:, 1:])
     deep = shapely.contains(section, points) & (shapely.distance(section.boundary, points) > config.completion_inside)
-    return float(np.mean(deep)) if len(pick) else 0.0
+    stretch = np.floor((pick[:, 0] - pick[:, 0].min()) / config.sweep_station_step).astype(np.int64)
+    counts = np.bincount(stretch)
+    shares = np.bincount(stretch, weights=deep.astype(np.float64))[counts > 0] / counts[counts > 0]
+    return float(np.median(shares))
 
 
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
