@@ -198,7 +198,11 @@ def posted_mesh(sth: np.ndarray, axis: AxisFrame, split: PostSplit, config: Mesh
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 
     rails = sth[split.rails]
-    profiles, _ = _rail_profiles(rails, config)
+    # the rails' section from their points between the posts: a cell straddling a rail's
+    # face also holds the points of the posts just beside it
+    reach = split.length / 2 + config.posts_cell
+    between = np.abs(rails[:, 0, None] - split.centres[None, :]).min(axis=1) > reach
+    profiles, _ = _rail_profiles(rails[between] if between.sum() >= config.posts_min_points else rails, config)
     if not profiles:
         raise MeshError(f"{class_name}_{instance}: no rail section in the points of its continuous part")
     lo, hi = float(rails[:, 0].min()), float(rails[:, 0].max())
