@@ -121,7 +121,7 @@ def from_folder(preset: str, folder: str):
 
 
 def run_case(preset, incomplete, label_kind, methods, config, rows, details, template_pixel=0.10,
-             segment_folder=None):
+             segment_folder=None, classes=None):
     from bridgetwin.synth.templates import design_templates
 
     start = time.perf_counter()
@@ -141,7 +141,7 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
     elif label_kind != "cached":  # "segmented": design axis; "pipeline": the axis segment estimates
         work, made, axis = segmented(bridge, cloud, templates, estimate_axis=label_kind == "pipeline")
     truth = {e.name: e for e in bridge.elements}
-    found = instances(work)
+    found = [f for f in instances(work) if classes is None or f[0] in classes]
     hints = hints_from_templates(work, templates, axis, made)
     for method in methods:
         total = 0.0
@@ -356,6 +356,7 @@ def main() -> None:
                              "axis segment estimates, as `bridgetwin demo` runs) and/or cached (segmented "
                              "before: --segment-folder)")
     parser.add_argument("--methods", default="partition,sweep,alpha,bpa,poisson")
+    parser.add_argument("--classes", default=None, help="comma-separated classes to mesh (default: all)")
     parser.add_argument("--segment-folder", default="/tmp/typo3/{preset}/segment-design",
                         help="with --labels cached: the segment folder of each preset's synth folder "
                              "({preset} is replaced), its scan.laz beside it")
@@ -373,7 +374,8 @@ def main() -> None:
         for incomplete in (float(v) for v in args.incomplete.split(",")):
             for labels in args.labels.split(","):
                 run_case(preset, incomplete, labels, args.methods.split(","), config, rows, details,
-                         args.template_pixel, args.segment_folder)
+                         args.template_pixel, args.segment_folder,
+                         None if args.classes is None else set(args.classes.split(",")))
     table = summarise(details)
     print_table(table)
     print_markdown(details)

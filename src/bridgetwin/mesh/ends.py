@@ -70,8 +70,6 @@ def end_lines(sth: np.ndarray, config: MeshConfig) -> list[EndLine]:
 
 def trim_ends(mesh: ElementMesh, axis: AxisFrame, lines: list[EndLine]) -> ElementMesh:
     """``mesh`` cut at each skewed end line by the vertical plane through it."""
-    import manifold3d
-
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 
     if not lines:
