@@ -176,11 +176,7 @@ def across_profiles(
     if share >= config.across_side_share:
         on_sides = sth[(sth[:, 0] <= band) | (sth[:, 0] >= frame.width - band)]
         pixel = section_pixel(on_sides, config)
-        # only a stepped section is filled down: its back stands hidden in the fill behind
-        # it; a wall or a cap seen on its side shows its section down to the ground line
-        # (or its own sloped soffit), and filling it down to the lowest point carried the
-        # ground's lowest point under all of it (flared wing walls +57 % above the ground)
-        fill = config.across_fill_down and class_name in STEPPED_CLASSES
+        fill = config.across_fill_down
         bottom = float(sth[:, 2].min()) if fill else None
         profiles = profiles_from_points(
             on_sides, replace(config, sweep_pixel=pixel), fill_down=bottom,

@@ -208,9 +208,8 @@ class MeshConfig:
             the instance, such as the girder end in front of a back wall, are not there);
             with neither side face showing it, the section is the stepped one
             (STEPPED_CLASSES) or the element is partitioned
-        across_fill_down : the section of a STEPPED_CLASSES element is filled from its top
-            down to the lowest point (an abutment's back stands hidden in the fill behind
-            it); the others keep the section their side face shows
+        across_fill_down : the section is filled from its top down to the lowest point (an
+            element standing in the ground goes on below the ground line that was seen)
         across_min_turn_deg : the sweep runs along the element's own plan direction (the
             edge of the smallest rectangle around its plan points nearest the axis's right
             vector) when that turns from the right vector by at least this, degrees (a
@@ -306,7 +305,8 @@ class MeshConfig:
         posts_min_points : a post holds at least this many points
         posts_max_length : a group of candidates longer than this along the axis is no
             post (a stretch of something else), metres
-        posts_min_count : fewest posts; fewer, or posts at no regular spacing, and the
+        posts_min_count : fewest posts; fewer, posts at no regular spacing, or posts
+            whose spacing times their count covers less than half the element, and the
             element is swept whole
         posts_regularity : post distances may differ from a whole multiple of their
             median distance by this share of it (a post left unseen between two)
@@ -423,7 +423,7 @@ class MeshConfig:
     posts_gap: float = 0.3
     posts_min_points: int = 5
     posts_max_length: float = 0.6
-    posts_min_count: int = 3
+    posts_min_count: int = 5
     posts_regularity: float = 0.2
     # sweep (completion from design)
     completion_strip: float = 0.2

@@ -118,6 +118,9 @@ def split_posts(sth: np.ndarray, config: MeshConfig) -> PostSplit | None:
     centres = ranges.mean(axis=1)
     if not _regular(np.sort(centres), config):
         return None
+    # posts repeat along the whole element: a few stray groups on a wall are no posts
+    if len(centres) * float(np.median(np.diff(np.sort(centres)))) < 0.5 * np.ptp(sth[:, 0]):
+        return None
     # a post seen from its side shows its length; one seen end-on shows none
     length = float(max(np.quantile(np.ptp(ranges, axis=1), 0.9), config.posts_cell))
     posts = np.concatenate(groups)

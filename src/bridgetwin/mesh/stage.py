@@ -172,7 +172,7 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         return None, f"points ({reason})", record
     inside = _share_inside(fitted, sth, config)
     design_area = float(sum(p.area for p in fitted))
-    if inside > config.completion_inside_share and \
+    if inside > config.completion_inside_share and _spans_section(fitted, sth, config) and \
             design_area > config.completion_inside_area * float(sum(p.area for p in profiles_from_points(sth, config))):
         # the scanner saw through the design section (a steel web 2 cm thick drawn two
         # 0.1 m pixels wide): the points, not the drawing, show the section. Points inside
@@ -197,6 +197,16 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         if cut:
             record["cut_to_points"] = cut
     return fitted, source, record
+
+
+def _spans_section(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> bool:
+    """True when the points ``sth`` (N, 3) span at least ``completion_seen_share`` of the
+    section's extent in t and in h: the element was seen around, so its own section can
+    stand for the drawing (a slab seen only from above spans its width, not its depth)."""
+    every = np.concatenate([p.outer for p in profiles])
+    extent = every.max(axis=0) - every.min(axis=0)
+    low, high = np.quantile(sth[:, 1:], [0.005, 0.995], axis=0)
+    return bool(np.all(high - low >= config.completion_seen_share * extent))
 
 
 def _share_inside(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> float:
