@@ -121,15 +121,13 @@ def split_posts(sth: np.ndarray, config: MeshConfig) -> PostSplit | None:
     # posts repeat along the whole element: a few stray groups on a wall are no posts
     if len(centres) * float(np.median(np.diff(np.sort(centres)))) < 0.5 * np.ptp(sth[:, 0]):
         return None
+    # every post is alike: its size is the median of the posts' own extents, so points of
+    # a neighbouring element lent to some posts by labeling do not widen them all
+    t0, t1 = (float(np.median([np.quantile(sth[g, 1], q) for g in groups])) for q in (0.05, 0.95))
+    h0 = float(np.median([np.quantile(sth[g, 2], 0.02) for g in groups]))
     # a post seen from its side shows its length; one seen end-on shows none
-    length = float(max(np.quantile(np.ptp(ranges, axis=1), 0.9), config.posts_cell))
-    posts = np.concatenate(groups)
-    t0, t1 = _faces(sth[posts, 1], config.posts_cell / 2)
-    h0 = _faces(sth[posts, 2], config.posts_cell / 2)[0]
-    # a post's range along the axis runs through its outermost points, as a hull does:
-    # as far outside its faces as the quantiles of t lie outside the faces found
-    q0, q1 = np.quantile(sth[posts, 1], [0.01, 0.99])
-    length = max(length - (t0 - q0) - (q1 - t1), config.posts_cell)
+    length = float(max(np.quantile([np.subtract(*np.quantile(sth[g, 0], [0.98, 0.02])) for g in groups], 0.75),
+                       config.posts_cell))
     within = np.zeros(len(sth), dtype=bool)
     for a, b in ranges:
         within |= (sth[:, 0] >= a) & (sth[:, 0] <= b)
