@@ -425,7 +425,7 @@ class MeshConfig:
     posts_max_length: float = 0.6
     posts_min_count: int = 5
     posts_regularity: float = 0.2
-    # sweep (completion from design)
+    # design (completion from design, with the completion_* options; "sweep" where no design group exists)
     completion_strip: float = 0.2
     completion_inside: float = 0.03
     completion_inside_share: float = 0.1
