@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 from bridgetwin.evaluate.mesh import volume_above_ground
-from bridgetwin.mesh.config import MeshConfig
+from bridgetwin.mesh.config import MeshConfig, SweepConfig
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.stage import hints_from_templates, instances, mesh_instance
+from bridgetwin.mesh.objects import hints_from_templates, instances, mesh_instance
 from bridgetwin.synth.run import synthesize
 
 
@@ -52,7 +52,7 @@ def test_a_railing_is_its_rails_and_posts_near_the_true_volume(beam_slab):
 def test_without_posts_a_railing_would_be_a_wall(beam_slab):
     """The same railing with post detection switched off (no post repeats at a spacing of
     at least 10 posts) is swept as its post section: far above its true volume."""
-    config = MeshConfig(posts_min_count=1000)
+    config = MeshConfig(sweep=SweepConfig(posts_min_count=1000))
     result, truth = _meshed(beam_slab, "railing", config)[0]
     assert "posts" not in result.params
     assert mesh_volume(result.mesh) > 1.5 * _true_volume(truth)
@@ -93,5 +93,5 @@ def test_a_skewed_slab_is_cut_at_its_skewed_ends(skewed_slab):
     assert result.ok and is_watertight(result.mesh)
     assert len(result.params["skewed_ends"]) == 2
     assert mesh_volume(result.mesh) == pytest.approx(_true_volume(truth), rel=0.05)
-    square = _meshed(skewed_slab, "deck_slab", MeshConfig(trim_skewed_ends=False))[0][0]
+    square = _meshed(skewed_slab, "deck_slab", MeshConfig(sweep=SweepConfig(trim_skewed_ends=False)))[0][0]
     assert mesh_volume(square.mesh) > mesh_volume(result.mesh) * 1.03

@@ -46,24 +46,24 @@ def end_lines(sth: np.ndarray, config: MeshConfig) -> list[EndLine]:
 
     t = sth[:, 1]
     t0, t1 = float(np.quantile(t, 0.005)), float(np.quantile(t, 0.995))
-    if t1 - t0 < config.end_min_width:
+    if t1 - t0 < config.sweep.end_min_width:
         return []
-    edges = np.linspace(t0, t1, config.end_strips + 1)
-    strip = np.clip(np.searchsorted(edges, t) - 1, 0, config.end_strips - 1)
+    edges = np.linspace(t0, t1, config.sweep.end_strips + 1)
+    strip = np.clip(np.searchsorted(edges, t) - 1, 0, config.sweep.end_strips - 1)
     lines = []
     for side, q in ((-1, 0.002), (1, 0.998)):
         mids, ends = [], []
-        for k in range(config.end_strips):
+        for k in range(config.sweep.end_strips):
             own = sth[strip == k, 0]
-            if len(own) >= config.fit_min_points:
+            if len(own) >= config.fit.fit_min_points:
                 mids.append(0.5 * (edges[k] + edges[k + 1]))
                 ends.append(float(np.quantile(own, q)))
         if len(mids) < 3:
             continue
         mids, ends = np.array(mids), np.array(ends)
         slope, intercept, _, _ = theilslopes(ends, mids)
-        on_line = np.abs(ends - (intercept + slope * mids)) <= config.end_tolerance
-        if abs(slope) * (t1 - t0) >= config.end_min_shift and on_line.mean() >= config.end_fit_share:
+        on_line = np.abs(ends - (intercept + slope * mids)) <= config.sweep.end_tolerance
+        if abs(slope) * (t1 - t0) >= config.sweep.end_min_shift and on_line.mean() >= config.sweep.end_fit_share:
             lines.append(EndLine(float(intercept), float(slope), side, (t0, t1)))
     return lines
 

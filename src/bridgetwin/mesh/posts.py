@@ -48,8 +48,8 @@ def continuous_cells(sth: np.ndarray, config: MeshConfig) -> np.ndarray:
     share of the ``posts_station_bin`` long stretches of the element in which it holds a
     point; a cell is continuous at ``posts_continuous`` times the highest persistence (a
     sparse scan sees a rail in fewer stretches, and a post in fewer still)."""
-    cell = config.posts_cell
-    bins = np.floor((sth[:, 0] - sth[:, 0].min()) / config.posts_station_bin).astype(np.int64)
+    cell = config.sweep.posts_cell
+    bins = np.floor((sth[:, 0] - sth[:, 0].min()) / config.sweep.posts_station_bin).astype(np.int64)
     count = int(bins.max()) + 1
     key = np.floor(sth[:, 1:] / cell).astype(np.int64)
     key -= key.min(axis=0)
@@ -57,7 +57,7 @@ def continuous_cells(sth: np.ndarray, config: MeshConfig) -> np.ndarray:
     cells, inverse = np.unique(flat, return_inverse=True)
     seen = np.unique(inverse * count + bins)
     persistence = np.bincount(seen // count, minlength=len(cells)) / count
-    continuous = persistence >= config.posts_continuous * persistence.max()
+    continuous = persistence >= config.sweep.posts_continuous * persistence.max()
     return continuous[inverse]
 
 
@@ -67,7 +67,7 @@ def _near(sth: np.ndarray, mask: np.ndarray, config: MeshConfig) -> np.ndarray:
 
     if not mask.any():
         return np.zeros(len(sth), dtype=bool)
-    distance, _ = cKDTree(sth[mask, 1:]).query(sth[:, 1:], distance_upper_bound=config.posts_cell)
+    distance, _ = cKDTree(sth[mask, 1:]).query(sth[:, 1:], distance_upper_bound=config.sweep.posts_cell)
     return np.isfinite(distance)
 
 
@@ -80,7 +80,7 @@ def _groups(stations: np.ndarray, gap: float) -> list[np.ndarray]:
 
 def _regular(centres: np.ndarray, config: MeshConfig) -> bool:
     """True when ``centres`` (sorted) repeat at one spacing, a post left unseen now and then."""
-    if len(centres) < config.posts_min_count:
+    if len(centres) < config.sweep.posts_min_count:
         return False
     steps = np.diff(centres)
     spacing = float(np.median(steps))
@@ -88,7 +88,7 @@ def _regular(centres: np.ndarray, config: MeshConfig) -> bool:
         return False
     multiple = steps / spacing
     off = np.abs(multiple - np.round(multiple))
-    return bool(np.mean((off <= config.posts_regularity) & (np.round(multiple) >= 1)) >= 0.8)
+    return bool(np.mean((off <= config.sweep.posts_regularity) & (np.round(multiple) >= 1)) >= 0.8)
 
 
 def _faces(values: np.ndarray, band: float) -> tuple[float, float]:
@@ -102,16 +102,16 @@ def _faces(values: np.ndarray, band: float) -> tuple[float, float]:
 def split_posts(sth: np.ndarray, config: MeshConfig) -> PostSplit | None:
     """The rails and posts of a posted element's points ``sth`` (N, 3), or None when its
     points show no regularly repeating posts (a kerb-and-wall guardrail: swept whole)."""
-    if len(sth) < config.posts_min_points * config.posts_min_count:
+    if len(sth) < config.sweep.posts_min_points * config.sweep.posts_min_count:
         return None
     rails = continuous_cells(sth, config)
     other = ~_near(sth, rails, config)
-    if other.sum() < config.posts_min_points * config.posts_min_count or rails.sum() < config.posts_min_points:
+    if other.sum() < config.sweep.posts_min_points * config.sweep.posts_min_count or rails.sum() < config.sweep.posts_min_points:
         return None
     index = np.flatnonzero(other)
-    groups = [index[g] for g in _groups(sth[index, 0], config.posts_gap)]
-    groups = [g for g in groups if len(g) >= config.posts_min_points
-              and np.ptp(sth[g, 0]) <= config.posts_max_length]
+    groups = [index[g] for g in _groups(sth[index, 0], config.sweep.posts_gap)]
+    groups = [g for g in groups if len(g) >= config.sweep.posts_min_points
+              and np.ptp(sth[g, 0]) <= config.sweep.posts_max_length]
     if not groups:
         return None
     ranges = np.array([[sth[g, 0].min(), sth[g, 0].max()] for g in groups])
@@ -127,7 +127,7 @@ def split_posts(sth: np.ndarray, config: MeshConfig) -> PostSplit | None:
     h0 = float(np.median([np.quantile(sth[g, 2], 0.02) for g in groups]))
     # a post seen from its side shows its length; one seen end-on shows none
     length = float(max(np.quantile([np.subtract(*np.quantile(sth[g, 0], [0.98, 0.02])) for g in groups], 0.75),
-                       config.posts_cell))
+                       config.sweep.posts_cell))
     within = np.zeros(len(sth), dtype=bool)
     for a, b in ranges:
         within |= (sth[:, 0] >= a) & (sth[:, 0] <= b)
@@ -172,7 +172,7 @@ def _rail_profiles(sth: np.ndarray, config: MeshConfig) -> tuple[list[Profile], 
     inward move (the points' spread about their faces), metres."""
     from scipy import ndimage
 
-    cell = config.posts_cell
+    cell = config.sweep.posts_cell
     key = np.floor(sth[:, 1:] / cell).astype(np.int64)
     key -= key.min(axis=0)
     grid = np.zeros(key.max(axis=0) + 1, dtype=bool)
@@ -182,7 +182,7 @@ def _rail_profiles(sth: np.ndarray, config: MeshConfig) -> tuple[list[Profile], 
     profiles, moves = [], []
     for k in range(1, count + 1):
         own = part == k
-        if own.sum() >= config.posts_min_points:
+        if own.sum() >= config.sweep.posts_min_points:
             made = _hull_profile(sth[own, 1:], cell / 2)
             if made is not None:
                 profiles.append(made[0])
@@ -201,13 +201,13 @@ def posted_mesh(sth: np.ndarray, axis: AxisFrame, split: PostSplit, config: Mesh
     rails = sth[split.rails]
     # the rails' section from their points between the posts: a cell straddling a rail's
     # face also holds the points of the posts just beside it
-    reach = split.length / 2 + config.posts_cell
+    reach = split.length / 2 + config.sweep.posts_cell
     between = np.abs(rails[:, 0, None] - split.centres[None, :]).min(axis=1) > reach
-    profiles, _ = _rail_profiles(rails[between] if between.sum() >= config.posts_min_points else rails, config)
+    profiles, _ = _rail_profiles(rails[between] if between.sum() >= config.sweep.posts_min_points else rails, config)
     if not profiles:
         raise MeshError(f"{class_name}_{instance}: no rail section in the points of its continuous part")
     lo, hi = float(rails[:, 0].min()), float(rails[:, 0].max())
-    solids = [sweep_mesh(profiles, axis, sweep_stations((lo, hi), config.sweep_station_step), class_name, instance)]
+    solids = [sweep_mesh(profiles, axis, sweep_stations((lo, hi), config.sweep.sweep_station_step), class_name, instance)]
     t0, t1, h0, h1 = split.section
     length = split.length
     box = Profile(np.array([[t0, h0], [t1, h0], [t1, h1], [t0, h1]]))

@@ -118,7 +118,11 @@ class MeshResult:
 def resolve_method(method: str, class_name: str, axis: AxisFrame | None) -> str:
     """The concrete method: with a known axis, ``auto`` sweeps prismatic classes along it
     (SWEEP_CLASSES) and prisms across the bridge across it (ACROSS_CLASSES); it
-    partitions the other classes, and every class when the axis is unknown."""
+    partitions the other classes, and every class when the axis is unknown.
+
+    >>> resolve_method("auto", "pier", None)  # no axis: every class is partitioned
+    'partition'
+    """
     if method not in METHODS:
         raise ParameterError(f"mesh: unknown method {method!r}; choose one of {', '.join(METHODS)}")
     if method != "auto":
@@ -143,7 +147,7 @@ def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshCo
         f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
         f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
     )
-    return [circle_profile(circle.centre, circle.radius, config.circle_vertices)], circle.inliers, source
+    return [circle_profile(circle.centre, circle.radius, config.circle.circle_vertices)], circle.inliers, source
 
 
 def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig, name: str):
@@ -155,39 +159,39 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     them by more than ``completion_reach``): the record says why."""
     record = {"template": template.name, "status": "design"}
     try:
-        shrinks = config.template_shrinks
-        if config.complete_from_design:
+        shrinks = config.sweep.template_shrinks
+        if config.design.complete_from_design:
             anchor, shift, _, thin, _ = register_anchor(template, sth[:, 1:], anchor, config)
             # a part thinner than the grown pixels (a pavement layer under a 0.1 m pixel)
             # keeps the one pixel registering it left: no fit can tell its thickness
-            shrinks = (thin,) if thin < config.completion_shrink else shrinks
+            shrinks = (thin,) if thin < config.design.completion_shrink else shrinks
             record["shift"] = round(shift, 4)
-        fitted, shrink, misfit = fit_template_profiles(template, sth, config.profile_epsilon, shrinks, anchor)
+        fitted, shrink, misfit = fit_template_profiles(template, sth, config.sweep.profile_epsilon, shrinks, anchor)
     except (MeshError, ParameterError) as error:
         record.update(status="points only", reason=str(error))
         return None, f"points (template {template.name} gives no section: {error})", record
-    if misfit > config.template_misfit:  # the points are not where the template is (a stray fragment)
+    if misfit > config.sweep.template_misfit:  # the points are not where the template is (a stray fragment)
         reason = f"template {template.name} lies {misfit:.2f} m from them on average"
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
     inside = _share_inside(fitted, sth, config)
     design_area = float(sum(p.area for p in fitted))
-    if inside > config.completion_inside_share and _spans_section(fitted, sth, config) and \
-            design_area > config.completion_inside_area * float(sum(p.area for p in profiles_from_points(sth, config))):
+    if inside > config.design.completion_inside_share and _spans_section(fitted, sth, config) and \
+            design_area > config.design.completion_inside_area * float(sum(p.area for p in profiles_from_points(sth, config))):
         # the scanner saw through the design section (a steel web 2 cm thick drawn two
         # 0.1 m pixels wide): the points, not the drawing, show the section. Points inside
         # a coarse drawing's sloped faces alone do not refuse it: their own section, rows
         # filled between the outermost points, is then about as large
-        reason = (f"{inside:.0%} of the points lie more than {config.completion_inside} m inside "
-                  f"template {template.name}'s section, {config.completion_inside_area} times as large "
+        reason = (f"{inside:.0%} of the points lie more than {config.design.completion_inside} m inside "
+                  f"template {template.name}'s section, {config.design.completion_inside_area} times as large "
                   "as theirs")
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
-    if config.fit_profile:
+    if config.fit.fit_profile:
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config)
         source += f"; {report.describe()}"
-    if config.complete_from_design:
+    if config.design.complete_from_design:
         try:
             record["reach"] = round(check_reach(fitted, sth[:, 1:], config, name), 4)
         except MeshError as error:
@@ -206,7 +210,7 @@ def _spans_section(profiles: list[Profile], sth: np.ndarray, config: MeshConfig)
     every = np.concatenate([p.outer for p in profiles])
     extent = every.max(axis=0) - every.min(axis=0)
     low, high = np.quantile(sth[:, 1:], [0.005, 0.995], axis=0)
-    return bool(np.all(high - low >= config.completion_seen_share * extent))
+    return bool(np.all(high - low >= config.design.completion_seen_share * extent))
 
 
 def _share_inside(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> float:
@@ -216,14 +220,14 @@ def _share_inside(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) 
     faces of an element (inside its section's outline, seen at its two ends) do not count."""
     import shapely
 
-    pick = sth if len(sth) <= 4 * config.completion_sample else \
-        sth[np.random.default_rng(0).choice(len(sth), 4 * config.completion_sample, replace=False)]
+    pick = sth if len(sth) <= 4 * config.design.completion_sample else \
+        sth[np.random.default_rng(0).choice(len(sth), 4 * config.design.completion_sample, replace=False)]
     if not len(pick):
         return 0.0
     section = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).buffer(0) for p in profiles])
     points = shapely.points(pick[:, 1:])
-    deep = shapely.contains(section, points) & (shapely.distance(section.boundary, points) > config.completion_inside)
-    stretch = np.floor((pick[:, 0] - pick[:, 0].min()) / config.sweep_station_step).astype(np.int64)
+    deep = shapely.contains(section, points) & (shapely.distance(section.boundary, points) > config.design.completion_inside)
+    stretch = np.floor((pick[:, 0] - pick[:, 0].min()) / config.sweep.sweep_station_step).astype(np.int64)
     counts = np.bincount(stretch)
     shares = np.bincount(stretch, weights=deep.astype(np.float64))[counts > 0] / counts[counts > 0]
     return float(np.median(shares))
@@ -234,11 +238,11 @@ def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: Mesh
     if axis is None:
         raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
     check_instance_points(xyz, f"{class_name}_{instance}")
-    if len(xyz) > config.sweep_sample:
-        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep_sample, replace=False)]
+    if len(xyz) > config.sweep.sweep_sample:
+        xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
     mesh, params = _sweep_square(sth, class_name, instance, axis, hint, config)
-    lines = end_lines(sth, config) if config.trim_skewed_ends else []
+    lines = end_lines(sth, config) if config.sweep.trim_skewed_ends else []
     if lines:
         trimmed = trim_ends(mesh, axis, lines)
         if is_watertight(trimmed):
@@ -271,8 +275,8 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
         else:
             completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
-        stations = sweep_stations((lo, hi), config.sweep_station_step, hint.stations)
-        if config.complete_from_design and stations[-1] - stations[0] > 1.5 * config.completion_piece:
+        stations = sweep_stations((lo, hi), config.sweep.sweep_station_step, hint.stations)
+        if config.design.complete_from_design and stations[-1] - stations[0] > 1.5 * config.design.completion_piece:
             mesh, params = _sweep_in_pieces(sth, template, hint, axis, stations, config, class_name, instance)
             if mesh is not None:
                 return mesh, params
@@ -282,7 +286,7 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
                                                               f"{class_name}_{instance}")
     if profiles is None:
         profiles = profiles_from_points(sth, config)
-    stations = sweep_stations((lo, hi), config.sweep_station_step, None if hint is None else hint.stations)
+    stations = sweep_stations((lo, hi), config.sweep.sweep_station_step, None if hint is None else hint.stations)
     mesh = sweep_mesh(profiles, axis, stations, class_name, instance)
     params = {
         "profile": source,
@@ -313,7 +317,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 
     name = f"{class_name}_{instance}"
-    count = int(np.ceil((stations[-1] - stations[0]) / config.completion_piece))
+    count = int(np.ceil((stations[-1] - stations[0]) / config.design.completion_piece))
     edges = np.linspace(stations[0], stations[-1], count + 1)
     piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
     try:
@@ -321,13 +325,13 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
         moves = np.zeros((count, 2))
         for k in range(count):
             sub = sth[piece_of == k, 1:]
-            if len(sub) < config.fit_min_points:
+            if len(sub) < config.fit.fit_min_points:
                 continue  # too few points to move it: it stays with the whole
             piece = register_anchor(template, sub, whole.anchor, config)
             # a piece moves only where that fits its points clearly better: a piece seen
             # on one face alone fits many places about as well
-            if piece.shift > 2 * config.completion_resolution and \
-                    piece.score < (1 - config.completion_piece_gain) * piece.unmoved:
+            if piece.shift > 2 * config.design.completion_resolution and \
+                    piece.score < (1 - config.design.completion_piece_gain) * piece.unmoved:
                 moves[k] = np.subtract(piece.anchor, whole.anchor)
     except MeshError:
         moves = None
@@ -347,8 +351,8 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     solids, centre = [], None
     for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
         inside = stations[(stations > a) & (stations < b)]
-        piece = np.concatenate([[a - config.completion_overlap * (k > 0)], inside,
-                                [b + config.completion_overlap * (k < count - 1)]])
+        piece = np.concatenate([[a - config.design.completion_overlap * (k > 0)], inside,
+                                [b + config.design.completion_overlap * (k < count - 1)]])
         moved = [Profile(p.outer + moves[k], tuple(h + moves[k] for h in p.holes)) for p in profiles]
         mesh = sweep_mesh(moved, axis, piece, class_name, instance)
         centre = mesh.vertices.mean(axis=0) if centre is None else centre
@@ -385,21 +389,26 @@ def mesh_instance(
     axis: AxisFrame | None = None,
     hint: SweepHint | None = None,
     config: MeshConfig = MeshConfig(),
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
 ) -> MeshResult:
     """Mesh one instance's points ``xyz`` (N, 3), metres, project CRS.
 
     A :class:`MeshError` or :class:`ParameterError` for this instance is caught and
     returned in the result's ``error``; an unknown ``method`` raises.
+
+    >>> import numpy as np
+    >>> xyz = np.random.default_rng(0).uniform((-1, -1, 0), (1, 1, 6), (3000, 3))
+    >>> from bridgetwin.mesh.config import PartitionConfig
+    >>> one_cell = MeshConfig(partition=PartitionConfig(cells=(1, 1, 1)))
+    >>> result = mesh_instance(xyz, "pier", 1, method="partition", config=one_cell)
+    >>> result.ok, result.method, result.points
+    (True, 'partition', 3000)
     """
     chosen = resolve_method(method, class_name, axis)
     start = time.perf_counter()
     xyz = np.asarray(xyz, dtype=np.float64).reshape(-1, 3)
     try:
         params = {}
-        design = (method == "auto" and config.small_from_design and class_name in SMALL_CLASSES
+        design = (method == "auto" and config.design.small_from_design and class_name in SMALL_CLASSES
                   and axis is not None and hint is not None and hint.template is not None)
         if design:
             try:
@@ -420,10 +429,10 @@ def mesh_instance(
             mesh, params = _sweep(xyz, class_name, instance, axis, hint, config)
         if chosen == "partition":
             part = xyz
-            if config.partition_sample and len(xyz) > config.partition_sample:  # hulls need the extremes, not every point
-                part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition_sample, replace=False)]
+            if config.partition.partition_sample and len(xyz) > config.partition.partition_sample:  # hulls need the extremes, not every point
+                part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition.partition_sample, replace=False)]
             frame = element_frame(part, class_name, axis, AXIS_CLASSES) if len(part) else None
-            mesh, p = partition_mesh(part, frame, class_name, instance, config, cells, overlap)
+            mesh, p = partition_mesh(part, frame, class_name, instance, config)
             params = {**params, "frame": frame.kind, **p.to_dict()}
         elif chosen not in ("sweep", "design"):
             check_instance_points(xyz, f"{class_name}_{instance}")
@@ -434,9 +443,9 @@ def mesh_instance(
         # a round profile is already as coarse as its circle allows: decimating it would
         # cut the section's area
         round_profile = str(params.get("profile", "")).startswith("circle")
-        if simplify and config.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
+        if config.simplify.simplify_tolerance > 0 and chosen in ("partition", "sweep") and not round_profile:
             unsimplified = mesh
-            mesh = simplify_mesh(mesh, config.simplify_tolerance, "manifold", config.simplify_max_area_change)
+            mesh = simplify_mesh(mesh, config.simplify.simplify_tolerance, "manifold", config.simplify.simplify_max_area_change)
             params["triangles_before_simplify"] = len(unsimplified.faces)
             if not is_watertight(mesh) and is_watertight(unsimplified):  # keep the closed one
                 mesh, params["simplify"] = unsimplified, "not used: the simplified mesh was not closed"
@@ -461,6 +470,13 @@ def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
 
     Classes in :data:`NOT_ELEMENTS` are skipped. Points with instance 0 count as one
     instance 1 when their class has no numbered instances, and are left out otherwise.
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> cloud = PointCloud(np.zeros((4, 3)), label=np.array([0, 3, 3, 3], np.uint8),
+    ...                    instance=np.array([0, 1, 1, 2], np.int32), classes={3: "pier"})
+    >>> [(name, number, index.tolist()) for name, number, index in instances(cloud)]
+    [('pier', 1, [1, 2]), ('pier', 2, [3])]
     """
     if cloud.label is None:
         raise MeshError(f"{cloud.source}: the point cloud has no class labels; run `bridgetwin segment` first")
@@ -494,6 +510,10 @@ def hints_from_templates(
     The stations come from the instance's points. For classes in
     :data:`POINT_PROFILE_CLASSES` the template is used only when its mask is a disk (a
     circle is then fitted to the points); otherwise their profile comes from their points.
+
+    >>> hints = hints_from_templates(cloud, read_templates("templates"), axis_frame(read_axis_csv("axis.csv")))  # doctest: +SKIP
+    >>> hints["box_girder_1"].template.name, hints["box_girder_1"].source  # doctest: +SKIP
+    ('box_girder', 'nearest offset')
     """
     from bridgetwin.segment.match import mirror_template
 
@@ -541,9 +561,6 @@ def mesh_cloud(
     axis: AxisFrame | None = None,
     hints: dict[str, SweepHint] | None = None,
     config: MeshConfig = MeshConfig(),
-    cells: tuple[int, int, int] | None = None,
-    overlap: float | None = None,
-    simplify: bool = True,
     progress=None,
 ) -> list[MeshResult]:
     """One :class:`MeshResult` per element instance of the labeled ``cloud``.
@@ -551,6 +568,15 @@ def mesh_cloud(
     hints : per class name (or ``<class>_<instance>``) what template matching found,
         used by the sweep; without one the profile comes from the points
     progress : optional callable(name) told before each instance
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> xyz = np.random.default_rng(0).uniform((-1, -1, 0), (1, 1, 6), (3000, 3))
+    >>> cloud = PointCloud(xyz, label=np.full(3000, 3, np.uint8), instance=np.ones(3000, np.int32), classes={3: "pier"})
+    >>> from bridgetwin.mesh.config import PartitionConfig
+    >>> one_cell = MeshConfig(partition=PartitionConfig(cells=(1, 1, 1)))
+    >>> [(r.name, r.ok) for r in mesh_cloud(cloud, "partition", config=one_cell)]
+    [('pier_1', True)]
     """
     resolve_method(method, "", axis)
     found = instances(cloud)
@@ -565,9 +591,7 @@ def mesh_cloud(
             progress(f"{name}_{number}")
         hint = hints.get(f"{name}_{number}", hints.get(name))
         try:
-            result = mesh_instance(
-                cloud.xyz[members], name, number, method, axis, hint, config, cells, overlap, simplify
-            )
+            result = mesh_instance(cloud.xyz[members], name, number, method, axis, hint, config)
         except BridgetwinError as error:  # an instance-level failure of another kind
             result = MeshResult(name, number, method, None, len(members), 0.0, {}, str(error))
         except Exception as error:  # noqa: BLE001 - a library failing on one instance's points

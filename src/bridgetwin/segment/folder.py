@@ -14,7 +14,9 @@ Every file is written atomically.
 from __future__ import annotations
 
 import json
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -24,11 +26,110 @@ from bridgetwin.core.schema import check_object, check_records, read_json_file
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.lock import output_lock
 from bridgetwin.segment.instances import instance_sources
-from bridgetwin.segment.match import Match
-from bridgetwin.segment.run import SegmentationResult
+
+if TYPE_CHECKING:  # annotations only: reading a segment folder needs no matching code
+    from bridgetwin.segment.match import Match
+    from bridgetwin.segment.objects import SegmentationResult
 
 THUMBNAIL_MARGIN = 10  # pixels of section around a match in its thumbnail
 THUMBNAIL_ZOOM = 4
+INSTANCES = "instances.json"
+
+
+@dataclass(frozen=True)
+class SegmentOutput:
+    """The segment stage's output folder: the one place that knows its file names.
+
+    Other stages and the report ask it for a path or a checked record, never join a file
+    name to the folder themselves.
+
+    >>> out = SegmentOutput("out/segment")
+    >>> out.labeled.as_posix(), out.matching.name, out.section_image("cross_0012", mapping=True).as_posix()
+    ('out/segment/labeled.laz', 'matching.json', 'out/segment/sections/cross_0012_mapping.png')
+    >>> [path.name for path in out.files()]
+    ['labeled.laz', 'matching.json', 'instances.json']
+    """
+
+    folder: Path
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "folder", Path(self.folder))
+
+    @property
+    def labeled(self) -> Path:
+        """The labeled cloud (class, instance, class table)."""
+        return self.folder / "labeled.laz"
+
+    @property
+    def axis(self) -> Path:
+        """The axis the segmentation used (CSV, x,y,z per vertex)."""
+        return self.folder / "axis.csv"
+
+    @property
+    def matching(self) -> Path:
+        """The matching table: inputs, every match, the cross-sections, instances, timings."""
+        return self.folder / "matching.json"
+
+    @property
+    def instances(self) -> Path:
+        """Per instance its class, number, station range and the template that made it."""
+        return self.folder / INSTANCES
+
+    @property
+    def review(self) -> Path:
+        """The queue of uncertain matches and the decisions taken."""
+        return self.folder / "review.json"
+
+    @property
+    def sections(self) -> Path:
+        """The folder of section images, their mapping images and ``index.json``."""
+        return self.folder / "sections"
+
+    @property
+    def section_index(self) -> Path:
+        """Pixel size, origin and station of every section image."""
+        return self.sections / SECTION_INDEX
+
+    @property
+    def thumbnails(self) -> Path:
+        """The folder of the uncertain matches' thumbnails."""
+        return self.folder / "thumbnails"
+
+    def section_image(self, stem: str, mapping: bool = False) -> Path:
+        """The image of section ``stem`` (``{view}_{k:04d}``, or an index record's ``file``),
+        or its mapping image (matched pixels in red)."""
+        stem = Path(stem).stem
+        return self.sections / (f"{stem}_mapping.png" if mapping else f"{stem}.png")
+
+    def files(self) -> list[Path]:
+        """What a finished run always leaves: labeled cloud, matching table, instances."""
+        return [self.labeled, self.matching, self.instances]
+
+    def read_matching(self) -> dict:
+        """The matching table, checked to be a JSON object."""
+        return read_json(self.matching, "matching table")
+
+    def read_instances(self) -> list[dict]:
+        """The checked records of ``instances.json`` (see :func:`read_instances`)."""
+        return read_instances(self.instances)
+
+    def read_sections(self) -> list[dict]:
+        """The checked section image index (see :func:`read_section_index`)."""
+        return read_section_index(self.sections)
+
+    def read_review(self) -> dict:
+        """The checked review queue (see :func:`read_review`)."""
+        return read_review(self.folder)
+
+    def read_decisions(self) -> dict[str, bool]:
+        """Match key -> accepted, for the decisions already taken."""
+        return read_decisions(self.folder)
+
+    def read_axis(self):
+        """The axis the segmentation used, an :class:`~bridgetwin.core.types.Alignment`."""
+        from bridgetwin.io.axis import read_axis_csv
+
+        return read_axis_csv(self.axis)
 
 
 def _write_json(path: Path, data) -> None:
@@ -43,7 +144,12 @@ def _write_png(path: Path, image: np.ndarray) -> None:
 
 
 def thumbnail(result: SegmentationResult, match: Match) -> np.ndarray:
-    """(h, w, 3) uint8 BGR: the match's neighbourhood, its element pixels in red."""
+    """(h, w, 3) uint8 BGR: the match's neighbourhood, its element pixels in red.
+
+    >>> result = segment_cloud(cloud, templates)  # doctest: +SKIP
+    >>> thumbnail(result, result.uncertain()[0]).shape  # doctest: +SKIP
+    (168, 128, 3)
+    """
     image = result.slicings[match.view].stack[match.section]
     h, w = match.mask.shape
     r0, c0 = max(match.row - THUMBNAIL_MARGIN, 0), max(match.col - THUMBNAIL_MARGIN, 0)
@@ -84,7 +190,14 @@ def write_outputs(
 ) -> Path:
     """Write the whole output folder; ``inputs`` (cloud, templates, axis paths, options)
     goes into matching.json. Returns ``out``. A second run writing the same folder at once
-    is refused (:class:`OutputBusyError`)."""
+    is refused (:class:`OutputBusyError`).
+
+    >>> result = segment_cloud(cloud, templates)  # doctest: +SKIP
+    >>> write_outputs(result, "out/segment", {"cloud": "scan.laz"})  # doctest: +SKIP
+    PosixPath('out/segment')
+    >>> SegmentOutput("out/segment").read_matching()["operations"]  # doctest: +SKIP
+    1220
+    """
     out = Path(out)
     with output_lock(out, folder=True):
         _write_folder(result, out, inputs, decisions or {})
@@ -95,7 +208,8 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
     from bridgetwin.io import write_cloud
     from bridgetwin.io.axis import write_axis_csv
 
-    (out / "sections").mkdir(parents=True, exist_ok=True)
+    output = SegmentOutput(out)
+    output.sections.mkdir(parents=True, exist_ok=True)
     written: set[str] = set()
     index = []
     for view, slicing in result.slicings.items():
@@ -104,14 +218,14 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
             if not occupied[k]:
                 continue
             stem = f"{view}_{k:04d}"
-            _write_png(out / "sections" / f"{stem}.png", image.image)
-            _write_png(out / "sections" / f"{stem}_mapping.png", result.mapping_image(view, k))
+            _write_png(output.section_image(stem), image.image)
+            _write_png(output.section_image(stem, mapping=True), result.mapping_image(view, k))
             written |= {f"sections/{stem}.png", f"sections/{stem}_mapping.png"}
             index.append({
                 "file": f"{stem}.png", "view": view, "section": k, "pixel_size": image.pixel_size,
                 "t0": image.t0, "h0": image.h0, "station": image.station, "thickness": image.thickness,
             })
-    _write_json(out / "sections" / "index.json", index)
+    _write_json(output.section_index, index)
     items = []
     for match in result.uncertain():
         name = f"thumbnails/{match.key.replace(':', '_')}.png"
@@ -122,7 +236,7 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
         record["thumbnail"] = name
         record["decision"] = None if decision is None else ("accept" if decision else "reject")
         items.append(record)
-    _write_json(out / "review.json", {"items": items})
+    _write_json(output.review, {"items": items})
     cross = result.slicings.get("cross")
     matching = {
         "inputs": inputs,
@@ -145,14 +259,11 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
         ],
         "timings_s": {k: round(v, 3) for k, v in result.timings.items()},
     }
-    _write_json(out / "matching.json", matching)
-    _write_json(out / INSTANCES, instance_records(result))
-    write_axis_csv(result.alignment, out / "axis.csv")
-    write_cloud(result.cloud, out / "labeled.laz")
+    _write_json(output.matching, matching)
+    _write_json(output.instances, instance_records(result))
+    write_axis_csv(result.alignment, output.axis)
+    write_cloud(result.cloud, output.labeled)
     _remove_stale_images(out, written)
-
-
-INSTANCES = "instances.json"
 
 
 def instance_records(result: SegmentationResult) -> list[dict]:
@@ -161,7 +272,12 @@ def instance_records(result: SegmentationResult) -> list[dict]:
     whose masks hold most of its points; null when no match holds any), ``view``,
     ``anchor`` (the template's design top-left (u, h), metres, or null), ``matched_anchor``
     (median top-left of its matched windows), ``mirrored``, ``share`` of the instance's
-    matched points in that template's masks, mean ``score`` and ``matches``."""
+    matched points in that template's masks, mean ``score`` and ``matches``.
+
+    >>> records = instance_records(segment_cloud(cloud, templates))  # doctest: +SKIP
+    >>> records[0]["class"], records[0]["template"]  # doctest: +SKIP
+    ('abutment', 'abutment')
+    """
     cloud = result.cloud
     sources = instance_sources(cloud.label, cloud.instance, cloud.classes, result.slicings, result.matches,
                                result.kept, result.templates)
@@ -194,7 +310,18 @@ def _remove_stale_images(out: Path, written: set[str]) -> None:
 
 def read_json(path: Path, what: str) -> dict:
     """Read a JSON object of the output folder; :class:`InputFileError` naming it if it is
-    missing, broken or not an object."""
+    missing, broken or not an object.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> _ = out.matching.write_text(json.dumps({"operations": 3}))
+    >>> read_json(out.matching, "matching table")
+    {'operations': 3}
+    >>> read_json(out.review, "review file")
+    Traceback (most recent call last):
+    ...
+    bridgetwin.core.errors.InputFileError: .../review.json: ...
+    """
     fix = "re-run `bridgetwin segment` into this folder"
     return check_object(read_json_file(path, what, fix), {}, str(path), fix)
 
@@ -202,6 +329,8 @@ def read_json(path: Path, what: str) -> dict:
 #: an uncertain match in ``review.json``
 REVIEW_ITEM_SPEC = {"key": str, "decision": (str, None), "template": str, "class": str, "view": str,
                     "section": int, "station": float, "score": float, "bbox": list, "thumbnail": str}
+#: the index of the section images in ``sections/``
+SECTION_INDEX = "index.json"
 #: an image in ``sections/index.json``
 SECTION_SPEC = {"file": str, "view": str, "section": int, "pixel_size": float, "t0": float, "h0": float,
                 "station": float}
@@ -215,15 +344,29 @@ INSTANCE_SPEC = {"class": str, "number": int, "side": str, "s_min": float, "s_ma
 
 
 def instances_path(source: str | Path) -> Path:
-    """``instances.json`` of a segment output folder, or ``source`` itself when it is a file."""
+    """``instances.json`` of a segment output folder, or ``source`` itself when it is a file.
+
+    >>> instances_path("out/segment/instances.json").as_posix()  # a file is taken as it is
+    'out/segment/instances.json'
+    """
     source = Path(source)
-    return source / INSTANCES if source.is_dir() else source
+    return SegmentOutput(source).instances if source.is_dir() else source
 
 
 def read_instances(source: str | Path) -> list[dict]:
     """``instances.json`` of a segment output (the folder or the file), checked: a list of
     instances as :data:`INSTANCE_SPEC`, each anchor a pair of numbers, each (class, number)
-    once."""
+    once.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> record = {"class": "pier", "number": 1, "side": "", "s_min": 20.1, "s_max": 21.9, "points": 5200,
+    ...           "template": "pier", "view": "cross", "anchor": [-1.0, -2.0], "matched_anchor": [-1.02, -2.0],
+    ...           "mirrored": False, "share": 0.93, "score": 0.88, "matches": 4}
+    >>> _ = out.instances.write_text(json.dumps([record]))
+    >>> [(r["class"], r["number"], r["template"]) for r in read_instances(out.folder)]
+    [('pier', 1, 'pier')]
+    """
     path = instances_path(source)
     fix = "re-run `bridgetwin segment` into this folder"
     records = check_records(read_json_file(path, "instances file", fix), INSTANCE_SPEC, str(path), fix)
@@ -243,8 +386,18 @@ def read_instances(source: str | Path) -> list[dict]:
 
 def read_review(out: str | Path) -> dict:
     """``OUT/review.json``, checked: an object whose ``items`` are uncertain matches, each
-    with a decision that is null, "accept" or "reject"."""
-    path = Path(out) / "review.json"
+    with a decision that is null, "accept" or "reject".
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> [(i["key"], i["decision"]) for i in read_review(out.folder)["items"]]
+    [('cross:12:bearing:0', None)]
+    """
+    path = SegmentOutput(out).review
     fix = "re-run `bridgetwin segment` into this folder"
     review = check_object(read_json(path, "review file"), {"items": list}, str(path), fix)
     check_records(review["items"], REVIEW_ITEM_SPEC, f"{path}: items", fix)
@@ -256,15 +409,38 @@ def read_review(out: str | Path) -> dict:
 
 def read_section_index(folder: str | Path) -> list[dict]:
     """``sections/index.json`` of a segment output: pixel size, origin and station of
-    every section image."""
-    path = Path(folder) / "index.json"
+    every section image.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> out.sections.mkdir()
+    >>> entry = {"file": "cross_0012.png", "view": "cross", "section": 12, "pixel_size": 0.1, "t0": -8.0,
+    ...          "h0": 1.0, "station": 24.5, "thickness": 1.0}
+    >>> _ = out.section_index.write_text(json.dumps([entry]))
+    >>> [(e["file"], e["pixel_size"]) for e in read_section_index(out.sections)]
+    [('cross_0012.png', 0.1)]
+    """
+    path = Path(folder) / SECTION_INDEX
     fix = "re-run `bridgetwin segment` to rewrite the sections"
     return check_records(read_json_file(path, "section index", fix), SECTION_SPEC, str(path), fix)
 
 
 def read_decisions(out: str | Path) -> dict[str, bool]:
-    """Decisions already taken in ``OUT/review.json``: match key -> accepted."""
-    if not (Path(out) / "review.json").is_file():
+    """Decisions already taken in ``OUT/review.json``: match key -> accepted.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> read_decisions(out.folder)
+    {}
+    >>> record_decision(out.folder, "cross:12:bearing:0", accept=False)
+    >>> read_decisions(out.folder)
+    {'cross:12:bearing:0': False}
+    """
+    if not SegmentOutput(out).review.is_file():
         return {}
     items = read_review(out)["items"]
     return {item["key"]: item["decision"] == "accept" for item in items if item["decision"]}
@@ -272,9 +448,20 @@ def read_decisions(out: str | Path) -> dict[str, bool]:
 
 def record_decision(out: str | Path, key: str, accept: bool) -> None:
     """Store one decision in ``OUT/review.json`` at once (atomically), so an interrupted
-    review keeps every decision taken so far."""
+    review keeps every decision taken so far.
+
+    >>> import json, tempfile
+    >>> out = SegmentOutput(tempfile.mkdtemp())
+    >>> item = {"key": "cross:12:bearing:0", "decision": None, "template": "bearing", "class": "bearing",
+    ...         "view": "cross", "section": 12, "station": 24.5, "score": 0.62, "bbox": [1.0, -3.0, 1.6, -2.6],
+    ...         "thumbnail": "thumbnails/cross_12_bearing_0.png"}
+    >>> _ = out.review.write_text(json.dumps({"items": [item]}))
+    >>> record_decision(out.folder, "cross:12:bearing:0", accept=True)
+    >>> read_review(out.folder)["items"][0]["decision"]
+    'accept'
+    """
     review = read_review(out)
     for item in review["items"]:
         if item["key"] == key:
             item["decision"] = "accept" if accept else "reject"
-    _write_json(Path(out) / "review.json", review)
+    _write_json(SegmentOutput(out).review, review)
