@@ -140,7 +140,9 @@ def _seen_share(profiles: list[Profile], th: np.ndarray, k: int, config: MeshCon
     Spanning the section's height overall is not seeing it: the points of a crowned slab
     seen only from above span its crown, in every strip only its top. A face across the
     direction shows the extent within its strip (a road divider's side, down to the
-    pavement it stands on)."""
+    pavement it stands on). Where the section is thinner than a strip in ``k`` no
+    points show its extent: the spread of a pavement's top, with kerb points labeled
+    pavement, spans half of its 8 cm."""
     from shapely.geometry import Polygon, box
     from shapely.ops import unary_union
 
@@ -159,7 +161,7 @@ def _seen_share(profiles: list[Profile], th: np.ndarray, k: int, config: MeshCon
         if part.is_empty:
             continue
         lo, hi = part.bounds[k], part.bounds[k + 2]
-        if hi > lo:
+        if hi - lo >= config.design.completion_strip:
             span = np.subtract(*np.quantile(own, [0.995, 0.005]))
             best = max(best, float(span / (hi - lo)))
     return best
