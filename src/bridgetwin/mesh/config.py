@@ -57,6 +57,11 @@ ACROSS_CLASSES: frozenset[str] = _KINDS.across
 #: across classes are then partitioned.
 STEPPED_CLASSES: frozenset[str] = _KINDS.stepped
 
+#: Classes along the axis that may be rails or a beam on posts standing apart (shape
+#: "along", ``bt:posted``): when their points show regularly repeating posts, the sweep
+#: meshes the continuous part and a box per post (:mod:`bridgetwin.mesh.posts`).
+POSTED_CLASSES: frozenset[str] = _KINDS.posted
+
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
 
 
@@ -219,6 +224,36 @@ class SweepConfig:
     sweep_station_step : spacing of the sweep stations along the axis, metres
     sweep_sample : points of an instance (random subset) used for its station range and
         profile; the sweep needs the section, not every point
+
+    Skewed ends of swept elements (:mod:`bridgetwin.mesh.ends`)
+        trim_skewed_ends : cut a swept element at the skewed end lines its points show
+        end_strips : strips across the element whose first and last stations give the
+            end lines
+        end_min_width : elements narrower than this are not cut, metres
+        end_tolerance : a strip's end within this of the line lies on it, metres
+        end_min_shift : an end is skewed when its line moves this far along the axis over
+            the element's width, metres
+        end_fit_share : ... and at least this share of the strips lies on it (strips whose
+            end was not seen lie inside)
+
+    Rails on posts (:mod:`bridgetwin.mesh.posts`, classes the ontology marks "posted")
+        posts_cell : (t, h) cell of the section's occupancy, metres
+        posts_station_bin : the element is cut into stretches this long along the axis; a
+            cell's persistence is the share of stretches it holds a point in, metres (about
+            a tenth of a post spacing: a post fills one stretch in ten)
+        posts_continuous : cells at least this share of the highest persistence are the
+            continuous part (rails, a beam); the points more than a cell away from them
+            are post candidates
+        posts_gap : post candidates farther apart along the axis than this are different
+            posts, metres
+        posts_min_points : a post holds at least this many points
+        posts_max_length : a group of candidates longer than this along the axis is no
+            post (a stretch of something else), metres
+        posts_min_count : fewest posts; fewer, posts at no regular spacing, or posts
+            whose spacing times their count covers less than half the element, and the
+            element is swept whole
+        posts_regularity : post distances may differ from a whole multiple of their
+            median distance by this share of it (a post left unseen between two)
     """
 
     sweep_pixel: float = _above(0.02)
@@ -228,6 +263,23 @@ class SweepConfig:
     template_misfit: float = _low(0.25)
     sweep_station_step: float = _above(1.0)
     sweep_sample: int = _low(200000, 1)
+
+    # rails or a beam on posts (:mod:`bridgetwin.mesh.posts`)
+    posts_cell: float = _above(0.05)
+    posts_station_bin: float = _above(0.25)
+    posts_continuous: float = _share(0.3)
+    posts_gap: float = _low(0.3)
+    posts_min_points: int = _low(5, 1)
+    posts_max_length: float = _low(0.6)
+    posts_min_count: int = _low(5, 2)
+    posts_regularity: float = _share(0.2)
+    # skewed ends (:mod:`bridgetwin.mesh.ends`)
+    trim_skewed_ends: bool = True
+    end_strips: int = _low(12, 2)
+    end_min_width: float = _low(1.0)
+    end_tolerance: float = _low(0.1)
+    end_min_shift: float = _low(0.15)
+    end_fit_share: float = _share(0.7)
 
 
 @dataclass(frozen=True)
@@ -269,7 +321,16 @@ class DesignConfig:
             no scanner sees (a pavement layer under its seen top); the element is then
             meshed from its points alone, with a warning
         completion_seen_share : the points show the element's extent in t or h where they
-            span at least this share of the design section's
+            span at least this share of the design section's, within one strip
+            ``completion_strip`` wide across that direction
+        completion_strip : width of those strips, metres (a face across the direction
+            lies in one)
+        completion_inside, completion_inside_share : when more than this share of the
+            points lies deeper than ``completion_inside`` metres inside the fitted design
+            section (median over stretches along the axis), and the section is more than
+            ``completion_inside_area`` times the area of the points' own section, the
+            scanner saw through it (a thin steel web drawn a few coarse pixels wide): the
+            profile comes from the points
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
@@ -298,6 +359,10 @@ class DesignConfig:
     completion_reach: float = _low(0.3)
     completion_margin: float = _low(0.01)
     completion_seen_share: float = _share(0.5)
+    completion_strip: float = _above(0.2)
+    completion_inside: float = _low(0.03)
+    completion_inside_share: float = _share(0.1)
+    completion_inside_area: float = _low(1.5)
     completion_piece: float = _above(30.0)
     completion_overlap: float = _low(0.02)
     completion_piece_gain: float = _share(0.3)
@@ -321,6 +386,10 @@ class AcrossConfig:
         (STEPPED_CLASSES) or the element is partitioned
     across_fill_down : the section is filled from its top down to the lowest point (an
         element standing in the ground goes on below the ground line that was seen)
+    across_min_turn_deg : the sweep runs along the element's own plan direction (the
+        edge of the smallest rectangle around its plan points nearest the axis's right
+        vector) when that turns from the right vector by at least this, degrees (a
+        skewed abutment, a flared wing wall); else along the right vector
     across_pixel_spacings : pixel of the section's occupancy image, in point spacings of
         the points it is drawn from, when coarser than ``sweep_pixel`` (a face scanned
         at 10 cm still closes into one section)
@@ -335,6 +404,7 @@ class AcrossConfig:
     across_fill_down: bool = True
     across_max_height: float = _low(0.15)
     across_pixel_spacings: float = _low(0.4)
+    across_min_turn_deg: float = _low(3.0, high=90.0)
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ from bridgetwin.mesh.across import across_sweep
 from bridgetwin.mesh.baselines import alpha_shape_mesh, ball_pivoting_mesh, poisson_mesh
 from bridgetwin.mesh.complete import check_reach, clip_to_points, register_anchor, surface_shares
 from bridgetwin.mesh.design import design_solid
+from bridgetwin.mesh.ends import end_lines, trim_ends
 from bridgetwin.mesh.circle import (
     circle_profile,
     fit_circle,
@@ -32,6 +33,7 @@ from bridgetwin.mesh.config import (
     AXIS_CLASSES,
     METHODS,
     POINT_PROFILE_CLASSES,
+    POSTED_CLASSES,
     SWEEP_CLASSES,
     MeshConfig,
 )
@@ -39,6 +41,7 @@ from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
+from bridgetwin.mesh.posts import posted_mesh, split_posts
 from bridgetwin.mesh.profile import (
     Profile,
     fit_template_profiles,
@@ -171,6 +174,19 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
         reason = f"template {template.name} lies {misfit:.2f} m from them on average"
         record.update(status="points only", reason=reason)
         return None, f"points ({reason})", record
+    inside = _share_inside(fitted, sth, config)
+    design_area = float(sum(p.area for p in fitted))
+    if inside > config.design.completion_inside_share and _spans_section(fitted, sth, config) and \
+            design_area > config.design.completion_inside_area * float(sum(p.area for p in profiles_from_points(sth, config))):
+        # the scanner saw through the design section (a steel web 2 cm thick drawn two
+        # 0.1 m pixels wide): the points, not the drawing, show the section. Points inside
+        # a coarse drawing's sloped faces alone do not refuse it: their own section, rows
+        # filled between the outermost points, is then about as large
+        reason = (f"{inside:.0%} of the points lie more than {config.design.completion_inside} m inside "
+                  f"template {template.name}'s section, {config.design.completion_inside_area} times as large "
+                  "as theirs")
+        record.update(status="points only", reason=reason)
+        return None, f"points ({reason})", record
     source = f"template {template.name} (outline moved {shrink} px inward to fit the points)"
     if config.fit.fit_profile:
         fitted, report = fit_profiles_to_points(fitted, sth[:, 1:], template.pixel_size, config,
@@ -188,16 +204,69 @@ def _template_profiles(sth: np.ndarray, template: Template, anchor, config: Mesh
     return fitted, source, record
 
 
+def _spans_section(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> bool:
+    """True when the points ``sth`` (N, 3) span at least ``completion_seen_share`` of the
+    section's extent in t and in h: the element was seen around, so its own section can
+    stand for the drawing (a slab seen only from above spans its width, not its depth)."""
+    every = np.concatenate([p.outer for p in profiles])
+    extent = every.max(axis=0) - every.min(axis=0)
+    low, high = np.quantile(sth[:, 1:], [0.005, 0.995], axis=0)
+    return bool(np.all(high - low >= config.design.completion_seen_share * extent))
+
+
+def _share_inside(profiles: list[Profile], sth: np.ndarray, config: MeshConfig) -> float:
+    """Share of the points ``sth`` (N, 3), metres, lying inside the section ``profiles``
+    more than ``completion_inside`` from its outline (points are on faces, not within):
+    the median over ``sweep_station_step`` long stretches along the axis, so the end
+    faces of an element (inside its section's outline, seen at its two ends) do not count."""
+    import shapely
+
+    pick = sth if len(sth) <= 4 * config.design.completion_sample else \
+        sth[np.random.default_rng(0).choice(len(sth), 4 * config.design.completion_sample, replace=False)]
+    if not len(pick):
+        return 0.0
+    section = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).buffer(0) for p in profiles])
+    points = shapely.points(pick[:, 1:])
+    deep = shapely.contains(section, points) & (shapely.distance(section.boundary, points) > config.design.completion_inside)
+    stretch = np.floor((pick[:, 0] - pick[:, 0].min()) / config.sweep.sweep_station_step).astype(np.int64)
+    counts = np.bincount(stretch)
+    shares = np.bincount(stretch, weights=deep.astype(np.float64))[counts > 0] / counts[counts > 0]
+    return float(np.median(shares))
+
+
 def _sweep(xyz, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
+    """The element swept along the axis, cut at its skewed ends (:mod:`bridgetwin.mesh.ends`)."""
     if axis is None:
         raise MeshError(f"{class_name}_{instance}: the sweep needs the bridge axis; pass it (--axis)")
     check_instance_points(xyz, f"{class_name}_{instance}")
     if len(xyz) > config.sweep.sweep_sample:
         xyz = xyz[np.random.default_rng(0).choice(len(xyz), config.sweep.sweep_sample, replace=False)]
     sth = axis.to_sth(xyz)
+    mesh, params = _sweep_square(sth, class_name, instance, axis, hint, config)
+    lines = end_lines(sth, config) if config.sweep.trim_skewed_ends else []
+    if lines:
+        trimmed = trim_ends(mesh, axis, lines)
+        if is_watertight(trimmed):
+            mesh = trimmed
+            params["skewed_ends"] = [{"side": "start" if e.side < 0 else "end", "station": round(e.a, 3),
+                                      "per_offset": round(e.b, 5)} for e in lines]
+    return mesh, params
+
+
+def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, config: MeshConfig):
+    """The element's section swept along the axis between its first and last stations.
+    sth : (N, 3) float64 station, offset, height of its points, metres."""
     lo, hi = np.quantile(sth[:, 0], [0.0, 1.0])
     profiles, source, completion = None, "points", None
     template = None if hint is None else hint.template
+    split = split_posts(sth, config) if class_name in POSTED_CLASSES else None
+    if split is not None:  # rails on posts: a swept section would be a wall as high as the posts
+        mesh, params = posted_mesh(sth, axis, split, config, class_name, instance)
+        if template is not None:
+            params["template"] = {"name": template.name, "from": hint.source}
+        params["completion"] = {"template": None, "status": "points only",
+                                "shape": f"{params['rails']} rails and {params['posts']} posts from the points"}
+        return mesh, params
     if template is not None and mask_is_disk(template.mask, config):
         profiles, inliers, source = _circle_profiles(sth, template, hint.anchor, config)
         if inliers is not None:
@@ -474,7 +543,16 @@ def hints_from_templates(
             return template.anchor[0] + (cols.mean() + 0.5) * template.pixel_size
 
         best = min(own, key=lambda t: abs(mask_offset(t) - t_points))
-        hints[f"{name}_{number}"] = SweepHint(template=best, source="nearest offset", elevation=side)
+        anchor = None
+        if name in SWEEP_CLASSES and (best.expected_count or 1) > 1:
+            # one drawing of an element that repeats across the section (the girders of a
+            # beam-and-slab deck, a guardrail on each side): drawn at one of them, placed at
+            # this one's offset, mirrored across the axis when this one is on the other side
+            if mask_offset(best) * t_points < 0:
+                best = mirror_template(best)
+            anchor = (float(best.anchor[0] + t_points - mask_offset(best)), float(best.anchor[1]))
+        hints[f"{name}_{number}"] = SweepHint(template=best, anchor=anchor, source="nearest offset",
+                                              elevation=side)
     return hints
 
 
