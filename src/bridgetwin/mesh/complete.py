@@ -124,8 +124,9 @@ def register_anchor(
     The outline, moved inward by :func:`design_shrink` pixels (masks are drawn grown), is
     shifted over a grid ``completion_search`` metres either way in t and h, coarse then
     fine; the shift whose outline lies closest to the points (root mean square, distances capped
-    at ``completion_cap``: points of another element must not pull it) wins, ties to the
-    smallest shift. Only the translation is fitted, so the hidden faces (a box girder's
+    at ``completion_cap``: points of another element must not pull it) wins, each metre of
+    shift costing ``completion_resolution / completion_search`` of rms (a slab seen only
+    from above fits its top or, moved by its thickness, its bottom: the smaller shift wins). Only the translation is fitted, so the hidden faces (a box girder's
     inner cell) keep their design place relative to the seen ones. Returns a
     :class:`Registration`.
     Raises :class:`MeshError` when the template has no anchor or its mask no outline.
@@ -148,9 +149,11 @@ def register_anchor(
         offsets = np.arange(-span, span + 1e-9, step)
         grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
         grid = grid[np.abs(grid).max(axis=1) <= reach + 1e-9]
-        # a flat face fixes only the shift across it: among equal fits, the smallest shift
+        # a flat face fixes only the shift across it, and a slab seen from one side fits
+        # its top or its parallel bottom: a shift must gain more than the field's cell
+        # quantizes (a cell of rms over the whole search), else the smaller shift wins
         score = _scores(field, t0, h0, resolution, pick, grid, config.design.completion_cap) \
-            + 1e-3 * np.linalg.norm(grid, axis=1)
+            + resolution / reach * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
     best = _refined_shift(profiles, pick, best, resolution, config.design.completion_cap)
     final, unmoved = (float(v) for v in _scores(field, t0, h0, resolution, pick, np.array([best, [0.0, 0.0]]),

@@ -318,8 +318,9 @@ class DesignConfig:
         completion_sample : points (random subset) scored per shift
         completion_reach : a design section reaching farther than this beyond the points'
             extent in (t, h) is refused, metres: the tolerance for the thickness of a part
-            no scanner sees (a pavement layer under its seen top); the element is then
-            meshed from its points alone, with a warning
+            no scanner sees (a pavement layer under its seen top, an approach slab 0.3 m
+            thick seen only from the road: a wrong template reaches metres beyond); the
+            element is then meshed from its points alone, with a warning
         completion_seen_share : the points show the element's extent in t or h where they
             span at least this share of the design section's, within one strip
             ``completion_strip`` wide across that direction
@@ -356,7 +357,7 @@ class DesignConfig:
     completion_resolution: float = _above(0.01)
     completion_cap: float = _low(0.1)
     completion_sample: int = _low(3000, 1)
-    completion_reach: float = _low(0.3)
+    completion_reach: float = _low(0.5)
     completion_margin: float = _low(0.01)
     completion_seen_share: float = _share(0.5)
     completion_strip: float = _above(0.2)
