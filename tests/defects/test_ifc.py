@@ -22,7 +22,9 @@ PNG = b"\x89PNG\r\n\x1a\n" + bytes(64)
 _BESIDE = Path(__file__).resolve().parents[3]
 VALIDATE = next((base / "shared" / "tools" / "ifc-validate" for base in (_BESIDE, Path("/work"))
                  if (base / "shared" / "tools" / "ifc-validate").exists()), _BESIDE / "shared" / "tools" / "ifc-validate")
-MIRRORS = next((base / ".mirror" for base in (_BESIDE, Path("/work")) if (base / ".mirror").is_dir()), None)
+#: the folder holding the fetched rules (a machine with a .mirror folder may lack them)
+MIRRORS = next((base / ".mirror" for base in (_BESIDE, Path("/work"))
+                if (base / ".mirror" / "buildingSMART+ifc-gherkin-rules" / "repo").is_dir()), None)
 
 
 @pytest.fixture(scope="module")

@@ -28,7 +28,9 @@ STREAM_SCRIPT = REPOSITORY / "bench" / "webifc_stream.cjs"
 _BESIDE = REPOSITORY.parent
 VALIDATE = next((base / "shared" / "tools" / "ifc-validate" for base in (_BESIDE, Path("/work"))
                  if (base / "shared" / "tools" / "ifc-validate").exists()), _BESIDE / "shared" / "tools" / "ifc-validate")
-MIRRORS = next((base / ".mirror" for base in (_BESIDE, Path("/work")) if (base / ".mirror").is_dir()), None)
+#: the folder holding the fetched rules (a machine with a .mirror folder may lack them)
+MIRRORS = next((base / ".mirror" for base in (_BESIDE, Path("/work"))
+                if (base / ".mirror" / "buildingSMART+ifc-gherkin-rules" / "repo").is_dir()), None)
 
 
 def _psets(entity):
