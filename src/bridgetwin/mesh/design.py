@@ -24,6 +24,7 @@ from bridgetwin.core.types import ElementMesh, Template
 from bridgetwin.mesh.config import MeshConfig
 from bridgetwin.mesh.profile import Profile, profiles_from_mask, profiles_from_section, sweep_mesh
 
+
 class _Outline(NamedTuple):
     """A template's element outline with its top-left corner at (0, 0): ``profiles``,
     the ``grown`` margin each side that is not the element (metres: a mask is drawn grown

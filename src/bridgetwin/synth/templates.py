@@ -177,12 +177,12 @@ def _rings(geometry) -> tuple[tuple[np.ndarray, ...], ...]:
 def _design_section(area, window: _Window, pixel: float) -> tuple[tuple[np.ndarray, ...], ...] | None:
     """The exact section ``area`` (a shapely polygon in (t, h) or (station, h)) within
     ``window``, as :attr:`Template.section` (metres from the window's top-left corner)."""
-    import shapely
+    from shapely.affinity import translate
     from shapely.geometry import box
 
     height, width = window.shape
     inside = area.intersection(box(window.t0, window.h0 - height * pixel, window.t0 + width * pixel, window.h0))
-    moved = shapely.affinity.translate(inside, -window.t0, -window.h0)
+    moved = translate(inside, -window.t0, -window.h0)
     return _rings(moved) or None
 
 
