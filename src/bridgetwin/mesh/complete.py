@@ -71,11 +71,11 @@ def _thickest_shrink(mask: np.ndarray) -> float:
 
 
 def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, resolution: float, cap: float,
-                   sample: int = 1000) -> np.ndarray:
+                   cost: float, sample: int = 1000) -> np.ndarray:
     """(2,) the shift within a cell of ``start`` (metres) whose outline lies closest to
-    the points ``th`` (N, 2) by exact distances (root mean square, capped at ``cap``),
-    to an eighth of ``resolution``: the distance field's cells are a centimetre, and a
-    hidden face keeps its design distance to the seen one only as well as the seen one
+    the points ``th`` (N, 2) by exact distances (root mean square, capped at ``cap``, plus
+    ``cost`` per metre of shift), to an eighth of ``resolution``: the distance field's
+    cells are a centimetre, and a hidden face keeps its design distance to the seen one only as well as the seen one
     is placed (a pavement 8 cm thick is 12 % off by a centimetre)."""
     import shapely
 
@@ -88,7 +88,7 @@ def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, r
         grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
         scores = [float(np.sqrt(np.mean(np.minimum(shapely.distance(
             shapely.points(pick[:, 0] - shift[0], pick[:, 1] - shift[1]), boundary), cap) ** 2)))
-            + 1e-3 * float(np.hypot(*shift)) for shift in grid]
+            + cost * float(np.hypot(*shift)) for shift in grid]
         best = grid[int(np.argmin(scores))]
     return best
 
@@ -155,7 +155,7 @@ def register_anchor(
         score = _scores(field, t0, h0, resolution, pick, grid, config.design.completion_cap) \
             + resolution / reach * np.linalg.norm(grid, axis=1)
         best = grid[int(np.argmin(score))]
-    best = _refined_shift(profiles, pick, best, resolution, config.design.completion_cap)
+    best = _refined_shift(profiles, pick, best, resolution, config.design.completion_cap, resolution / reach)
     final, unmoved = (float(v) for v in _scores(field, t0, h0, resolution, pick, np.array([best, [0.0, 0.0]]),
                                                  config.design.completion_cap))
     return Registration((float(start[0] + best[0]), float(start[1] + best[1])), float(np.linalg.norm(best)),
