@@ -75,8 +75,9 @@ def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, r
     """(2,) the shift within a cell of ``start`` (metres) whose outline lies closest to
     the points ``th`` (N, 2) by exact distances (root mean square, capped at ``cap``, plus
     ``cost`` per metre of shift), to an eighth of ``resolution``: the distance field's
-    cells are a centimetre, and a hidden face keeps its design distance to the seen one only as well as the seen one
-    is placed (a pavement 8 cm thick is 12 % off by a centimetre)."""
+    cells are a centimetre, and a hidden face keeps its design distance to the seen one
+    only as well as the seen one is placed (a pavement 8 cm thick is 12 % off by a
+    centimetre)."""
     import shapely
 
     boundary = shapely.union_all([shapely.Polygon(p.outer, list(p.holes)).boundary for p in profiles])
