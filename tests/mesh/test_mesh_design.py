@@ -102,3 +102,29 @@ def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(r
     refused = mesh_instance(stray, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side), DESIGN)
     assert refused.method == "partition" and "more than design_misfit" in refused.params["design"]
     assert refused.ok
+
+
+@pytest.mark.parametrize("side_sign", [1, -1])
+def test_a_bearing_seen_on_its_outer_side_face_only_is_placed_where_the_design_puts_it(rng, curved, side_sign):
+    """Points on one side face fit a box on either side of it; the matched place says
+    which, mirrored for the bearing on the other side of the axis."""
+    section, side = _templates()
+    frame = axis_frame(curved)
+    s, t, h = CENTRE[0], side_sign * 3.05, CENTRE[2]
+    outer = t + side_sign * WIDTH / 2  # the face away from the axis, seen from outside the bridge
+    n = 40
+    sth = np.column_stack([rng.uniform(s - LENGTH / 2, s + LENGTH / 2, n), np.full(n, outer),
+                           rng.uniform(h, h + HEIGHT / 2, n)]) + rng.normal(0, 0.002, (n, 3))
+    # the design template of the left bearing, its corner where the left bearing's is
+    mask_cols = np.flatnonzero(section.mask.any(axis=0))
+    mask_rows = np.flatnonzero(section.mask.any(axis=1))
+    corner = (-3.05 - 0.5 * (mask_cols.min() + mask_cols.max() + 1) * PX,
+              h + 0.5 * (mask_rows.min() + mask_rows.max() + 1) * PX)
+    template = Template(section.image, section.mask, "bearing", PX, name="bearing", anchor=corner)
+    placed = mesh_instance(frame.from_sth(sth), "bearing", 1, "auto", frame,
+                           SweepHint(template, source="nearest offset", elevation=side), DESIGN)
+    assert placed.method == "design"
+    low, high = (frame.to_sth(placed.mesh.vertices).min(axis=0), frame.to_sth(placed.mesh.vertices).max(axis=0))
+    inner = t - side_sign * WIDTH / 2
+    assert sorted([low[1], high[1]]) == pytest.approx(sorted([inner, outer]), abs=0.03)
+    assert (low[2], high[2]) == pytest.approx((h - HEIGHT / 2, h + HEIGHT / 2), abs=0.03)

@@ -84,21 +84,39 @@ def _sized(outline: _Outline, anchor: tuple[float, float], span: np.ndarray,
     return [Profile(scale(p.outer), tuple(scale(h) for h in p.holes)) for p in profiles], size
 
 
-def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: MeshConfig) -> np.ndarray:
-    """(3,) centre (s, t, h), metres, of a box of half sizes ``half`` (3,) whose faces lie
-    closest to the points ``sth`` (N, 3) (root mean square, distances capped at
-    ``completion_cap``), searched ``completion_search`` metres about ``centre``, coarse
-    then fine; ties go to the smallest move."""
-    best = np.zeros(3)
-    for step, reach in ((4 * config.design.completion_resolution, config.design.completion_search),
-                        (config.design.completion_resolution, 4 * config.design.completion_resolution)):
-        offsets = np.arange(-reach, reach + 1e-9, step)
-        grid = best + np.stack(np.meshgrid(offsets, offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 3)
-        local = np.abs(sth[None, :, :] - (centre + grid)[:, None, :]) - half  # (K, N, 3)
+def _box_scores(sth: np.ndarray, centres: np.ndarray, half: np.ndarray, cap: float, chunk: int = 2000) -> np.ndarray:
+    """(K,) root mean square distance, capped at ``cap``, of the points ``sth`` (N, 3) to
+    the faces of the boxes of half sizes ``half`` (3,) centred at ``centres`` (K, 3)."""
+    out = np.empty(len(centres))
+    for start in range(0, len(centres), chunk):
+        local = np.abs(sth[None, :, :] - centres[start : start + chunk, None, :]) - half  # (k, N, 3)
         outside = np.linalg.norm(np.maximum(local, 0.0), axis=2)
         inside = np.minimum(np.max(local, axis=2), 0.0)  # minus the distance to the nearest face
-        distance = np.minimum(outside - inside, config.design.completion_cap)
-        score = np.sqrt(np.mean(np.square(distance), axis=1)) + 1e-3 * np.linalg.norm(grid, axis=1)
+        out[start : start + chunk] = np.sqrt(np.mean(np.square(np.minimum(outside - inside, cap)), axis=1))
+    return out
+
+
+def _box_centre(sth: np.ndarray, centre: np.ndarray, half: np.ndarray, config: MeshConfig,
+                prefer: np.ndarray | None = None) -> np.ndarray:
+    """(3,) centre (s, t, h), metres, of a box of half sizes ``half`` (3,) whose faces lie
+    closest to the points ``sth`` (N, 3) (root mean square, distances capped at
+    ``completion_cap``), searched about ``centre`` ``completion_search`` metres or the
+    box's half size, whichever is more (points on one face only lie at the box's middle
+    plane until it moves by that much), coarse then fine. Each metre away from ``prefer``
+    (the design's place, (3,); default ``centre``) costs ``completion_resolution /
+    completion_search`` of rms: a bearing seen on one side face fits on either side of
+    it, and the design says which."""
+    design = config.design
+    prefer = centre if prefer is None else prefer
+    cost = design.completion_resolution / design.completion_search
+    best = np.zeros(3)
+    coarse = np.maximum(design.completion_search, half)
+    for step, reach in ((4 * design.completion_resolution, coarse),
+                        (design.completion_resolution, np.full(3, 4 * design.completion_resolution))):
+        axes = [np.arange(-r, r + 1e-9, step) for r in reach]
+        grid = best + np.stack(np.meshgrid(*axes, indexing="ij"), axis=-1).reshape(-1, 3)
+        score = _box_scores(sth, centre + grid, half, design.completion_cap) \
+            + cost * np.linalg.norm(centre + grid - prefer, axis=1)
         best = grid[int(np.argmin(score))]
     return centre + best
 
@@ -113,9 +131,20 @@ def _misfit(xyz: np.ndarray, mesh: ElementMesh, sample: int = 2000) -> float:
     return float(np.median(point_mesh_distance(pick, mesh.vertices, mesh.faces)))
 
 
+def _design_place(outline: _Outline, anchor: tuple[float, float] | None, centre: np.ndarray) -> np.ndarray:
+    """(3,) where the design puts the solid's centre: the points' station, and the (t, h)
+    of the outline's middle with its corner at ``anchor``, mirrored across the axis when
+    the points ``centre`` (3,) lie on the other side; ``centre`` without an anchor."""
+    if anchor is None:
+        return centre
+    low, high = _bounds(outline.profiles)
+    t, h = np.asarray(anchor, dtype=np.float64) + 0.5 * (low + high)
+    return np.array([centre[0], -t if t * centre[1] < 0 else t, h])
+
+
 def design_solid(
     xyz: np.ndarray, class_name: str, instance: int, axis: AxisFrame, section: Template,
-    elevation: Template | None, config: MeshConfig,
+    elevation: Template | None, config: MeshConfig, matched: tuple[float, float] | None = None,
 ) -> tuple[ElementMesh, dict]:
     """The design solid of one small element and what it came from.
 
@@ -123,6 +152,10 @@ def design_solid(
     section : its cross-section template (mask = section in (t, h))
     elevation : its longitudinal template (mask = side view in (s, h)), or None: the
         length along the axis then is the points' station range
+    matched : where the section's top-left corner matched, (t, h) metres; None = its
+        design anchor, if any. Where the points leave the solid's place open (one side
+        face seen), the solid goes where this puts it, mirrored across the axis for an
+        element on the other side
     Returns the closed mesh and its parameters (``solid`` = "design"). A solid whose
     points lie farther than ``design_misfit`` from it (median) is refused
     (:class:`MeshError`): they are not, or not only, this element's.
@@ -147,7 +180,8 @@ def design_solid(
                         "give an elevation template of the class")
     # the solid of design size goes where its faces meet the points best (a few points
     # of the pier or girder lent to it by labeling do not pull its centre)
-    centre = _box_centre(sth, centre, 0.5 * np.array([length, size[0], size[1]]), config)
+    centre = _box_centre(sth, centre, 0.5 * np.array([length, size[0], size[1]]), config,
+                         _design_place(outline, section.anchor if matched is None else matched, centre))
     profiles, size = _sized(outline, _centred_anchor(outline, centre[1], centre[2]), span[1:], config)
     s0, s1 = float(centre[0] - length / 2), float(centre[0] + length / 2)
     mesh = sweep_mesh(profiles, axis, np.array([s0, s1]), class_name, instance)

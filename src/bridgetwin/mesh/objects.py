@@ -414,7 +414,8 @@ def mesh_instance(
         if design:
             try:
                 check_instance_points(xyz, f"{class_name}_{instance}")
-                mesh, params = design_solid(xyz, class_name, instance, axis, hint.template, hint.elevation, config)
+                mesh, params = design_solid(xyz, class_name, instance, axis, hint.template, hint.elevation, config,
+                                            hint.anchor)
                 params["template"] = {"name": hint.template.name, "from": hint.source}
                 params["completion"] = {"template": hint.template.name, "status": "design"}
                 chosen = "design"
