@@ -71,7 +71,7 @@ def _thickest_shrink(mask: np.ndarray) -> float:
 
 
 def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, resolution: float, cap: float,
-                   cost: float, sample: int = 1000) -> np.ndarray:
+                   cost: float, sample: int = 500) -> np.ndarray:
     """(2,) the shift within a cell of ``start`` (metres) whose outline lies closest to
     the points ``th`` (N, 2) by exact distances (root mean square, capped at ``cap``, plus
     ``cost`` per metre of shift), to an eighth of ``resolution``: the distance field's
@@ -84,8 +84,8 @@ def _refined_shift(profiles: list[Profile], th: np.ndarray, start: np.ndarray, r
     shapely.prepare(boundary)
     pick = th if len(th) <= sample else th[np.random.default_rng(1).choice(len(th), sample, replace=False)]
     best = np.asarray(start, dtype=np.float64)
-    for step in (resolution / 2, resolution / 8):
-        offsets = np.arange(-2, 3) * step
+    for step in (resolution / 2, resolution / 4, resolution / 8):
+        offsets = np.arange(-1, 2) * step
         grid = best + np.stack(np.meshgrid(offsets, offsets, indexing="ij"), axis=-1).reshape(-1, 2)
         scores = [float(np.sqrt(np.mean(np.minimum(shapely.distance(
             shapely.points(pick[:, 0] - shift[0], pick[:, 1] - shift[1]), boundary), cap) ** 2)))
