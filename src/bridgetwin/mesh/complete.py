@@ -29,7 +29,7 @@ from scipy.spatial import cKDTree
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh, Template
 from bridgetwin.mesh.config import MeshConfig
-from bridgetwin.mesh.profile import Profile, profiles_from_template
+from bridgetwin.mesh.profile import Profile, cut_profiles, profiles_from_template
 
 
 def _outline_field(profiles: list[Profile], resolution: float, margin: float):
@@ -210,9 +210,6 @@ def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) 
     and the points' highest are then the edges beside it, not the top. This is the
     intersection of what the points show and the design. Returns the profiles and the
     directions cut ("t", "h")."""
-    from shapely.geometry import Polygon, box
-    from shapely.geometry.polygon import orient
-
     every = np.concatenate([p.outer for p in profiles])
     d_low, d_high = every.min(axis=0), every.max(axis=0)
     low, high = np.quantile(th, [0.005, 0.995], axis=0)
@@ -222,15 +219,7 @@ def clip_to_points(profiles: list[Profile], th: np.ndarray, config: MeshConfig) 
     cut_high[1] = d_high[1]
     if np.allclose(cut_low, d_low) and np.allclose(cut_high, d_high):
         return profiles, []
-    window = box(cut_low[0], cut_low[1], cut_high[0], cut_high[1])
-    out = []
-    for profile in profiles:
-        part = Polygon(profile.outer, list(profile.holes)).intersection(window)
-        for piece in getattr(part, "geoms", [part]):
-            if piece.geom_type == "Polygon" and not piece.is_empty and piece.area > 0:
-                piece = orient(piece, sign=1.0)
-                out.append(Profile(np.asarray(piece.exterior.coords)[:-1],
-                                   tuple(np.asarray(h.coords)[:-1] for h in piece.interiors)))
+    out = cut_profiles(profiles, (cut_low[0], cut_low[1], cut_high[0], cut_high[1]))
     cut = [axis for axis, k in (("t", 0), ("h", 1)) if cut_low[k] > d_low[k] + 1e-9 or cut_high[k] < d_high[k] - 1e-9]
     return (out or profiles), cut
 

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bridgetwin.mesh.config import MeshConfig
-from bridgetwin.mesh.profile import Profile
+from bridgetwin.mesh.profile import Profile, profile_of
 from bridgetwin.mesh.sweep import signed_area
 
 
@@ -140,7 +140,6 @@ def fit_profiles_to_points(
     """
     import shapely
     from shapely.geometry import Polygon
-    from shapely.geometry.polygon import orient
 
     rng = np.random.default_rng(0)
     th = np.asarray(th, dtype=np.float64)
@@ -233,10 +232,7 @@ def fit_profiles_to_points(
             kept_template = True
             fitted.append(profile)
             continue
-        polygon = orient(shapely.set_precision(polygon, 0.0), sign=1.0)
-        fitted.append(
-            Profile(np.asarray(polygon.exterior.coords)[:-1], tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors))
-        )
+        fitted.append(profile_of(shapely.set_precision(polygon, 0.0)))
     residual = float(np.concatenate(residuals).mean()) if residuals else float("nan")
     report = FitReport(int(sum(len(r) for r in rings)), fitted_count, splits_done, residual, kept_template)
     return fitted, report

@@ -93,30 +93,34 @@ def profiles_from_mask(
     profiles = [p for p in profiles if p is not None]
     if carry:
         height, width = mask.shape
-        profiles = _cut_to_window(profiles, (t0, h0 - height * pixel_size, t0 + width * pixel_size, h0))
+        profiles = cut_profiles(profiles, (t0, h0 - height * pixel_size, t0 + width * pixel_size, h0))
     return profiles
 
 
-def _cut_to_window(profiles: list[Profile], window: tuple[float, float, float, float]) -> list[Profile]:
-    """``profiles`` cut to the rectangle ``window`` (t0, h0, t1, h1), metres."""
-    from shapely.geometry import Polygon, box
+def profile_of(polygon) -> Profile:
+    """The :class:`Profile` of a shapely polygon, its outer ring counter-clockwise."""
     from shapely.geometry.polygon import orient
+
+    polygon = orient(polygon, sign=1.0)
+    return Profile(np.asarray(polygon.exterior.coords)[:-1], tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors))
+
+
+def cut_profiles(profiles: list[Profile], window: tuple[float, float, float, float]) -> list[Profile]:
+    """``profiles`` cut to the rectangle ``window`` (t0, h0, t1, h1), metres; the pieces
+    with an area."""
+    from shapely.geometry import Polygon, box
 
     out = []
     for profile in profiles:
         part = Polygon(profile.outer, list(profile.holes)).intersection(box(*window))
-        for piece in getattr(part, "geoms", [part]):
-            if piece.geom_type == "Polygon" and not piece.is_empty and piece.area > 0:
-                piece = orient(piece, sign=1.0)
-                out.append(Profile(np.asarray(piece.exterior.coords)[:-1],
-                                   tuple(np.asarray(h.coords)[:-1] for h in piece.interiors)))
+        out += [profile_of(piece) for piece in getattr(part, "geoms", [part])
+                if piece.geom_type == "Polygon" and not piece.is_empty and piece.area > 0]
     return out
 
 
 def _to_pixel_edges(outer: np.ndarray, holes: list[np.ndarray], pixel_size: float, shrink: float = 0.0) -> Profile | None:
     """Grow the pixel-centre outline by half a pixel less ``shrink`` pixels (mitred)."""
     from shapely.geometry import Polygon
-    from shapely.geometry.polygon import orient
 
     polygon = Polygon(outer, [h for h in holes if len(h) >= 3]).buffer(0)
     polygon = polygon.buffer((0.5 - shrink) * pixel_size, join_style="mitre", mitre_limit=2.0)
@@ -124,10 +128,7 @@ def _to_pixel_edges(outer: np.ndarray, holes: list[np.ndarray], pixel_size: floa
         return None
     if polygon.geom_type == "MultiPolygon":
         polygon = max(polygon.geoms, key=lambda g: g.area)
-    polygon = orient(polygon, sign=1.0)
-    outer = np.asarray(polygon.exterior.coords)[:-1]
-    holes = tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors)
-    return Profile(outer, holes)
+    return profile_of(polygon)
 
 
 def profiles_from_section(section, anchor: tuple[float, float]) -> list[Profile]:
@@ -140,15 +141,9 @@ def profiles_from_section(section, anchor: tuple[float, float]) -> list[Profile]
     [0.32]
     """
     from shapely.geometry import Polygon
-    from shapely.geometry.polygon import orient
 
     shift = np.asarray(anchor, dtype=np.float64)
-    profiles = []
-    for outer, *holes in section:
-        polygon = orient(Polygon(outer + shift, [h + shift for h in holes]), sign=1.0)
-        profiles.append(Profile(np.asarray(polygon.exterior.coords)[:-1],
-                                tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors)))
-    return profiles
+    return [profile_of(Polygon(outer + shift, [h + shift for h in holes])) for outer, *holes in section]
 
 
 def profiles_from_template(template: Template, epsilon: float, anchor=None, shrink: float = 0.0) -> list[Profile]:
@@ -286,15 +281,13 @@ def _longest_runs(mask: np.ndarray) -> np.ndarray:
 
 def _shrink(profile: Profile, distance: float) -> Profile:
     from shapely.geometry import Polygon
-    from shapely.geometry.polygon import orient
 
     polygon = Polygon(profile.outer, list(profile.holes)).buffer(-distance, join_style="mitre")
     if polygon.is_empty:
         return profile
     if polygon.geom_type == "MultiPolygon":
         polygon = max(polygon.geoms, key=lambda g: g.area)
-    polygon = orient(polygon, sign=1.0)
-    return Profile(np.asarray(polygon.exterior.coords)[:-1], tuple(np.asarray(h.coords)[:-1] for h in polygon.interiors))
+    return profile_of(polygon)
 
 
 def sweep_stations(station_range: tuple[float, float], step: float, matched: np.ndarray | None = None) -> np.ndarray:
