@@ -14,11 +14,11 @@ def _plane(s0, s1, t0, t1, h0, h1, step=0.05):
     return np.column_stack([g.ravel() for g in grid])
 
 
-def _abutment_cloud():
-    """Deck top at h = 0 from s = 0.5 on, resting on a back wall s 0-1.5 across
+def _abutment_cloud(deck_from=0.5):
+    """Deck top at h = 0 from s = ``deck_from`` on, resting on a back wall s 0-1.5 across
     t = -4.8..4.8 (its two faces and its top at h = -0.3); wing walls at t = +-5 from s = -6 to 0, h = -3.5..0. Axis along x."""
     parts = {
-        1: [_plane(0.5, 12.0, -5.0, 5.0, 0.0, 0.0)],
+        1: [_plane(deck_from, 12.0, -5.0, 5.0, 0.0, 0.0)],
         2: [_plane(0.0, 0.0, -4.8, 4.8, -3.5, -0.3), _plane(1.5, 1.5, -4.8, 4.8, -3.5, -0.3),
             _plane(0.0, 1.5, -4.8, 4.8, -0.3, -0.3)],
         3: [_plane(-6.0, 0.0, t, t, -3.5, -0.3) for t in (-5.0, 5.0)],
@@ -50,3 +50,29 @@ def test_without_reach_only_the_slice_at_the_station_counts():
     cloud, axis = _abutment_cloud()
     templates = derive_templates(cloud, axis, 21.0, DeriveConfig(reach=0.0))
     assert {t.class_name for t in templates} == {"deck_slab", "back_wall"}
+
+
+def _segmented_walls(templates, cloud, axis):
+    from bridgetwin.segment.config import MatchConfig, SegmentConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    result = segment_cloud(PointCloud(cloud.xyz, source="scan.laz"), templates, axis,
+                           SegmentConfig(match=MatchConfig(uncertain="accept")))
+    names = np.array([result.cloud.classes.get(int(k), "") for k in range(256)], dtype=object)[result.cloud.label]
+    left = (cloud.label == 3) & (cloud.xyz[:, 1] > 0)  # t = -y < 0
+    right = (cloud.label == 3) & (cloud.xyz[:, 1] < 0)
+    return float((names[left] == "wing_wall").mean()), float((names[right] == "wing_wall").mean())
+
+
+def test_a_wing_wall_hidden_on_the_labeled_section_is_found_on_the_other_side_by_mirroring():
+    cloud, axis = _abutment_cloud(deck_from=-6.0)  # the road goes on over the wing walls
+    hidden = (cloud.label == 3) & (cloud.xyz[:, 1] > 0)  # the left wall: no points where labeled
+    labeled = PointCloud(cloud.xyz[~hidden], label=cloud.label[~hidden], classes=cloud.classes, source="labeled.laz")
+    found = {}
+    for mirror in (False, True):
+        templates = derive_templates(labeled, axis, 17.0, DeriveConfig(mirror=mirror))
+        walls = [t for t in templates if t.class_name == "wing_wall"]
+        assert walls and all(t.anchor[0] >= 0 for t in walls)  # the right wall's only
+        found[mirror] = _segmented_walls(templates, cloud, axis)
+    assert found[True][0] > 0.9 and found[True][1] > 0.9
+    assert found[False][0] < 0.1 and found[False][1] > 0.9

@@ -47,7 +47,9 @@ class DeriveConfig:
     it, a template that took the wing walls' tops for the wall);
     along_classes : classes that run along the axis (the ontology's shape "along"): such
     an element is cut, within ``reach``, from the slice where the other classes own the
-    fewest pixels (:func:`_class_slices`)."""
+    fewest pixels (:func:`_class_slices`);
+    mirror : a class whose templates all lie on one side of the axis stands on both sides
+    (:func:`_both_sides`)."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -58,6 +60,7 @@ class DeriveConfig:
     below: int = bounded(2, low=0, high=100)
     variant_similarity: float = bounded(0.75, low=0.0, high=1.0)
     variant_share: float = bounded(0.5, low=0.0, high=1.0)
+    mirror: bool = True
     variant_classes: tuple[str, ...] = field(
         default_factory=lambda: tuple(sorted(class_kinds().vertical | class_kinds().small)))
     along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
@@ -178,10 +181,31 @@ def derive_templates(
                 place = frame.from_sth(np.array([[at, *template.anchor]]))[0]
                 kept.append(replace(template, name=template.name + (f"_v{number}" if number else ""),
                                     anchor_xyz=tuple(float(v) for v in place)))
-        templates.extend(kept)
+        templates.extend(_both_sides(kept, config))
     if not templates:
         raise ParameterError(f"template derive: no labeled class owns {config.min_points} section pixels at station {station} m")
     return templates
+
+
+def _one_side(template: Template) -> int:
+    """-1 or 1: the side of the axis a template's window lies on wholly; 0 when it straddles
+    the axis (or has no anchor)."""
+    if template.anchor is None:
+        return 0
+    t0 = template.anchor[0]
+    t1 = t0 + template.image.shape[1] * template.pixel_size
+    return 1 if t0 >= -1e-9 else (-1 if t1 <= 1e-9 else 0)
+
+
+def _both_sides(templates: list[Template], config: DeriveConfig) -> list[Template]:
+    """A class's templates, each expecting one element on either side of the axis
+    (:func:`~bridgetwin.segment.match.sided_templates` then mirrors it for the other side)
+    when all lie wholly on one side (:func:`_one_side`) and ``mirror`` is on: the wing wall
+    hidden behind its abutment on the labeled section stands on the other side all the
+    same. Matching still wants the element's own points on that side."""
+    if not config.mirror or {_one_side(template) for template in templates} not in ({-1}, {1}):
+        return templates
+    return [replace(template, expected_count=2) for template in templates]
 
 
 def _class_slices(sth: np.ndarray, label: np.ndarray, station: float, config: DeriveConfig,
