@@ -131,3 +131,46 @@ def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terr
                                                        ground=GroundConfig(ground_clearance=None)))
     assert (no_terrain[len(wall) : len(wall) + len(terrain)] == 7).any()
     assert (no_terrain[-20:] == 0).all()
+
+
+def _bridge_end(rng):
+    """A road at h = 0 (t -5..5) from s = -14 to 12: between wing walls (t = +-5, s -6..0,
+    h -3..0, their outer faces scanned) on the approach slab, beyond them on an embankment
+    whose slopes run down 1:1.5 to the terrain at h = -3. Returns sth and the truth:
+    1 approach slab, 2 wing wall, 3 ground (the road beyond the walls, the slopes, the
+    terrain)."""
+    def grid(s0, s1, t0, t1, step=0.1):
+        s, t = np.meshgrid(np.arange(s0, s1, step), np.arange(t0, t1 + 1e-9, step), indexing="ij")
+        return s.ravel(), t.ravel()
+    parts = []
+    s, t = grid(-14, 12, -5, 5)
+    parts.append((np.column_stack([s, t, np.zeros_like(s)]), np.where(s >= -6, 1, 3)))
+    for side in (-1, 1):
+        s, h = grid(-6, 0, -3, 0)
+        parts.append((np.column_stack([s, np.full_like(s, 5.05 * side), h]), np.full(len(s), 2)))
+        s, t = grid(-14, -6, 5, 9.5)
+        parts.append((np.column_stack([s, side * t, -(t - 5) / 1.5]), np.full(len(s), 3)))
+        s, t = grid(-14, 12, 9.6, 14)
+        parts.append((np.column_stack([s, side * t, np.full_like(s, -3.0)]), np.full(len(s), 3)))
+        s, t = grid(-6, 12, 5.2, 9.5)
+        parts.append((np.column_stack([s, side * t, np.full_like(s, -3.0)]), np.full(len(s), 3)))
+    sth = np.vstack([p for p, _ in parts]) + rng.normal(0.0, 0.01, (sum(len(p) for p, _ in parts), 3))
+    return sth, np.concatenate([k for _, k in parts])
+
+
+def test_the_road_on_the_embankment_beyond_the_wing_walls_is_ground_the_approach_slab_is_not(rng):
+    from bridgetwin.segment.refine import drop_ground, open_road
+
+    sth, truth = _bridge_end(rng)
+    road = np.abs(sth[:, 2]) <= 0.1
+    label = np.where(road, 1, np.where(truth == 2, 2, 0)).astype(np.uint8)  # the slab's mask spilled onto the embankment
+    classes = {1: "approach_slab", 2: "wing_wall"}
+    dropped = drop_ground(sth, label, classes, SegmentConfig())
+    beyond = road & (truth == 3) & (sth[:, 0] < -6.5)
+    slab = truth == 1
+    assert dropped[beyond].mean() > 0.95
+    assert not dropped[slab].any()
+    assert open_road(sth, SegmentConfig())[slab].sum() == 0
+    # without the terrain growing up the slopes, nothing tells the road from the slab
+    config = SegmentConfig(ground=GroundConfig(ground_step=None))
+    assert drop_ground(sth, label, classes, config)[beyond].mean() < 0.05

@@ -292,8 +292,10 @@ class GroundConfig:
         around it (the foot of a pier or a wall, up to a slice's thickness in front of a
         wall's face); where nothing of the class rises above it, it is the element's own
         top at the terrain's level (an approach slab in the road, a back wall or wing wall
-        top level with the embankment) and keeps its label; ground_rise None = every such
-        point is ground
+        top level with the embankment) and keeps its label, unless the terrain climbs onto
+        the road's level in its station (the road on the embankment beyond the walls:
+        :func:`~bridgetwin.segment.refine.open_road`); ground_rise None = every such point
+        is ground
     ground_cell : plan cell edge (metres) of the terrain: the lowest point of each cell
     ground_reach, ground_slope : a cell is terrain only where its lowest point lies at
         most ``ground_slope * ground_reach`` metres above every cell within

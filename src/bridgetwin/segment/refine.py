@@ -58,16 +58,41 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     out = np.zeros(len(sth), dtype=bool)
     if config.ground.ground_clearance is None or not candidates.any():
         return out
-    index, lowest = terrain_cells(sth, config.ground.ground_cell)
-    reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
-    finite = np.where(np.isfinite(lowest), lowest, np.inf)
-    around = ndimage.minimum_filter(finite, size=2 * reach + 1, mode="constant", cval=np.inf)
-    terrain = np.isfinite(finite) & (finite <= around + config.ground.ground_slope * config.ground.ground_reach)
-    terrain = grow_terrain(finite, terrain, config.ground.ground_step)
+    index, finite, terrain = _terrain(sth, config)
     level = np.where(terrain, finite, -np.inf).ravel()
     chosen = np.flatnonzero(candidates)
     out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
     return out
+
+
+def _terrain(sth: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(index, lowest, terrain): every point's plan cell (:func:`terrain_cells`), the lowest
+    height per cell (+inf = empty) and the terrain cells (:func:`ground_points`)."""
+    index, lowest = terrain_cells(sth, config.ground.ground_cell)
+    reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
+    around = ndimage.minimum_filter(lowest, size=2 * reach + 1, mode="constant", cval=np.inf)
+    terrain = np.isfinite(lowest) & (lowest <= around + config.ground.ground_slope * config.ground.ground_reach)
+    return index, lowest, grow_terrain(lowest, terrain, config.ground.ground_step)
+
+
+def open_road(sth: np.ndarray, config: SegmentConfig) -> np.ndarray:
+    """(N,) bool: the points in stations (rows of ``ground_cell`` plan cells along the
+    axis) where the terrain climbs onto the road's level (within the half height of
+    ``deck_band`` of the axis) from below it, by no more than ``ground_step`` from one
+    cell to the next: the road on an embankment beyond the bridge, whose edges run down
+    its slopes. Between the wing walls the road's edge drops by a wall's height: there
+    the road is the approach slab. All False with ``ground_step`` None."""
+    if config.ground.ground_step is None or len(sth) == 0:
+        return np.zeros(len(sth), dtype=bool)
+    index, lowest, terrain = _terrain(sth, config)
+    band = config.section.deck_band[1]
+    road = terrain & (np.abs(lowest) <= band)
+    below = np.where(terrain & (lowest < -band), lowest, -np.inf)
+    ring = np.ones((3, 3), dtype=bool)
+    highest_below = ndimage.maximum_filter(below, footprint=ring, mode="constant", cval=-np.inf)
+    entry = road & (lowest <= highest_below + config.ground.ground_step)
+    rows = entry.any(axis=1)
+    return rows[index // lowest.shape[1]]
 
 
 def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) -> np.ndarray:
@@ -97,8 +122,10 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
     (:func:`ground_points`); the caller unlabels them. At the road's level (within
     ``deck_band``'s half height of the axis) only those at an element's foot
-    (:func:`rises_above`) count: an approach slab's top is the road, a wing wall's top lies
-    level with the embankment. label : (N,) uint8 class ids."""
+    (:func:`rises_above`) or on the open road (:func:`open_road`) count: an approach slab's
+    top is the road between the wing walls, a wing wall's top lies level with the
+    embankment; the road beyond the walls, on the embankment, is ground. label : (N,)
+    uint8 class ids."""
     ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
     if not ids:
         return np.zeros(len(label), dtype=bool)
@@ -107,7 +134,7 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
         return out
     # at the road's level (the axis runs on the deck top) the terrain is the road's own
     # structure: an element's top there stays the element unless the element rises above it
-    road = out & (np.abs(sth[:, 2]) <= config.section.deck_band[1])
+    road = out & (np.abs(sth[:, 2]) <= config.section.deck_band[1]) & ~open_road(sth, config)
     for key in ids:
         mine = label == key
         if (road & mine).any():
