@@ -355,18 +355,31 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
         c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
         r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
         r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + (config.below if standing else 0))
+        large = not is_small(_in_window(group, r_lo, c_lo, r_hi, c_hi))
+        if large:
+            # its context below is dropped (:func:`_context_above`): blank rows there would
+            # tell matching that nothing lies below the element (the abutment under a back
+            # wall, the pier under a deck)
+            r_hi = min(r_hi, rows.max() + 1 + (config.below if standing else 0))
         wt0 = t0 + c_lo * px
         wh0 = h0 - r_lo * px
         wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
-        mask = np.zeros(wshape, dtype=bool)
-        mask[rows - r_lo, cols - c_lo] = True
+        mask = _in_window(group, r_lo, c_lo, r_hi, c_hi)
         image = occupancy_image(t, h, px, wt0, wh0, wshape)
-        if not is_small(mask):
+        if large:
             image = _context_above(image, occupancy_image(t[members], h[members], px, wt0, wh0, wshape), mask)
         suffix = f"_{number}" if len(groups) > 1 else ""
         templates.append(Template(image, mask, name, px, name=f"{name}{suffix}", expected_count=1,
                                   anchor=(float(wt0), float(wh0))))
     return templates
+
+
+def _in_window(group: np.ndarray, r_lo: int, c_lo: int, r_hi: int, c_hi: int) -> np.ndarray:
+    """(r_hi - r_lo + 1, c_hi - c_lo + 1) bool: ``group``'s pixels in that window."""
+    out = np.zeros((r_hi - r_lo + 1, c_hi - c_lo + 1), dtype=bool)
+    rows, cols = np.nonzero(group)
+    out[rows - r_lo, cols - c_lo] = True
+    return out
 
 
 def _context_above(image: np.ndarray, own: np.ndarray, mask: np.ndarray) -> np.ndarray:
