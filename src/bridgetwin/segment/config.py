@@ -95,6 +95,12 @@ class MatchConfig:
         place in the section all along the bridge (a railing template two metres inside
         the deck edge finds the girder's webs); None = the reaches above
     blur_sigma : Gaussian blur (metres) of section and template before correlation
+    close_gaps : a template of an element seen face-on (an abutment wall in a
+        cross-section, a pier's face: :func:`~bridgetwin.segment.match.seen_face_on`) is
+        correlated on images, its own and the section's, whose gaps of a pixel are closed
+        (a morphological closing): a face is scanned at about the pixel size, a speckle
+        whose gaps fall elsewhere in every slice; the support checks still count the
+        points themselves
     min_contrast : a window whose grey variance is below this fraction of the template's
         scores 0 (an empty or nearly empty window has no meaningful normalized score)
     min_support : a match needs points near at least this fraction of the element's own
@@ -174,6 +180,7 @@ class MatchConfig:
     along_reach: float | None = _length(0.75)
     along_classes: tuple[str, ...] = _classes(lambda kinds: kinds.along)
     blur_sigma: float = _length(0.10)
+    close_gaps: bool = True
     min_contrast: float = _share(0.05)
     min_support: float = _share(0.3)
     min_small_support: float = _share(0.7)

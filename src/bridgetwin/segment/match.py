@@ -56,6 +56,8 @@ class Variant:
     compared : (h, w) bool, where the context alone is compared with the section: off the
         mask, and only above the mask's top row when the template keeps context only
         there (:func:`context_rows`); None = off the mask
+    closed : scored on images whose gaps of a pixel are closed (:func:`closed`), its own
+        and the section's: the element is seen face-on (:func:`seen_face_on`)
     """
 
     template: Template
@@ -74,6 +76,7 @@ class Variant:
     faces: tuple[np.ndarray, ...] = ()
     foot: np.ndarray | None = None
     compared: np.ndarray | None = None
+    closed: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -138,6 +141,25 @@ def outline(image: np.ndarray) -> np.ndarray:
     cross = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
     inner = cv2.erode(occupied, cross, borderType=cv2.BORDER_CONSTANT, borderValue=0)
     return ((occupied > inner) * 255).astype(np.uint8)
+
+
+def closed(image: np.ndarray, close: bool = True) -> np.ndarray:
+    """(H, W) uint8 occupancy with its gaps of a pixel closed (``close``; else as it is)."""
+    return cv2.morphologyEx(image, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)) if close else image
+
+
+#: an element is seen face-on where at least this share of its mask's inner pixels (a
+#: pixel in from its outline) hold points: a wall across the axis in a cross-section, a
+#: pier's face. A constant, not an option: it only says which templates ``close_gaps``
+#: applies to; an outline (a girder, a box, a slab's top) has almost none inside
+_FACE_ON = 0.5
+
+
+def seen_face_on(image: np.ndarray, mask: np.ndarray) -> bool:
+    """Whether a template's element, (h, w) bool ``mask`` over its (h, w) uint8 occupancy
+    ``image``, is seen face-on: its inner pixels mostly hold points (:data:`_FACE_ON`)."""
+    inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
+    return bool(inner.sum() >= 4 and (image[inner] >= 128).mean() >= _FACE_ON)
 
 
 def blur(image: np.ndarray, sigma: float) -> np.ndarray:
@@ -229,7 +251,7 @@ def through_lines(occupied: np.ndarray, mask: np.ndarray, thin: bool = True) -> 
 
 
 def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: float,
-             scale: float, config: SegmentConfig) -> Variant:
+             scale: float, config: SegmentConfig, close: bool = False) -> Variant:
     occupied = image >= 128
     through = through_lines(occupied, mask, thin=False)
     if (mask & occupied & ~through).sum() < 0.5 * (mask & occupied).sum():
@@ -238,7 +260,7 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     if not element.any():  # a mask drawn on blank context: the mask is the element
         element = mask.copy()
     context = np.where(mask & ~through, 0, image).astype(np.uint8)
-    context_image = blur(context, config.blur_pixels) if context.std() > 0 else None
+    context_image = blur(closed(context, close), config.blur_pixels) if context.std() > 0 else None
     # mask pixels touching a context line just outside the mask are that line's (a pipe's
     # dilated mask reaching the cantilever soffit it hangs from)
     touching = cv2.dilate((occupied & ~mask).astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
@@ -257,13 +279,13 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
     near_mask = cv2.dilate(mask.astype(np.uint8), np.ones((2 * grow + 1, 2 * grow + 1), np.uint8)) > 0
     shape = None
     if context_image is not None:
-        shape = blur(np.where(element, 255, 0).astype(np.uint8), config.blur_pixels)
+        shape = blur(closed(np.where(element, 255, 0).astype(np.uint8), close), config.blur_pixels)
         shape = np.where(near_mask, shape, 0.0).astype(np.float32)
     return Variant(
-        template, blur(image, config.blur_pixels), mask, element.astype(np.float32), context_image,
+        template, blur(closed(image, close), config.blur_pixels), mask, element.astype(np.float32), context_image,
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
         squeezed, faces=side_faces(own), foot=foot_columns(element, mask, context_image is not None),
-        compared=~mask & context_rows(occupied & ~mask, mask),
+        compared=~mask & context_rows(occupied & ~mask, mask), closed=close,
     )
 
 
@@ -332,6 +354,7 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
     if config.match.search and width <= config.match.search_max_width:
         rot_lo, rot_hi = min(rot_lo, config.match.search_rotation[0]), max(rot_hi, config.match.search_rotation[1])
         sc_lo, sc_hi = min(sc_lo, config.match.search_scale[0]), max(sc_hi, config.match.search_scale[1])
+    close = config.match.close_gaps and seen_face_on(image, mask)
     out = []
     for rotation in _grid(rot_lo, rot_hi, config.match.rotation_step, 0.0):
         for scale in _grid(sc_lo, sc_hi, config.match.scale_step, 1.0):
@@ -340,9 +363,9 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
             else:
                 warped, warped_mask = _warp(image, mask, rotation, scale)
             if warped_mask.any():
-                out.append(_variant(template, warped, warped_mask, rotation, scale, config))
+                out.append(_variant(template, warped, warped_mask, rotation, scale, config, close))
     if template.class_name in config.match.foot_crop_classes and width <= config.match.foot_crop_width:
-        out.extend(_variant(template, i, m, 0.0, 1.0, config) for i, m in _foot_crops(image, mask, config.match.foot_crops))
+        out.extend(_variant(template, i, m, 0.0, 1.0, config, close) for i, m in _foot_crops(image, mask, config.match.foot_crops))
     return out
 
 
@@ -381,10 +404,11 @@ class PreparedSection:
     occupied: np.ndarray | None = None
 
 
-def prepare_section(image: np.ndarray, pad: int, sigma: float, reach: int = 0) -> PreparedSection:
+def prepare_section(image: np.ndarray, pad: int, sigma: float, reach: int = 0, close: bool = False) -> PreparedSection:
     """Blur, pad and integrate one (H, W) uint8 section image; ``reach`` (pixels) is how
-    far from a point a pixel still counts as supported (0 = the point's own pixel)."""
-    blurred = cv2.copyMakeBorder(blur(image, sigma), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
+    far from a point a pixel still counts as supported (0 = the point's own pixel);
+    ``close``: its gaps of a pixel closed first (:func:`closed`; blurred image only)."""
+    blurred = cv2.copyMakeBorder(blur(closed(image, close), sigma), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     occupied = cv2.copyMakeBorder((image > 0).astype(np.float32), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0)
     near = cv2.dilate(occupied, np.ones((2 * reach + 1, 2 * reach + 1), np.uint8)) if reach > 0 else occupied
     total, squares = cv2.integral2(blurred, sdepth=cv2.CV_64F)

@@ -160,11 +160,14 @@ def _match_view(
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        section = prepare_section(slicing.stack[k], pad, config.blur_pixels, config.pixels(config.match.support_reach))
+        reach = config.pixels(config.match.support_reach)
+        sections = {close: prepare_section(slicing.stack[k], pad, config.blur_pixels, reach, close)
+                    for close in {v[0].closed for v in prepared}}
         for template_variants, deck_class in zip(prepared, of_deck):
             if deck_class and not on_deck[k]:
                 continue
             operations += 1
+            section = sections[template_variants[0].closed]
             matches.extend(match_section(section, slicing.images[k], k, template_variants, config))
     return matches, operations
 
