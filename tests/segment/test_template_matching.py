@@ -146,3 +146,14 @@ def test_a_mirrored_template_carries_its_design_section_mirrored_with_it():
     assert sorted(outer[:, 0] + mirrored.anchor[0]) == pytest.approx(sorted(-(ring[:, 0] + template.anchor[0])))
     cols = np.flatnonzero(mirrored.mask.any(axis=0))
     assert (cols.min() * 0.1, (cols.max() + 1) * 0.1) == pytest.approx((outer[:, 0].min(), outer[:, 0].max()))
+
+
+def test_a_context_of_a_few_pixels_is_not_checked_alone(rng):
+    """A pier's window under a box girder wider than it holds a soffit pixel or two of
+    context: where those are not scanned, the pier is there all the same."""
+    image = section_with_box(rng)
+    template = box_template(image, margin=6)
+    template.image[~template.mask] = 0  # the pier alone ...
+    template.image[1, 2:4] = 255  # ... and two soffit pixels above it, not in the section
+    (match,) = matches_of(image, template)
+    assert match.score > 0.9 and (match.row, match.col) == (24, 44)

@@ -58,6 +58,8 @@ class Variant:
         there (:func:`context_rows`); None = off the mask
     closed : scored on images whose gaps of a pixel are closed (:func:`closed`), its own
         and the section's: the element is seen face-on (:func:`seen_face_on`)
+    telling_context : whether the context holds enough points to be checked alone
+        (:data:`_TELLING_CONTEXT`)
     """
 
     template: Template
@@ -77,6 +79,7 @@ class Variant:
     foot: np.ndarray | None = None
     compared: np.ndarray | None = None
     closed: bool = False
+    telling_context: bool = True
 
 
 @dataclass(frozen=True, eq=False)
@@ -148,18 +151,31 @@ def closed(image: np.ndarray, close: bool = True) -> np.ndarray:
     return cv2.morphologyEx(image, cv2.MORPH_CLOSE, np.ones((3, 3), np.uint8)) if close else image
 
 
-#: an element is seen face-on where at least this share of its mask's inner pixels (a
-#: pixel in from its outline) hold points: a wall across the axis in a cross-section, a
-#: pier's face. A constant, not an option: it only says which templates ``close_gaps``
-#: applies to; an outline (a girder, a box, a slab's top) has almost none inside
+#: a template's context is checked alone (``min_context``) only where it holds at least
+#: this share of the element's own occupied pixels: a pier's window under a box girder
+#: wider than it holds a few soffit pixels of context, whose correlation is noise. A
+#: constant, not an option: it says whether a template has a context to speak of
+_TELLING_CONTEXT = 0.05
+
+#: an element is seen face-on where at least this share of its occupied pixels have six
+#: or more of their eight neighbours occupied: an area of points (a wall across the axis
+#: in a cross-section, a pier's face), not lines (an outline has two or three, a doubled
+#: line five). A constant, not an option: it only says which templates ``close_gaps``
+#: applies to
 _FACE_ON = 0.5
 
 
 def seen_face_on(image: np.ndarray, mask: np.ndarray) -> bool:
     """Whether a template's element, (h, w) bool ``mask`` over its (h, w) uint8 occupancy
-    ``image``, is seen face-on: its inner pixels mostly hold points (:data:`_FACE_ON`)."""
-    inner = cv2.erode(mask.astype(np.uint8), np.ones((3, 3), np.uint8)) > 0
-    return bool(inner.sum() >= 4 and (image[inner] >= 128).mean() >= _FACE_ON)
+    ``image``, is seen face-on: its points cover an area, not lines (:data:`_FACE_ON`)."""
+    own = ((image >= 128) & mask).astype(np.float32)
+    if own.sum() < 9:
+        return False
+    around = cv2.filter2D(own, -1, _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT)
+    return bool((around[own > 0] >= 6).mean() >= _FACE_ON)
+
+
+_NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
 
 def blur(image: np.ndarray, sigma: float) -> np.ndarray:
@@ -286,6 +302,7 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
         labels if labels.any() else mask, rotation, scale, own.astype(np.float32), shape, near_mask,
         squeezed, faces=side_faces(own), foot=foot_columns(element, mask, context_image is not None),
         compared=~mask & context_rows(occupied & ~mask, mask), closed=close,
+        telling_context=bool((occupied & ~mask).sum() >= _TELLING_CONTEXT * max(int(element.sum()), 1)),
     )
 
 
@@ -580,7 +597,8 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     the element's own outline, compared with the section near its mask, scores at least
     ``min_shape``, and the context alone, compared with the section outside the element's
     mask, scores at least ``min_context`` (an element's look-alike out of its place is not
-    the element) unless the mask fills most of the window."""
+    the element) unless the mask fills most of the window or the context is only a few
+    pixels (:data:`_TELLING_CONTEXT`)."""
     h, w = variant.element.shape
     near = section.near[row : row + h, col : col + w]
     if near.shape != variant.element.shape:
@@ -600,8 +618,8 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     if variant.context is not None:
         if variant.shape is not None and _ncc_at(section, variant.shape, row, col, variant.near_mask) < config.match.min_shape:
             return False
-        if variant.mask.mean() > _ALL_ELEMENT:
-            return True  # the window is the element and a margin: no context to check
+        if variant.mask.mean() > _ALL_ELEMENT or not variant.telling_context:
+            return True  # the window is the element and a margin, or a few context pixels: nothing to check
         compared = ~variant.mask if variant.compared is None else variant.compared
         return _ncc_at(section, variant.context, row, col, compared) >= config.match.min_context
     return True
