@@ -524,17 +524,23 @@ def mirror_template(template: Template) -> Template:
                    anchor=anchor, section=section)
 
 
-def is_one_sided(template: Template) -> bool:
-    """Whether a cross-section template's window lies wholly on one side of the axis
-    (by its design anchor) and it stands for elements on both sides: its expected count
-    is unknown or at least 2 (a left template of one bearing pair, of both drain pipes)."""
+def window_side(template: Template) -> int:
+    """-1 (left) or 1 (right): the side of the axis a cross-section template's window lies
+    on wholly, by its design anchor; 0 when it straddles the axis or has no anchor."""
     if template.view != "cross" or template.anchor is None:
-        return False
-    if template.expected_count is not None and template.expected_count < 2:
-        return False
+        return 0
     t0 = template.anchor[0]
     t1 = t0 + template.image.shape[1] * template.pixel_size
-    return t1 <= 1e-9 or t0 >= -1e-9
+    return 1 if t0 >= -1e-9 else (-1 if t1 <= 1e-9 else 0)
+
+
+def is_one_sided(template: Template) -> bool:
+    """Whether a cross-section template's window lies wholly on one side of the axis
+    (:func:`window_side`) and it stands for elements on both sides: its expected count
+    is unknown or at least 2 (a left template of one bearing pair, of both drain pipes)."""
+    if template.expected_count is not None and template.expected_count < 2:
+        return False
+    return window_side(template) != 0
 
 
 def sided_templates(template: Template) -> list[Template]:

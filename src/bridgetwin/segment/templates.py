@@ -15,7 +15,7 @@ from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.model.ontology import class_kinds
-from bridgetwin.segment.match import blur, is_small
+from bridgetwin.segment.match import blur, is_small, window_side
 from bridgetwin.segment.raster import occupancy_image, point_counts
 
 
@@ -187,23 +187,13 @@ def derive_templates(
     return templates
 
 
-def _one_side(template: Template) -> int:
-    """-1 or 1: the side of the axis a template's window lies on wholly; 0 when it straddles
-    the axis (or has no anchor)."""
-    if template.anchor is None:
-        return 0
-    t0 = template.anchor[0]
-    t1 = t0 + template.image.shape[1] * template.pixel_size
-    return 1 if t0 >= -1e-9 else (-1 if t1 <= 1e-9 else 0)
-
-
 def _both_sides(templates: list[Template], config: DeriveConfig) -> list[Template]:
     """A class's templates, each expecting one element on either side of the axis
     (:func:`~bridgetwin.segment.match.sided_templates` then mirrors it for the other side)
-    when all lie wholly on one side (:func:`_one_side`) and ``mirror`` is on: the wing wall
+    when all lie wholly on one side (:func:`~bridgetwin.segment.match.window_side`) and ``mirror`` is on: the wing wall
     hidden behind its abutment on the labeled section stands on the other side all the
     same. Matching still wants the element's own points on that side."""
-    if not config.mirror or {_one_side(template) for template in templates} not in ({-1}, {1}):
+    if not config.mirror or {window_side(template) for template in templates} not in ({-1}, {1}):
         return templates
     return [replace(template, expected_count=2) for template in templates]
 
