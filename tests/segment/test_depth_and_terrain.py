@@ -174,3 +174,17 @@ def test_the_road_on_the_embankment_beyond_the_wing_walls_is_ground_the_approach
     # without the terrain growing up the slopes, nothing tells the road from the slab
     config = SegmentConfig(ground=GroundConfig(ground_step=None))
     assert drop_ground(sth, label, classes, config)[beyond].mean() < 0.05
+
+
+def test_a_wing_walls_mask_on_the_embankment_slope_beside_it_goes_back_to_the_ground(rng):
+    from bridgetwin.segment.refine import drop_ground
+
+    sth, truth = _bridge_end(rng)
+    slope = (truth == 3) & (sth[:, 2] < -0.2) & (sth[:, 2] > -2.9) & (sth[:, 0] > -8.0)  # the slope at the walls' end
+    wall = truth == 2
+    label = np.where(slope | wall, 2, 0).astype(np.uint8)  # the wall's mask spilled onto the slope beside it
+    dropped = drop_ground(sth, label, {2: "wing_wall"}, SegmentConfig())
+    assert dropped[slope].mean() > 0.95
+    assert dropped[wall & (sth[:, 2] > -2.6)].mean() < 0.02  # the wall itself stands
+    flat = SegmentConfig(ground=GroundConfig(ground_step=None))  # each cell's own lowest point only
+    assert drop_ground(sth, label, {2: "wing_wall"}, flat)[slope].mean() < 0.8

@@ -51,18 +51,39 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     point is no more than ``ground_slope * ground_reach`` above the lowest of every cell
     within ``ground_reach`` (the top of a pier or abutment, with nothing scanned below it,
     is not terrain: the ground beside it is much lower). A candidate is on the terrain
-    when it lies at most ``ground_clearance`` above its own cell's terrain; with
-    ``ground_clearance`` None no point is.
+    when it lies at most ``ground_clearance`` above its own cell's terrain, or above that
+    of a neighbouring terrain cell up the slope (at most ``ground_step`` higher: a cell of
+    an embankment's slope spans the rise to the next one); with ``ground_clearance`` None
+    no point is.
     sth : (N, 3) float64 station, offset, height, metres; candidates : (N,) bool
     """
     out = np.zeros(len(sth), dtype=bool)
     if config.ground.ground_clearance is None or not candidates.any():
         return out
     index, finite, terrain = _terrain(sth, config)
-    level = np.where(terrain, finite, -np.inf).ravel()
+    level = _slope_level(finite, terrain, config.ground.ground_step).ravel()
     chosen = np.flatnonzero(candidates)
     out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
     return out
+
+
+def _slope_level(lowest: np.ndarray, terrain: np.ndarray, step: float | None) -> np.ndarray:
+    """(rows, cols) float64 the terrain's height in each terrain cell (-inf elsewhere): its
+    lowest point, or the highest of its 8-neighbouring terrain cells' that is at most
+    ``step`` above it (None: its own only). A wall standing on the terrain is not climbed:
+    its top lies more than a step above its foot."""
+    own = np.where(terrain, lowest, -np.inf)
+    if step is None:
+        return own
+    level = own.copy()
+    padded = np.pad(own, 1, constant_values=-np.inf)
+    rows, cols = own.shape
+    for dr in (-1, 0, 1):
+        for dc in (-1, 0, 1):
+            near = padded[1 + dr : 1 + dr + rows, 1 + dc : 1 + dc + cols]
+            up = terrain & (near <= own + step)
+            level = np.where(up, np.maximum(level, near), level)
+    return level
 
 
 def _terrain(sth: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
