@@ -163,6 +163,7 @@ _TELLING_CONTEXT = 0.05
 #: line five). A constant, not an option: it only says which templates ``close_gaps``
 #: applies to
 _FACE_ON = 0.5
+_NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
 
 def seen_face_on(image: np.ndarray, mask: np.ndarray) -> bool:
@@ -173,9 +174,6 @@ def seen_face_on(image: np.ndarray, mask: np.ndarray) -> bool:
         return False
     around = cv2.filter2D(own, -1, _NEIGHBOURS, borderType=cv2.BORDER_CONSTANT)
     return bool((around[own > 0] >= 6).mean() >= _FACE_ON)
-
-
-_NEIGHBOURS = np.array([[1, 1, 1], [1, 0, 1], [1, 1, 1]], np.float32)
 
 
 def blur(image: np.ndarray, sigma: float) -> np.ndarray:

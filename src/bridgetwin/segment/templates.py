@@ -190,9 +190,10 @@ def derive_templates(
 def _both_sides(templates: list[Template], config: DeriveConfig) -> list[Template]:
     """A class's templates, each expecting one element on either side of the axis
     (:func:`~bridgetwin.segment.match.sided_templates` then mirrors it for the other side)
-    when all lie wholly on one side (:func:`~bridgetwin.segment.match.window_side`) and ``mirror`` is on: the wing wall
-    hidden behind its abutment on the labeled section stands on the other side all the
-    same. Matching still wants the element's own points on that side."""
+    when all lie wholly on one side (:func:`~bridgetwin.segment.match.window_side`) and
+    ``mirror`` is on: the wing wall hidden behind its abutment on the labeled section
+    stands on the other side all the same. Matching still wants the element's own points
+    on that side."""
     if not config.mirror or {window_side(template) for template in templates} not in ({-1}, {1}):
         return templates
     return [replace(template, expected_count=2) for template in templates]
