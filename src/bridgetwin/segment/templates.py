@@ -47,7 +47,9 @@ class DeriveConfig:
     it, a template that took the wing walls' tops for the wall);
     along_classes : classes that run along the axis (the ontology's shape "along"): such
     an element is cut, within ``reach``, from the slice where the other classes own the
-    fewest pixels (:func:`_class_slices`);
+    fewest pixels (:func:`_class_slices`), with its own points over the whole stretch of
+    ``reach`` either side of the station (one slice misses what stands on it or shadows
+    it);
     mirror : a class whose templates all lie on one side of the axis stands on both sides
     (:func:`_both_sides`)."""
 
@@ -174,6 +176,10 @@ def derive_templates(
         looks = _variant_slices(sth, cloud.label, station, centre, class_id, config) if name in config.variant_classes else []
         for number, at in enumerate([centre, *looks]):
             in_slice = np.abs(sth[:, 0] - at) <= config.thickness / 2
+            if name in config.along_classes:
+                # its section is the same all along: the stretch fills what covers it
+                # in one slice (a parked car on an approach slab, a scanner's shadow)
+                in_slice |= near
             for template in _element_templates(sth[in_slice], cloud.label[in_slice], class_id, name, config,
                                                sth[near, 1:]):
                 if number and max((similarity(template, other) for other in kept), default=0.0) >= config.variant_similarity:
