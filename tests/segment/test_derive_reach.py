@@ -76,3 +76,15 @@ def test_a_wing_wall_hidden_on_the_labeled_section_is_found_on_the_other_side_by
         found[mirror] = _segmented_walls(templates, cloud, axis)
     assert found[True][0] > 0.9 and found[True][1] > 0.9
     assert found[False][0] < 0.1 and found[False][1] > 0.9
+
+
+def test_an_element_along_the_axis_covered_in_the_labeled_slice_gets_its_whole_section():
+    cloud, axis = _abutment_cloud(deck_from=-6.0)
+    s, t = cloud.xyz[:, 0] + 20.0, -cloud.xyz[:, 1]
+    shadow = (cloud.label == 1) & (np.abs(s - 17.0) <= 0.6) & (t < 0)  # a car on the left half of the road
+    shadowed = PointCloud(cloud.xyz[~shadow], label=cloud.label[~shadow], classes=cloud.classes, source="labeled.laz")
+    (deck,) = [t for t in derive_templates(shadowed, axis, 17.0, DeriveConfig()) if t.class_name == "deck_slab"]
+    cols = np.flatnonzero(deck.mask.any(axis=0))
+    assert (cols[-1] - cols[0] + 1) * deck.pixel_size > 9.5  # the road's whole 10 m
+    (narrow,) = [t for t in derive_templates(shadowed, axis, 17.0, DeriveConfig(reach=0.0)) if t.class_name == "deck_slab"]
+    assert np.flatnonzero(narrow.mask.any(axis=0)).size * narrow.pixel_size < 6.0  # the slice alone: its right half
