@@ -44,7 +44,8 @@ def terrain_cells(sth: np.ndarray, cell: float):
     return index, lowest.reshape(shape)
 
 
-def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig) -> np.ndarray:
+def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig,
+                  terrain: Terrain | None = None) -> np.ndarray:
     """(N,) bool: ``candidates`` points that lie on the terrain.
 
     The terrain is the lowest point of each ``ground_cell`` plan cell, where that lowest
@@ -55,15 +56,16 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     of a neighbouring terrain cell up the slope (at most ``ground_step`` higher: a cell of
     an embankment's slope spans the rise to the next one); with ``ground_clearance`` None
     no point is.
-    sth : (N, 3) float64 station, offset, height, metres; candidates : (N,) bool
+    sth : (N, 3) float64 station, offset, height, metres; candidates : (N,) bool;
+    terrain : :func:`terrain_of` these points, when the caller has it
     """
     out = np.zeros(len(sth), dtype=bool)
     if config.ground.ground_clearance is None or not candidates.any():
         return out
-    index, finite, terrain = _terrain(sth, config)
-    level = _slope_level(finite, terrain, config.ground.ground_step).ravel()
+    terrain = terrain if terrain is not None else terrain_of(sth, config)
+    level = _slope_level(terrain.lowest, terrain.cells, config.ground.ground_step).ravel()
     chosen = np.flatnonzero(candidates)
-    out[chosen] = sth[chosen, 2] <= level[index[chosen]] + config.ground.ground_clearance
+    out[chosen] = sth[chosen, 2] <= level[terrain.index[chosen]] + config.ground.ground_clearance
     return out
 
 
@@ -86,34 +88,48 @@ def _slope_level(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
     return level
 
 
-def _terrain(sth: np.ndarray, config: SegmentConfig) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(index, lowest, terrain): every point's plan cell (:func:`terrain_cells`), the lowest
-    height per cell (+inf = empty) and the terrain cells (:func:`ground_points`)."""
+@dataclass(frozen=True)
+class Terrain:
+    """The terrain under a cloud in plan cells of ``ground_cell``.
+
+    index : (N,) int64 every point's flat cell index (:func:`terrain_cells`)
+    lowest : (rows, cols) float64 lowest height per cell, metres (+inf = empty)
+    cells : (rows, cols) bool the terrain cells (:func:`ground_points`)
+    """
+
+    index: np.ndarray
+    lowest: np.ndarray
+    cells: np.ndarray
+
+
+def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
+    """The :class:`Terrain` of the points ``sth`` (N, 3), station, offset, height."""
     index, lowest = terrain_cells(sth, config.ground.ground_cell)
     reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
     around = ndimage.minimum_filter(lowest, size=2 * reach + 1, mode="constant", cval=np.inf)
-    terrain = np.isfinite(lowest) & (lowest <= around + config.ground.ground_slope * config.ground.ground_reach)
-    return index, lowest, grow_terrain(lowest, terrain, config.ground.ground_step)
+    seeds = np.isfinite(lowest) & (lowest <= around + config.ground.ground_slope * config.ground.ground_reach)
+    return Terrain(index, lowest, grow_terrain(lowest, seeds, config.ground.ground_step))
 
 
-def open_road(sth: np.ndarray, config: SegmentConfig) -> np.ndarray:
+def open_road(sth: np.ndarray, config: SegmentConfig, terrain: Terrain | None = None) -> np.ndarray:
     """(N,) bool: the points in stations (rows of ``ground_cell`` plan cells along the
     axis) where the terrain climbs onto the road's level (within the half height of
     ``deck_band`` of the axis) from below it, by no more than ``ground_step`` from one
     cell to the next: the road on an embankment beyond the bridge, whose edges run down
     its slopes. Between the wing walls the road's edge drops by a wall's height: there
-    the road is the approach slab. All False with ``ground_step`` None."""
+    the road is the approach slab. All False with ``ground_step`` None. terrain :
+    :func:`terrain_of` these points, when the caller has it."""
     if config.ground.ground_step is None or len(sth) == 0:
         return np.zeros(len(sth), dtype=bool)
-    index, lowest, terrain = _terrain(sth, config)
-    band = config.section.deck_band[1]
-    road = terrain & (np.abs(lowest) <= band)
-    below = np.where(terrain & (lowest < -band), lowest, -np.inf)
+    terrain = terrain if terrain is not None else terrain_of(sth, config)
+    lowest, band = terrain.lowest, config.section.deck_band[1]
+    road = terrain.cells & (np.abs(lowest) <= band)
+    below = np.where(terrain.cells & (lowest < -band), lowest, -np.inf)
     ring = np.ones((3, 3), dtype=bool)
     highest_below = ndimage.maximum_filter(below, footprint=ring, mode="constant", cval=-np.inf)
     entry = road & (lowest <= highest_below + config.ground.ground_step)
     rows = entry.any(axis=1)
-    return rows[index // lowest.shape[1]]
+    return rows[terrain.index // lowest.shape[1]]
 
 
 def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) -> np.ndarray:
@@ -150,12 +166,16 @@ def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], con
     ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
     if not ids:
         return np.zeros(len(label), dtype=bool)
-    out = ground_points(sth, np.isin(label, ids), config)
+    candidates = np.isin(label, ids)
+    terrain = terrain_of(sth, config) if candidates.any() and config.ground.ground_clearance is not None else None
+    out = ground_points(sth, candidates, config, terrain)
     if config.ground.ground_rise is None:
         return out
     # at the road's level (the axis runs on the deck top) the terrain is the road's own
     # structure: an element's top there stays the element unless the element rises above it
-    road = out & (np.abs(sth[:, 2]) <= config.section.deck_band[1]) & ~open_road(sth, config)
+    road = out & (np.abs(sth[:, 2]) <= config.section.deck_band[1])
+    if road.any():
+        road &= ~open_road(sth, config, terrain)
     for key in ids:
         mine = label == key
         if (road & mine).any():
