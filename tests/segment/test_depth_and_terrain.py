@@ -6,7 +6,7 @@ import pytest
 
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.segment.config import ClaimConfig, GroundConfig, SplitConfig, SegmentConfig
-from bridgetwin.segment.refine import ground_points, split_context, split_depth
+from bridgetwin.segment.refine import drop_ground, ground_points, grow_labels, open_road, split_context, split_depth
 from bridgetwin.segment.sections import Slicing
 
 WALL, GIRDER = 4, 1
@@ -108,8 +108,6 @@ def test_ground_step_and_depth_tolerance_are_checked():
 
 
 def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terrain():
-    from bridgetwin.segment.refine import grow_labels
-
     step = 0.1
     s, h = np.meshgrid(np.arange(0.0, 4.0, step), np.arange(0.05, 3.0, step))
     wall = np.column_stack([s.ravel(), np.full(s.size, 5.0), h.ravel()])  # upright, along the axis
@@ -159,8 +157,6 @@ def _bridge_end(rng):
 
 
 def test_the_road_on_the_embankment_beyond_the_wing_walls_is_ground_the_approach_slab_is_not(rng):
-    from bridgetwin.segment.refine import drop_ground, open_road
-
     sth, truth = _bridge_end(rng)
     road = np.abs(sth[:, 2]) <= 0.1
     label = np.where(road, 1, np.where(truth == 2, 2, 0)).astype(np.uint8)  # the slab's mask spilled onto the embankment
@@ -177,8 +173,6 @@ def test_the_road_on_the_embankment_beyond_the_wing_walls_is_ground_the_approach
 
 
 def test_a_wing_walls_mask_on_the_embankment_slope_beside_it_goes_back_to_the_ground(rng):
-    from bridgetwin.segment.refine import drop_ground
-
     sth, truth = _bridge_end(rng)
     slope = (truth == 3) & (sth[:, 2] < -0.2) & (sth[:, 2] > -2.9) & (sth[:, 0] > -8.0)  # the slope at the walls' end
     wall = truth == 2

@@ -4,6 +4,8 @@ slice nearest the station that holds its section, not from one that only grazes 
 import numpy as np
 
 from bridgetwin.core.types import Alignment, PointCloud
+from bridgetwin.segment.config import MatchConfig, SegmentConfig
+from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.templates import DeriveConfig, derive_templates
 
 
@@ -53,9 +55,6 @@ def test_without_reach_only_the_slice_at_the_station_counts():
 
 
 def _segmented_walls(templates, cloud, axis):
-    from bridgetwin.segment.config import MatchConfig, SegmentConfig
-    from bridgetwin.segment.objects import segment_cloud
-
     result = segment_cloud(PointCloud(cloud.xyz, source="scan.laz"), templates, axis,
                            SegmentConfig(match=MatchConfig(uncertain="accept")))
     names = np.array([result.cloud.classes.get(int(k), "") for k in range(256)], dtype=object)[result.cloud.label]

@@ -21,7 +21,7 @@ from bridgetwin.segment.label import PointClaims, label_view, mapping_image, mer
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import drop_ground, grow_labels
+from bridgetwin.segment.refine import drop_ground, grow_labels, terrain_of
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -331,9 +331,10 @@ def segment_cloud(
     lap("labeling")
 
     point_label, point_source, point_score = points.label, points.source, points.score
-    ground = drop_ground(sth, point_label, classes, config)
+    terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
+    ground = drop_ground(sth, point_label, classes, config, terrain)
     point_label[ground] = 0
-    grown = grow_labels(sth, point_label, config)
+    grown = grow_labels(sth, point_label, config, terrain)
     unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
     point_source[unclaimed] = -1
     point_score[unclaimed] = -1.0

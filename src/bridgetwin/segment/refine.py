@@ -155,19 +155,21 @@ def grow_terrain(lowest: np.ndarray, terrain: np.ndarray, step: float | None) ->
         grown |= new
 
 
-def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig) -> np.ndarray:
+def drop_ground(sth: np.ndarray, label: np.ndarray, classes: dict[int, str], config: SegmentConfig,
+                terrain: Terrain | None = None) -> np.ndarray:
     """(N,) bool: points labeled with one of ``ground_classes`` that lie on the terrain
     (:func:`ground_points`); the caller unlabels them. At the road's level (within
     ``deck_band``'s half height of the axis) only those at an element's foot
     (:func:`rises_above`) or on the open road (:func:`open_road`) count: an approach slab's
     top is the road between the wing walls, a wing wall's top lies level with the
     embankment; the road beyond the walls, on the embankment, is ground. label : (N,)
-    uint8 class ids."""
+    uint8 class ids; terrain : :func:`terrain_of` these points, when the caller has it."""
     ids = [key for key, name in classes.items() if name in config.ground.ground_classes]
     if not ids:
         return np.zeros(len(label), dtype=bool)
     candidates = np.isin(label, ids)
-    terrain = terrain_of(sth, config) if candidates.any() and config.ground.ground_clearance is not None else None
+    if terrain is None and candidates.any() and config.ground.ground_clearance is not None:
+        terrain = terrain_of(sth, config)
     out = ground_points(sth, candidates, config, terrain)
     if config.ground.ground_rise is None:
         return out
@@ -583,19 +585,21 @@ def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.nda
     return (centre, normal) if rms <= tolerance else None
 
 
-def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig) -> np.ndarray:
+def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
+                terrain: Terrain | None = None) -> np.ndarray:
     """(N,) uint8 labels grown into the unlabeled points next to them: an unlabeled point
     within ``grow_reach`` metres (3D) of labeled points takes the class most of its 8 nearest
     there hold, ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
     what no match claimed (the face of a wall the template did not fit in one slice). The
     terrain (:func:`ground_points`) is never grown into.
 
-    sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids
+    sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
+    terrain : :func:`terrain_of` these points, when the caller has it
     """
     out = label.copy()
     if config.claim.grow_reach is None or not (label > 0).any():
         return out
-    open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config))
+    open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config, terrain))
     # an open point out of reach of every labeled point can only be reached, one step
     # later, by the points labeled in between: each step searches those alone
     sources = np.flatnonzero(out > 0)
