@@ -119,6 +119,53 @@ def test_a_wall_on_rising_ground_is_found_by_a_template_cut_off_at_its_foot():
     assert max((m.score for m in whole_only), default=0.0) < max(m.score for m in found)
 
 
+def _pier_under_deck(ground_row, shape=(90, 80)):
+    """A section: a deck line at row 10 over a pier head (rows 11-18, columns 25-55) and a
+    shaft (two lines 10 px apart) down to the ground line at ``ground_row``."""
+    image = np.zeros(shape, np.uint8)
+    image[10, 5:75] = 255
+    image[11:19, 25] = image[11:19, 55] = image[18, 25:56] = 255
+    image[19:ground_row, 35] = image[19:ground_row, 45] = 255
+    image[ground_row, :] = 255
+    return image
+
+
+def test_a_pier_labeled_at_mid_valley_is_found_where_the_ground_has_risen():
+    """The template shows a 6 m pier (60 px under the deck); near the abutment the ground
+    has risen and the pier stands 3.5 m. Whole, the template sees ground where it expects
+    shaft; cut off at half its height, it keeps the head and a shaft going on down."""
+    tall = _pier_under_deck(71)
+    window = tall[7:72, 20:61].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[4:64, 5:36] = True
+    template = Template(window, mask, "pier", 0.1, name="pier", expected_count=1)
+    short = _pier_under_deck(46)
+    config = SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=(0.5,)))
+    found = matches_of(short, template, config)
+    assert found and max(m.score for m in found) >= config.match.t1
+    best = max(found, key=lambda m: m.score)
+    assert best.row + 4 == 11 and best.mask.shape[0] < mask.shape[0]
+    whole_only = matches_of(short, template, replace(config, match=replace(config.match, shaft_crops=())))
+    assert max((m.score for m in whole_only), default=0.0) < config.match.t1
+
+
+def test_a_cut_off_pier_does_not_stand_where_its_shaft_does_not_go_on():
+    """An abutment seat: a wall head at deck height with the ground right under it. The
+    half-height pier template asks for a shaft going on below its window, finds none,
+    and adds no match to those of the whole template."""
+    tall = _pier_under_deck(71)
+    window = tall[7:72, 20:61].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[4:64, 5:36] = True
+    template = Template(window, mask, "pier", 0.1, name="pier", expected_count=1)
+    seat = _pier_under_deck(19)
+    config = SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=(0.5,)))
+    found = matches_of(seat, template, config)
+    assert all(m.mask.shape == mask.shape for m in found)
+    whole_only = matches_of(seat, template, replace(config, match=replace(config.match, shaft_crops=())))
+    assert [m.score for m in found] == [m.score for m in whole_only]
+
+
 def test_a_wall_across_the_section_is_not_tried_cut_off():
     image = np.zeros((80, 120), np.uint8)
     image[10:60, 10] = image[10:60, 100] = image[10, 10:101] = image[60, :] = 255

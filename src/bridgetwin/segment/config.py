@@ -156,6 +156,16 @@ class MatchConfig:
     foot_crop_classes : default: the ontology's bt:onGround classes that are not
         "vertical": a pier is told from an abutment seat by its shaft going on down, and
         cut off, its head alone would match the seat
+    shaft_crops : shares of its mask height at which a template of ``shaft_crop_classes``
+        (of any width) is also tried cut off below: piers stand on the terrain, which
+        rises towards the abutments, and a pier labeled at mid-valley is taller than the
+        piers near the ends (a 6.2 m pier's template scored 0.42-0.46 on the 3.4 m end
+        piers). Half the height keeps the head and a shaft going on down, which an
+        abutment seat lacks. Only a template whose element ends in its window is cut (a
+        head template running on out of its window fits any height already), and a cut
+        is tried only where it has context to tell a foot from (``foot_columns``). The
+        shaft below the cut is labeled by its continuation.
+    shaft_crop_classes : default: the ontology's bt:onGround "vertical" classes
     deck_width : a cross-section template whose element is at least this many metres wide
         spans the deck; one drawn resting on another such element of a class not in
         ``ground.ground_classes`` (a pavement on the girder: the other's mask covers at
@@ -204,6 +214,8 @@ class MatchConfig:
     foot_crops: tuple[float, ...] = bounded((), above=0.0, high=1.0)
     foot_crop_width: float = _length(1.5, above=0.0)
     foot_crop_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground - kinds.vertical)
+    shaft_crops: tuple[float, ...] = bounded((0.5,), above=0.0, high=1.0)
+    shaft_crop_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground & kinds.vertical)
     deck_width: float | None = _length(8.0, above=0.0)
     bearer_cover: float = _share(0.5)
     deck_classes: tuple[str, ...] = _classes(lambda kinds: kinds.deck)
