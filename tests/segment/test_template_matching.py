@@ -166,6 +166,25 @@ def test_a_cut_off_pier_does_not_stand_where_its_shaft_does_not_go_on():
     assert [m.score for m in found] == [m.score for m in whole_only]
 
 
+def test_a_pier_head_running_on_out_of_its_window_is_not_cut_off_even_when_searched():
+    """A head template whose shaft leaves its window fits any height already; warped by
+    the rotation search, its corners may end inside the window, but it is still not cut."""
+    window = _pier_under_deck(71)[7:40, 20:61].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[4:, 5:36] = True
+    template = Template(window, mask, "pier", 0.1, name="pier_head", expected_count=1)
+    def counts(t):
+        return [len(variants(t, 0.1, SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=crops, search=True))))
+                for crops in ((0.5,), ())]
+
+    with_cuts, whole_only = counts(template)
+    assert with_cuts == whole_only > 1
+    window[-8:] = 0  # the same pier ending in its window: cut
+    mask[-8:] = False
+    with_cuts, whole_only = counts(Template(window, mask, "pier", 0.1, name="pier", expected_count=1))
+    assert with_cuts == whole_only + 1
+
+
 def test_a_wall_across_the_section_is_not_tried_cut_off():
     image = np.zeros((80, 120), np.uint8)
     image[10:60, 10] = image[10:60, 100] = image[10, 10:101] = image[60, :] = 255

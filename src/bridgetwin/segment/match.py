@@ -381,7 +381,8 @@ def variants(template: Template, pixel_size: float, config: SegmentConfig) -> li
                 out.append(_variant(template, warped, warped_mask, rotation, scale, config, close))
     if template.class_name in config.match.foot_crop_classes and width <= config.match.foot_crop_width:
         out.extend(_variant(template, i, m, 0.0, 1.0, config, close) for i, m in _foot_crops(image, mask, config.match.foot_crops))
-    if template.class_name in config.match.shaft_crop_classes and out and out[0].foot is None:
+    upright = [v for v in out if v.rotation == 0.0 and v.scale == 1.0]
+    if template.class_name in config.match.shaft_crop_classes and upright and upright[0].foot is None:
         # the whole element stands in its window (a head running on out of it fits any
         # height already); cut, it must be seen going on below
         cut = (_variant(template, i, m, 0.0, 1.0, config, close) for i, m in _foot_crops(image, mask, config.match.shaft_crops))
