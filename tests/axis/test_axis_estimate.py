@@ -77,3 +77,22 @@ def test_the_axis_reaches_the_ends_of_wing_walls_beside_an_unscanned_fill():
     points = estimate_axis(PointCloud(np.vstack([deck, *walls, valley]))).points
     assert -8.5 < points[:, 0].min() <= -6.0 and 66.0 <= points[:, 0].max() < 68.5
     assert np.abs(points[:, 1]).max() < 0.3
+
+
+def _slope(x0, x1, y0, y1, z_of, step=0.2):
+    x, y = np.meshgrid(np.arange(x0, x1, step), np.arange(y0, y1, step))
+    return np.column_stack([x.ravel(), y.ravel(), z_of(x.ravel(), y.ravel())])
+
+
+def test_an_embankment_slope_beside_the_deck_end_does_not_pull_the_axis_aside():
+    """A 10 m wide deck 8 m above the valley from x = 0 to 40. Beside its near end, on
+    the left only, the embankment falls away at 1:1.5 from deck height: a smooth surface
+    standing higher above the foot of its slope than the deck's clearance, and joined to
+    the deck. It is no deck: the axis stays on the deck's centreline."""
+    deck = _grid(0.0, 40.0, -5.0, 5.0, 8.0)
+    embankment = _slope(-2.0, 10.0, 5.2, 17.2, lambda x, y: 8.0 - (y - 5.2) / 1.5)
+    valley = _grid(-20.0, 60.0, -25.0, 25.0, 0.0, step=0.5)
+    valley = valley[~((valley[:, 0] > -2.0) & (valley[:, 0] < 10.0) & (valley[:, 1] > 5.2) & (valley[:, 1] < 17.2))]
+    points = estimate_axis(PointCloud(np.vstack([deck, embankment, valley])), AxisConfig(max_extension=0.0)).points
+    assert np.abs(points[:, 1]).max() < 0.3
+    assert points[:, 0].min() < 3.0 and points[:, 0].max() > 37.0

@@ -30,6 +30,10 @@ class AxisConfig:
     terrain_window : width of the minimum filter that turns lowest points into terrain
     min_clearance : a deck top lies at least this high above the terrain
     max_roughness : deck-top cells differ from the 3x3 median by less than this
+    max_slope : deck-top cells slope less than this (rise over run of the 3x3 median
+        surface): a deck is near level (grade and cross-fall of a few per cent), an
+        embankment beside the abutment falls at 1:1.5 and stands as high above the foot
+        of its slope as a deck above the valley
     min_length : a deck shorter than this is not a deck
     bin_length : station bin for the centreline and height samples
     smooth_bins : Gaussian smoothing of the centreline samples, in bins
@@ -59,6 +63,7 @@ class AxisConfig:
     terrain_window: float = bounded(5.0, above=0.0)
     min_clearance: float = bounded(2.5, low=0.0)
     max_roughness: float = bounded(0.3, above=0.0)
+    max_slope: float = bounded(0.2, above=0.0)
     min_length: float = bounded(10.0, above=0.0)
     bin_length: float = bounded(2.0, above=0.0)
     smooth_bins: float = bounded(2.0, low=0.0)
@@ -98,6 +103,15 @@ def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.nda
     filled_top = np.where(occupied, top, np.nan)
     median = _median3(filled_top)
     smooth = np.abs(top - median) < config.max_roughness
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        rise_x, rise_y = np.gradient(median, config.cell)
+    slope = np.hypot(rise_x, rise_y)
+    # a slope is a plane falling by at most its run (an embankment: 1:1.5); a kerb, a
+    # railing or the rim of a scan gap is a step (NaN beside a gap counts as level)
+    steep = (slope > config.max_slope) & (slope < 2.5)
+    # and an area; steps on a deck are thin lines
+    steep = ndimage.binary_opening(steep, structure=np.ones((3, 3)), iterations=2)
     deck = occupied & np.isfinite(terrain) & (top - terrain > config.min_clearance) & smooth
     labels, count = ndimage.label(deck, structure=np.ones((3, 3)))
     if count == 0:
@@ -106,8 +120,11 @@ def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.nda
             f"{config.min_clearance} m above the terrain); give the axis with --axis"
         )
     sizes = np.bincount(labels.ravel())[1:]
-    best = int(np.argmax(sizes)) + 1
-    i, j = np.nonzero(labels == best)
+    best = labels == int(np.argmax(sizes)) + 1
+    # the embankments beside the abutments join the deck: steep areas leave it (after the
+    # deck is found, so that a steep rim round a scan gap never cuts the deck in two)
+    level = best & ~steep
+    i, j = np.nonzero(level if level.sum() >= 0.5 * best.sum() else best)
     cells = np.column_stack([lo[0] + (i + 0.5) * config.cell, lo[1] + (j + 0.5) * config.cell, top[i, j]])
     return cells
 
