@@ -130,15 +130,21 @@ def _pier_under_deck(ground_row, shape=(90, 80)):
     return image
 
 
+def _tall_pier() -> Template:
+    """The pier of a section where it stands 6 m (60 px) under the deck, down to a row
+    under its foot."""
+    window = _pier_under_deck(71)[7:72, 20:61].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[4:64, 5:36] = True
+    return Template(window, mask, "pier", 0.1, name="pier", expected_count=1)
+
+
 def test_a_pier_labeled_at_mid_valley_is_found_where_the_ground_has_risen():
     """The template shows a 6 m pier (60 px under the deck); near the abutment the ground
     has risen and the pier stands 3.5 m. Whole, the template sees ground where it expects
     shaft; cut off at half its height, it keeps the head and a shaft going on down."""
-    tall = _pier_under_deck(71)
-    window = tall[7:72, 20:61].copy()
-    mask = np.zeros(window.shape, bool)
-    mask[4:64, 5:36] = True
-    template = Template(window, mask, "pier", 0.1, name="pier", expected_count=1)
+    template = _tall_pier()
+    mask = template.mask
     short = _pier_under_deck(46)
     config = SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=(0.5,)))
     found = matches_of(short, template, config)
@@ -153,11 +159,8 @@ def test_a_cut_off_pier_does_not_stand_where_its_shaft_does_not_go_on():
     """An abutment seat: a wall head at deck height with the ground right under it. The
     half-height pier template asks for a shaft going on below its window, finds none,
     and adds no match to those of the whole template."""
-    tall = _pier_under_deck(71)
-    window = tall[7:72, 20:61].copy()
-    mask = np.zeros(window.shape, bool)
-    mask[4:64, 5:36] = True
-    template = Template(window, mask, "pier", 0.1, name="pier", expected_count=1)
+    template = _tall_pier()
+    mask = template.mask
     seat = _pier_under_deck(19)
     config = SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=(0.5,)))
     found = matches_of(seat, template, config)
@@ -173,6 +176,7 @@ def test_a_pier_head_running_on_out_of_its_window_is_not_cut_off_even_when_searc
     mask = np.zeros(window.shape, bool)
     mask[4:, 5:36] = True
     template = Template(window, mask, "pier", 0.1, name="pier_head", expected_count=1)
+
     def counts(t):
         return [len(variants(t, 0.1, SegmentConfig(match=MatchConfig(shaft_crop_classes=("pier",), shaft_crops=crops, search=True))))
                 for crops in ((0.5,), ())]
