@@ -201,3 +201,26 @@ def test_convert_writes_the_same_cloud_in_the_format_of_the_extension(monkeypatc
     np.testing.assert_array_equal(after.label, before.label)
     np.testing.assert_array_equal(after.intensity, before.intensity)
     assert after.classes == before.classes
+
+
+def test_ctrl_c_caught_by_a_library_still_exits_130(monkeypatch, capsys):
+    """trimesh falls back on any exception, KeyboardInterrupt included: a press landing
+    there was lost and the command finished with exit 0. The press is recorded."""
+    import bridgetwin.cli
+
+    def command_in_a_library_that_swallows_everything(**_):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(1)  # the handler runs here
+        except BaseException:
+            pass
+        return 0
+
+    monkeypatch.setattr(bridgetwin.cli, "app", command_in_a_library_that_swallows_everything)
+    try:
+        with pytest.raises(SystemExit) as done:
+            bridgetwin.cli.main()
+    finally:
+        signal.signal(signal.SIGINT, signal.default_int_handler)
+    assert done.value.code == EXIT_INTERRUPTED
+    assert capsys.readouterr().err.strip() == "bridgetwin: interrupted"

@@ -965,13 +965,34 @@ def serve_command(
     serve(project, db, host, port)
 
 
+def _watch_interrupts() -> list[int]:
+    """Install a Ctrl-C handler that raises KeyboardInterrupt as Python's does and also
+    records the press in the returned list (left empty outside the main thread)."""
+    import signal
+
+    pressed: list[int] = []
+
+    def on_interrupt(signum, frame):
+        pressed.append(signum)
+        raise KeyboardInterrupt
+
+    try:
+        signal.signal(signal.SIGINT, on_interrupt)
+    except ValueError:  # not the main thread: Python's own handler stays
+        pass
+    return pressed
+
+
 def main() -> None:
     """Console entry point: run the app; a bridgetwin error becomes one line and its exit
     code (2, or 3 for a partial result), a usage error one line and 64, Ctrl-C 130."""
     import logging
 
+    pressed = _watch_interrupts()
     try:
         code = app(standalone_mode=False, prog_name="bridgetwin")
+        if pressed:  # a library caught the KeyboardInterrupt and went on (trimesh falls back
+            code = EXIT_INTERRUPTED  # on any exception): the press still counts
     except BridgetwinError as error:
         logging.getLogger("bridgetwin").debug("traceback of the error below", exc_info=True)
         print(f"bridgetwin: error: {error}", file=sys.stderr)
