@@ -203,24 +203,21 @@ def test_convert_writes_the_same_cloud_in_the_format_of_the_extension(monkeypatc
     assert after.classes == before.classes
 
 
-def test_ctrl_c_caught_by_a_library_still_exits_130(monkeypatch, capsys):
+def test_ctrl_c_caught_by_a_library_still_exits_130():
     """trimesh falls back on any exception, KeyboardInterrupt included: a press landing
     there was lost and the command finished with exit 0. The press is recorded."""
-    import bridgetwin.cli
-
-    def command_in_a_library_that_swallows_everything(**_):
-        try:
-            os.kill(os.getpid(), signal.SIGINT)
-            time.sleep(1)  # the handler runs here
-        except BaseException:
-            pass
-        return 0
-
-    monkeypatch.setattr(bridgetwin.cli, "app", command_in_a_library_that_swallows_everything)
-    try:
-        with pytest.raises(SystemExit) as done:
-            bridgetwin.cli.main()
-    finally:
-        signal.signal(signal.SIGINT, signal.default_int_handler)
-    assert done.value.code == EXIT_INTERRUPTED
-    assert capsys.readouterr().err.strip() == "bridgetwin: interrupted"
+    start = "\n".join([
+        "import os, signal, time, bridgetwin.cli",
+        "def command_in_a_library_that_swallows_everything(**_):",
+        "    try:",
+        "        os.kill(os.getpid(), signal.SIGINT)",
+        "        time.sleep(1)  # the handler runs here",
+        "    except BaseException:",
+        "        pass",
+        "    return 0",
+        "bridgetwin.cli.app = command_in_a_library_that_swallows_everything",
+        "bridgetwin.cli.main()",
+    ])
+    done = subprocess.run([sys.executable, "-c", start], env=ENV, capture_output=True, text=True, timeout=60)
+    assert done.returncode == EXIT_INTERRUPTED
+    assert done.stderr.strip() == "bridgetwin: interrupted"

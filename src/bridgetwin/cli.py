@@ -6,6 +6,7 @@ something. How it shows things lives in :mod:`bridgetwin.terminal`."""
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
@@ -1020,6 +1021,12 @@ def main() -> None:
     # Without standalone mode typer returns exit codes instead of raising (Ctrl-C is 130)
     if code == EXIT_INTERRUPTED:
         print("bridgetwin: interrupted", file=sys.stderr)
+        # the interrupted work has unwound (partial files removed on the way); a native
+        # library's worker threads may still run, and tearing the interpreter down under
+        # them crashed now and then (SIGSEGV instead of 130)
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(EXIT_INTERRUPTED)
     if isinstance(code, int) and code:
         sys.exit(code)
 
