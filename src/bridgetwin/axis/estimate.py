@@ -82,6 +82,11 @@ class AxisConfig:
         check_fields(self, "axis")
 
 
+#: a rise per metre of the deck-top surface above this is a step (a kerb, a railing, the
+#: rim of a scan gap), not a slope; a constant, since it only tells the two apart
+_STEP_SLOPE = 2.5
+
+
 def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.ndarray:
     """(K, 3) float64 plan-cell centres (x, y) with the deck-top height z, project CRS.
 
@@ -109,7 +114,7 @@ def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.nda
     slope = np.hypot(rise_x, rise_y)
     # a slope is a plane falling by at most its run (an embankment: 1:1.5); a kerb, a
     # railing or the rim of a scan gap is a step (NaN beside a gap counts as level)
-    steep = (slope > config.max_slope) & (slope < 2.5)
+    steep = (slope > config.max_slope) & (slope < _STEP_SLOPE)
     # and an area; steps on a deck are thin lines
     steep = ndimage.binary_opening(steep, structure=np.ones((3, 3)), iterations=2)
     deck = occupied & np.isfinite(terrain) & (top - terrain > config.min_clearance) & smooth

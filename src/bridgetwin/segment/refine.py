@@ -63,9 +63,8 @@ def ground_points(sth: np.ndarray, candidates: np.ndarray, config: SegmentConfig
     if config.ground.ground_clearance is None or not candidates.any():
         return out
     terrain = terrain if terrain is not None else terrain_of(sth, config)
-    level = _slope_level(terrain.lowest, terrain.cells, config.ground.ground_step).ravel()
     chosen = np.flatnonzero(candidates)
-    out[chosen] = sth[chosen, 2] <= level[terrain.index[chosen]] + config.ground.ground_clearance
+    out[chosen] = sth[chosen, 2] <= terrain.level.ravel()[terrain.index[chosen]] + config.ground.ground_clearance
     return out
 
 
@@ -95,11 +94,14 @@ class Terrain:
     index : (N,) int64 every point's flat cell index (:func:`terrain_cells`)
     lowest : (rows, cols) float64 lowest height per cell, metres (+inf = empty)
     cells : (rows, cols) bool the terrain cells (:func:`ground_points`)
+    level : (rows, cols) float64 the terrain's height in them, a step up the slope
+        included (:func:`_slope_level`); -inf elsewhere
     """
 
     index: np.ndarray
     lowest: np.ndarray
     cells: np.ndarray
+    level: np.ndarray
 
 
 def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
@@ -108,7 +110,8 @@ def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
     reach = max(int(round(config.ground.ground_reach / config.ground.ground_cell)), 1)
     around = ndimage.minimum_filter(lowest, size=2 * reach + 1, mode="constant", cval=np.inf)
     seeds = np.isfinite(lowest) & (lowest <= around + config.ground.ground_slope * config.ground.ground_reach)
-    return Terrain(index, lowest, grow_terrain(lowest, seeds, config.ground.ground_step))
+    cells = grow_terrain(lowest, seeds, config.ground.ground_step)
+    return Terrain(index, lowest, cells, _slope_level(lowest, cells, config.ground.ground_step))
 
 
 def open_road(sth: np.ndarray, config: SegmentConfig, terrain: Terrain | None = None) -> np.ndarray:
