@@ -172,7 +172,8 @@ def test_no_progress_bar_is_drawn_into_a_pipe(cloud_file):
 def test_ctrl_c_exits_130_in_one_line(tmp_path):
     start = "import sys, bridgetwin.cli; print('ready', file=sys.stderr, flush=True); bridgetwin.cli.main()"
     proc = subprocess.Popen([sys.executable, "-c", start, "synth", "demo", "-o", str(tmp_path / "s")],
-                            env=ENV, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            env={**ENV, "PYTHONFAULTHANDLER": "1"}, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
     assert proc.stderr.readline() == "ready\n"  # imports done
     time.sleep(1)  # inside the synthesis, which takes far longer
     # pressed again while it runs: a Ctrl-C that lands while a native library holds the
@@ -187,8 +188,62 @@ def test_ctrl_c_exits_130_in_one_line(tmp_path):
     else:
         proc.kill()
         _, err = proc.communicate()
-    assert proc.returncode == EXIT_INTERRUPTED == 130
+    assert proc.returncode == EXIT_INTERRUPTED == 130, err[-4000:]
     assert err.strip().splitlines()[-1] == "bridgetwin: interrupted" and "Traceback" not in err
+
+
+SLOW_IMPORT = """
+import os, signal, time
+os.kill(os.getpid(), signal.SIGINT)  # Ctrl-C while this module is being imported
+time.sleep(0.2)
+WHOLE = True
+"""
+
+AFTER_A_CUT_IMPORT = """
+import sys, time
+from bridgetwin.cli import _watch_interrupts
+_watch_interrupts()
+try:  # as trimesh imports its optional modules
+    import slow_module
+except BaseException:
+    print("import cut short")
+try:
+    time.sleep(5)
+except KeyboardInterrupt:
+    print("interrupted after the import", slow_module.WHOLE)
+"""
+
+
+def test_a_ctrl_c_inside_an_import_is_raised_once_the_import_is_done(tmp_path):
+    # an import cut short leaves half-initialised extension modules for a library that
+    # catches BaseException and goes on: a segmentation fault instead of exit code 130
+    (tmp_path / "slow_module.py").write_text(SLOW_IMPORT)
+    done = subprocess.run([sys.executable, "-c", AFTER_A_CUT_IMPORT], capture_output=True, text=True,
+                          env={**ENV, "PYTHONPATH": f"{SRC}{os.pathsep}{tmp_path}"}, timeout=60)
+    assert done.stdout.splitlines() == ["interrupted after the import True"], done.stderr
+
+
+def test_an_error_after_ctrl_c_still_exits_130(monkeypatch, capsys):
+    # a library that catches the KeyboardInterrupt and then fails otherwise (a module left
+    # half imported): the run was interrupted, and says so in one line
+    def pressed_then_broken(*args, **kwargs):
+        try:
+            os.kill(os.getpid(), signal.SIGINT)
+            time.sleep(5)
+        except KeyboardInterrupt:
+            pass
+        raise AttributeError("partially initialized module 'shapely' has no attribute 'lib'")
+
+    monkeypatch.setattr("bridgetwin.cli.app", pressed_then_broken)
+    monkeypatch.setattr(os, "_exit", lambda code: (_ for _ in ()).throw(SystemExit(code)))
+    previous = signal.getsignal(signal.SIGINT)
+    try:
+        with pytest.raises(SystemExit) as leaving:
+            main()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    assert leaving.value.code == EXIT_INTERRUPTED
+    assert capsys.readouterr().err.strip().splitlines() == ["bridgetwin: interrupted"]
 
 
 def test_convert_writes_the_same_cloud_in_the_format_of_the_extension(monkeypatch, capsys, cloud_file, tmp_path):

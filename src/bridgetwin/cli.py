@@ -966,15 +966,35 @@ def serve_command(
     serve(project, db, host, port)
 
 
+def _inside_import(frame) -> bool:
+    """Whether ``frame`` runs inside an ``import`` statement."""
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _watch_interrupts() -> list[int]:
     """Install a Ctrl-C handler that raises KeyboardInterrupt as Python's does and also
-    records the press in the returned list (left empty outside the main thread)."""
+    records the press in the returned list (left empty outside the main thread).
+
+    A press that lands inside an import is raised 50 ms later, once the import is done: an
+    import cut short leaves half-initialised extension modules behind, and libraries that
+    import optional modules under ``except BaseException`` (trimesh) went on with them, to
+    a traceback or a segmentation fault instead of exit code 130."""
     import signal
+    import threading
 
     pressed: list[int] = []
 
     def on_interrupt(signum, frame):
         pressed.append(signum)
+        if _inside_import(frame):
+            again = threading.Timer(0.05, os.kill, (os.getpid(), signum))
+            again.daemon = True
+            again.start()
+            return
         raise KeyboardInterrupt
 
     try:
@@ -984,24 +1004,19 @@ def _watch_interrupts() -> list[int]:
     return pressed
 
 
-def main() -> None:
-    """Console entry point: run the app; a bridgetwin error becomes one line and its exit
+def _run_app() -> int | None:
+    """Run the app and return its exit code: a bridgetwin error becomes one line and its
     code (2, or 3 for a partial result), a usage error one line and 64, Ctrl-C 130."""
     import logging
 
-    pressed = _watch_interrupts()
     try:
-        code = app(standalone_mode=False, prog_name="bridgetwin")
-        if pressed:  # a library caught the KeyboardInterrupt and went on (trimesh falls back
-            code = EXIT_INTERRUPTED  # on any exception): the press still counts
+        return app(standalone_mode=False, prog_name="bridgetwin")
     except BridgetwinError as error:
         logging.getLogger("bridgetwin").debug("traceback of the error below", exc_info=True)
         print(f"bridgetwin: error: {error}", file=sys.stderr)
         sys.exit(error.exit_code)
     except KeyboardInterrupt:
-        code = EXIT_INTERRUPTED
-    except SystemExit:
-        raise
+        return EXIT_INTERRUPTED
     except UsageError as error:
         if type(error).__name__ == "NoArgsIsHelpError":  # a group without its command: its help
             print(error.format_message(), file=sys.stderr)
@@ -1012,13 +1027,26 @@ def main() -> None:
     except Exception as error:
         # click (bundled by typer) signals Ctrl-C in a prompt with Abort
         if type(error).__name__ == "Abort":
-            code = EXIT_INTERRUPTED
-        elif hasattr(error, "format_message"):
+            return EXIT_INTERRUPTED
+        if hasattr(error, "format_message"):
             print(f"bridgetwin: error: {error.format_message()}", file=sys.stderr)
             sys.exit(getattr(error, "exit_code", 1) or 1)
-        else:
+        raise
+
+
+def main() -> None:
+    """Console entry point: run the app and exit with its code; after Ctrl-C always 130."""
+    pressed = _watch_interrupts()
+    try:
+        code = _run_app()
+    except BaseException:
+        if not pressed:
             raise
-    # Without standalone mode typer returns exit codes instead of raising (Ctrl-C is 130)
+        # a library caught the KeyboardInterrupt and failed otherwise (a module half
+        # imported, an aborted write): the run still ends as interrupted
+        code = EXIT_INTERRUPTED
+    if pressed:  # also when a library caught the KeyboardInterrupt and went on (trimesh
+        code = EXIT_INTERRUPTED  # falls back on any exception): the press still counts
     if code == EXIT_INTERRUPTED:
         print("bridgetwin: interrupted", file=sys.stderr)
         # the interrupted work has unwound (partial files removed on the way); a native
