@@ -38,6 +38,7 @@ from bridgetwin.mesh.objects import (
     hints_from_templates,
     instances,
     mesh_instance,
+    terrain_points,
 )
 
 PLANAR = {"pier", "bearing", "road_divider"}  # only planar faces (paper, section 5.2)
@@ -146,6 +147,7 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
     truth = {e.name: e for e in bridge.elements}
     found = [f for f in instances(work) if classes is None or f[0] in classes]
     hints = hints_from_templates(work, templates, axis, made)
+    ground = terrain_points(work)
     for method in methods:
         total = 0.0
         for name, number, members in found:
@@ -156,7 +158,7 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
             true_name = f"{name}_{number}" if label_kind == "truth" else truth_of(cloud, members, name)
             true_mesh = truth.get(true_name)
             # "auto" as `bridgetwin mesh` runs it (a small element placed as its design solid)
-            result = mesh_instance(xyz, name, number, method, axis, hint, config)
+            result = mesh_instance(xyz, name, number, method, axis, hint, config, ground)
             total += result.seconds
             record = {"preset": preset, "incomplete": incomplete, "labels": label_kind, "class": name,
                       "instance": number, "method": result.method, "requested": method,
@@ -165,6 +167,7 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                       "dropped": result.params.get("dropped"), "profile": result.params.get("profile"),
                       "template": result.params.get("template"),
                       "completion": result.params.get("completion"), "surface": result.params.get("surface"),
+                      "ground": result.params.get("ground"),
                       "warnings": list(result.warnings)}
             if result.ok:
                 m = evaluate_mesh(result.mesh, xyz, None, result.method, result.seconds, DEVIATION_SAMPLE)

@@ -146,6 +146,25 @@ def test_a_side_face_section_loses_an_overhang_and_goes_on_below_the_ground_line
     assert kept[0].area > profiles[0].area + 0.3
 
 
+def test_a_lent_girder_top_reaching_beyond_the_seat_is_no_column_of_the_stepped_section(rng):
+    from bridgetwin.mesh.profile import profiles_from_points
+
+    # the L of the test above (the span at smaller t, the back at larger t), and the girder
+    # end's top lent to it, reaching 0.3 m beyond the seat's front face over the span
+    t = rng.uniform(-2.6, 0.0, 60000)
+    h = rng.uniform(-5.0, 0.0, len(t))
+    face = np.column_stack([t, h])[(t >= -1.0) | (h <= -3.0)]
+    girder_top = np.column_stack([rng.uniform(-2.9, -1.05, 3000), rng.uniform(-0.25, 0.0, 3000)])
+    sth = np.column_stack([np.zeros(len(face) + len(girder_top)), np.vstack([face, girder_top]) + 0.01])
+    config = MeshConfig()
+    l_area = 2.6 * 2.0 + 1.0 * 3.0
+    stepped = profiles_from_points(sth, config, fill_down=-4.99, overhangs=False, back=1)
+    assert len(stepped) == 1 and stepped[0].area == pytest.approx(l_area, rel=0.01)
+    # without the rule, the girder's top beyond the seat is filled down as a 5 m column
+    unstepped = profiles_from_points(sth, config, fill_down=-4.99, overhangs=False)
+    assert sum(p.area for p in unstepped) > l_area + 1.0
+
+
 def test_with_one_side_face_gone_the_other_still_gives_the_whole_l(one_span):
     xyz, truth = abutment_points(one_span, 0.0)
     axis = one_span[1]
@@ -158,3 +177,23 @@ def test_with_one_side_face_gone_the_other_still_gives_the_whole_l(one_span):
     expected = volume_above(truth, float(kept[:, 2].min())) * width / full.width
     assert abs(mesh_volume(result.mesh) - expected) <= 0.05 * expected
     assert evaluate_mesh(result.mesh, kept).mean_deviation < 0.02
+
+
+def test_an_abutment_turned_a_degree_from_the_axis_is_swept_along_its_own_direction(one_span):
+    # an estimated axis is a degree off at the bridge's end: swept along the axis's right
+    # vector, a 13 m abutment's faces would smear over 0.2 m and its section grow by that
+    xyz, truth = abutment_points(one_span, 0.0)
+    axis = one_span[1]
+    turn = np.radians(1.2)
+    rotation = np.array([[np.cos(turn), -np.sin(turn)], [np.sin(turn), np.cos(turn)]])
+    centre = xyz[:, :2].mean(axis=0)
+    turned = xyz.copy()
+    turned[:, :2] = (xyz[:, :2] - centre) @ rotation.T + centre
+    result = mesh_instance(turned, "abutment", 1, "auto", axis)
+    frame = result.params["frame"]
+    right = axis.right(np.array([frame["station"]]))[0]
+    angle = np.degrees(np.arccos(abs(float(np.dot(frame["direction"], right)))))
+    assert abs(angle - 1.2) < 0.2
+    above = volume_above(truth, float(xyz[:, 2].min()))
+    assert abs(mesh_volume(result.mesh) - above) <= 0.05 * above
+    assert evaluate_mesh(result.mesh, turned).mean_deviation < 0.02

@@ -1,6 +1,8 @@
 """Splits across the slab where a wall's mask fills the image of the slice in which the
 girder ends, and the terrain grown up a steep embankment."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -182,3 +184,60 @@ def test_a_wing_walls_mask_on_the_embankment_slope_beside_it_goes_back_to_the_gr
     assert dropped[wall & (sth[:, 2] > -2.6)].mean() < 0.02  # the wall itself stands
     flat = SegmentConfig(ground=GroundConfig(ground_step=None))  # each cell's own lowest point only
     assert drop_ground(sth, label, {2: "wing_wall"}, flat)[slope].mean() < 0.8
+
+
+def _deck_and_embankment(rng):
+    """The road at h = 0 (t -5..5) from s = -10 to 40: on an embankment before s = 0, whose
+    slopes run down 1:1.5 to the valley at h = -8, and on the deck over the valley after it
+    (the valley floor scanned under the deck)."""
+    s = rng.uniform(-10, 40, 60000)
+    t = rng.uniform(-17, 17, len(s))
+    on_road = np.abs(t) <= 5
+    h = np.where(on_road, 0.0, np.where(s < 0, np.maximum(-8.0, -(np.abs(t) - 5) / 1.5), -8.0))
+    under = (s >= 0) & on_road  # the valley floor under the deck
+    valley = np.column_stack([s[under], t[under], np.full(under.sum(), -8.0)])
+    return np.vstack([np.column_stack([s, t, h]), valley]) + rng.normal(0, 0.01, (len(s) + len(valley), 3))
+
+
+def test_a_slab_lying_on_the_ground_is_matched_on_the_embankment_but_not_over_the_valley(rng):
+    from bridgetwin.core.types import SectionImage
+    from bridgetwin.segment.match import Match
+    from bridgetwin.segment.refine import off_the_ground, terrain_of
+
+    sth = _deck_and_embankment(rng)
+    config = SegmentConfig()
+    terrain = terrain_of(sth, config)
+    images = tuple(SectionImage(np.zeros((100, 300), np.uint8), 0.1, -15.0, 2.0, station, 1.0) for station in (-5.0, 20.0))
+    slab = np.ones((3, 100), bool)  # 10 m wide, 0.3 m thick, its top at the road's level
+    matches = [Match("cross", k, "approach_slab_1", "approach_slab", 0.9, 20, 100, slab, 0.0, 1.0, "accepted")
+               for k in (0, 1)]
+    kept = np.ones(2, bool)
+    assert off_the_ground(matches, kept, images, terrain, config).tolist() == [False, True]
+    # a class that does not lie on the ground, or the rule off, keeps both
+    deck = [Match("cross", k, "deck_1", "deck_slab", 0.9, 20, 100, slab, 0.0, 1.0, "accepted") for k in (0, 1)]
+    assert not off_the_ground(deck, kept, images, terrain, config).any()
+    off = SegmentConfig(match=dataclasses.replace(config.match, lying_reach=None))
+    assert not off_the_ground(matches, kept, images, terrain, off).any()
+
+
+def test_the_span_runs_where_the_valley_lies_under_the_axis_and_end_elements_stand_near_its_ends(rng):
+    from bridgetwin.segment.deck import away_from_ends
+    from bridgetwin.segment.match import Match
+    from bridgetwin.segment.refine import span_ends, terrain_of
+
+    sth = _deck_and_embankment(rng)  # the embankment up to s = 0, the deck over the valley to s = 40
+    config = SegmentConfig()
+    first, last = span_ends(terrain_of(sth, config), config.match.end_clearance)
+    assert abs(first - 0.0) < 0.5 and last > 39.5
+    stations = np.array([-3.0, 20.0, 38.0])
+    wall = np.ones((10, 10), bool)
+    abutments = [Match("cross", k, "abutment_1", "abutment", 0.9, 0, 0, wall, 0.0, 1.0, "accepted") for k in range(3)]
+    kept = np.ones(3, bool)
+    # mid-span, 20 m from both ends, an "abutment" is a pier's head; near the ends it stands
+    assert away_from_ends(abutments, kept, stations, (first, last), config).tolist() == [False, True, False]
+    piers = [Match("cross", k, "pier_1", "pier", 0.9, 0, 0, wall, 0.0, 1.0, "accepted") for k in range(3)]
+    assert not away_from_ends(piers, kept, stations, (first, last), config).any()
+    assert not away_from_ends(abutments, kept, stations, None, config).any()  # no span seen: no rule
+    # ground everywhere near the road's level: no span
+    flat = np.column_stack([rng.uniform(-10, 40, 5000), rng.uniform(-5, 5, 5000), np.zeros(5000)])
+    assert span_ends(terrain_of(flat, config), config.match.end_clearance) is None

@@ -93,7 +93,8 @@ def test_a_girder_with_a_hole_longer_than_the_merge_gap_is_one_instance_but_pier
     assert sorted(i.class_name for i in infos) == ["box_girder", "pier", "pier"]
     assert set(instance[: len(girder)]) == {1}
     assert set(instance[len(girder):len(girder) + 2000]) == {1} and set(instance[-2000:]) == {2}
-    split = number_instances(sth, label, CLASSES, SegmentConfig(instance=InstanceConfig(instance_hole_ratio=0.1)))[1]
+    apart = InstanceConfig(instance_hole_ratio=0.1, instance_continuous=False)
+    split = number_instances(sth, label, CLASSES, SegmentConfig(instance=apart))[1]
     assert sum(i.class_name == "box_girder" for i in split) == 2
 
 
@@ -114,8 +115,28 @@ def test_a_short_piece_of_a_guardrail_or_divider_far_from_the_rest_joins_it_but_
     assert set(rail[: len(left) + len(piece)]) == {1} and set(rail[len(left) + len(piece):]) == {2}
     assert set(instance[label == 6]) == {1}
     # a divider piece is no longer than its section many times over: it stays apart
-    short = number_instances(sth, label, CLASSES, SegmentConfig(instance=InstanceConfig(instance_along_ratio=1e3)))[1]
+    apart = InstanceConfig(instance_along_ratio=1e3, instance_continuous=False)
+    short = number_instances(sth, label, CLASSES, SegmentConfig(instance=apart))[1]
     assert sum(i.class_name == "road_divider" for i in short) == 2
+
+
+def test_a_pavement_hidden_over_half_the_bridge_is_one_element_but_the_approach_slabs_are_two():
+    rng = np.random.default_rng(6)
+    classes = {1: "pavement", 2: "approach_slab"}
+    # a 12 m wide pavement seen over 0-50 m and 150-200 m (a lorry, or the matching, hid
+    # the middle), the approach slabs before and after the bridge on its line
+    pavement = np.concatenate([_box(rng, (0, -6.0, -0.1), (50, 6.0, 0.0), 6000),
+                               _box(rng, (150, -6.0, -0.1), (200, 6.0, 0.0), 6000)])
+    slabs = np.concatenate([_box(rng, (-8, -6.0, -0.4), (-1, 6.0, -0.1), 2000),
+                            _box(rng, (201, -6.0, -0.4), (208, 6.0, -0.1), 2000)])
+    sth = np.concatenate([pavement, slabs])
+    label = np.repeat(np.array([1, 2], np.uint8), [len(pavement), len(slabs)])
+    instance, infos = number_instances(sth, label, classes, SegmentConfig())
+    assert sorted(i.class_name for i in infos) == ["approach_slab", "approach_slab", "pavement"]
+    assert set(instance[label == 1]) == {1}
+    # without the rule, the 100 m hole splits the pavement
+    apart = SegmentConfig(instance=InstanceConfig(instance_continuous=False))
+    assert sum(i.class_name == "pavement" for i in number_instances(sth, label, classes, apart)[1]) == 2
 
 
 @pytest.mark.parametrize("name", ["instance_hole_ratio", "instance_across_ratio", "instance_along_ratio"])

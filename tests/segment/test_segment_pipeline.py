@@ -43,6 +43,17 @@ def test_planted_elements_are_found_and_their_points_labeled(straight_bridge, te
     assert iou(result, cloud, "pier") > 0.9
     assert iou(result, cloud, "guardrail") > 0.8
     ground = {v: k for k, v in cloud.classes.items()}["ground"]
+    labeled_ground = {v: k for k, v in result.cloud.classes.items()}["ground"]
+    # no template of the ground: its points are told by the terrain, not by a match
+    assert (result.cloud.label[cloud.label == ground] == labeled_ground).mean() > 0.99
+
+
+def test_the_terrain_label_can_be_left_off(straight_bridge, templates):
+    from bridgetwin.segment.config import GroundConfig, SegmentConfig
+
+    cloud, axis = straight_bridge
+    result = segment_cloud(cloud, templates, axis, SegmentConfig(ground=GroundConfig(terrain_label=None)))
+    ground = {v: k for k, v in cloud.classes.items()}["ground"]
     assert (result.cloud.label[cloud.label == ground] == 0).mean() > 0.99  # unmatched stays unlabeled
 
 

@@ -99,13 +99,17 @@ def test_clutter_beyond_the_bridge_ends_is_not_matched(straight_bridge, template
     label = np.concatenate([cloud.label, np.full(len(fence), vegetation, np.uint8)])
     instance = np.concatenate([cloud.instance, np.zeros(len(fence), np.int32)])
     cluttered = PointCloud(xyz, label=label, instance=instance, classes=cloud.classes)
+    def structure(result) -> np.ndarray:  # its foot on the terrain is labeled ground
+        ground = {v: k for k, v in result.cloud.classes.items()}["ground"]
+        return ~np.isin(result.cloud.label[len(cloud):], (0, ground))
+
     result = segment_cloud(cluttered, templates, axis)
-    assert (result.cloud.label[len(cloud):] == 0).all()
+    assert not structure(result).any()
     # without the extent, the guardrail look-alike is still no guardrail: no deck carries it
     unbounded = segment_cloud(cluttered, templates, axis, SegmentConfig(section=SectionConfig(extent_margin=None)))
-    assert (unbounded.cloud.label[len(cloud):] == 0).all()
+    assert not structure(unbounded).any()
     loose = segment_cloud(cluttered, templates, axis, SegmentConfig(section=SectionConfig(extent_margin=None), match=MatchConfig(carried_classes=())))
-    assert (loose.cloud.label[len(cloud):] > 0).mean() > 0.3  # the look-alike does match
+    assert structure(loose).mean() > 0.3  # the look-alike does match
 
 
 def test_the_deck_extent_spans_the_deck_and_bounds_the_matched_sections(straight_bridge):
@@ -140,7 +144,7 @@ def test_fragments_of_one_element_join_one_instance_and_separate_elements_stay_a
     count = {name: sum(i.class_name == name for i in infos) for name in classes.values()}
     assert count == {"drain_pipe": 1, "pier": 2, "bearing": 2}
     assert len(np.unique(instance[label == 8])) == 1
-    apart = number_instances(sth, label, classes, SegmentConfig(instance=InstanceConfig(instance_merge_gap=1.0, instance_hole_ratio=0.1, instance_along_ratio=1e3)))[1]
+    apart = number_instances(sth, label, classes, SegmentConfig(instance=InstanceConfig(instance_merge_gap=1.0, instance_hole_ratio=0.1, instance_along_ratio=1e3, instance_continuous=False)))[1]
     assert sum(i.class_name == "drain_pipe" for i in apart) == 2
 
 

@@ -22,39 +22,12 @@ from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.mesh.distance import point_mesh_distance
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-
-
-def ground_solid(terrain: ElementMesh, bottom: float, centre: np.ndarray) -> ElementMesh:
-    """The closed solid between the ground surface and height ``bottom``, metres.
-
-    terrain : the ground as an open height-field surface (each vertical line meets it
-    once, as ``synth`` writes it), project CRS; the solid is given in coordinates minus
-    ``centre`` (3,), so booleans keep their precision far from the CRS origin.
-    """
-    import trimesh
-
-    top = trimesh.Trimesh(terrain.vertices - centre, terrain.faces, process=True)
-    faces = np.asarray(top.faces)
-    if float(top.face_normals[:, 2] @ top.area_faces) < 0:  # the surface faces the sky
-        faces = faces[:, ::-1]
-    n = len(top.vertices)
-    low = np.asarray(top.vertices).copy()
-    low[:, 2] = bottom - centre[2]
-    directed = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-    _, inverse, counts = np.unique(np.sort(directed, axis=1), axis=0, return_inverse=True, return_counts=True)
-    a, b = directed[counts[inverse.ravel()] == 1].T  # the rim, in the winding of the faces
-    # a wall quad under each rim edge a -> b, facing away from the surface (to its right)
-    walls = np.concatenate([np.column_stack([a, b + n, b]), np.column_stack([a, a + n, b + n])])
-    solid = trimesh.Trimesh(np.vstack([top.vertices, low]), np.vstack([faces, faces[:, ::-1] + n, walls]),
-                            process=False)
-    if not solid.is_volume:
-        raise MeshError("ground: the terrain surface is no height field with one rim; cannot close it into a solid")
-    return ElementMesh(np.asarray(solid.vertices) + centre, np.asarray(solid.faces), "ground", terrain.instance)
+from bridgetwin.mesh.terrain import ground_solid
 
 
 def volume_above_ground(truth: ElementMesh, terrain: ElementMesh) -> float:
     """Volume, cubic metres, of the closed mesh ``truth`` above the ground surface
-    ``terrain`` (an open height field, :func:`ground_solid`): the truth less the ground
+    ``terrain`` (an open height field, :func:`bridgetwin.mesh.terrain.ground_solid`): the truth less the ground
     under the surface. Parts outside the terrain's extent in plan count as above it."""
     from bridgetwin.mesh.geometry import to_manifold
 

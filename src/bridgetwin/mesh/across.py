@@ -180,7 +180,7 @@ def across_profiles(
         bottom = float(sth[:, 2].min()) if fill else None
         profiles = profiles_from_points(
             on_sides, replace(config, sweep=replace(config.sweep, sweep_pixel=pixel)), fill_down=bottom,
-            overhangs=class_name not in STEPPED_CLASSES,
+            overhangs=class_name not in STEPPED_CLASSES, back=back if class_name in STEPPED_CLASSES else None,
         )
         source = f"points of the side faces: one shows {share:.0%} of the section ({pixel:.3f} m pixels)"
         if fill:

@@ -62,6 +62,14 @@ STEPPED_CLASSES: frozenset[str] = _KINDS.stepped
 #: meshes the continuous part and a box per post (:mod:`bridgetwin.mesh.posts`).
 POSTED_CLASSES: frozenset[str] = _KINDS.posted
 
+#: Classes that stand in the ground (``bt:onGround``, shape "vertical" or "across": piers,
+#: abutments, walls; not a slab lying on the fill): their solids end at the ground surface
+#: seen around them (:mod:`bridgetwin.mesh.terrain`).
+GROUND_CUT_CLASSES: frozenset[str] = _KINDS.on_ground & (_KINDS.vertical | _KINDS.across)
+
+#: Classes whose points are the ground surface (the ontology's terrain).
+TERRAIN_CLASSES: frozenset[str] = _KINDS.terrain
+
 METHODS: tuple[str, ...] = ("auto", "partition", "sweep", "alpha", "bpa", "poisson")
 
 
@@ -390,7 +398,9 @@ class AcrossConfig:
     across_min_turn_deg : the sweep runs along the element's own plan direction (the
         edge of the smallest rectangle around its plan points nearest the axis's right
         vector) when that turns from the right vector by at least this, degrees (a
-        skewed abutment, a flared wing wall); else along the right vector
+        skewed abutment, a flared wing wall, or an abutment at the end of an estimated
+        axis a degree off: over 13 m a degree smears a face over 0.23 m); else along
+        the right vector
     across_pixel_spacings : pixel of the section's occupancy image, in point spacings of
         the points it is drawn from, when coarser than ``sweep_pixel`` (a face scanned
         at 10 cm still closes into one section)
@@ -405,7 +415,7 @@ class AcrossConfig:
     across_fill_down: bool = True
     across_max_height: float = _low(0.15)
     across_pixel_spacings: float = _low(0.4)
-    across_min_turn_deg: float = _low(3.0, high=90.0)
+    across_min_turn_deg: float = _low(0.5, high=90.0)
 
 
 @dataclass(frozen=True)
@@ -503,6 +513,25 @@ class SimplifyConfig:
 
 
 @dataclass(frozen=True)
+class GroundConfig:
+    """Elements standing in the ground cut at its surface (``ground.*``,
+    :mod:`bridgetwin.mesh.terrain`).
+
+    ground_cut : cut them (False: filled down to their lowest point)
+    ground_cell : plan cell of the ground surface, metres
+    ground_margin : the terrain points within this of an element's plan box give its
+        ground surface, metres
+    ground_max_removed : a cut taking more than this share of an element's volume is
+        refused, with a warning (what was labeled terrain there is no ground under it)
+    """
+
+    ground_cut: bool = True
+    ground_cell: float = _above(0.5)
+    ground_margin: float = _above(2.0)
+    ground_max_removed: float = _share(0.5)
+
+
+@dataclass(frozen=True)
 class BaselineConfig:
     """The Open3D baselines (``baseline.*``).
 
@@ -533,6 +562,7 @@ class MeshConfig:
     circle: CircleConfig = field(default_factory=CircleConfig)
     fit: FitConfig = field(default_factory=FitConfig)
     simplify: SimplifyConfig = field(default_factory=SimplifyConfig)
+    ground: GroundConfig = field(default_factory=GroundConfig)
     baseline: BaselineConfig = field(default_factory=BaselineConfig)
 
     def __post_init__(self) -> None:

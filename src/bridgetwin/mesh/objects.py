@@ -31,10 +31,12 @@ from bridgetwin.mesh.circle import (
 from bridgetwin.mesh.config import (
     ACROSS_CLASSES,
     AXIS_CLASSES,
+    GROUND_CUT_CLASSES,
     METHODS,
     POINT_PROFILE_CLASSES,
     POSTED_CLASSES,
     SWEEP_CLASSES,
+    TERRAIN_CLASSES,
     MeshConfig,
 )
 from bridgetwin.mesh.fit import fit_profiles_to_points
@@ -50,6 +52,7 @@ from bridgetwin.mesh.profile import (
     sweep_stations,
 )
 from bridgetwin.mesh.simplify import simplify_mesh
+from bridgetwin.mesh.terrain import cut_at_ground
 from bridgetwin.model.ontology import class_kinds
 
 #: Small elements seen by few points (bearings): placed as their design solid
@@ -390,8 +393,12 @@ def mesh_instance(
     axis: AxisFrame | None = None,
     hint: SweepHint | None = None,
     config: MeshConfig = MeshConfig(),
+    ground: np.ndarray | None = None,
 ) -> MeshResult:
     """Mesh one instance's points ``xyz`` (N, 3), metres, project CRS.
+
+    ground : (M, 3) the cloud's terrain points; an element standing in the ground
+    (GROUND_CUT_CLASSES) is cut at the ground surface they show around it
 
     A :class:`MeshError` or :class:`ParameterError` for this instance is caught and
     returned in the result's ``error``; an unknown ``method`` raises.
@@ -454,6 +461,9 @@ def mesh_instance(
         if chosen in ("partition", "sweep", "design") and not is_watertight(mesh):
             mesh = convex_hull_mesh(mesh)
             params["fallback"] = "convex hull: the union touched itself at a vertex or an edge"
+        ground_warning = None
+        if ground is not None and config.ground.ground_cut and class_name in GROUND_CUT_CLASSES:
+            mesh, params["ground"], ground_warning = _cut_at_ground(mesh, ground, config)
         completion = params.setdefault("completion", {"template": None, "status": "points only"})
         params["surface"] = surface_shares(mesh, xyz, completion["status"] == "design", config)
     except (MeshError, ParameterError) as error:
@@ -463,8 +473,41 @@ def mesh_instance(
         warnings = (f"{class_name}_{instance}: completion from template {completion['template']} "
                     f"{'refused' if completion['status'] == 'refused' else 'not possible'}: "
                     f"{completion.get('reason', '')}; meshed from its points alone",)
+    if ground_warning is not None:
+        warnings += (f"{class_name}_{instance}: {ground_warning}",)
     return MeshResult(class_name, instance, chosen, mesh, len(xyz), time.perf_counter() - start, params,
                       warnings=warnings)
+
+
+def _cut_at_ground(mesh: ElementMesh, ground: np.ndarray, config: MeshConfig):
+    """The solid cut at the ground surface, the record of the cut for ``meshes.json``, and
+    a warning when the cut was refused (else None)."""
+    cut = cut_at_ground(mesh, ground, config.ground.ground_cell, config.ground.ground_margin,
+                        config.ground.ground_max_removed)
+    if cut is None:
+        return mesh, {"status": "no ground seen around it"}, None
+    record = {"status": "cut" if cut.refused is None else "refused", "removed": round(cut.removed, 4),
+              "ground_seen": round(cut.seen, 3), "ground_cell": round(cut.cell, 3)}
+    if cut.refused is None:
+        return cut.mesh, record, None
+    record["reason"] = cut.refused
+    return cut.mesh, record, f"not cut at the ground surface: {cut.refused}; filled down to its lowest point"
+
+
+def terrain_points(cloud: PointCloud) -> np.ndarray | None:
+    """(M, 3) the points of ``cloud`` labeled as terrain (TERRAIN_CLASSES), or None.
+
+    >>> import numpy as np
+    >>> from bridgetwin.core.types import PointCloud
+    >>> cloud = PointCloud(np.eye(3), label=np.array([1, 2, 2], np.uint8), classes={1: "pier", 2: "ground"})
+    >>> terrain_points(cloud).tolist()
+    [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0]]
+    """
+    if cloud.label is None:
+        return None
+    ids = [k for k, name in cloud.classes.items() if name in TERRAIN_CLASSES]
+    chosen = np.isin(cloud.label, ids)
+    return cloud.xyz[chosen] if chosen.any() else None
 
 
 def instances(cloud: PointCloud) -> list[tuple[str, int, np.ndarray]]:
@@ -587,13 +630,14 @@ def mesh_cloud(
     for name in sorted({name for name, _, _ in found}):
         check_name(name, f"{cloud.source}: class", InputFileError)  # it names the mesh files
     hints = hints or {}
+    ground = terrain_points(cloud)
     results = []
     for name, number, members in found:
         if progress is not None:
             progress(f"{name}_{number}")
         hint = hints.get(f"{name}_{number}", hints.get(name))
         try:
-            result = mesh_instance(cloud.xyz[members], name, number, method, axis, hint, config)
+            result = mesh_instance(cloud.xyz[members], name, number, method, axis, hint, config, ground)
         except BridgetwinError as error:  # an instance-level failure of another kind
             result = MeshResult(name, number, method, None, len(members), 0.0, {}, str(error))
         except Exception as error:  # noqa: BLE001 - a library failing on one instance's points

@@ -205,7 +205,8 @@ def stepped_profiles_from_points(sth: np.ndarray, config: MeshConfig, back: int)
 
 
 def profiles_from_points(
-    sth: np.ndarray, config: MeshConfig, fill_down: float | None = None, overhangs: bool = True
+    sth: np.ndarray, config: MeshConfig, fill_down: float | None = None, overhangs: bool = True,
+    back: int | None = None,
 ) -> list[Profile]:
     """Filled outline of the points' (t, h) occupancy: the section as seen by the scanner.
 
@@ -221,6 +222,10 @@ def profiles_from_points(
         filling down): a section solid from its bottom up (an abutment) loses what lies
         above empty space (the girder end over the seat, lent to it by labeling) and a
         stray speck below it.
+    back : +1 or -1 for a section that never rises towards the front (a stepped one,
+        whose back lies at larger t for +1): each column is cut down to the top of the
+        columns behind it, before the filling down (the girder end's top lent to an
+        abutment, reaching beyond its seat, is no column of it); None = no such cut.
     """
     px = config.sweep.sweep_pixel
     t, h = sth[:, 1], sth[:, 2]
@@ -258,6 +263,8 @@ def profiles_from_points(
         column = np.ones((2 * config.sweep.sweep_close_pixels + 1, 1), dtype=np.uint8)
         closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, column) > 0
         mask = _longest_runs(closed)
+    if back is not None:
+        mask = _never_rising_to_the_front(mask, back)
     if fill_down is not None:
         lowest = mask.shape[0] - 1 - np.argmax(mask[::-1, :], axis=0)
         bottom = max(bottom, int(np.flatnonzero(mask.any(axis=1)).max()))
@@ -266,6 +273,20 @@ def profiles_from_points(
     # the occupied pixels straddle the surface: trace their centres, not their outer edges
     profiles = profiles_from_mask(mask, px, (t0, h0), config.sweep.profile_epsilon)
     return [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
+
+
+def _never_rising_to_the_front(mask: np.ndarray, back: int) -> np.ndarray:
+    """(H, W) bool ``mask`` (rows downwards) without the pixels of each column that lie
+    above the top of every occupied column behind it (``back`` +1: at larger columns)."""
+    from scipy.ndimage import median_filter
+
+    height = mask.shape[0]
+    top = np.where(mask.any(axis=0), np.argmax(mask, axis=0), -1)  # -1: an empty column
+    top = median_filter(top, size=5, mode="nearest")  # a ragged edge column sets no top
+    order = slice(None, None, -1) if back == 1 else slice(None)
+    lowest_top = np.maximum.accumulate(top[order])[order]  # the lowest top from the back
+    lowest_top = np.clip(lowest_top, 0, height)
+    return mask & (np.arange(height)[:, None] >= lowest_top[None, :])
 
 
 def _longest_runs(mask: np.ndarray) -> np.ndarray:

@@ -83,7 +83,20 @@ def _record(item: dict) -> MeshRecord:
         completion=label,
         surface_points=share("points"),
         surface_design=share("design"),
+        ground_cut=_ground_cut(params.get("ground")),
     )
+
+
+def _ground_cut(record: object) -> str | None:
+    """The mesh stage's record of a cut at the ground surface as one label, or None."""
+    if not isinstance(record, dict) or not isinstance(record.get("status"), str):
+        return None
+    status, removed = record["status"], record.get("removed")
+    if status == "cut" and isinstance(removed, (int, float)) and not isinstance(removed, bool):
+        return f"cut at the ground surface ({max(float(removed), 0.0):.0%} of the filled solid below it)"
+    if status == "refused" and isinstance(record.get("reason"), str):
+        return f"not cut at the ground surface: {record['reason'][:200]}"
+    return status[:200]
 
 
 def cloud_crs(path: str | Path) -> str | None:

@@ -61,6 +61,8 @@ class MeshRecord:
     completion : how hidden parts were completed ("design" from template T, "points
         only"), or None; surface_points, surface_design : shares of the mesh surface on
         the points and from the design, or None
+    ground_cut : how an element standing in the ground ends ("cut at the ground
+        surface", or why it was not), or None
     """
 
     class_name: str
@@ -72,6 +74,7 @@ class MeshRecord:
     completion: str | None = None
     surface_points: float | None = None
     surface_design: float | None = None
+    ground_cut: str | None = None
 
 
 def stable_guid(project_name: str, *parts: object) -> str:
@@ -503,6 +506,8 @@ class _Writer:
             values["SurfaceFromPoints"] = f.createIfcNormalisedRatioMeasure(float(record.surface_points))
         if record is not None and record.surface_design is not None:
             values["SurfaceFromDesign"] = f.createIfcNormalisedRatioMeasure(float(record.surface_design))
+        if record is not None and record.ground_cut is not None:
+            values["GroundCut"] = f.createIfcLabel(record.ground_cut)
         return values
 
     def _quantities(self, entity, spec: ElementClass, prepared: PreparedMesh) -> None:

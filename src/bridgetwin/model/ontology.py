@@ -123,6 +123,7 @@ class ElementClass:
     round : its section is a circle; stepped : an "across" section that never rises
         towards the span; on_ground : it stands on the ground, its labels stop there
     posted : an "along" element that may be rails or a beam on posts standing apart
+    at_ends : it stands only at the ends of the bridge (an abutment, an approach slab)
     labels : (language, name) pairs from rdfs:label, e.g. (("de", "Pfeiler"), ("fr", "Pile"))
     kuba_code : the class's code in the KUBA element catalogue (``bt:kubaCode``), or None
     """
@@ -151,6 +152,7 @@ class ElementClass:
     labels: tuple[tuple[str, str], ...] = ()
     posted: bool = False
     kuba_code: str | None = None
+    at_ends: bool = False
 
     @property
     def kuba_name(self) -> str:
@@ -547,6 +549,7 @@ def _read_elements(reader: _Reader, node_keys: set[str]) -> tuple[ElementClass, 
                 stepped=_flag(reader, subject, "stepped", default=False),
                 on_ground=_flag(reader, subject, "onGround", default=False),
                 posted=_flag(reader, subject, "posted", default=False),
+                at_ends=_flag(reader, subject, "atEnds", default=False),
                 labels=_labels(reader, subject),
                 kuba_code=reader.text(subject, "kubaCode"),
             )
@@ -856,7 +859,7 @@ class ClassKinds:
     """Element classes grouped by what segment and mesh need to know (from the ontology,
     so a class added there alone is handled): names of classes per property. ``deck``:
     structural role "deck"; ``carried``: role "load", what a deck carries (railings,
-    pavements, pipes)."""
+    pavements, pipes); ``terrain``: the ground itself (an IfcGeographicElement TERRAIN)."""
 
     along: frozenset[str]
     across: frozenset[str]
@@ -869,6 +872,8 @@ class ClassKinds:
     deck: frozenset[str] = frozenset()
     carried: frozenset[str] = frozenset()
     posted: frozenset[str] = frozenset()
+    terrain: frozenset[str] = frozenset()
+    at_ends: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, ontology: "Ontology") -> "ClassKinds":
@@ -887,6 +892,8 @@ class ClassKinds:
             deck=where(lambda e: e.structural_role == "deck"),
             carried=where(lambda e: e.structural_role == "load"),
             posted=where(lambda e: e.posted),
+            terrain=where(lambda e: e.ifc_class == "IfcGeographicElement" and e.predefined_type == "TERRAIN"),
+            at_ends=where(lambda e: e.at_ends),
         )
 
 

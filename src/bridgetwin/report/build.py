@@ -429,10 +429,13 @@ def _geometry_section(files: RunFiles, rows, truth: bool) -> Section:
                                             [r.volume_error for r in with_truth],
                                             [r.volume_error_above_ground for r in with_truth]),
                               "bars left of zero: the mesh holds less volume than the true element"))
-        errors = [abs(r.volume_error) for r in with_truth if r.volume_error is not None]
+        # elements standing in the ground end at its surface: a mesh is compared with the
+        # true element's part above it (the whole element, for one clear of the ground)
+        errors = [abs(r.volume_error if r.volume_error_above_ground is None else r.volume_error_above_ground)
+                  for r in with_truth if r.volume_error is not None]
         if errors:
-            paragraphs.append(f"Against the truth, the median volume error is {100 * float(np.median(errors)):.1f} % "
-                              f"(largest {100 * max(errors):.1f} %).")
+            paragraphs.append(f"Against the truth (its part above the ground, where it has one), the median volume "
+                              f"error is {100 * float(np.median(errors)):.1f} % (largest {100 * max(errors):.1f} %).")
     elif not truth:
         paragraphs.append("No ground truth was given, so volumes are not compared with true ones.")
     return Section("Geometry accuracy", paragraphs, tables, figures, terms)

@@ -16,6 +16,7 @@ from typing import Literal
 
 from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError
+from bridgetwin.core.names import check_name
 from bridgetwin.model.ontology import class_kinds
 
 
@@ -180,6 +181,20 @@ class MatchConfig:
         match of a carried class stands only in a section where a deck class is matched
         too (a railing template finds posts in the ground and wing-wall tops beyond the
         deck; a deck it needs); empty = no such rule
+    lying_classes, lying_reach : a cross-section match of a class that lies on the ground
+        (the ontology's bt:onGround "along" classes: an approach slab on the fill) stands
+        only where its element's bottom is at most ``lying_reach`` metres above the
+        terrain under it (the ground's level in the plan cells below it,
+        :class:`~bridgetwin.segment.refine.Terrain`): over a span the terrain is the valley
+        floor, and a slab there is the deck; where no terrain is known under it the match
+        stands; lying_reach None = no such rule
+    end_classes, end_reach, end_clearance : a cross-section match of a class that
+        stands only at the bridge's ends (the ontology's bt:atEnds classes: abutments,
+        their walls, approach slabs) stands only in sections within ``end_reach`` metres
+        of an end of the span (the stations where the terrain near the axis lies more
+        than ``end_clearance`` below it, :func:`~bridgetwin.segment.refine.span_ends`):
+        a hammerhead pier's head looks like an abutment wall; end_reach None = no such
+        rule, and none without a span over the terrain
     """
 
     t1: float = _share(0.75)
@@ -220,6 +235,11 @@ class MatchConfig:
     bearer_cover: float = _share(0.5)
     deck_classes: tuple[str, ...] = _classes(lambda kinds: kinds.deck)
     carried_classes: tuple[str, ...] = _classes(lambda kinds: kinds.carried)
+    lying_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground & kinds.along)
+    lying_reach: float | None = _length(1.0)
+    end_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends)
+    end_reach: float | None = _length(15.0)
+    end_clearance: float = _length(2.5)
 
 
 @dataclass(frozen=True)
@@ -323,9 +343,14 @@ class GroundConfig:
         at most this many metres above a neighbouring terrain cell's (the ground rising
         steeply to an abutment is terrain all the way up; a support top, behind a vertical
         face, is not); None = no growing
+    terrain_label : the points still unlabeled at the end that lie on the terrain (as
+        ``ground_clearance`` tells) get this class, the ontology's terrain by default:
+        the mesh stage cuts what stands in the ground at the surface they show; None =
+        they stay unlabeled
     """
 
     ground_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground)
+    terrain_label: str | None = field(default_factory=lambda: min(class_kinds().terrain, default=None))
     ground_clearance: float | None = _length(0.1)
     ground_rise: float | None = _length(0.3, above=0.0)
     ground_rise_reach: float = _length(1.0, above=0.0)
@@ -359,6 +384,12 @@ class InstanceConfig:
         whose middle was missed)
     instance_along_share : so does a component spanning more than this share of the
         class's labeled stations; a class whose every instance does runs along the bridge
+    instance_continuous : components on one line (as for ``instance_merge_gap``) of a
+        class of shape "along" that stands on no ground join across a hole of any length:
+        a pavement, a road divider or a girder carried by the bridge is one element from
+        end to end, however much of it a vehicle or the matching hid (a 12 m wide
+        pavement is never ``instance_along_ratio`` times longer than wide); approach slabs
+        stand on the ground, and the two at the ends of the bridge stay two
     min_instance_points : smaller components keep their class but get no instance
     min_small_instance_points : the same for small elements (bearings), whose every
         component of this many points is an element instance
@@ -371,6 +402,7 @@ class InstanceConfig:
     instance_across_ratio: float = _length(2.0)
     instance_along_ratio: float = _length(20.0)
     instance_along_share: float = _share(0.5)
+    instance_continuous: bool = True
     min_instance_points: int = bounded(50, low=1, high=2**40)
     min_small_instance_points: int = bounded(10, low=1, high=2**40)
 
@@ -396,6 +428,8 @@ class SegmentConfig:
 
     def __post_init__(self) -> None:
         check_fields(self, "segment")
+        if self.ground.terrain_label is not None:  # it becomes a class of the labeled cloud
+            check_name(self.ground.terrain_label, "segment: ground.terrain_label")
         if self.match.t2 > self.match.t1:
             raise ParameterError(
                 f"segment: thresholds need match.t2 <= match.t1, got t1={self.match.t1}, t2={self.match.t2}"

@@ -110,3 +110,21 @@ def uncarried(matches: list[Match], kept: np.ndarray, class_of: dict[str, str], 
         if keep and match.view == "cross" and class_of[match.template] in carried and match.section not in with_deck:
             out[i] = True
     return out
+
+
+def away_from_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
+                   ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class standing only at the
+    bridge's ends (``match.end_classes``) in a section more than ``match.end_reach``
+    metres from both ``ends`` (the first and last station of the span,
+    :func:`~bridgetwin.segment.refine.span_ends`). stations : (K,) the cross-sections'
+    stations. All False without ends or with the rule off."""
+    out = np.zeros(len(matches), dtype=bool)
+    classes = set(config.match.end_classes)
+    if ends is None or config.match.end_reach is None or not classes:
+        return out
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        if keep and match.view == "cross" and match.class_name in classes:
+            station = float(stations[match.section])
+            out[i] = min(abs(station - ends[0]), abs(station - ends[1])) > config.match.end_reach
+    return out

@@ -92,11 +92,12 @@ def _range_gap(low: np.ndarray, high: np.ndarray) -> np.ndarray:
 
 def _joins(
     low: np.ndarray, high: np.ndarray, mean: np.ndarray, section: np.ndarray, span: float,
-    config: SegmentConfig,
+    config: SegmentConfig, continuous: bool = False,
 ) -> np.ndarray:
     """(K, K) bool: fragments (boxes ``low``/``high`` in station, offset, height and mean
     offset/height ``mean``, metres) that are parts of one element, by the rules of
-    :func:`_merge_fragments`; ``section`` (K,) is each one's section size, metres."""
+    :func:`_merge_fragments`; ``section`` (K,) is each one's section size, metres;
+    ``continuous``: fragments on one line join across any hole."""
     gap = [_range_gap(low[:, k], high[:, k]) for k in range(3)]
     extent = high - low
     length = extent[:, 0]
@@ -108,7 +109,7 @@ def _joins(
         (np.abs(mean[:, None, 0] - mean[None, :, 0]) <= config.instance.instance_merge_reach)
         & (np.abs(mean[:, None, 1] - mean[None, :, 1]) <= config.instance.instance_merge_reach)
     )
-    along_hole = same_line & (gap[0] <= hole)
+    along_hole = same_line & ((gap[0] <= hole) | continuous)
     # an element running along the bridge collects the pieces on its line, however far
     # (a section is at least one voxel: a speck of points is no line)
     thick = np.maximum(np.maximum(extent[:, 1], extent[:, 2]), config.instance.instance_gap)
@@ -127,7 +128,7 @@ def _joins(
 
 def _merge_fragments(
     sth: np.ndarray, component: np.ndarray, big: np.ndarray, span: float, config: SegmentConfig,
-    upright: bool = False,
+    upright: bool = False, continuous: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Join fragments of one element: the parts an occlusion or a gap in the matches left
     of it. Two components (ids ``big``) of one class join when
@@ -135,7 +136,11 @@ def _merge_fragments(
     * they lie on one line along the axis (mean offsets and heights within
       ``instance_merge_reach``) with a hole between them no longer than
       ``instance_merge_gap`` or than ``instance_hole_ratio`` times the shorter one's length
-      (a drain pipe or a girder interrupted where the scan or the matching missed it);
+      (a drain pipe or a girder interrupted where the scan or the matching missed it),
+      or with a hole of any length for a ``continuous`` class (one running along the
+      bridge and carried by it, not standing on the ground: a pavement or a road divider
+      is one element from end to end, however much of it a lorry or the matching hid,
+      while the approach slabs at the two ends lie on one line and are two);
     * one runs along the bridge (more than half the labeled stations, or at least
       ``instance_along_ratio`` times longer than its section, width across or height: a
       guardrail, a road divider, never a pier or a bearing) and the other lies within its
@@ -164,7 +169,7 @@ def _merge_fragments(
     section = width if upright else np.maximum(width, high[:, 2] - low[:, 2])
     owner = np.arange(len(big))  # the group of each component of ``big``
     while len(low) >= 2:
-        close = np.triu(_joins(low, high, mean, section, span, config), 1)
+        close = np.triu(_joins(low, high, mean, section, span, config, continuous), 1)
         if not close.any():
             break
         _, group = connected_components(csr_matrix(close), directed=False)
@@ -186,13 +191,15 @@ def number_instances(
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
     small : (256,) bool over class ids, the small elements (bearings), or None.
     Classes the ontology marks ``vertical`` (piers, columns) join parts across the bridge
-    by their width only (:func:`_merge_fragments`).
+    by their width only; those of shape ``along`` not standing on the ground join the
+    parts on one line across any hole (:func:`_merge_fragments`).
     Components of fewer than ``min_instance_points`` points (``min_small_instance_points``
     for a small element: a bearing on a tall pier is seen by a few dozen) get instance 0.
     """
     instance = np.zeros(len(label), dtype=np.int32)
     infos: list[InstanceInfo] = []
-    upright = class_kinds().vertical
+    kinds = class_kinds()
+    upright, continuous = kinds.vertical, kinds.along - kinds.on_ground
     labeled = label[label > 0]
     if len(labeled) == 0:
         return instance, infos
@@ -206,7 +213,8 @@ def number_instances(
         if len(big) == 0:
             continue
         name = classes.get(int(class_id), f"class_{int(class_id)}")
-        component, big = _merge_fragments(sth[members], component, big, span_all, config, name in upright)
+        component, big = _merge_fragments(sth[members], component, big, span_all, config, name in upright,
+                                          config.instance.instance_continuous and name in continuous)
         counts = np.bincount(component)
         s_min = ndimage.minimum(sth[members, 0], component, big)
         s_max = ndimage.maximum(sth[members, 0], component, big)

@@ -11,17 +11,17 @@ import numpy as np
 
 from bridgetwin.axis.estimate import AxisConfig, check_axis_overlap, estimate_axis
 from bridgetwin.axis.frame import AxisFrame, axis_frame
-from bridgetwin.core.classes import class_id
+from bridgetwin.core.classes import UNLABELED, class_id
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.deck import bearers, uncarried, unsupported
+from bridgetwin.segment.deck import away_from_ends, bearers, uncarried, unsupported
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
 from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
-from bridgetwin.segment.refine import drop_ground, grow_labels, terrain_of
+from bridgetwin.segment.refine import drop_ground, ground_points, grow_labels, off_the_ground, span_ends, terrain_of
 from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
 
 
@@ -314,6 +314,12 @@ def segment_cloud(
     reviewed = np.array([m.key in decisions for m in matches], dtype=bool)
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
+    terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
+    cross_images = slicings["cross"].images if "cross" in slicings else ()
+    kept &= ~(off_the_ground(matches, kept, cross_images, terrain, config) & ~reviewed)
+    if "cross" in slicings and terrain is not None:
+        ends = span_ends(terrain, config.match.end_clearance)
+        kept &= ~(away_from_ends(matches, kept, slicings["cross"].centres, ends, config) & ~reviewed)
     small = small_classes(templates, class_ids)
     points = PointClaims.empty(len(cloud))
     labels = {}
@@ -331,7 +337,6 @@ def segment_cloud(
     lap("labeling")
 
     point_label, point_source, point_score = points.label, points.source, points.score
-    terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
     ground = drop_ground(sth, point_label, classes, config, terrain)
     point_label[ground] = 0
     grown = grow_labels(sth, point_label, config, terrain)
@@ -342,6 +347,9 @@ def segment_cloud(
     lap("refinement")
 
     instance, infos = number_instances(sth, point_label, classes, config, small)
+    if config.ground.terrain_label is not None and terrain is not None:
+        terrain_id, classes = class_id(classes, config.ground.terrain_label)
+        point_label[ground_points(sth, point_label == UNLABELED, config, terrain)] = terrain_id
     lap("instances")
     labeled = cloud.with_labels(point_label, instance, classes)
     return SegmentationResult(

@@ -96,12 +96,27 @@ class Terrain:
     cells : (rows, cols) bool the terrain cells (:func:`ground_points`)
     level : (rows, cols) float64 the terrain's height in them, a step up the slope
         included (:func:`_slope_level`); -inf elsewhere
+    origin : (2,) float64 station and offset of cell (0, 0)'s corner, metres
+    cell : cell edge, metres
     """
 
     index: np.ndarray
     lowest: np.ndarray
     cells: np.ndarray
     level: np.ndarray
+    origin: np.ndarray
+    cell: float
+
+    def highest_under(self, station: float, t_lo: float, t_hi: float) -> float:
+        """The highest terrain level in the plan cells at ``station`` from offset ``t_lo``
+        to ``t_hi``, metres; -inf where none of them is terrain."""
+        rows, cols = self.level.shape
+        i = int(np.floor((station - self.origin[0]) / self.cell))
+        j0 = max(int(np.floor((t_lo - self.origin[1]) / self.cell)), 0)
+        j1 = min(int(np.floor((t_hi - self.origin[1]) / self.cell)), cols - 1)
+        if not 0 <= i < rows or j1 < j0:
+            return -np.inf
+        return float(self.level[i, j0 : j1 + 1].max())
 
 
 def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
@@ -111,7 +126,50 @@ def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
     around = ndimage.minimum_filter(lowest, size=2 * reach + 1, mode="constant", cval=np.inf)
     seeds = np.isfinite(lowest) & (lowest <= around + config.ground.ground_slope * config.ground.ground_reach)
     cells = grow_terrain(lowest, seeds, config.ground.ground_step)
-    return Terrain(index, lowest, cells, _slope_level(lowest, cells, config.ground.ground_step))
+    return Terrain(index, lowest, cells, _slope_level(lowest, cells, config.ground.ground_step),
+                   sth[:, :2].min(axis=0), config.ground.ground_cell)
+
+
+def span_ends(terrain: Terrain, clearance: float, half_width: float = 1.0) -> tuple[float, float] | None:
+    """(first, last) station, metres, of the terrain rows where the ground near the axis
+    (within ``half_width`` of it) lies more than ``clearance`` below it, or is not seen
+    at all: the deck over its valley, between the embankments; None when there is none."""
+    rows, cols = terrain.level.shape
+    t = terrain.origin[1] + (np.arange(cols) + 0.5) * terrain.cell
+    near = np.abs(t) <= half_width
+    if not near.any():
+        return None
+    seen = terrain.lowest[:, near]
+    ground = terrain.level[:, near].max(axis=1)  # -inf where no cell near the axis is terrain
+    below = (ground < -clearance) & np.isfinite(seen).any(axis=1)
+    if not below.any():
+        return None
+    first, last = np.flatnonzero(below)[[0, -1]]
+    return (float(terrain.origin[0] + first * terrain.cell), float(terrain.origin[0] + (last + 1) * terrain.cell))
+
+
+def off_the_ground(matches: list[Match], kept: np.ndarray, images: tuple, terrain: Terrain | None,
+                   config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class lying on the ground
+    (``match.lying_classes``) whose element's bottom lies more than ``match.lying_reach``
+    above the highest terrain under it (:meth:`Terrain.highest_under`, at the section's
+    station over the element's offsets). images : the cross-sections' SectionImages."""
+    out = np.zeros(len(matches), dtype=bool)
+    lying = set(config.match.lying_classes)
+    if terrain is None or config.match.lying_reach is None or not lying:
+        return out
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        if not keep or match.view != "cross" or match.class_name not in lying or not match.mask.any():
+            continue
+        image = images[match.section]
+        px = image.pixel_size
+        columns = np.flatnonzero(match.mask.any(axis=0))
+        bottom = image.h0 - (match.row + int(np.flatnonzero(match.mask.any(axis=1)).max()) + 1) * px
+        t_lo = image.t0 + (match.col + int(columns[0])) * px
+        t_hi = image.t0 + (match.col + int(columns[-1]) + 1) * px
+        ground = terrain.highest_under(image.station, t_lo, t_hi)
+        out[i] = np.isfinite(ground) and bottom > ground + config.match.lying_reach
+    return out
 
 
 def open_road(sth: np.ndarray, config: SegmentConfig, terrain: Terrain | None = None) -> np.ndarray:

@@ -317,7 +317,8 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
     through the abutment seat, the back wall, a wing wall and the approach slab. At each station, one
     template per class of the parts that meet there, cut round the leftmost instance the
     section cuts (the segmentation also looks for the mirror image), expected as often as
-    the section cuts that class. Barriers get a left and a right template; a pier column
+    the section cuts that class, and where it cuts three or more, one more round the
+    second (``_inner``: between two others, with their context). Barriers get a left and a right template; a pier column
     a shaft piece (fits any height) and its top under the cap."""
     from bridgetwin.synth.family import deck_classes, head_depth, part_classes
 
@@ -362,6 +363,8 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
                 specs.append(_Spec(f"{class_name}_top", element, station, config.context_margin, len(found), clip, True))
                 continue
             specs.append(_Spec(name, element, station, margin, len(found), (None, None), True))
+            if len(found) >= 3:  # an inner one (a girder between two others) sees other context
+                specs.append(_Spec(f"{name}_inner", found[1][1], station, margin, len(found) - 2, (None, None), True))
     return specs
 
 
