@@ -224,8 +224,9 @@ def profiles_from_points(
         stray speck below it.
     back : +1 or -1 for a section that never rises towards the front (a stepped one,
         whose back lies at larger t for +1): each column is cut down to the top of the
-        columns behind it, before the filling down (the girder end's top lent to an
-        abutment, reaching beyond its seat, is no column of it); None = no such cut.
+        columns behind it (``STEP_TOLERANCE`` above it), before the filling down (the
+        girder end's top lent to an abutment, reaching beyond its seat, is no column of
+        it); None = no such cut.
     """
     px = config.sweep.sweep_pixel
     t, h = sth[:, 1], sth[:, 2]
@@ -264,7 +265,7 @@ def profiles_from_points(
         closed = cv2.morphologyEx(mask.astype(np.uint8), cv2.MORPH_CLOSE, column) > 0
         mask = _longest_runs(closed)
     if back is not None:
-        mask = _never_rising_to_the_front(mask, back)
+        mask = _never_rising_to_the_front(mask, back, int(round(STEP_TOLERANCE / px)))
     if fill_down is not None:
         lowest = mask.shape[0] - 1 - np.argmax(mask[::-1, :], axis=0)
         bottom = max(bottom, int(np.flatnonzero(mask.any(axis=1)).max()))
@@ -275,9 +276,15 @@ def profiles_from_points(
     return [_shrink(p, 0.5 * px) for p in profiles if p.area > 4 * px * px]
 
 
-def _never_rising_to_the_front(mask: np.ndarray, back: int) -> np.ndarray:
+#: a stepped section's column may rise this far, metres, above the columns behind it (the
+#: ragged top of a face, pixels of a closing) before its top is another element's
+STEP_TOLERANCE = 0.25
+
+
+def _never_rising_to_the_front(mask: np.ndarray, back: int, tolerance: int) -> np.ndarray:
     """(H, W) bool ``mask`` (rows downwards) without the pixels of each column that lie
-    above the top of every occupied column behind it (``back`` +1: at larger columns)."""
+    more than ``tolerance`` rows above the top of every occupied column behind it
+    (``back`` +1: at larger columns)."""
     from scipy.ndimage import median_filter
 
     height = mask.shape[0]
@@ -285,7 +292,7 @@ def _never_rising_to_the_front(mask: np.ndarray, back: int) -> np.ndarray:
     top = median_filter(top, size=5, mode="nearest")  # a ragged edge column sets no top
     order = slice(None, None, -1) if back == 1 else slice(None)
     lowest_top = np.maximum.accumulate(top[order])[order]  # the lowest top from the back
-    lowest_top = np.clip(lowest_top, 0, height)
+    lowest_top = np.clip(lowest_top - tolerance, 0, height)
     return mask & (np.arange(height)[:, None] >= lowest_top[None, :])
 
 

@@ -41,32 +41,30 @@ class GroundPatch:
 
 def ground_patch(ground_xyz: np.ndarray, lo: np.ndarray, hi: np.ndarray, cell: float) -> GroundPatch | None:
     """The :class:`GroundPatch` over the plan box ``lo``-``hi`` (2,) from the terrain
-    points ``ground_xyz`` (N, 3): the mean point of each cell that holds points (unbiased
-    on a slope, where a cell's lowest point lies low), interpolated linearly to every cell
-    centre (the nearest mean point outside their hull). None with fewer than three cells
-    holding points."""
+    points ``ground_xyz`` (N, 3): the lowest point of each cell (the ground where it meets
+    a wall's foot, not the slope above it), the empty cells filled linearly between the
+    others (nearest outside their hull). None with fewer than three cells holding points."""
     from scipy.interpolate import griddata
 
     shape = np.maximum(np.ceil((hi - lo) / cell).astype(np.int64), 1) + 1
     ij = np.floor((ground_xyz[:, :2] - lo) / cell + 0.5).astype(np.int64)
     inside = np.all((ij >= 0) & (ij < shape), axis=1)
     flat = ij[inside, 0] * shape[1] + ij[inside, 1]
-    cells = int(shape[0] * shape[1])
-    counts = np.bincount(flat, minlength=cells)
-    known = counts > 0
+    lowest = np.full(int(shape[0] * shape[1]), np.inf)
+    np.minimum.at(lowest, flat, ground_xyz[inside, 2])
+    known = np.isfinite(lowest)
     if known.sum() < 3:
         return None
-    means = np.column_stack([np.bincount(flat, ground_xyz[inside, k], minlength=cells) for k in range(3)])
-    means = means[known] / counts[known, None]
-    rows, cols = np.divmod(np.arange(cells), shape[1])
-    centres = lo + np.column_stack([rows, cols]) * cell
+    rows, cols = np.divmod(np.arange(len(lowest)), shape[1])
+    grid = np.column_stack([rows, cols]).astype(np.float64)
+    height = lowest.copy()
     try:
-        height = griddata(means[:, :2], means[:, 2], centres, method="linear")
+        height[~known] = griddata(grid[known], lowest[known], grid[~known], method="linear")
     except Exception:  # noqa: BLE001 - qhull refuses cells all on one line: nearest only
-        height = np.full(cells, np.nan)
+        height[~known] = np.nan
     gaps = ~np.isfinite(height)
     if gaps.any():
-        height[gaps] = griddata(means[:, :2], means[:, 2], centres[gaps], method="nearest")
+        height[gaps] = griddata(grid[known], lowest[known], grid[gaps], method="nearest")
     return GroundPatch(lo.astype(np.float64), cell, height.reshape(tuple(shape)), float(known.mean()))
 
 
