@@ -131,9 +131,10 @@ def terrain_of(sth: np.ndarray, config: SegmentConfig) -> Terrain:
 
 
 def span_ends(terrain: Terrain, clearance: float, half_width: float = 1.0) -> tuple[float, float] | None:
-    """(first, last) station, metres, of the terrain rows where the ground near the axis
-    (within ``half_width`` of it) lies more than ``clearance`` below it, or is not seen
-    at all: the deck over its valley, between the embankments; None when there is none."""
+    """(first, last) station, metres, of the terrain rows holding points near the axis
+    (within ``half_width`` of it) whose ground there lies more than ``clearance`` below
+    it, or is no terrain at all (nothing seen under the deck): the deck over its valley,
+    between the embankments; None when there is no such row."""
     rows, cols = terrain.level.shape
     t = terrain.origin[1] + (np.arange(cols) + 0.5) * terrain.cell
     near = np.abs(t) <= half_width
