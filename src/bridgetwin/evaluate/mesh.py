@@ -18,7 +18,6 @@ from dataclasses import asdict, dataclass, replace
 
 import numpy as np
 
-from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import ElementMesh
 from bridgetwin.mesh.distance import point_mesh_distance
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume

@@ -315,11 +315,11 @@ def segment_cloud(
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
     terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
-    cross_images = slicings["cross"].images if "cross" in slicings else ()
-    kept &= ~(off_the_ground(matches, kept, cross_images, terrain, config) & ~reviewed)
-    if "cross" in slicings and terrain is not None:
+    if "cross" in slicings and terrain is not None:  # rules on where along the bridge a class stands
+        sections = slicings["cross"]
+        kept &= ~(off_the_ground(matches, kept, sections.images, terrain, config) & ~reviewed)
         ends = span_ends(terrain, config.match.end_clearance)
-        kept &= ~(away_from_ends(matches, kept, slicings["cross"].centres, ends, config) & ~reviewed)
+        kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
     small = small_classes(templates, class_ids)
     points = PointClaims.empty(len(cloud))
     labels = {}
