@@ -109,6 +109,22 @@ def test_ground_step_and_depth_tolerance_are_checked():
         SegmentConfig(split=SplitConfig(depth_tolerance=-0.05))
 
 
+def test_a_small_element_never_grows_into_the_pier_top_it_stands_on():
+    step = 0.1
+    s, t = np.meshgrid(np.arange(0.0, 2.5, step), np.arange(-1.0, 1.0, step))
+    pier_top = np.column_stack([s.ravel(), t.ravel(), np.full(s.size, -3.5)])
+    bs, bh = np.meshgrid(np.arange(1.0, 1.6, step), np.arange(-3.45, -3.1, 0.05))
+    bearing = np.column_stack([bs.ravel(), np.full(bs.size, 1.0), bh.ravel()])  # its side face
+    sth = np.vstack([pier_top, bearing])
+    label = np.zeros(len(sth), np.uint8)
+    label[len(pier_top):] = 9
+    config = SegmentConfig(claim=ClaimConfig(grow_reach=0.25, grow_steps=4), ground=GroundConfig(ground_clearance=None))
+    fixed = np.zeros(256, bool)
+    fixed[9] = True
+    assert (grow_labels(sth, label, config)[: len(pier_top)] == 9).sum() > 50  # a metre of pier top
+    assert (grow_labels(sth, label, config, fixed=fixed) == label).all()
+
+
 def test_labels_grow_a_metre_into_an_unclaimed_wall_face_but_never_into_the_terrain():
     step = 0.1
     s, h = np.meshgrid(np.arange(0.0, 4.0, step), np.arange(0.05, 3.0, step))

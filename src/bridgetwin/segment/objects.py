@@ -339,7 +339,7 @@ def segment_cloud(
     point_label, point_source, point_score = points.label, points.source, points.score
     ground = drop_ground(sth, point_label, classes, config, terrain)
     point_label[ground] = 0
-    grown = grow_labels(sth, point_label, config, terrain)
+    grown = grow_labels(sth, point_label, config, terrain, small)
     unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
     point_source[unclaimed] = -1
     point_score[unclaimed] = -1.0

@@ -648,7 +648,7 @@ def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.nda
 
 
 def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
-                terrain: Terrain | None = None) -> np.ndarray:
+                terrain: Terrain | None = None, fixed: np.ndarray | None = None) -> np.ndarray:
     """(N,) uint8 labels grown into the unlabeled points next to them: an unlabeled point
     within ``grow_reach`` metres (3D) of labeled points takes the class most of its 8 nearest
     there hold, ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
@@ -656,7 +656,9 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
     terrain (:func:`ground_points`) is never grown into.
 
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
-    terrain : :func:`terrain_of` these points, when the caller has it
+    terrain : :func:`terrain_of` these points, when the caller has it; fixed : (256,)
+    bool over class ids, classes that never grow: a small element's template holds the
+    whole element, and a metre of growing (its own size) took the pier top under a bearing
     """
     out = label.copy()
     if config.claim.grow_reach is None or not (label > 0).any():
@@ -664,7 +666,9 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
     open_points = np.flatnonzero((label == 0) & ~ground_points(sth, label == 0, config, terrain))
     # an open point out of reach of every labeled point can only be reached, one step
     # later, by the points labeled in between: each step searches those alone
-    sources = np.flatnonzero(out > 0)
+    sources = np.flatnonzero((out > 0) & (True if fixed is None else ~fixed[out]))
+    if len(sources) == 0:
+        return out
     for _ in range(config.claim.grow_steps):
         if len(open_points) == 0:
             break
