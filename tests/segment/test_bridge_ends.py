@@ -92,3 +92,18 @@ def test_an_abutment_seat_is_cut_from_the_slice_holding_its_whole_face():
     seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
     cols = np.flatnonzero(seat.mask.any(axis=0))
     assert (cols[-1] - cols[0] + 1) * seat.pixel_size > 0.9 * 9.6
+
+
+def test_a_wall_standing_lowest_in_its_slice_is_matched_at_its_own_station():
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _abutment()
+    seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
+    # the seat's face reaches the lowest point of the slice (h = -3: no ground scanned in
+    # front of it); its window still ends a blank row below it
+    assert not seat.mask[-1].any() and seat.mask[-2].any()
+    result = segment_cloud(cloud, [seat], axis, SegmentConfig(match=MatchConfig(uncertain="accept")))
+    labeled = result.cloud.classes
+    got = np.array([labeled.get(int(k)) for k in result.cloud.label]) == "abutment"
+    assert got[cloud.label == 5].mean() > 0.5

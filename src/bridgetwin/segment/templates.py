@@ -356,8 +356,11 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
         if large:
             # its context below is dropped (:func:`_context_above`): blank rows there would
             # tell matching that nothing lies below the element (the abutment under a back
-            # wall, the pier under a deck)
-            r_hi = min(r_hi, rows.max() + 1 + (config.below if standing else 0))
+            # wall, the pier under a deck). One blank row stays, even under the slice's
+            # lowest point: an element running out of its window's bottom is matched only
+            # where points go on below it (a pier head into its shaft), and a wall standing
+            # in the ground, the lowest thing in its slice, would match nowhere
+            r_hi = rows.max() + 1 + (config.below if standing else 0)
         wt0 = t0 + c_lo * px
         wh0 = h0 - r_lo * px
         wshape = (r_hi - r_lo + 1, c_hi - c_lo + 1)
