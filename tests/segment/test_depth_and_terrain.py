@@ -257,3 +257,31 @@ def test_the_span_runs_where_the_valley_lies_under_the_axis_and_end_elements_sta
     # ground everywhere near the road's level: no span
     flat = np.column_stack([rng.uniform(-10, 40, 5000), rng.uniform(-5, 5, 5000), np.zeros(5000)])
     assert span_ends(terrain_of(flat, config), config.match.end_clearance) is None
+
+
+def test_a_wall_across_the_axis_keeps_at_each_end_only_its_run_of_sections_nearest_the_span():
+    from bridgetwin.segment.deck import behind_the_end_run
+    from bridgetwin.segment.match import Match
+
+    stations = np.arange(-12.0, 53.0, 1.0)  # sections a metre apart; the span from 0 to 40
+    at = {float(s): k for k, s in enumerate(stations)}
+    wall = np.ones((10, 10), bool)
+    # the back wall at each end (-1, and 41-42), and its template on the embankment's road
+    # beyond them (-10..-7 and 47..49, after a gap)
+    where = [-10.0, -9.0, -8.0, -7.0, -1.0, 41.0, 42.0, 47.0, 48.0, 49.0]
+    walls = [Match("cross", at[s], "back_wall_1", "back_wall", 0.9, 0, 0, wall, 0.0, 1.0, "accepted") for s in where]
+    kept = np.ones(len(walls), bool)
+    config = SegmentConfig()
+    dropped = behind_the_end_run(walls, kept, stations, (0.0, 40.0), config)
+    assert [s for s, d in zip(where, dropped) if not d] == [-1.0, 41.0, 42.0]
+    # a gap of one missing section stays one run (a wing wall's matches, one slice in a shadow)
+    long_wall = [Match("cross", at[s], "wing_wall_1", "wing_wall", 0.9, 0, 0, wall, 0.0, 1.0, "accepted")
+                 for s in (-7.0, -6.0, -4.0, -3.0, -1.0)]
+    assert not behind_the_end_run(long_wall, np.ones(5, bool), stations, (0.0, 40.0), config).any()
+    # a class along the axis (an approach slab) is no such wall; no span: no rule; rule off
+    slabs = [dataclasses.replace(m, class_name="approach_slab") for m in walls]
+    assert not behind_the_end_run(slabs, kept, stations, (0.0, 40.0), config).any()
+    assert not behind_the_end_run(walls, kept, stations, None, config).any()
+    off = SegmentConfig(match=dataclasses.replace(config.match, end_run_gap=None))
+    assert not behind_the_end_run(walls, kept, stations, (0.0, 40.0), off).any()
+

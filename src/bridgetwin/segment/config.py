@@ -195,6 +195,13 @@ class MatchConfig:
         than ``end_clearance`` below it, :func:`~bridgetwin.segment.refine.span_ends`):
         a hammerhead pier's head looks like an abutment wall; end_reach None = no such
         rule, and none without a span over the terrain
+    end_run_classes, end_run_gap : a class of those that stands across the axis (the
+        ontology's bt:atEnds classes of shape "across": an abutment, its walls) keeps at
+        each end of the span only its matches in the row of sections, none more than
+        ``end_run_gap`` metres from the next, that comes nearest to that end
+        (:func:`~bridgetwin.segment.deck.behind_the_end_run`): a back wall's template,
+        the road's top line and little else, matches the road on the embankment too;
+        end_run_gap None = no such rule
     """
 
     t1: float = _share(0.75)
@@ -240,6 +247,8 @@ class MatchConfig:
     end_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends)
     end_reach: float | None = _length(15.0)
     end_clearance: float = _length(2.5)
+    end_run_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
+    end_run_gap: float | None = _length(2.0)
 
 
 @dataclass(frozen=True)
@@ -265,6 +274,11 @@ class ClaimConfig:
     grow_reach, grow_steps : an unlabeled point off the terrain within ``grow_reach``
         metres of labeled points takes their majority class, ``grow_steps`` times over
         (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing
+    still_classes : classes whose labels never grow, the ontology's small elements by
+        default: a bearing's template holds the whole bearing, and a metre of growing
+        (its own size) took the pier top under it. Not every template that is small in
+        its window: a wing wall is a thin strip in each section, and its face between two
+        sections' masks is what growing is for
     """
 
     mask_dilation: float = _length(0.10)
@@ -274,6 +288,7 @@ class ClaimConfig:
     tie_margin: float = _share(0.1)
     grow_reach: float | None = _length(0.25, above=0.0)
     grow_steps: int = bounded(4, low=1, high=100)
+    still_classes: tuple[str, ...] = _classes(lambda kinds: kinds.small)
 
 
 @dataclass(frozen=True)

@@ -128,3 +128,41 @@ def away_from_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
             station = float(stations[match.section])
             out[i] = min(abs(station - ends[0]), abs(station - ends[1])) > config.match.end_reach
     return out
+
+
+def behind_the_end_run(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
+                       ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class standing across the
+    axis at the bridge's ends (``match.end_run_classes``: an abutment, its back wall and
+    wing walls) outside the run of its sections nearest each end of the span. A run is a
+    row of sections with the class's matches, none more than ``match.end_run_gap``
+    metres from the next; each end keeps the run that comes nearest to it (the sections
+    on its side of the span's middle). Such an element stands at the support: the same
+    template matched farther out, on the road over the embankment, is the road's top line
+    and the embankment's edges. stations : (K,) the cross-sections' stations; ends : the
+    first and last station of the span (:func:`~bridgetwin.segment.refine.span_ends`).
+    All False without ends or with the rule off."""
+    out = np.zeros(len(matches), dtype=bool)
+    classes = set(config.match.end_run_classes)
+    if ends is None or config.match.end_run_gap is None or not classes:
+        return out
+    middle = 0.5 * (ends[0] + ends[1])
+    for name in classes:
+        chosen = [i for i, (m, k) in enumerate(zip(matches, kept)) if k and m.view == "cross" and m.class_name == name]
+        for end, side in ((ends[0], -1.0), (ends[1], 1.0)):
+            mine = [i for i in chosen if side * (float(stations[matches[i].section]) - middle) >= 0]
+            if mine:
+                out[_off_the_nearest_run(np.array([float(stations[matches[i].section]) for i in mine]), end,
+                                         config.match.end_run_gap, np.array(mine))] = True
+    return out
+
+
+def _off_the_nearest_run(at: np.ndarray, end: float, gap: float, index: np.ndarray) -> np.ndarray:
+    """The entries of ``index`` whose station ``at`` lies outside the run (stations at
+    most ``gap`` apart in turn) that comes nearest to ``end``."""
+    order = np.argsort(at)
+    ordered = at[order]
+    run = np.concatenate([[0], np.cumsum(np.diff(ordered) > gap + 1e-9)])
+    nearest = run[int(np.argmin(np.abs(ordered - end)))]
+    return index[order[run != nearest]]
+

@@ -15,7 +15,9 @@ from bridgetwin.core.classes import UNLABELED, class_id
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.deck import away_from_ends, bearers, uncarried, unsupported
+from bridgetwin.segment.deck import (
+    away_from_ends, bearers, behind_the_end_run, uncarried, unsupported,
+)
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
 from bridgetwin.segment.match import (
@@ -320,6 +322,7 @@ def segment_cloud(
         kept &= ~(off_the_ground(matches, kept, sections.images, terrain, config) & ~reviewed)
         ends = span_ends(terrain, config.match.end_clearance)
         kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
+        kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
     small = small_classes(templates, class_ids)
     points = PointClaims.empty(len(cloud))
     labels = {}
@@ -339,7 +342,9 @@ def segment_cloud(
     point_label, point_source, point_score = points.label, points.source, points.score
     ground = drop_ground(sth, point_label, classes, config, terrain)
     point_label[ground] = 0
-    grown = grow_labels(sth, point_label, config, terrain, small)
+    still = np.zeros(256, dtype=bool)
+    still[[key for name, key in class_ids.items() if name in config.claim.still_classes]] = True
+    grown = grow_labels(sth, point_label, config, terrain, still)
     unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
     point_source[unclaimed] = -1
     point_score[unclaimed] = -1.0

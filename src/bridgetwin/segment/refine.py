@@ -657,8 +657,7 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
 
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
     terrain : :func:`terrain_of` these points, when the caller has it; fixed : (256,)
-    bool over class ids, classes that never grow: a small element's template holds the
-    whole element, and a metre of growing (its own size) took the pier top under a bearing
+    bool over class ids, classes that never grow (``claim.still_classes``)
     """
     out = label.copy()
     if config.claim.grow_reach is None or not (label > 0).any():
