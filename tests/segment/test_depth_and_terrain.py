@@ -285,3 +285,28 @@ def test_a_wall_across_the_axis_keeps_at_each_end_only_its_run_of_sections_neare
     off = SegmentConfig(match=dataclasses.replace(config.match, end_run_gap=None))
     assert not behind_the_end_run(walls, kept, stations, (0.0, 40.0), off).any()
 
+
+def test_an_end_element_ends_where_its_accepted_matches_end():
+    from bridgetwin.segment.deck import past_the_accepted
+    from bridgetwin.segment.match import Match
+
+    stations = np.arange(-12.0, 53.0, 1.0)
+    at = {float(s): k for k, s in enumerate(stations)}
+    slab = np.ones((3, 100), bool)
+    # an approach slab at each end, accepted on it and uncertain on the road beyond it;
+    # one uncertain slice between accepted ones (a parked car) stays
+    scores = {-9.0: 0.66, -8.0: 0.70, -7.0: 0.86, -6.0: 0.70, -5.0: 0.9, -1.0: 0.93,
+              41.0: 0.94, 44.0: 0.88, 45.0: 0.72, 46.0: 0.68}
+    slabs = [Match("cross", at[s], "approach_slab_1", "approach_slab", v, 0, 0, slab, 0.0, 1.0,
+                   "accepted" if v > 0.75 else "uncertain") for s, v in scores.items()]
+    kept = np.ones(len(slabs), bool)
+    config = SegmentConfig()
+    dropped = past_the_accepted(slabs, kept, stations, (0.0, 40.0), config)
+    assert [s for s, d in zip(scores, dropped) if d] == [-9.0, -8.0, 45.0, 46.0]
+    # an end with no accepted match keeps its uncertain ones; a class not at the ends keeps all
+    only_uncertain = [m for m in slabs if m.status == "uncertain"]
+    assert past_the_accepted(only_uncertain[:3], np.ones(3, bool), stations, (0.0, 40.0), config).tolist() == [False] * 3
+    decks = [dataclasses.replace(m, class_name="deck_slab") for m in slabs]
+    assert not past_the_accepted(decks, kept, stations, (0.0, 40.0), config).any()
+    off = SegmentConfig(match=dataclasses.replace(config.match, end_tail_classes=()))
+    assert not past_the_accepted(slabs, kept, stations, (0.0, 40.0), off).any()

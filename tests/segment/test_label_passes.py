@@ -81,6 +81,16 @@ def test_matches_are_lent_to_neighbours_without_their_template_and_not_at_reach_
     assert set(lend({1: [pier]}, 4, 0)) == {1}
 
 
+def test_no_match_is_lent_to_a_section_where_its_template_was_refused():
+    mask = _square(6)
+    slab = Match("cross", 1, "approach_slab", "approach_slab", 0.8, 0, 0, mask, 0.0, 1.0, "accepted")
+    # section 0: the slab's match there was refused (past the slab's end), section 2 had none
+    claims = lend({1: [slab]}, 3, 1, blocked={0: {"approach_slab"}})
+    assert not claims.get(0) and [(c.match.section, c.source) for c in claims[2]] == [(1, Source.LENT)]
+    # another template's refusal there blocks nothing
+    assert [c.source for c in lend({1: [slab]}, 3, 1, blocked={0: {"pier"}})[0]] == [Source.LENT]
+
+
 def _two_slices():
     """A slicing of 2 slices of 1 x 4 pixels and 8 points, two per pixel of slice 0."""
     section = np.zeros(8, np.int32)

@@ -202,6 +202,13 @@ class MatchConfig:
         (:func:`~bridgetwin.segment.deck.behind_the_end_run`): a back wall's template,
         the road's top line and little else, matches the road on the embankment too;
         end_run_gap None = no such rule
+    end_tail_classes : a class at the ends that runs along the axis (the ontology's
+        bt:atEnds classes of shape "along": an approach slab) keeps, at each end, no
+        uncertain match farther out from the span than its accepted ones there
+        (:func:`~bridgetwin.segment.deck.past_the_accepted`): its section is the same all
+        along it, and past its end its template half fits the road on the embankment. Not
+        the walls: a flared wing wall's last slices are uncertain and still the wall (the
+        rule took 0.07-0.17 of their IoU); empty = no such rule
     """
 
     t1: float = _share(0.75)
@@ -249,6 +256,7 @@ class MatchConfig:
     end_clearance: float = _length(2.5)
     end_run_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
     end_run_gap: float | None = _length(2.0)
+    end_tail_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.along)
 
 
 @dataclass(frozen=True)

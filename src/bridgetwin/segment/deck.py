@@ -166,3 +166,28 @@ def _off_the_nearest_run(at: np.ndarray, end: float, gap: float, index: np.ndarr
     nearest = run[int(np.argmin(np.abs(ordered - end)))]
     return index[order[run != nearest]]
 
+
+def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
+                      ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept uncertain cross-section matches of a class lying along
+    the axis at the bridge's ends (``match.end_tail_classes``) farther out from the span,
+    at one end, than every accepted match of the class there. Its section is the same all
+    along it; where it ends, its template half fits the slice that holds its last piece,
+    and beyond it the road over the embankment without the walls beside it: an approach
+    slab's template scored 0.65-0.77 for three metres past the slab, 0.86-0.95 on it. An end without an accepted match
+    keeps its matches. All False without ends or with the rule off."""
+    out = np.zeros(len(matches), dtype=bool)
+    classes = set(config.match.end_tail_classes)
+    if ends is None or not classes:
+        return out
+    middle = 0.5 * (ends[0] + ends[1])
+    for name in classes:
+        chosen = [i for i, (m, k) in enumerate(zip(matches, kept)) if k and m.view == "cross" and m.class_name == name]
+        for side in (-1.0, 1.0):  # outward: down the stations at the first end, up at the last
+            mine = [i for i in chosen if side * (float(stations[matches[i].section]) - middle) >= 0]
+            out_of_span = {i: side * float(stations[matches[i].section]) for i in mine}
+            accepted = [out_of_span[i] for i in mine if matches[i].status == "accepted"]
+            if accepted:
+                for i in mine:
+                    out[i] = matches[i].status != "accepted" and out_of_span[i] > max(accepted) + 1e-9
+    return out

@@ -118,29 +118,32 @@ def _matched_near(match: Match, matches: list[Match]) -> bool:
     )
 
 
-def lend(by_section: dict[int, list[Match]], count: int, reach: int, small: bool = False) -> dict[int, list[Claim]]:
+def lend(by_section: dict[int, list[Match]], count: int, reach: int, small: bool = False,
+         blocked: dict[int, set[str]] | None = None) -> dict[int, list[Claim]]:
     """Pass 1: the claims of every section of a view (``count`` sections), section ->
     claims. Each section's matches claim it (:attr:`Source.OWN`) and are lent to the
     ``reach`` sections on either side that hold no match of that template (an element seen
     only in some slices: a round pier is a pair of lines only in its middle slice; an
     abutment wall cut by two slices), as :attr:`Source.LENT`; with ``small``, small
     elements too, to sections without a match of their template near them, as
-    :attr:`Source.LENT_SMALL`."""
+    :attr:`Source.LENT_SMALL`. blocked : section -> templates whose match there was
+    refused (by a rule or a person): none of them is lent there."""
     out = {k: [Claim(m, Source.OWN) for m in v] for k, v in by_section.items()}
     if reach <= 0:
         return out
+    blocked = blocked or {}
     for k, section_matches in by_section.items():
         for step in range(1, reach + 1):
             for near in (k - step, k + step):
                 if not 0 <= near < count:
                     continue
-                theirs = by_section.get(near, [])
-                own = {m.template for m in theirs}
+                theirs, refused = by_section.get(near, []), blocked.get(near, set())
+                own = {m.template for m in theirs} | refused
                 lent = [
                     Claim(m, Source.LENT) for m in section_matches if m.template not in own and not is_small(m.mask)
                 ] + [
                     Claim(m, Source.LENT_SMALL) for m in section_matches
-                    if small and is_small(m.mask) and not _matched_near(m, theirs)
+                    if small and is_small(m.mask) and not _matched_near(m, theirs) and m.template not in refused
                 ]
                 out.setdefault(near, []).extend(lent)
     return out
@@ -408,7 +411,7 @@ def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], cont
 
 def label_view(
     slicing: Slicing, matches: dict[int, list[Match]], class_ids: dict[str, int], config: SegmentConfig,
-    uh: np.ndarray, depth: np.ndarray, xyz: np.ndarray,
+    uh: np.ndarray, depth: np.ndarray, xyz: np.ndarray, blocked: dict[int, set[str]] | None = None,
 ) -> tuple[np.ndarray, PointClaims]:
     """The passes of one view (see the module docstring): ``matches`` (section -> the kept
     matches found there) -> the label of every pixel, (K, H, W) uint8 (for the mapping
@@ -418,9 +421,11 @@ def label_view(
 
     uh : (N, 2) float64 image coordinates of the points (offset or station, height),
     metres; depth : (N,) float64 coordinate across the slabs (station or offset), metres;
-    xyz : (N, 3) float64 the points in 3D (station, offset, height), metres.
+    xyz : (N, 3) float64 the points in 3D (station, offset, height), metres; blocked :
+    section -> templates not lent there (:func:`lend`).
     """
-    claims = lend(matches, len(slicing.stack), int(round(config.claim.spread / slicing.thickness)), config.claim.spread_small)
+    claims = lend(matches, len(slicing.stack), int(round(config.claim.spread / slicing.thickness)), config.claim.spread_small,
+                  blocked)
     # an elevation mask is an element's side face: grown, it would only reach into the
     # faces around it (a pier head, a girder web) that the cross-sections label
     dilation = config.pixels(config.claim.mask_dilation) if slicing.view == "cross" else 0

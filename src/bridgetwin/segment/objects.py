@@ -16,7 +16,7 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import (
-    away_from_ends, bearers, behind_the_end_run, uncarried, unsupported,
+    away_from_ends, bearers, behind_the_end_run, past_the_accepted, uncarried, unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
@@ -311,30 +311,41 @@ def segment_cloud(
     classes = _class_table(cloud, templates)
     class_ids = {name: key for key, name in classes.items()}
     decisions = decisions or {}
-    kept = _decide(matches, decisions, config)
+    decided = _decide(matches, decisions, config)
+    kept = decided.copy()
     # a deck layer without the deck under it is dropped, unless a person accepted it
     reviewed = np.array([m.key in decisions for m in matches], dtype=bool)
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
     terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
+    placed = kept.copy()
     if "cross" in slicings and terrain is not None:  # rules on where along the bridge a class stands
         sections = slicings["cross"]
         kept &= ~(off_the_ground(matches, kept, sections.images, terrain, config) & ~reviewed)
         ends = span_ends(terrain, config.match.end_clearance)
         kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
+        kept &= ~(past_the_accepted(matches, kept, sections.centres, ends, config) & ~reviewed)
+    # a match refused by a person, or by a rule on where along the bridge its class
+    # stands, says its section holds no such element: no neighbour lends its template
+    # there (a deck layer refused for want of its bearer in a slice the deck end cuts
+    # still gets its neighbour's mask)
+    refused = (placed & ~kept) | (reviewed & ~decided)
     small = small_classes(templates, class_ids)
     points = PointClaims.empty(len(cloud))
     labels = {}
     for view, slicing in slicings.items():
         by_section: dict[int, list[Match]] = {}
-        for match, keep in zip(matches, kept):
+        blocked: dict[int, set[str]] = {}
+        for match, keep, refuse in zip(matches, kept, refused):
             if keep and match.view == view:
                 by_section.setdefault(match.section, []).append(match)
+            elif refuse and match.view == view:
+                blocked.setdefault(match.section, set()).add(match.template)
         cross = view == "cross"
         labels[view], view_points = label_view(
             slicing, by_section, class_ids, config, sth[:, 1:] if cross else sth[:, [0, 2]],
-            sth[:, 0] if cross else sth[:, 1], sth,
+            sth[:, 0] if cross else sth[:, 1], sth, blocked,
         )
         points = merge_view(points, view_points, small)
     lap("labeling")
