@@ -31,6 +31,7 @@ from scipy.spatial import cKDTree
 from bridgetwin.evaluate.mesh import evaluate_mesh, volume_above_ground
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.mesh.config import ACROSS_CLASSES, SWEEP_CLASSES, DesignConfig, MeshConfig
+from bridgetwin.mesh.design import placed_points
 from bridgetwin.mesh.partition import split_components
 from bridgetwin.mesh.robust import estimate_spacing
 from bridgetwin.mesh.objects import (
@@ -174,6 +175,11 @@ def run_case(preset, incomplete, label_kind, methods, config, rows, details, tem
                 record.update(watertight=m.watertight, mean_deviation=m.mean_deviation,
                               p95_deviation=m.p95_deviation, volume=m.volume)
                 record["mean_deviation_kept"] = m.mean_deviation
+                if result.params.get("stray_points"):  # a design solid's points, without the strays
+                    kept = placed_points(axis.to_sth(xyz)[:, 0], result.params)
+                    record["mean_deviation_kept"] = evaluate_mesh(
+                        result.mesh, xyz[kept], None, result.method, result.seconds, DEVIATION_SAMPLE
+                    ).mean_deviation
                 if result.params.get("dropped"):  # the same points without the specks left out
                     kept = np.concatenate(split_components(xyz, estimate_spacing(xyz, config.clean.spacing_sample), config)[0])
                     record["mean_deviation_kept"] = evaluate_mesh(

@@ -104,6 +104,24 @@ def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(r
     assert refused.ok
 
 
+def test_the_top_edge_of_a_pier_face_two_metres_off_is_left_out_of_a_bearings_place(rng, curved):
+    section, side = _templates()
+    frame = axis_frame(curved)
+    xyz = _seen_points(rng, curved, n=24)
+    s, t, h = CENTRE  # the pier's back face, its top edge lent to the bearing by labeling
+    edge = np.column_stack([np.full(24, s + 2.0), rng.uniform(t - WIDTH / 2, t + WIDTH / 2, 24),
+                            rng.uniform(h - 0.35, h - 0.2, 24)])
+    lent = np.vstack([xyz, frame.from_sth(edge)])
+    hint = SweepHint(section, source="segment", elevation=side)
+    placed = mesh_instance(lent, "bearing", 1, "auto", frame, hint, DESIGN)
+    assert placed.method == "design" and placed.params["stray_points"] == 24
+    assert frame.to_sth(placed.mesh.vertices).mean(axis=0) == pytest.approx(CENTRE, abs=0.05)
+    assert mesh_volume(placed.mesh) == pytest.approx(WIDTH * HEIGHT * LENGTH, rel=0.12)
+    # without an elevation template no length tells the groups apart: the solid spans both
+    both = mesh_instance(lent, "bearing", 1, "auto", frame, SweepHint(section, source="segment"), DESIGN)
+    assert mesh_volume(both.mesh) > 2 * WIDTH * HEIGHT * LENGTH
+
+
 @pytest.mark.parametrize("side_sign", [1, -1])
 def test_a_bearing_seen_on_its_outer_side_face_only_is_placed_where_the_design_puts_it(rng, curved, side_sign):
     """Points on one side face fit a box on either side of it; the matched place says

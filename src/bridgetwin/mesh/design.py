@@ -142,6 +142,32 @@ def _design_place(outline: _Outline, anchor: tuple[float, float] | None, centre:
     return np.array([centre[0], -t if t * centre[1] < 0 else t, h])
 
 
+def _along_group(stations: np.ndarray, length: float) -> np.ndarray:
+    """(N,) bool: the points of the group along the axis that is the element's. Groups
+    are runs of ``stations`` (N,) with no gap of half the design ``length`` or more; the
+    element's holds the most points, and of two as large the one spanning more of the
+    axis (a face seen along its length, against a pier face's top edge at one station
+    that labeling lent to the bearing two metres away)."""
+    order = np.argsort(stations)
+    ordered = stations[order]
+    group = np.concatenate([[0], np.cumsum(np.diff(ordered) >= 0.5 * length)])
+    count = np.bincount(group)
+    spread = np.array([np.ptp(ordered[group == g]) for g in range(len(count))])
+    best = max(range(len(count)), key=lambda g: (count[g], spread[g]))
+    out = np.zeros(len(stations), dtype=bool)
+    out[order[group == best]] = True
+    return out
+
+
+def placed_points(stations: np.ndarray, params: dict) -> np.ndarray:
+    """(N,) bool: the points, by their ``stations`` (N,), that a design solid with these
+    ``params`` was placed on: within half its length of it along the axis. The others are
+    its ``stray_points``, left out of the placement."""
+    s0, s1 = params["stations"]
+    margin = 0.5 * (s1 - s0)
+    return (stations >= s0 - margin) & (stations <= s1 + margin)
+
+
 def design_solid(
     xyz: np.ndarray, class_name: str, instance: int, axis: AxisFrame, section: Template,
     elevation: Template | None, config: MeshConfig, matched: tuple[float, float] | None = None,
@@ -158,11 +184,21 @@ def design_solid(
         element on the other side
     Returns the closed mesh and its parameters (``solid`` = "design"). A solid whose
     points lie farther than ``design_misfit`` from it (median) is refused
-    (:class:`MeshError`): they are not, or not only, this element's.
+    (:class:`MeshError`): they are not, or not only, this element's. With an elevation
+    template, points apart from the element's group along the axis (:func:`_along_group`)
+    are left out of the placement and counted (``stray_points``).
     """
     if len(xyz) == 0:
         raise MeshError(f"{class_name}_{instance}: no points to place the design solid")
-    sth = axis.to_sth(np.asarray(xyz, dtype=np.float64))
+    xyz = np.asarray(xyz, dtype=np.float64)
+    sth = axis.to_sth(xyz)
+    side = None if elevation is None else _outline(elevation, config)
+    stray = 0
+    if side is not None:
+        side_low, side_high = _bounds(side.profiles)
+        mine = _along_group(sth[:, 0], max(float(side_high[0] - side_low[0]), elevation.pixel_size))
+        stray = int((~mine).sum())
+        xyz, sth = xyz[mine], sth[mine]
     low, high = np.quantile(sth, config.design.design_range_quantiles, axis=0)
     # n points spread evenly over a face span (n - 1) / (n + 1) of it on average
     centre, span = 0.5 * (low + high), (high - low) * (len(sth) + 1) / max(len(sth) - 1, 1)
@@ -170,8 +206,7 @@ def design_solid(
     anchor = _centred_anchor(outline, centre[1], centre[2])
     profiles, size = _sized(outline, anchor, span[1:], config)
     along, length = "points' station range", float(span[0])
-    if elevation is not None:
-        side = _outline(elevation, config)
+    if side is not None:
         _, side_size = _sized(side, _centred_anchor(side, centre[0], centre[2]), span[[0, 2]], config)
         length = float(side_size[0])
         along = f"elevation template {elevation.name}, {length:.3f} m"
@@ -197,5 +232,6 @@ def design_solid(
         "stations": [s0, s1],
         "centre_sth": [round(float(v), 4) for v in centre],
         "design_misfit": round(misfit, 4),
+        "stray_points": stray,
     }
     return mesh, params
