@@ -107,3 +107,22 @@ def test_a_wall_standing_lowest_in_its_slice_is_matched_at_its_own_station():
     labeled = result.cloud.classes
     got = np.array([labeled.get(int(k)) for k in result.cloud.label]) == "abutment"
     assert got[cloud.label == 5].mean() > 0.5
+
+
+
+
+def test_a_wall_lowest_in_the_whole_cloud_fits_its_sections_though_its_window_reaches_below_it():
+    from bridgetwin.core.types import Template
+    from bridgetwin.segment.match import fits_somewhere, variants
+
+    cloud, axis = _abutment(skew=0.3)
+    seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
+    assert not seat.image[-1].any() and not seat.mask[-1].any()  # the blank row under it
+    h, w = seat.image.shape
+    config = SegmentConfig()
+    assert fits_somewhere(variants(seat, seat.pixel_size, config), (h - 1, w))  # sections as high as the cloud
+    drawn = Template(np.full((h, w), 255, np.uint8), np.ones((h, w), bool), "abutment", seat.pixel_size)
+    assert not fits_somewhere(variants(drawn, seat.pixel_size, config), (h - 1, w))  # drawn to its last row
+    half = Template(seat.image, seat.mask, "abutment", 2 * seat.pixel_size)  # at twice the pixel size
+    assert fits_somewhere(variants(half, seat.pixel_size, config), (2 * h - 2, 2 * w))
+    assert not fits_somewhere(variants(half, seat.pixel_size, config), (2 * h - 4, 2 * w))

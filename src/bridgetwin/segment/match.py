@@ -800,6 +800,14 @@ def section_pad(prepared: list[list[Variant]]) -> int:
 
 
 def fits_somewhere(template_variants: list[Variant], shape: tuple[int, int]) -> bool:
-    """Whether the unwarped template fits in an image of ``shape`` (H, W)."""
+    """Whether the unwarped template, its blank margin left out, fits in an image of
+    ``shape`` (H, W): a derived template keeps a blank row under its element, which may
+    lie below a cloud's lowest point (matching pads the sections)."""
     base = next((v for v in template_variants if v.rotation == 0 and v.scale == 1), template_variants[0])
-    return base.image.shape[0] <= shape[0] and base.image.shape[1] <= shape[1]
+    drawn = (base.template.image > 0) | base.template.mask  # at the template's own pixel size
+    rows, cols = np.flatnonzero(drawn.any(axis=1)), np.flatnonzero(drawn.any(axis=0))
+    if len(rows) == 0:
+        return base.image.shape[0] <= shape[0] and base.image.shape[1] <= shape[1]
+    scale = np.array(base.image.shape) / np.array(drawn.shape)
+    size = np.ceil(np.array([rows[-1] - rows[0] + 1, cols[-1] - cols[0] + 1]) * scale - 1e-9)
+    return bool(size[0] <= shape[0] and size[1] <= shape[1])
