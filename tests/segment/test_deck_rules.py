@@ -73,6 +73,11 @@ def test_the_pavement_rests_on_the_girder_and_not_on_an_abutment_wall():
     assert bearers(_deck_templates(), SegmentConfig()) == {"pavement": {"box_girder"}}
     assert bearers(_deck_templates(), SegmentConfig(match=MatchConfig(deck_width=None))) == {}
     assert bearers(_deck_templates(), SegmentConfig(match=MatchConfig(deck_width=13.0))) == {}  # none is that wide
+    # an approach slab cut at the abutment has the girder's end below it in the section;
+    # it lies on the fill, and rests on nothing of the deck
+    slab = next(t for t in _deck_templates() if t.name == "pavement")
+    approach = Template(slab.image, slab.mask, "approach_slab", 0.1, name="approach_slab", anchor=slab.anchor)
+    assert "approach_slab" not in bearers([approach, *_deck_templates()[1:]], SegmentConfig())
 
 
 def test_a_pavement_is_dropped_in_a_section_without_a_kept_girder_match():

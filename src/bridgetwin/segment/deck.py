@@ -57,16 +57,20 @@ def covered(points: np.ndarray, template: Template) -> float:
 
 def bearers(templates: list[Template], config: SegmentConfig) -> dict[str, set[str]]:
     """Template name -> names of the templates it rests on: both deck-wide (mask at least
-    ``deck_width`` metres wide), of different classes, the bearer not of a ground class
-    (an abutment wall is no deck), and the bearer's mask covering most of the resting
-    template's context below its mask, both placed by their design anchors (the girder
-    under a pavement). Templates resting on nothing are left out."""
+    ``deck_width`` metres wide), of different classes, neither of a ground class (an
+    abutment wall is no deck; an approach slab lies on the fill, though its template, cut
+    at the abutment, has the girder's end below it in the section), and the bearer's mask
+    covering most of the resting template's context below its mask, both placed by their
+    design anchors (the girder under a pavement). Templates resting on nothing are left
+    out."""
     if config.match.deck_width is None:
         return {}
     spans = {t.name: mask_span(t) for t in templates}
     wide = [t for t in templates if spans[t.name] is not None and spans[t.name][0] >= config.match.deck_width]
     out: dict[str, set[str]] = {}
     for top in wide:
+        if top.class_name in config.ground.ground_classes:
+            continue
         below = context_below(top)
         under = {
             t.name for t in wide
@@ -130,6 +134,17 @@ def away_from_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
     return out
 
 
+def _at_each_end(matches: list[Match], kept: np.ndarray, stations: np.ndarray, ends: tuple[float, float],
+                 name: str):
+    """For the first and the last end of the span: (its station, the sign of outwards
+    along the stations, the indices of the kept cross-section matches of class ``name``
+    in the sections on that side of the span's middle)."""
+    middle = 0.5 * (ends[0] + ends[1])
+    chosen = [i for i, (m, k) in enumerate(zip(matches, kept)) if k and m.view == "cross" and m.class_name == name]
+    for end, side in ((ends[0], -1.0), (ends[1], 1.0)):
+        yield end, side, [i for i in chosen if side * (float(stations[matches[i].section]) - middle) >= 0]
+
+
 def behind_the_end_run(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
                        ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
     """(len(matches),) bool: kept cross-section matches of a class standing across the
@@ -143,17 +158,13 @@ def behind_the_end_run(matches: list[Match], kept: np.ndarray, stations: np.ndar
     first and last station of the span (:func:`~bridgetwin.segment.refine.span_ends`).
     All False without ends or with the rule off."""
     out = np.zeros(len(matches), dtype=bool)
-    classes = set(config.match.end_run_classes)
-    if ends is None or config.match.end_run_gap is None or not classes:
+    if ends is None or config.match.end_run_gap is None:
         return out
-    middle = 0.5 * (ends[0] + ends[1])
-    for name in classes:
-        chosen = [i for i, (m, k) in enumerate(zip(matches, kept)) if k and m.view == "cross" and m.class_name == name]
-        for end, side in ((ends[0], -1.0), (ends[1], 1.0)):
-            mine = [i for i in chosen if side * (float(stations[matches[i].section]) - middle) >= 0]
+    for name in set(config.match.end_run_classes):
+        for end, _, mine in _at_each_end(matches, kept, stations, ends, name):
             if mine:
-                out[_off_the_nearest_run(np.array([float(stations[matches[i].section]) for i in mine]), end,
-                                         config.match.end_run_gap, np.array(mine))] = True
+                at = np.array([float(stations[matches[i].section]) for i in mine])
+                out[_off_the_nearest_run(at, end, config.match.end_run_gap, np.array(mine))] = True
     return out
 
 
@@ -174,20 +185,16 @@ def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarr
     at one end, than every accepted match of the class there. Its section is the same all
     along it; where it ends, its template half fits the slice that holds its last piece,
     and beyond it the road over the embankment without the walls beside it: an approach
-    slab's template scored 0.65-0.77 for three metres past the slab, 0.86-0.95 on it. An end without an accepted match
-    keeps its matches. All False without ends or with the rule off."""
+    slab's template scored 0.65-0.77 for three metres past the slab, 0.86-0.95 on it. An
+    end without an accepted match keeps its matches. All False without ends or with the
+    rule off."""
     out = np.zeros(len(matches), dtype=bool)
-    classes = set(config.match.end_tail_classes)
-    if ends is None or not classes:
+    if ends is None:
         return out
-    middle = 0.5 * (ends[0] + ends[1])
-    for name in classes:
-        chosen = [i for i, (m, k) in enumerate(zip(matches, kept)) if k and m.view == "cross" and m.class_name == name]
-        for side in (-1.0, 1.0):  # outward: down the stations at the first end, up at the last
-            mine = [i for i in chosen if side * (float(stations[matches[i].section]) - middle) >= 0]
-            out_of_span = {i: side * float(stations[matches[i].section]) for i in mine}
-            accepted = [out_of_span[i] for i in mine if matches[i].status == "accepted"]
-            if accepted:
-                for i in mine:
-                    out[i] = matches[i].status != "accepted" and out_of_span[i] > max(accepted) + 1e-9
+    for name in set(config.match.end_tail_classes):
+        for _, side, mine in _at_each_end(matches, kept, stations, ends, name):
+            outward = {i: side * float(stations[matches[i].section]) for i in mine}
+            accepted = [outward[i] for i in mine if matches[i].status == "accepted"]
+            for i in mine if accepted else []:
+                out[i] = matches[i].status != "accepted" and outward[i] > max(accepted) + 1e-9
     return out
