@@ -274,9 +274,9 @@ def test_a_wall_across_the_axis_keeps_at_each_end_only_its_run_of_sections_neare
     config = SegmentConfig()
     dropped = behind_the_end_run(walls, kept, stations, (0.0, 40.0), config)
     assert [s for s, d in zip(where, dropped) if not d] == [-1.0, 41.0, 42.0]
-    # a gap of one missing section stays one run (a wing wall's matches, one slice in a shadow)
+    # holes of a few metres stay one run (a wing wall's design template matching its wall)
     long_wall = [Match("cross", at[s], "wing_wall_1", "wing_wall", 0.9, 0, 0, wall, 0.0, 1.0, "accepted")
-                 for s in (-7.0, -6.0, -4.0, -3.0, -1.0)]
+                 for s in (-9.0, -6.0, -4.0, -3.0, -1.0)]
     assert not behind_the_end_run(long_wall, np.ones(5, bool), stations, (0.0, 40.0), config).any()
     # a class along the axis (an approach slab) is no such wall; no span: no rule; rule off
     slabs = [dataclasses.replace(m, class_name="approach_slab") for m in walls]
@@ -303,9 +303,10 @@ def test_an_end_element_ends_where_its_accepted_matches_end():
     config = SegmentConfig()
     dropped = past_the_accepted(slabs, kept, stations, (0.0, 40.0), config)
     assert [s for s, d in zip(scores, dropped) if d] == [-9.0, -8.0, 45.0, 46.0]
-    # an end with no accepted match keeps its uncertain ones; a class not at the ends keeps all
-    only_uncertain = [m for m in slabs if m.status == "uncertain"]
-    assert past_the_accepted(only_uncertain[:3], np.ones(3, bool), stations, (0.0, 40.0), config).tolist() == [False] * 3
+    # an end with fewer than two accepted matches keeps its uncertain ones (one accepted on
+    # the deck's end, the slab itself uncertain all along); a class not at the ends keeps all
+    one = [dataclasses.replace(slabs[0], section=at[-0.0], score=0.8, status="accepted"), *slabs[:2]]
+    assert not past_the_accepted(one, np.ones(3, bool), stations, (0.0, 40.0), config).any()
     decks = [dataclasses.replace(m, class_name="deck_slab") for m in slabs]
     assert not past_the_accepted(decks, kept, stations, (0.0, 40.0), config).any()
     off = SegmentConfig(match=dataclasses.replace(config.match, end_tail_classes=()))

@@ -200,8 +200,10 @@ class MatchConfig:
         each end of the span only its matches in the row of sections, none more than
         ``end_run_gap`` metres from the next, that comes nearest to that end
         (:func:`~bridgetwin.segment.deck.behind_the_end_run`): a back wall's template,
-        the road's top line and little else, matches the road on the embankment too;
-        end_run_gap None = no such rule
+        the road's top line and little else, matches the road on the embankment too,
+        beyond the approach slab (5 m from the wall on random-3); a wing wall's design
+        template matches its wall with holes of 2-4 m (a gap of 2 m cut slab-wall's wing
+        walls from 0.45 to 0.11); end_run_gap None = no such rule
     end_tail_classes : a class at the ends that runs along the axis (the ontology's
         bt:atEnds classes of shape "along": an approach slab) keeps, at each end, no
         uncertain match farther out from the span than its accepted ones there
@@ -255,7 +257,7 @@ class MatchConfig:
     end_reach: float | None = _length(15.0)
     end_clearance: float = _length(2.5)
     end_run_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
-    end_run_gap: float | None = _length(2.0)
+    end_run_gap: float | None = _length(4.0)
     end_tail_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.along)
 
 

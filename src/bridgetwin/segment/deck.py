@@ -186,8 +186,10 @@ def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarr
     along it; where it ends, its template half fits the slice that holds its last piece,
     and beyond it the road over the embankment without the walls beside it: an approach
     slab's template scored 0.65-0.77 for three metres past the slab, 0.86-0.95 on it. An
-    end without an accepted match keeps its matches. All False without ends or with the
-    rule off."""
+    end with fewer than two accepted matches keeps its matches: one accepted slice is no
+    sign of the element (a design template of the slab, outlines only, was accepted once,
+    on the deck's end, and uncertain all along the slab itself). All False without ends
+    or with the rule off."""
     out = np.zeros(len(matches), dtype=bool)
     if ends is None:
         return out
@@ -195,6 +197,6 @@ def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarr
         for _, side, mine in _at_each_end(matches, kept, stations, ends, name):
             outward = {i: side * float(stations[matches[i].section]) for i in mine}
             accepted = [outward[i] for i in mine if matches[i].status == "accepted"]
-            for i in mine if accepted else []:
+            for i in mine if len(accepted) >= 2 else []:
                 out[i] = matches[i].status != "accepted" and outward[i] > max(accepted) + 1e-9
     return out
