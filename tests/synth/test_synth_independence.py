@@ -6,6 +6,11 @@ hide it. So synth names only the foundation packages (core types, config and err
 writers; the axis frame) and the ontology reader, and none of the modules it names reaches
 a stage through its own imports. Checked on the source with ``ast``, function-level
 (lazy) imports included.
+
+One edge is allowed, and only from ``synth.templates``: a family bridge's design templates
+are cut from a labeled cloud of its design with ``template derive``, as a user cuts them
+from a labeled design model. They are segment's input, not truth: the truth meshes and
+labels do not pass through it, and every measure compares against those.
 """
 
 from __future__ import annotations
@@ -25,6 +30,8 @@ ALLOWED = {
     "bridgetwin.axis.frame": "the station / offset / height frame of the design axis",
     "bridgetwin.model.ontology": "the ontology's class keys, to check class names in parameters",
 }
+#: the one import of a stage synth may make, by the module that makes it
+DESIGN_CUT = {"bridgetwin.synth.templates": "bridgetwin.segment.templates"}
 #: stages under test; nothing synth imports may reach them
 STAGES = ("bridgetwin.mesh", "bridgetwin.segment", "bridgetwin.prepare", "bridgetwin.evaluate",
           "bridgetwin.defects", "bridgetwin.structural", "bridgetwin.report", "bridgetwin.pipeline")
@@ -74,7 +81,7 @@ def test_synth_imports_only_the_foundation_and_itself():
         f"{path.relative_to(SRC)}: {name}"
         for path in sorted((SRC / "synth").glob("*.py"))
         for name in imports_of(path)
-        if not any(_under(name, allowed) for allowed in ALLOWED)
+        if not any(_under(name, allowed) for allowed in ALLOWED) and DESIGN_CUT.get(_module_of(path)) != name
     }
     assert not offending, f"synth imports code it should not depend on: {sorted(offending)}"
 
@@ -91,7 +98,7 @@ def test_nothing_synth_imports_reaches_a_stage_under_test():
         if path is None:
             continue
         for imported in imports_of(path):
-            if imported in chains:
+            if imported in chains or DESIGN_CUT.get(name) == imported:
                 continue
             chains[imported] = f"{chains[name]} -> {imported}"
             if any(_under(imported, stage) for stage in STAGES):
@@ -99,6 +106,12 @@ def test_nothing_synth_imports_reaches_a_stage_under_test():
             else:
                 todo.append(imported)
     assert not reached, f"synth reaches a stage under test: {reached}"
+
+
+def test_the_truth_is_built_without_the_design_cut():
+    # the builders of truth meshes and scans never import the module that cuts templates
+    for builder in ("bridge", "family_bridge", "scan", "solids", "family"):
+        assert "bridgetwin.synth.templates" not in imports_of(SRC / "synth" / f"{builder}.py")
 
 
 def test_the_import_scan_sees_imports_inside_functions():

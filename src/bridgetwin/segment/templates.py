@@ -301,12 +301,15 @@ def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
 
     pixel : (N,) int64 pixel keys of the points; label : (N,) uint8 class ids
     """
-    pairs, counts = np.unique(np.column_stack([pixel, label]), axis=0, return_counts=True)
-    order = np.lexsort((-counts, pairs[:, 0]))  # per pixel, the most points first
-    pairs = pairs[order]
-    first = np.ones(len(pairs), dtype=bool)
-    first[1:] = pairs[1:, 0] != pairs[:-1, 0]
-    return np.bincount(pairs[first, 1], minlength=256)[:256]
+    # one int64 key per (pixel, class): np.unique on a 1-D array, not on rows, which is
+    # many times slower
+    keys, counts = np.unique(np.asarray(pixel, dtype=np.int64) * 256 + label, return_counts=True)
+    pixels, classes = keys // 256, keys % 256
+    order = np.lexsort((-counts, pixels))  # per pixel, the most points first
+    pixels, classes = pixels[order], classes[order]
+    first = np.ones(len(pixels), dtype=bool)
+    first[1:] = pixels[1:] != pixels[:-1]
+    return np.bincount(classes[first], minlength=256)[:256]
 
 
 def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: str,

@@ -12,14 +12,14 @@ pier head below, which is all a scanner on the ground sees of it).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import cv2
 import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import ParameterError
-from bridgetwin.core.types import ElementMesh, SectionImage, Template
+from bridgetwin.core.types import ElementMesh, PointCloud, SectionImage, Template
 from bridgetwin.synth.bridge import SynthBridge
 
 
@@ -50,6 +50,16 @@ class TemplateConfig:
         side face is drawn filled already; grown, it reaches into the girder and pier head)
     outline_step : outline sampling step as a share of the pixel size
     mask_dilation : pixels by which the filled element section is grown
+    family_drawing : how a family bridge's templates are drawn: "sampled" = as the scan
+        sees its slices, every surface within the slice (a wall across the axis face-on,
+        filled; the buried parts left out), with the templates cut from them as
+        ``template derive`` cuts them from labeled sections; "outline" = the section
+        outlines at the design station, like the box-girder presets'
+    sample_spacing : spacing of the surface samples of a "sampled" drawing, metres
+    viewers : a "sampled" drawing keeps the surfaces seen from one of this many nearest
+        stations of the standard survey (:func:`bridgetwin.synth.scan.scan_stations`)
+    same_look : a "sampled" template is dropped where one of its class kept before looks
+        the same (:func:`bridgetwin.segment.templates.similarity` at least this)
     """
 
     big_margin: float = 0.5
@@ -66,6 +76,10 @@ class TemplateConfig:
     elevation_mask_dilation: int = 0
     outline_step: float = 0.25
     mask_dilation: int = 1
+    family_drawing: str = "sampled"
+    sample_spacing: float = 0.05
+    same_look: float = 0.95
+    viewers: int = 6
 
 
 @dataclass(frozen=True)
@@ -311,6 +325,23 @@ def _bounds_within(section: _Section, name: str, clip, default) -> tuple[float, 
     return float(t.min()), float(t.max())
 
 
+def _station_roles(p) -> dict[str, list[str]]:
+    """The classes a family bridge's templates are cut for at each kind of design station:
+    the parts that meet there (a user labels the deck at a span, the pier at a pier)."""
+    from bridgetwin.synth.family import deck_classes, part_classes
+
+    parts, deck = part_classes(p), deck_classes(p)
+    return {
+        "span": [*deck, *parts["barrier"]],
+        "post": parts["barrier"],
+        "pier": [*parts["pier"], *deck],
+        "seat": [parts["abutment"][0], *deck],
+        "back_wall": [parts["abutment"][1]],
+        "wing": [parts["abutment"][2]],
+        "approach": [parts["abutment"][3]],
+    }
+
+
 def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig) -> list[_Spec]:
     """Templates of a family bridge at its design stations: at a span (and through a
     railing post), through a pier,
@@ -320,20 +351,11 @@ def _family_specs(bridge: SynthBridge, frame: AxisFrame, config: TemplateConfig)
     the section cuts that class, and where it cuts three or more, one more round the
     second (``_inner``: between two others, with their context). Barriers get a left and a right template; a pier column
     a shaft piece (fits any height) and its top under the cap."""
-    from bridgetwin.synth.family import deck_classes, head_depth, part_classes
+    from bridgetwin.synth.family import head_depth, part_classes
 
     p = bridge.params
     parts = part_classes(p)
-    deck = deck_classes(p)
-    roles = {
-        "span": [*deck, *parts["barrier"]],
-        "post": parts["barrier"],
-        "pier": [*parts["pier"], *deck],
-        "seat": [parts["abutment"][0], *deck],
-        "back_wall": [parts["abutment"][1]],
-        "wing": [parts["abutment"][2]],
-        "approach": [parts["abutment"][3]],
-    }
+    roles = _station_roles(p)
     head = head_depth(p.pier)
     specs: list[_Spec] = []
     for kind, classes in roles.items():
@@ -449,6 +471,125 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
                     section=_design_section(_side_area(frame, element), window, pixel))
 
 
+def _design_cloud(bridge: SynthBridge, frame: AxisFrame, stations: list[float], reach: float,
+                  spacing: float, viewers: int) -> tuple[PointCloud, PointCloud]:
+    """Labeled clouds of the design, as a survey sees it and whole: every element's and the ground's
+    surfaces within ``reach`` metres of the stations, sampled every ``spacing`` metres,
+    where one of the ``viewers`` nearest stations of the standard survey
+    (:func:`bridgetwin.synth.scan.scan_stations`) sees them. What the ground buries (a
+    pier's foot, a back wall's rear face in the embankment), the ground under what rests on
+    it and the faces the elements hide (between girders, up to the slab) are left out of
+    the first."""
+    from bridgetwin.core.classes import DEFAULT_CLASSES, class_id
+    from bridgetwin.synth.scan import _scene_of, sample_surface, scan_stations
+
+    rng = np.random.default_rng(0)
+    origin = bridge.terrain.vertices.mean(axis=0)
+    centres = np.asarray(stations, dtype=np.float64)
+    classes = dict(DEFAULT_CLASSES)
+    xyz, label = [], []
+    for mesh in [*bridge.elements, bridge.terrain]:
+        s = frame.to_sth(mesh.vertices)[:, 0][mesh.faces]
+        near = np.zeros(len(mesh.faces), dtype=bool)
+        for centre in centres:
+            near |= (s.max(axis=1) >= centre - reach) & (s.min(axis=1) <= centre + reach)
+        if not near.any():
+            continue
+        points, _ = sample_surface(mesh.vertices - origin, mesh.faces[near], spacing, rng, jitter=0.5)
+        along = frame.to_sth(points + origin)[:, 0]
+        points = points[np.min(np.abs(along[:, None] - centres[None]), axis=1) <= reach]
+        key, classes = class_id(classes, mesh.class_name)
+        xyz.append(points)
+        label.append(np.full(len(points), key, dtype=np.uint8))
+    points, label = np.vstack(xyz), np.concatenate(label)
+    scene = _scene_of([*bridge.elements, bridge.terrain], origin, workers=2)
+    seen = _seen(points, scan_stations(bridge) - origin, scene, viewers)
+    return (PointCloud(points[seen] + origin, label=label[seen], classes=classes, source="design"),
+            PointCloud(points + origin, label=label, classes=classes, source="design"))
+
+
+def _seen(points: np.ndarray, stations: np.ndarray, scene, count: int) -> np.ndarray:
+    """(N,) bool: whether a point has a clear line of sight to one of its ``count``
+    nearest stations (what a survey from them would see of the design)."""
+    from scipy.spatial import cKDTree
+
+    _, nearest = cKDTree(stations).query(points, k=min(count, len(stations)))
+    nearest = nearest.reshape(len(points), -1)
+    seen = np.zeros(len(points), dtype=bool)
+    for k in range(nearest.shape[1]):
+        ray = stations[nearest[:, k]] - points
+        length = np.linalg.norm(ray, axis=1)
+        direction = ray / np.maximum(length, 1e-9)[:, None]
+        todo = np.flatnonzero(~seen)
+        start = points[todo] + 0.02 * direction[todo]  # off the surface the point lies on
+        seen[todo] = ~scene.blocked(start, direction[todo], length[todo] - 0.02)
+    return seen
+
+
+def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: float,
+                              config: TemplateConfig) -> list[Template]:
+    """The templates of a family bridge as ``template derive`` cuts them from sections
+    labeled at its design stations, on a cloud of its design (:func:`_design_cloud`), named
+    ``<station kind>_<class>[_<part>]``, each with the exact design section of its element."""
+    from bridgetwin.segment.templates import DeriveConfig, similarity
+
+    derive = DeriveConfig(pixel_size=pixel)
+    stations = dict(bridge.design_stations)
+    reach = derive.thickness / 2 + derive.reach + 0.5
+    seen, whole = _design_cloud(bridge, frame, list(stations.values()), reach, config.sample_spacing, config.viewers)
+    every = set(whole.classes.values())
+    templates: list[Template] = []
+    for kind, station in stations.items():
+        roles = set(_station_roles(bridge.params)[kind])
+        cut = _derived(seen, bridge, station, derive, every - roles)
+        # a class the survey does not see there (an approach slab under the road, seen
+        # from no station) is drawn whole
+        cut += _derived(whole, bridge, station, derive, every - (roles - {t.class_name for t in cut}))
+        for template in cut:
+            if any(template.class_name == other.class_name and similarity(template, other) >= config.same_look
+                   for other in templates):
+                continue  # the deck at a pier looks as it does in the span
+            # placed by its anchor in the design frame, as every design template is: the
+            # axis a scan gives may run the other way, which a place in space (anchor_xyz)
+            # would turn into the window's other corner
+            named = replace(template, name=f"{kind}_{template.name}", anchor_xyz=None,
+                            section=_element_section(bridge, frame, template, station))
+            templates.append(named)
+    return templates
+
+
+def _derived(cloud: PointCloud, bridge: SynthBridge, station: float, config, skip: set[str]) -> list[Template]:
+    """``template derive`` at ``station`` for the classes not in ``skip``; none where the
+    cloud holds none of them there."""
+    from bridgetwin.model.ontology import class_kinds
+    from bridgetwin.segment.templates import derive_templates
+
+    try:
+        return derive_templates(cloud, bridge.alignment, station, config, frozenset(skip) | class_kinds().not_structural)
+    except ParameterError:
+        return []
+
+
+def _element_section(bridge: SynthBridge, frame: AxisFrame, template: Template, station: float):
+    """:attr:`Template.section` of a derived template: the cut area of the element of its
+    class that covers most of its mask's extent, at the template's slice (or, where that
+    slice's middle misses it, at the design ``station``)."""
+    from shapely.geometry import box
+
+    t0, h0 = template.anchor
+    px = template.pixel_size
+    rows, cols = np.nonzero(template.mask)
+    extent = box(t0 + cols.min() * px, h0 - (rows.max() + 1) * px, t0 + (cols.max() + 1) * px, h0 - rows.min() * px)
+    members = [e for e in bridge.elements if e.class_name == template.class_name]
+    for at in (float(frame.to_sth(np.array([template.anchor_xyz]))[0, 0]), station):
+        section = section_outlines(frame, members, at)
+        areas = [_cut_area(section, name) for name in section.segments]
+        best = max(areas, key=lambda area: area.intersection(extent).area, default=None)
+        if best is not None and best.intersection(extent).area > 0:
+            return _design_section(best, _Window(t0, h0, template.image.shape), px)
+    return None
+
+
 def design_templates(
     bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
 ) -> list[Template]:
@@ -463,6 +604,10 @@ def design_templates(
     ``section`` is the element's exact section within the window (the mesh stage
     completes hidden faces from it).
     """
+    if config.family_drawing not in ("sampled", "outline"):
+        raise ParameterError(
+            f"design templates: family_drawing must be 'sampled' or 'outline', got {config.family_drawing!r}"
+        )
     if config.pier_window not in ("shaft", "full"):
         raise ParameterError(
             f"design templates: pier_window must be 'shaft' or 'full', got {config.pier_window!r}"
@@ -474,6 +619,8 @@ def design_templates(
     names = [m.name for m in meshes]
     sections: dict[float, _Section] = {}
     templates = []
+    if bridge.design_stations and config.family_drawing == "sampled":
+        return _sampled_family_templates(bridge, frame, pixel_size, config)
     specs = _family_specs(bridge, frame, config) if bridge.design_stations else _specs(bridge, frame, config)
     for spec in specs:
         if spec.station not in sections:
