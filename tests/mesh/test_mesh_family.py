@@ -49,13 +49,15 @@ def test_a_railing_is_its_rails_and_posts_near_the_true_volume(beam_slab):
         assert mesh_volume(result.mesh) == pytest.approx(true, rel=0.12)
 
 
-def test_without_posts_a_railing_would_be_a_wall(beam_slab):
+def test_without_posts_a_railing_is_one_section_and_misses_its_posts(beam_slab):
     """The same railing with post detection switched off (no post repeats at a spacing of
-    at least 10 posts) is swept as its post section: far above its true volume."""
+    at least 10 posts) is swept as one section all along, its design section between the
+    posts: its posts are missing, far below its true volume (with them found, it is
+    within 12 %)."""
     config = MeshConfig(sweep=SweepConfig(posts_min_count=1000))
     result, truth = _meshed(beam_slab, "railing", config)[0]
     assert "posts" not in result.params
-    assert mesh_volume(result.mesh) > 1.5 * _true_volume(truth)
+    assert mesh_volume(result.mesh) < 0.85 * _true_volume(truth)
 
 
 def test_every_girder_takes_the_one_girder_template_at_its_own_offset(beam_slab):

@@ -71,3 +71,23 @@ def test_drawn_as_the_scan_shows_them_the_end_walls_are_found_better_than_from_o
     outlines = _iou(bridge, design_templates(bridge.bridge, 0.1, TemplateConfig(family_drawing="outline")))
     assert np.mean([sampled[c] for c in END_CLASSES]) >= np.mean([outlines[c] for c in END_CLASSES]) + 0.3
     assert min(sampled[c] for c in sampled if c not in END_CLASSES) >= 0.85
+
+
+def test_girders_cut_as_one_element_get_a_template_each():
+    """On the composite deck the middle girder stands on the axis, so derive cuts the
+    three girders as one element; the design knows them apart: one template per girder,
+    its mask and exact section its own."""
+    made = synthesize("composite-curved", scan=False)
+    girders = sorted((t for t in made.templates if t.class_name == "girder" and t.name.startswith("span_")),
+                     key=lambda t: t.name)
+    assert len(girders) == made.bridge.counts()["girder"] == 3
+    masks = np.stack([t.mask for t in girders])
+    assert masks.any(axis=(1, 2)).all() and (masks.sum(axis=0) <= 1).all()
+    centres = []
+    for template in girders:
+        rows, cols = np.nonzero(template.mask)
+        section = np.vstack([ring for polygon in template.section for ring in polygon])
+        # the section lies over the template's own mask, in metres from the window corner
+        assert cols.min() * template.pixel_size - 0.2 <= section[:, 0].mean() <= (cols.max() + 1) * template.pixel_size + 0.2
+        centres.append(section[:, 0].mean())
+    assert np.all(np.diff(centres) > 1.0)

@@ -552,9 +552,8 @@ def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: floa
             # placed by its anchor in the design frame, as every design template is: the
             # axis a scan gives may run the other way, which a place in space (anchor_xyz)
             # would turn into the window's other corner
-            named = replace(template, name=f"{kind}_{template.name}", anchor_xyz=None,
-                            section=_element_section(bridge, frame, template, station))
-            templates.append(named)
+            named = replace(template, name=f"{kind}_{template.name}")
+            templates.extend(replace(part, anchor_xyz=None) for part in _per_element(bridge, frame, named, station))
     return templates
 
 
@@ -570,24 +569,47 @@ def _derived(cloud: PointCloud, bridge: SynthBridge, station: float, config, ski
         return []
 
 
-def _element_section(bridge: SynthBridge, frame: AxisFrame, template: Template, station: float):
-    """:attr:`Template.section` of a derived template: the cut area of the element of its
-    class that covers most of its mask's extent, at the template's slice (or, where that
-    slice's middle misses it, at the design ``station``)."""
+def _per_element(bridge: SynthBridge, frame: AxisFrame, template: Template, station: float) -> list[Template]:
+    """``template`` once per element of its class whose design section its mask covers
+    (derive draws the girders of a deck as one element when one stands on the axis; a
+    design knows them apart): the mask cut to that element's section grown by a pixel,
+    ``_<n>`` added to the name when there are several, each with the element's exact
+    section within the window. The design section is taken at ``station``, or, where
+    that misses the element, at the template's slice."""
     from shapely.geometry import box
 
     t0, h0 = template.anchor
     px = template.pixel_size
+    window = _Window(t0, h0, template.image.shape)
     rows, cols = np.nonzero(template.mask)
     extent = box(t0 + cols.min() * px, h0 - (rows.max() + 1) * px, t0 + (cols.max() + 1) * px, h0 - rows.min() * px)
     members = [e for e in bridge.elements if e.class_name == template.class_name]
-    for at in (float(frame.to_sth(np.array([template.anchor_xyz]))[0, 0]), station):
+    for at in (station, float(frame.to_sth(np.array([template.anchor_xyz]))[0, 0])):
         section = section_outlines(frame, members, at)
-        areas = [_cut_area(section, name) for name in section.segments]
-        best = max(areas, key=lambda area: area.intersection(extent).area, default=None)
-        if best is not None and best.intersection(extent).area > 0:
-            return _design_section(best, _Window(t0, h0, template.image.shape), px)
-    return None
+        areas = [area for area in (_cut_area(section, name) for name in section.segments)
+                 if area.intersection(extent).area > 0]
+        if areas:
+            break
+    else:
+        return [replace(template, section=None)]
+    masks = [template.mask & _area_mask(area.buffer(px), window, px) for area in areas]
+    parts = [(area, mask) for area, mask in zip(areas, masks) if mask.any()]
+    if len(parts) <= 1:
+        best = max(areas, key=lambda area: area.intersection(extent).area)
+        return [replace(template, section=_design_section(best, window, px))]
+    parts.sort(key=lambda part: part[0].centroid.x)
+    return [replace(template, name=f"{template.name}_{number}", mask=mask, section=_design_section(area, window, px))
+            for number, (area, mask) in enumerate(parts, start=1)]
+
+
+def _area_mask(area, window: _Window, pixel: float) -> np.ndarray:
+    """(H, W) bool: where a pixel's centre lies inside ``area`` (a shapely polygon in (t, h))."""
+    import shapely
+
+    rows, cols = np.indices(window.shape)
+    t = window.t0 + (cols.ravel() + 0.5) * pixel
+    h = window.h0 - (rows.ravel() + 0.5) * pixel
+    return shapely.contains_xy(area, t, h).reshape(window.shape)
 
 
 def design_templates(
