@@ -8,11 +8,17 @@ a window reaching well beyond them, so the girder, pier or deck around them is i
 template. A longitudinal template is an elevation: every surface within the slab around
 its offset, seen from the side (a bearing's side face between the girder web above and the
 pier head below, which is all a scanner on the ground sees of it).
+
+A family bridge's templates are drawn as its scan shows the design instead
+(:func:`_sampled_family_templates`): the surfaces the standard survey sees within each
+design station's slice, cut as ``template derive`` cuts labeled sections. A wall across
+the axis is then a filled face, not the rim a section outline draws.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
@@ -21,6 +27,9 @@ from bridgetwin.axis.frame import AxisFrame
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.core.types import ElementMesh, PointCloud, SectionImage, Template
 from bridgetwin.synth.bridge import SynthBridge
+
+if TYPE_CHECKING:
+    from bridgetwin.segment.templates import DeriveConfig
 
 
 @dataclass(frozen=True)
@@ -473,13 +482,13 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
 
 def _design_cloud(bridge: SynthBridge, frame: AxisFrame, stations: list[float], reach: float,
                   spacing: float, viewers: int) -> tuple[PointCloud, PointCloud]:
-    """Labeled clouds of the design, as a survey sees it and whole: every element's and the ground's
-    surfaces within ``reach`` metres of the stations, sampled every ``spacing`` metres,
-    where one of the ``viewers`` nearest stations of the standard survey
-    (:func:`bridgetwin.synth.scan.scan_stations`) sees them. What the ground buries (a
-    pier's foot, a back wall's rear face in the embankment), the ground under what rests on
-    it and the faces the elements hide (between girders, up to the slab) are left out of
-    the first."""
+    """Two labeled clouds of the design, as a survey sees it and whole: every element's and
+    the ground's surfaces within ``reach`` metres of the stations, sampled every
+    ``spacing`` metres; the first keeps the points one of the ``viewers`` nearest stations
+    of the standard survey (:func:`bridgetwin.synth.scan.scan_stations`) sees. That
+    leaves out what the ground buries (a pier's foot, a back wall's rear face in the
+    embankment), the ground under what rests on it and the faces the elements hide (a
+    back wall behind the girders' ends)."""
     from bridgetwin.core.classes import DEFAULT_CLASSES, class_id
     from bridgetwin.synth.scan import _scene_of, sample_surface, scan_stations
 
@@ -557,7 +566,8 @@ def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: floa
     return templates
 
 
-def _derived(cloud: PointCloud, bridge: SynthBridge, station: float, config, skip: set[str]) -> list[Template]:
+def _derived(cloud: PointCloud, bridge: SynthBridge, station: float, config: DeriveConfig,
+             skip: set[str]) -> list[Template]:
     """``template derive`` at ``station`` for the classes not in ``skip``; none where the
     cloud holds none of them there."""
     from bridgetwin.model.ontology import class_kinds
@@ -624,7 +634,8 @@ def design_templates(
     its window, 255 on outlines; its mask is the filled section of the target element;
     ``anchor`` is the (t, h) of the window's top-left corner at the template's station;
     ``section`` is the element's exact section within the window (the mesh stage
-    completes hidden faces from it).
+    completes hidden faces from it). A family bridge's templates are drawn as its scan
+    shows the design (``family_drawing``, :func:`_sampled_family_templates`).
     """
     if config.family_drawing not in ("sampled", "outline"):
         raise ParameterError(
