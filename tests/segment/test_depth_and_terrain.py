@@ -311,3 +311,24 @@ def test_an_end_element_ends_where_its_accepted_matches_end():
     assert not past_the_accepted(decks, kept, stations, (0.0, 40.0), config).any()
     off = SegmentConfig(match=dataclasses.replace(config.match, end_tail_classes=()))
     assert not past_the_accepted(slabs, kept, stations, (0.0, 40.0), off).any()
+
+
+def test_a_class_along_the_axis_grows_only_where_its_section_lies():
+    """Two girder webs end at a wall face across the axis, which no match claimed: grown
+    freely, the webs' class spreads a metre over the face (on a bridge, far enough to join
+    two girders into one instance); kept to the pixels its matches won, it stays on them."""
+    step = 0.1
+    s, h = np.meshgrid(np.arange(0.0, 10.0, step), np.arange(-1.0, -0.39, step))
+    webs = np.vstack([np.column_stack([s.ravel(), np.full(s.size, t), h.ravel()]) for t in (-1.4, 1.4)])
+    ft, fh = np.meshgrid(np.arange(-2.0, 2.01, step), np.arange(-1.0, -0.39, step))
+    face = np.column_stack([np.full(ft.size, 10.05), ft.ravel(), fh.ravel()])
+    sth = np.vstack([webs, face])
+    label = np.zeros(len(sth), np.uint8)
+    label[: len(webs)] = 5
+    config = SegmentConfig(claim=ClaimConfig(grow_reach=0.25, grow_steps=4), ground=GroundConfig(ground_clearance=None))
+    on_webs = np.abs(np.abs(sth[:, 1]) - 1.4) <= 0.15  # the pixels the girders' matches won, and the next
+    free = grow_labels(sth, label, config)[len(webs):]
+    kept = grow_labels(sth, label, config, within={5: on_webs})[len(webs):]
+    away = ~on_webs[len(webs):]
+    assert (free[away] == 5).sum() > 50
+    assert not (kept[away] == 5).any() and (kept[~away] == 5).all()

@@ -283,7 +283,9 @@ class ClaimConfig:
         always wins); the rule looks at the two masks only, not at the rest of the section
     grow_reach, grow_steps : an unlabeled point off the terrain within ``grow_reach``
         metres of labeled points takes their majority class, ``grow_steps`` times over
-        (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing
+        (:func:`bridgetwin.segment.refine.grow_labels`); None = no growing. A class of
+        ``match.along_classes`` grows only into points whose cross-section pixel, or one
+        next to it in that section or the neighbouring ones, its matches won
     still_classes : classes whose labels never grow, the ontology's small elements by
         default: a bearing's template holds the whole bearing, and a metre of growing
         (its own size) took the pier top under it. Not every template that is small in

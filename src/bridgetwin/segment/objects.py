@@ -79,6 +79,32 @@ def _class_table(cloud: PointCloud, templates: list[Template]) -> dict[int, str]
     return classes
 
 
+def _along_reach(slicings: dict[str, Slicing], labels: dict[str, np.ndarray], class_ids: dict[str, int],
+                 config: SegmentConfig, open_points: np.ndarray) -> dict[int, np.ndarray]:
+    """Class id -> (N,) bool, for each class running along the axis
+    (``match.along_classes``): among ``open_points`` ((N,) bool, the unlabeled ones), those
+    whose cross-section pixel, or one next to it in its section or the neighbouring ones,
+    that class's matches won; every other point is True (as is one in no section image).
+    Growing keeps such a class to these points (:func:`~bridgetwin.segment.refine.grow_labels`)."""
+    keys = [class_ids[name] for name in config.match.along_classes if name in class_ids]
+    if "cross" not in slicings or not keys:
+        return {}
+    slicing, won = slicings["cross"], labels["cross"]
+    flat = slicing.flat_index()
+    chosen = np.flatnonzero(open_points & (flat >= 0))
+    k, rest = np.divmod(flat[chosen], won.shape[1] * won.shape[2])
+    r, c = np.divmod(rest, won.shape[2])
+    around = np.stack([won[np.clip(k + dk, 0, won.shape[0] - 1), np.clip(r + dr, 0, won.shape[1] - 1),
+                           np.clip(c + dc, 0, won.shape[2] - 1)]
+                       for dk in (-1, 0, 1) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], axis=1)
+    out = {}
+    for key in keys:
+        inside = np.ones(len(flat), dtype=bool)
+        inside[chosen] = (around == key).any(axis=1)
+        out[key] = inside
+    return out
+
+
 def deck_extent(sth: np.ndarray, config: SegmentConfig,
                 axis_range: tuple[float, float] | None = None) -> tuple[float, float] | None:
     """(s_min, s_max) stations, metres, where the deck exists: the 0.1-99.9 % station
@@ -355,7 +381,8 @@ def segment_cloud(
     point_label[ground] = 0
     still = np.zeros(256, dtype=bool)
     still[[key for name, key in class_ids.items() if name in config.claim.still_classes]] = True
-    grown = grow_labels(sth, point_label, config, terrain, still)
+    along = _along_reach(slicings, labels, class_ids, config, point_label == UNLABELED)
+    grown = grow_labels(sth, point_label, config, terrain, still, along)
     unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
     point_source[unclaimed] = -1
     point_score[unclaimed] = -1.0
