@@ -328,7 +328,7 @@ def test_a_class_along_the_axis_grows_only_where_its_section_lies():
     config = SegmentConfig(claim=ClaimConfig(grow_reach=0.25, grow_steps=4), ground=GroundConfig(ground_clearance=None))
     on_webs = np.abs(np.abs(sth[:, 1]) - 1.4) <= 0.15  # the pixels the girders' matches won, and the next
     free = grow_labels(sth, label, config)[len(webs):]
-    kept = grow_labels(sth, label, config, within={5: on_webs})[len(webs):]
+    kept = grow_labels(sth, label, config, within=lambda points, classes: (classes != 5) | on_webs[points])[len(webs):]
     away = ~on_webs[len(webs):]
     assert (free[away] == 5).sum() > 50
     assert not (kept[away] == 5).any() and (kept[~away] == 5).all()

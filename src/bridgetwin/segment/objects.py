@@ -80,29 +80,33 @@ def _class_table(cloud: PointCloud, templates: list[Template]) -> dict[int, str]
 
 
 def _along_reach(slicings: dict[str, Slicing], labels: dict[str, np.ndarray], class_ids: dict[str, int],
-                 config: SegmentConfig, open_points: np.ndarray) -> dict[int, np.ndarray]:
-    """Class id -> (N,) bool, for each class running along the axis
-    (``match.along_classes``): among ``open_points`` ((N,) bool, the unlabeled ones), those
-    whose cross-section pixel, or one next to it in its section or the neighbouring ones,
-    that class's matches won; every other point is True (as is one in no section image).
-    Growing keeps such a class to these points (:func:`~bridgetwin.segment.refine.grow_labels`)."""
-    keys = [class_ids[name] for name in config.match.along_classes if name in class_ids]
-    if "cross" not in slicings or not keys:
-        return {}
+                 config: SegmentConfig):
+    """The test growing keeps a class running along the axis (``match.along_classes``)
+    to (:func:`~bridgetwin.segment.refine.grow_labels`): (points, class ids) -> bool, true
+    where the class is no such class, or where the point's cross-section pixel, or one
+    next to it in its section or the neighbouring ones, that class's matches won (and for
+    a point in no section image). None without cross-sections or such classes."""
+    along = np.zeros(256, dtype=bool)
+    along[[class_ids[name] for name in config.match.along_classes if name in class_ids]] = True
+    if "cross" not in slicings or not along.any():
+        return None
     slicing, won = slicings["cross"], labels["cross"]
     flat = slicing.flat_index()
-    chosen = np.flatnonzero(open_points & (flat >= 0))
-    k, rest = np.divmod(flat[chosen], won.shape[1] * won.shape[2])
-    r, c = np.divmod(rest, won.shape[2])
-    around = np.stack([won[np.clip(k + dk, 0, won.shape[0] - 1), np.clip(r + dr, 0, won.shape[1] - 1),
-                           np.clip(c + dc, 0, won.shape[2] - 1)]
-                       for dk in (-1, 0, 1) for dr in (-1, 0, 1) for dc in (-1, 0, 1)], axis=1)
-    out = {}
-    for key in keys:
-        inside = np.ones(len(flat), dtype=bool)
-        inside[chosen] = (around == key).any(axis=1)
-        out[key] = inside
-    return out
+    last = np.array(won.shape) - 1
+
+    def allowed(points: np.ndarray, classes: np.ndarray) -> np.ndarray:
+        out = ~along[classes] | (flat[points] < 0)
+        ask = np.flatnonzero(~out)
+        k, rest = np.divmod(flat[points[ask]], won.shape[1] * won.shape[2])
+        r, c = np.divmod(rest, won.shape[2])
+        for dk in (-1, 0, 1):
+            for dr in (-1, 0, 1):
+                for dc in (-1, 0, 1):
+                    out[ask] |= won[np.clip(k + dk, 0, last[0]), np.clip(r + dr, 0, last[1]),
+                                    np.clip(c + dc, 0, last[2])] == classes[ask]
+        return out
+
+    return allowed
 
 
 def deck_extent(sth: np.ndarray, config: SegmentConfig,
@@ -381,8 +385,7 @@ def segment_cloud(
     point_label[ground] = 0
     still = np.zeros(256, dtype=bool)
     still[[key for name, key in class_ids.items() if name in config.claim.still_classes]] = True
-    along = _along_reach(slicings, labels, class_ids, config, point_label == UNLABELED)
-    grown = grow_labels(sth, point_label, config, terrain, still, along)
+    grown = grow_labels(sth, point_label, config, terrain, still, _along_reach(slicings, labels, class_ids, config))
     unclaimed = ground | (grown != point_label)  # dropped, or labeled by growing: no claim of a match
     point_source[unclaimed] = -1
     point_score[unclaimed] = -1.0

@@ -16,6 +16,7 @@ per view by :func:`split_context`) and return the label changes they make as a
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -649,7 +650,7 @@ def _robust_plane(xyz: np.ndarray, tolerance: float) -> tuple[np.ndarray, np.nda
 
 def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
                 terrain: Terrain | None = None, fixed: np.ndarray | None = None,
-                within: dict[int, np.ndarray] | None = None) -> np.ndarray:
+                within: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None) -> np.ndarray:
     """(N,) uint8 labels grown into the unlabeled points next to them: an unlabeled point
     within ``grow_reach`` metres (3D) of labeled points takes the class most of its 8 nearest
     there hold, ``grow_steps`` times over, so labels reach at most ``grow_steps * grow_reach`` into
@@ -659,9 +660,10 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
     sth : (N, 3) float64 station, offset, height, metres; label : (N,) uint8 class ids;
     terrain : :func:`terrain_of` these points, when the caller has it; fixed : (256,)
     bool over class ids, classes that never grow (``claim.still_classes``); within :
-    class id -> (N,) bool, the only points that class may grow into (a class running along
-    the axis keeps its section: it grows where its matches claim the pixel, or the next
-    one, in its slice or the next, not onto a face across its end)
+    (point indices (M,), class ids (M,)) -> (M,) bool, whether each point may take that
+    class (a class running along the axis keeps its section: it grows where its matches
+    claim the pixel, or the next one, in its slice or the next, not onto a face across
+    its end); asked only for the points a step would label
     """
     out = label.copy()
     if config.claim.grow_reach is None or not (label > 0).any():
@@ -686,9 +688,7 @@ def grow_labels(sth: np.ndarray, label: np.ndarray, config: SegmentConfig,
         votes = np.stack([(near == c).sum(axis=1) for c in classes], axis=1)
         chosen = classes[np.argmax(votes, axis=1)]
         points = open_points[taken]
-        allowed = np.ones(len(points), dtype=bool)
-        for key, inside in (within or {}).items():
-            allowed &= (chosen != key) | inside[points]
+        allowed = np.ones(len(points), dtype=bool) if within is None else within(points, chosen)
         out[points[allowed]] = chosen[allowed]
         sources = points[allowed]
         taken[np.flatnonzero(taken)[~allowed]] = False

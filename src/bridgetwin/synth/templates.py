@@ -547,9 +547,10 @@ def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: floa
     reach = derive.thickness / 2 + derive.reach + 0.5
     seen, whole = _design_cloud(bridge, frame, list(stations.values()), reach, config.sample_spacing, config.viewers)
     every = set(whole.classes.values())
+    station_roles = _station_roles(bridge.params)
     templates: list[Template] = []
     for kind, station in stations.items():
-        roles = set(_station_roles(bridge.params)[kind])
+        roles = set(station_roles[kind])
         cut = _derived(seen, bridge, station, derive, every - roles)
         # a class the survey does not see there (an approach slab under the road, seen
         # from no station) is drawn whole
