@@ -301,9 +301,7 @@ class RayScene:
         if threads == 1 or count < 50_000:
             return function(0, count)
         bounds = np.linspace(0, count, threads + 1).astype(np.int64)
-        with ThreadPoolExecutor(threads) as pool:
-            parts = list(pool.map(function, bounds[:-1], bounds[1:]))
-        return np.concatenate(parts)
+        return np.concatenate(map_threads(function, threads, bounds[:-1], bounds[1:]))
 
     def blocked(
         self, origins: np.ndarray, directions: np.ndarray, lengths: np.ndarray, threads: int | None = None
@@ -349,6 +347,24 @@ class RayScene:
         result = np.zeros(len(points), dtype=bool)
         result[np.flatnonzero(hit)] = normals[:, 2] > 0
         return result
+
+
+def map_threads(function, workers: int, *items) -> list:
+    """``function`` over ``items`` (as :func:`map`) on ``workers`` threads, in order.
+    Interrupted (Ctrl-C), it cancels the calls not started and waits for the running ones
+    before the interrupt goes on, however often Ctrl-C is pressed again: unwinding while a
+    thread still cast rays freed the ray scene under it (a segmentation fault instead of
+    exit code 130)."""
+    pool = ThreadPoolExecutor(workers)
+    try:
+        return list(pool.map(function, *items))
+    finally:
+        while True:
+            try:
+                pool.shutdown(wait=True, cancel_futures=True)
+                break
+            except KeyboardInterrupt:
+                continue
 
 
 def _scene_of(meshes: list[ElementMesh], origin: np.ndarray, workers: int) -> RayScene:
@@ -670,8 +686,7 @@ def _visible(candidates: _Candidates, stations: np.ndarray, scene: RayScene, con
         return _seen_by(candidates.xyz[start:stop], candidates.normal[start:stop], stations, table,
                         scene, config)
 
-    with ThreadPoolExecutor(config.workers) as pool:
-        return np.concatenate(list(pool.map(work, range(0, n, config.chunk))))
+    return np.concatenate(map_threads(work, config.workers, range(0, n, config.chunk)))
 
 
 # --- measurement ------------------------------------------------------------------------
