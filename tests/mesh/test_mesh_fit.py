@@ -9,7 +9,7 @@ from bridgetwin.evaluate.mesh import point_mesh_distance
 from bridgetwin.mesh.config import FitConfig, MeshConfig
 from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.geometry import is_watertight, mesh_volume
-from bridgetwin.mesh.profile import profiles_from_template
+from bridgetwin.mesh.profile import profile_of, profiles_from_template
 from bridgetwin.mesh.objects import SweepHint, mesh_instance
 
 #: a New-Jersey-like barrier: two sloped faces on each side, flat top, base on the deck
@@ -119,3 +119,19 @@ def test_points_far_from_every_edge_do_not_move_the_outline(rng):
     clean, _ = fit_profiles_to_points(profiles, th, 0.1)
     mixed, _ = fit_profiles_to_points(profiles, np.vstack([th, clump]), 0.1)
     assert shapely.Polygon(mixed[0].outer).symmetric_difference(shapely.Polygon(clean[0].outer)).area < 1e-3
+
+
+def test_an_edge_seen_only_where_other_faces_meet_it_keeps_its_place(rng):
+    """A slab 4 m wide and 0.3 m deep whose top no scanner saw (a pavement lies on it):
+    only its sides and soffit were scanned, and a few points of what stands on it lie by
+    its two top corners and by a kerb 1.5 m in, a little above the top. Their spread is the
+    top's whole width, but they cover a few short pieces of it: the top keeps the design's
+    place, and the section its area."""
+    outer = np.array([[-2.0, -0.3], [2.0, -0.3], [2.0, 0.0], [-2.0, 0.0]])
+    profiles = [profile_of(shapely.Polygon(outer))]
+    sides = scanned_faces(outer, rng, skip_bottom=False)[:, 1:]
+    sides = sides[sides[:, 1] < -0.02]  # the top face unseen
+    lent = np.vstack([rng.uniform([t - 0.03, 0.01], [t + 0.03, 0.08], (150, 2)) for t in (-1.99, -0.5, 1.99)])
+    fitted, _ = fit_profiles_to_points(profiles, np.vstack([sides, lent]), 0.1, exact=True)
+    assert fitted[0].outer[:, 1].max() == pytest.approx(0.0, abs=0.005)
+    assert fitted[0].area == pytest.approx(1.2, rel=0.01)

@@ -84,6 +84,15 @@ def _fit_line(q: np.ndarray, rounds: int = 3, floor: float = 1e-4) -> tuple[np.n
     return c, vectors[:, 1], keep
 
 
+def _covered_length(along: np.ndarray, step: float, min_points: int = 3) -> float:
+    """Metres of a line that points at ``along`` (M,) metres cover: ``step`` long pieces
+    holding at least ``min_points`` of them. The faces meeting an edge at its two ends
+    (a box girder's cantilever tip, a kerb lent to it) put points at its ends and a few
+    stray ones between: their spread is the edge's length, their cover a few pieces."""
+    _, counts = np.unique(np.floor(along / step), return_counts=True)
+    return float(np.count_nonzero(counts >= min_points)) * step
+
+
 def _edge_line(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """The line through segment a -> b: point (2,) and unit direction (2,)."""
     return a, (b - a) / max(float(np.linalg.norm(b - a)), 1e-12)
@@ -181,7 +190,7 @@ def fit_profiles_to_points(
             line, bend = None, None
             if len(q) >= config.fit.fit_min_points:
                 c, d, keep = _fit_line(q)
-                span = float(np.ptp((q[keep] - c) @ d)) if keep.sum() >= 2 else 0.0
+                span = _covered_length((q[keep] - c) @ d, pixel_size)
                 turn = abs(d[0] * template_d[1] - d[1] * template_d[0])
                 if keep.sum() >= config.fit.fit_min_points and turn <= max_sin and span >= min(
                     config.fit.fit_min_extent * length, config.fit.fit_min_span
