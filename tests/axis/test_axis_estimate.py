@@ -96,3 +96,25 @@ def test_an_embankment_slope_beside_the_deck_end_does_not_pull_the_axis_aside():
     points = estimate_axis(PointCloud(np.vstack([deck, embankment, valley])), AxisConfig(max_extension=0.0)).points
     assert np.abs(points[:, 1]).max() < 0.3
     assert points[:, 0].min() < 3.0 and points[:, 0].max() > 37.0
+
+
+def test_where_the_pavement_went_unscanned_the_axis_keeps_the_road_level():
+    """A 10 m wide deck 10 m above the valley from x = 0 to 80, on a 2 % grade, with
+    parapets and a middle divider. Over x = 20 to 60 its pavement is missing: the slab
+    beside it lies 0.4 m lower, the inside of a box 2.5 m lower. The surface a bin sees
+    most of there is the slab, which covers less than half the deck: the axis goes on at
+    the road's height, not 0.4 m under it."""
+    deck = _grid(0.0, 80.0, -5.0, 5.0, 0.0)
+    x, across = deck[:, 0], np.abs(deck[:, 1])
+    missing = (x > 20.0) & (x < 60.0)
+    deck[:, 2] = np.select(
+        [across >= 4.5, across < 0.5, missing & (across < 2.5), missing],
+        [11.0, 10.9, 7.5, 9.6], 10.0,
+    ) + 0.02 * x
+    valley = _grid(-20.0, 100.0, -25.0, 25.0, 0.0, step=0.5)
+    points = estimate_axis(PointCloud(np.vstack([deck, valley])), AxisConfig(max_extension=0.0)).points
+    on_deck = (points[:, 0] > 2.0) & (points[:, 0] < 78.0)
+    road = 10.0 + 0.02 * points[on_deck, 0]
+    assert np.abs(points[on_deck, 2] - road).max() < 0.05
+    assert np.abs(points[:, 1]).max() < 0.3
+

@@ -44,6 +44,11 @@ class AxisConfig:
     min_width_share : a bin whose deck cells span less than this share of the median
         deck width is skipped: it saw one side only (where the deck meets the embankment,
         a scan shadow), and its centre would pull the axis aside
+    min_level_cover : a bin whose cells at its level (within ``max_roughness`` of its
+        median height) cover less than this share of its area (bin length times the
+        median deck width) has lost the deck's top surface (a pavement unscanned for tens
+        of metres shows the slab under it, the cantilevers and the inside of a box
+        girder): its centre counts, its height is interpolated from the bins either side
     max_extension : how far the axis may be carried beyond the deck that stands clear of
         the terrain, metres, at each end: the approach slabs, wing walls and back walls
         lie where the deck meets the embankment, and sections must hold them
@@ -71,6 +76,7 @@ class AxisConfig:
     edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
     min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
     min_width_share: float = bounded(0.9, low=0.0, high=1.0)
+    min_level_cover: float = bounded(0.5, low=0.0, high=1.0)
     max_extension: float = bounded(15.0, low=0.0, high=1000.0)
     extension_height: float = bounded(0.5, above=0.0)
     extension_cover: float = bounded(0.3, low=0.0, high=1.0)
@@ -164,18 +170,32 @@ def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConf
         if flat.sum() < 3:
             continue
         left, right = np.quantile(tt[flat], [q, 1 - q])
-        rows.append((ss.mean(), 0.5 * (left + right), level, right - left))
-    out = np.array(rows).reshape(-1, 4)
+        rows.append((ss.mean(), 0.5 * (left + right), level, right - left, flat.sum()))
+    out = np.array(rows).reshape(-1, 5)
     # a bin that does not see the whole deck width (where the deck meets the embankment,
     # a scan shadow) has its centre off to the side it saw: only full-width bins count
     full = out[:, 3] >= config.min_width_share * np.median(out[:, 3]) if len(out) else out[:, 3] > 0
-    out = out[full, :3]
+    out = out[full]
     if len(out) < 2:
         raise AxisError("axis: the deck is too short to fit an axis; give the axis with --axis")
+    out[:, 2] = _level_where_covered(out, config)
+    out = out[:, :3]
     sigma = config.smooth_bins
     out[:, 1] = ndimage.gaussian_filter1d(out[:, 1], sigma, mode="nearest")
     out[:, 2] = ndimage.gaussian_filter1d(out[:, 2], sigma, mode="nearest")
     return out
+
+
+def _level_where_covered(bins: np.ndarray, config: AxisConfig) -> np.ndarray:
+    """(B,) deck-top heights of ``bins`` (B, 5: station, centre, level, width, cells at
+    the level): a bin whose cells at its level cover less than ``min_level_cover`` of its
+    area takes the height interpolated along the station from the covered bins (the level
+    it measured is another surface's), unless fewer than two bins are covered."""
+    area = config.bin_length * float(np.median(bins[:, 3]))
+    covered = bins[:, 4] * config.cell**2 >= config.min_level_cover * area
+    if covered.sum() < 2:
+        return bins[:, 2]
+    return np.interp(bins[:, 0], bins[covered, 0], bins[covered, 2])
 
 
 def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Alignment:
