@@ -80,3 +80,19 @@ def test_a_pipe_away_from_its_templates_disk_is_still_fitted(rng):
     result = mesh_instance(points, "drain_pipe", 2, "sweep", axis, SweepHint(template=pipe_template()))
     assert result.params["profile"].startswith("circle fitted")
     assert mesh_volume(result.mesh) == pytest.approx(np.pi * 0.01 * 20.0, rel=0.02)
+
+
+def test_a_pipe_swaying_off_the_axis_is_swept_along_its_points(rng):
+    """An estimated axis sways 4 cm either way every 30 m off a 60 m pipe: one circle for
+    the whole pipe lies up to 4 cm off it; circles refitted along it follow it."""
+    from bridgetwin.evaluate.mesh import point_mesh_distance
+
+    axis = straight_axis(60.0)
+    sth = axis.to_sth(pipe_points(rng, axis, length=60.0, count=60000))
+    sth[:, 1] += 0.04 * np.sin(2 * np.pi * sth[:, 0] / 30.0)
+    xyz = axis.from_sth(sth)
+    result = mesh_instance(xyz, "drain_pipe", 1, "sweep", axis, SweepHint(template=pipe_template()))
+    assert result.ok and is_watertight(result.mesh) and "refitted" in result.params["profile"]
+    pick = xyz[rng.choice(len(xyz), 5000, replace=False)]
+    assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.01
+    assert mesh_volume(result.mesh) == pytest.approx(np.pi * 0.01 * 60.0, rel=0.03)

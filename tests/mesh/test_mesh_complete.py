@@ -99,25 +99,25 @@ def test_a_template_with_no_outline_is_named_and_the_element_meshed_from_its_poi
     assert result.warnings and "speck" in result.warnings[0]
 
 
-def test_a_long_element_drifting_off_the_axis_is_registered_piece_by_piece(rng):
-    # an estimated axis drifts off the design axis along a long bridge: here by 0.25 m
-    # across and 0.1 m up over 100 m
+def test_a_long_element_wandering_off_the_axis_is_swept_along_its_points(rng):
+    # an estimated axis wanders off the design axis along a long bridge: here it drifts
+    # 0.25 m across and 0.1 m up over 100 m, and sways 5 cm either way every 40 m
     axis = axis_frame(Alignment(np.column_stack([np.linspace(0, 100, 21), np.zeros(21), np.zeros(21)])))
     sth = _outer_faces(rng, length=100.0, count=60000)
-    sth[:, 1] += 0.25 * sth[:, 0] / 100.0
+    sth[:, 1] += 0.25 * sth[:, 0] / 100.0 + 0.05 * np.sin(2 * np.pi * sth[:, 0] / 40.0)
     sth[:, 2] += 0.1 * sth[:, 0] / 100.0
     xyz = axis.from_sth(sth)
     result = mesh_instance(xyz, "box_girder", 1, "sweep", axis, SweepHint(template=_box_template()))
     assert result.ok and is_watertight(result.mesh)
     pieces = result.params["completion"]["pieces"]
-    assert len(pieces) == 4 and result.params["voids"] == 1  # about 30 m each
+    assert len(pieces) == 20 and result.params["voids"] == 1  # about 5 m each
     moves = np.array([p["move"] for p in pieces])
-    assert moves[-1, 0] - moves[0, 0] == pytest.approx(0.25 * 0.75, abs=0.04)  # first and last centres 75 m apart
+    assert moves[-1, 0] - moves[0, 0] == pytest.approx(0.25 * 0.95, abs=0.04)  # first and last middles 95 m apart
     from bridgetwin.evaluate.mesh import point_mesh_distance
 
     pick = xyz[rng.choice(len(xyz), 5000, replace=False)]
-    assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.03
-    assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * np.ptp(sth[:, 0]), rel=0.04)
+    assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.01
+    assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * np.ptp(sth[:, 0]), rel=0.02)
 
 
 def test_a_layer_thinner_than_a_pixel_keeps_its_design_thickness_from_the_exact_section(rng):

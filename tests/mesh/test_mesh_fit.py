@@ -135,3 +135,17 @@ def test_an_edge_seen_only_where_other_faces_meet_it_keeps_its_place(rng):
     fitted, _ = fit_profiles_to_points(profiles, np.vstack([sides, lent]), 0.1, exact=True)
     assert fitted[0].outer[:, 1].max() == pytest.approx(0.0, abs=0.005)
     assert fitted[0].area == pytest.approx(1.2, rel=0.01)
+
+
+def test_a_face_under_another_element_is_not_fitted_to_the_few_points_lent_it(rng):
+    """The same slab, its top under a pavement: segmentation lent it 100 of the
+    pavement's points, 4-8 cm above its top and spread over its whole width. They cover
+    the top, but 200 times less densely than the scanned faces: the top keeps the
+    design's place."""
+    outer = np.array([[-2.0, -0.3], [2.0, -0.3], [2.0, 0.0], [-2.0, 0.0]])
+    profiles = [profile_of(shapely.Polygon(outer))]
+    sides = scanned_faces(outer, rng, skip_bottom=False)[:, 1:]
+    sides = sides[sides[:, 1] < -0.02]
+    lent = rng.uniform([-2.0, 0.04], [2.0, 0.08], (100, 2))
+    fitted, _ = fit_profiles_to_points(profiles, np.vstack([sides, lent]), 0.1, exact=True)
+    assert fitted[0].outer[:, 1].max() == pytest.approx(0.0, abs=0.005)

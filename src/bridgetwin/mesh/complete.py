@@ -117,11 +117,13 @@ def design_shrink(template: Template, config: MeshConfig) -> float:
 
 def register_anchor(
     template: Template, th: np.ndarray, anchor: tuple[float, float] | None, config: MeshConfig,
+    sample: int | None = None,
 ) -> Registration:
     """The anchor that puts the template's design outline on the points.
 
     th : (N, 2) float64 (t, h) of the instance's points, metres, axis frame
     anchor : where to start (the matched or design top-left (t, h)); None = design anchor
+    sample : points scored per shift (default ``completion_sample``)
     The outline, moved inward by :func:`design_shrink` pixels (masks are drawn grown), is
     shifted over a grid ``completion_search`` metres either way in t and h, coarse then
     fine; the shift whose outline lies closest to the points (root mean square, distances capped
@@ -141,8 +143,8 @@ def register_anchor(
         raise MeshError(f"template {template.name}: its mask gives no outline")
     if len(th) == 0:
         return Registration((float(start[0]), float(start[1])), 0.0, float("nan"), shrink, float("nan"))
-    pick = th if len(th) <= config.design.completion_sample else th[
-        np.random.default_rng(0).choice(len(th), config.design.completion_sample, replace=False)]
+    sample = config.design.completion_sample if sample is None else sample
+    pick = th if len(th) <= sample else th[np.random.default_rng(0).choice(len(th), sample, replace=False)]
     resolution, reach = config.design.completion_resolution, config.design.completion_search
     field, t0, h0 = _outline_field(profiles, resolution, reach + config.design.completion_cap)
     best = np.zeros(2)

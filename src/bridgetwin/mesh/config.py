@@ -343,12 +343,13 @@ class DesignConfig:
         completion_margin : where the points show the element's extent in t or h (they
             span ``design_seen_share`` of the design's), the design section is cut to their
             range grown by this, metres (scanner noise)
-        completion_piece : an element longer than 1.5 times this is swept in pieces of
-            about this length, metres, each registered onto its own points (an estimated
-            axis drifts off the design's along a long, curved bridge)
-        completion_overlap : the pieces overlap by this, metres, and are united
+        completion_piece : an element longer than 1.5 times this is registered in pieces
+            of about this length, metres, each onto its own points, and swept moved by
+            their moves, interpolated along the axis (an estimated axis wanders a few
+            centimetres off the design's)
         completion_piece_gain : a piece moves off the whole element's registration only
             when that lowers its points' distance to the outline by this share
+        completion_piece_sample : points (random subset) of a piece scored per shift
         surface_reach : a mesh surface point within this distance of a scanned point is
             "from points", metres (about one point spacing of the demo scans, 5 cm, plus noise)
         surface_sample : surface points (area-weighted) sampled for those shares
@@ -372,9 +373,9 @@ class DesignConfig:
     completion_inside: float = _low(0.03)
     completion_inside_share: float = _share(0.1)
     completion_inside_area: float = _low(1.5)
-    completion_piece: float = _above(30.0)
-    completion_overlap: float = _low(0.02)
+    completion_piece: float = _above(5.0)
     completion_piece_gain: float = _share(0.3)
+    completion_piece_sample: int = _low(1000, 1)
     surface_reach: float = _low(0.06)
     surface_sample: int = _low(4000, 1)
 
@@ -468,6 +469,10 @@ class FitConfig:
     fit_min_points : an edge is fitted only when at least this many points lie on it
     fit_min_extent : ... and when they cover this share of the edge's length
     fit_min_span : ... or at least this length, metres (a long face partly occluded)
+    fit_min_density : ... and when they lie at least this share as densely (points per
+        metre of edge) as on the median edge with points: a face under another element (a
+        box girder's top under the pavement) gets only the few points segmentation lent
+        it, hundreds of times fewer than a face the scanner saw
     fit_max_turn_deg : a fitted line turning more than this from its template edge is
         rejected (points of a neighbouring face), degrees
     fit_min_corner_deg : consecutive lines closer to parallel than this meet at the
@@ -489,6 +494,7 @@ class FitConfig:
     fit_min_points: int = _low(20, 2)
     fit_min_extent: float = _share(0.2)
     fit_min_span: float = _low(0.5)
+    fit_min_density: float = _share(0.01)
     fit_max_turn_deg: float = _low(25.0, high=180.0)
     fit_min_corner_deg: float = _low(10.0, high=90.0)
     fit_split_tolerance: float = _low(0.008)

@@ -183,12 +183,17 @@ def fit_profiles_to_points(
         lines: list[tuple[np.ndarray, np.ndarray] | None] = []
         bends: list[np.ndarray | None] = []
         residuals, fitted_count = [], 0
+        counts = np.bincount(nearest[near], minlength=len(a))
+        lengths = np.maximum(np.linalg.norm(b - a, axis=1), 1e-12)
+        with_points = counts >= config.fit.fit_min_points
+        density = counts / lengths
+        sparse = density < config.fit.fit_min_density * (np.median(density[with_points]) if with_points.any() else 0.0)
         for e in range(len(a)):
             q = th[near & (nearest == e)]
-            template_d = (b[e] - a[e]) / max(np.linalg.norm(b[e] - a[e]), 1e-12)
-            length = float(np.linalg.norm(b[e] - a[e]))
+            template_d = (b[e] - a[e]) / lengths[e]
+            length = float(lengths[e])
             line, bend = None, None
-            if len(q) >= config.fit.fit_min_points:
+            if len(q) >= config.fit.fit_min_points and not sparse[e]:
                 c, d, keep = _fit_line(q)
                 span = _covered_length((q[keep] - c) @ d, pixel_size)
                 turn = abs(d[0] * template_d[1] - d[1] * template_d[0])

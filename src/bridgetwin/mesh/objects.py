@@ -153,6 +153,41 @@ def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshCo
     return [circle_profile(circle.centre, circle.radius, config.circle.circle_vertices)], circle.inliers, source
 
 
+def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, float], config: MeshConfig):
+    """For a round element longer than 1.5 ``completion_piece``: the move (t, h) of its
+    circle's centre along the axis, a function of the station (S,) -> (S, 2): the centres
+    of circles fitted to the points (N, 3) of each piece about ``completion_piece`` long
+    (interpolated between the pieces' middles; a piece whose circle does not fit stays
+    put; the radius stays the whole pipe's); None for a shorter one, or when no piece
+    moves. The estimated axis wanders a few centimetres off the pipe."""
+    lo, hi = station_range
+    if hi - lo <= 1.5 * config.design.completion_piece:
+        return None
+    centre = circle.outer.mean(axis=0)
+    radius = float(np.mean(np.linalg.norm(circle.outer - centre, axis=1)))
+    count = int(np.ceil((hi - lo) / config.design.completion_piece))
+    edges = np.linspace(lo, hi, count + 1)
+    piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
+    moves = np.zeros((count, 2))
+    for k in range(count):
+        try:
+            fit = fit_circle(sth[piece_of == k, 1:], centre, radius, config)
+        except MeshError:
+            continue
+        if np.hypot(*(fit.centre - centre)) > 2 * config.design.completion_resolution:
+            moves[k] = fit.centre - centre
+    if not moves.any():
+        return None
+    return _moves_along(edges, moves)
+
+
+def _moves_along(edges: np.ndarray, moves: np.ndarray):
+    """The (t, h) move at any stations (S,) -> (S, 2), interpolated between the moves
+    (K, 2) of the pieces between ``edges`` (K + 1,), taken at their middles."""
+    middles = 0.5 * (edges[:-1] + edges[1:])
+    return lambda s: np.column_stack([np.interp(s, middles, moves[:, 0]), np.interp(s, middles, moves[:, 1])])
+
+
 def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig, name: str):
     """The template's design section registered onto the points (``complete_from_design``),
     its outline moved inward to fit them, then (``fit_profile``) its seen edges fitted to
@@ -270,12 +305,14 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
         params["completion"] = {"template": None, "status": "points only",
                                 "shape": f"{params['rails']} rails and {params['posts']} posts from the points"}
         return mesh, params
+    shifts = None
     if template is not None and mask_is_disk(template.mask, config):
         profiles, inliers, source = _circle_profiles(sth, template, hint.anchor, config)
         if inliers is not None:
             lo, hi = np.quantile(sth[inliers, 0], [0.0, 1.0])
             # the design says it is round: the unseen back is the fitted circle's
             completion = {"template": template.name, "status": "design", "shape": "circle fitted to the points"}
+            shifts = _circle_moves(sth[inliers], profiles[0], (lo, hi), config)
         else:
             completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
@@ -291,7 +328,9 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
     if profiles is None:
         profiles = profiles_from_points(sth, config)
     stations = sweep_stations((lo, hi), config.sweep.sweep_station_step, None if hint is None else hint.stations)
-    mesh = sweep_mesh(profiles, axis, stations, class_name, instance)
+    mesh = sweep_mesh(profiles, axis, stations, class_name, instance, None if shifts is None else shifts(stations))
+    if shifts is not None:
+        source += f"; its centre refitted every {config.design.completion_piece:g} m"
     params = {
         "profile": source,
         **({} if template is None else {"template": {"name": template.name, "from": hint.source}}),
@@ -306,20 +345,17 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
 
 def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: np.ndarray, config: MeshConfig,
                      class_name: str, instance: int):
-    """A long element swept in pieces of about ``completion_piece`` metres.
+    """A long element registered in pieces of about ``completion_piece`` metres.
 
-    An estimated axis drifts off the design axis along a long (curved) bridge, so one
-    shift of the design section does not fit it all: it is registered onto the whole
-    element, then onto each piece's points (a piece moves only where that fits its
-    points better by ``completion_piece_gain``), the points are moved back by their
-    piece's move (so all pieces line up), the section is fitted once to all of them, and each piece is swept with that
-    section moved back by its shift. The pieces overlap by ``completion_overlap`` and are
-    united. Returns the mesh and its parameters, or None and what
-    :func:`_template_profiles` gives for the whole element when no piece moves."""
-    import manifold3d
-
-    from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
-
+    An estimated axis wanders a few centimetres off the design axis, in plan and in
+    height, so one shift of the design section does not fit the whole element: it is
+    registered onto the whole element, then onto each piece's points (a piece moves only
+    where that fits its points better by ``completion_piece_gain``). The moves, taken at
+    the pieces' middles, are interpolated along the axis; the points are moved back by
+    theirs (so all pieces line up), the section is fitted once to all of them, and swept
+    moved by the move at each station: one closed solid that follows the element.
+    Returns the mesh and its parameters, or None and what :func:`_template_profiles`
+    gives for the whole element when no piece moves."""
     name = f"{class_name}_{instance}"
     count = int(np.ceil((stations[-1] - stations[0]) / config.design.completion_piece))
     edges = np.linspace(stations[0], stations[-1], count + 1)
@@ -331,7 +367,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
             sub = sth[piece_of == k, 1:]
             if len(sub) < config.fit.fit_min_points:
                 continue  # too few points to move it: it stays with the whole
-            piece = register_anchor(template, sub, whole.anchor, config)
+            piece = register_anchor(template, sub, whole.anchor, config, sample=config.design.completion_piece_sample)
             # a piece moves only where that fits its points clearly better: a piece seen
             # on one face alone fits many places about as well
             if piece.shift > 2 * config.design.completion_resolution and \
@@ -342,9 +378,10 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     if moves is None or not moves.any():
         profiles, source, completion = _template_profiles(sth, template, hint.anchor, config, name)
         return None, (profiles, source, completion)
+    move_at = _moves_along(edges, moves)
     reference = np.asarray(whole.anchor)
     straight = sth.copy()
-    straight[:, 1:] -= moves[piece_of]
+    straight[:, 1:] -= move_at(sth[:, 0])
     profiles, source, completion = _template_profiles(straight, template, (float(reference[0]), float(reference[1])),
                                                       config, name)
     if profiles is None:
@@ -352,20 +389,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     completion["pieces"] = [{"stations": [round(float(a), 2), round(float(b), 2)],
                              "move": [round(float(v), 3) for v in move]}
                             for a, b, move in zip(edges[:-1], edges[1:], moves)]
-    solids, centre = [], None
-    for k, (a, b) in enumerate(zip(edges[:-1], edges[1:])):
-        inside = stations[(stations > a) & (stations < b)]
-        piece = np.concatenate([[a - config.design.completion_overlap * (k > 0)], inside,
-                                [b + config.design.completion_overlap * (k < count - 1)]])
-        moved = [Profile(p.outer + moves[k], tuple(h + moves[k] for h in p.holes)) for p in profiles]
-        mesh = sweep_mesh(moved, axis, piece, class_name, instance)
-        centre = mesh.vertices.mean(axis=0) if centre is None else centre
-        solids.append(to_manifold(ElementMesh(mesh.vertices - centre, mesh.faces, class_name, instance)))
-    union = manifold3d.Manifold.batch_boolean(solids, manifold3d.OpType.Add)
-    vertices, faces = manifold_to_arrays(union)
-    mesh = ElementMesh(vertices + centre, faces, class_name, instance)
-    if not is_watertight(mesh):  # the pieces met at an edge: one registration for the whole
-        return None, _template_profiles(sth, template, hint.anchor, config, name)
+    mesh = sweep_mesh(profiles, axis, stations, class_name, instance, shifts=move_at(stations))
     params = {
         "profile": f"{source}; in {count} pieces of {edges[1] - edges[0]:.1f} m, each moved onto its points",
         "template": {"name": template.name, "from": hint.source},

@@ -332,9 +332,11 @@ def sweep_stations(station_range: tuple[float, float], step: float, matched: np.
 
 
 def sweep_mesh(
-    profiles: list[Profile], axis: AxisFrame, stations: np.ndarray, class_name: str, instance: int
+    profiles: list[Profile], axis: AxisFrame, stations: np.ndarray, class_name: str, instance: int,
+    shifts: np.ndarray | None = None,
 ) -> ElementMesh:
-    """The union of every profile swept along ``axis`` through ``stations``; closed."""
+    """The union of every profile swept along ``axis`` through ``stations``, moved by
+    ``shifts`` (S, 2) (t, h) metres at each station (None = not moved); closed."""
     import manifold3d
 
     if not profiles:
@@ -342,7 +344,7 @@ def sweep_mesh(
     parts = []
     centre = None
     for profile in profiles:
-        vertices, faces = sweep_profile(axis, profile.outer, list(profile.holes), stations)
+        vertices, faces = sweep_profile(axis, profile.outer, list(profile.holes), stations, shifts=shifts)
         centre = vertices.mean(axis=0) if centre is None else centre
         data = manifold3d.Mesh64(
             vert_properties=np.ascontiguousarray(vertices - centre),

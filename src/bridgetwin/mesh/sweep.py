@@ -79,6 +79,7 @@ def sweep_profile(
     holes: list[np.ndarray] | None,
     stations: np.ndarray,
     config: SweepConfig = SweepConfig(),
+    shifts: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sweep a profile polygon with voids along the axis; a closed, outward mesh.
 
@@ -87,6 +88,8 @@ def sweep_profile(
     outer : (P, 2) float64, (t, h) metres, the outline; any orientation
     holes : list of (Q, 2) float64, (t, h) metres, voids strictly inside ``outer``
     stations : (S,) float64, metres, strictly increasing, S >= 2; the ends get caps
+    shifts : (S, 2) float64, (t, h) metres the profile is moved by at each station (an
+        element that runs a few centimetres off the axis here and there); None = none
     Returns vertices (V, 3) float64 in the project CRS and faces (F, 3) int64,
     counter-clockwise seen from outside (positive volume), watertight.
     """
@@ -97,8 +100,12 @@ def sweep_profile(
     rings += [_clean_ring(hole, f"hole {k + 1}", False, config) for k, hole in enumerate(holes or [])]
     profile = np.concatenate(rings)
     n = len(profile)
+    moved = np.zeros((len(stations), 2)) if shifts is None else np.asarray(shifts, dtype=np.float64)
+    if moved.shape != (len(stations), 2) or not np.isfinite(moved).all():
+        raise ParameterError(f"sweep: shifts must be a finite ({len(stations)}, 2) array, got {moved.shape}")
     sth = np.column_stack(
-        [np.repeat(stations, n), np.tile(profile[:, 0], len(stations)), np.tile(profile[:, 1], len(stations))]
+        [np.repeat(stations, n), np.tile(profile[:, 0], len(stations)) + np.repeat(moved[:, 0], n),
+         np.tile(profile[:, 1], len(stations)) + np.repeat(moved[:, 1], n)]
     )
     vertices = frame.from_sth(sth)
 
