@@ -188,6 +188,10 @@ class PartitionConfig:
     flat_share : when more than this share of the points lies in flat cells, the cross
         cells are coarsened (the opposite faces were not seen) and the hulls redone;
         across first, then along
+    pinch_overlaps : a union of cell hulls that touches itself at a vertex or an edge
+        (two hulls meeting there, not overlapping: no closed shell) is made again with
+        ``overlap_spacings`` these times larger, in turn, before it falls back to the
+        convex hull (which filled in a hammerhead pier's sides, +60 % volume)
     partition_sample : an instance with more points is partitioned from this many of
         them (a seeded random subset; 0 = all): a pier of 200 000 points took 12 s;
         a demo pier of 57 000 points: 4.2 s, -0.7 % volume above ground; from 30 000:
@@ -197,6 +201,7 @@ class PartitionConfig:
     cells: tuple[int, int, int] | None = _low(None, 1)
     overlap: float | None = _low(None, high=MAX_OVERLAP)
     overlap_spacings: float = _low(2.5)
+    pinch_overlaps: tuple[float, ...] = _above((1.5, 2.0))
     min_cell_spacings: float = _low(8.0)
     along_share: float = _above(1.0)
     max_along_cell: float = _above(1.0)

@@ -8,7 +8,7 @@ points, all on a plane, NaN coordinates, parameters that leave no cell) gets a
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -466,6 +466,14 @@ def mesh_instance(
                 part = xyz[np.random.default_rng(0).choice(len(xyz), config.partition.partition_sample, replace=False)]
             frame = element_frame(part, class_name, axis, AXIS_CLASSES) if len(part) else None
             mesh, p = partition_mesh(part, frame, class_name, instance, config)
+            first = p.overlap
+            for grow in config.partition.pinch_overlaps:
+                if is_watertight(mesh):
+                    break
+                spacings = grow * config.partition.overlap_spacings
+                mesh, p = partition_mesh(part, frame, class_name, instance,
+                                         replace(config, partition=replace(config.partition, overlap_spacings=spacings)))
+                params["pinch"] = f"the union touched itself with cells overlapping {first:.3f} m; made with {p.overlap:.3f} m"
             params = {**params, "frame": frame.kind, **p.to_dict()}
         elif chosen not in ("sweep", "design"):
             check_instance_points(xyz, f"{class_name}_{instance}")
