@@ -96,3 +96,20 @@ def test_a_pipe_swaying_off_the_axis_is_swept_along_its_points(rng):
     pick = xyz[rng.choice(len(xyz), 5000, replace=False)]
     assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.01
     assert mesh_volume(result.mesh) == pytest.approx(np.pi * 0.01 * 60.0, rel=0.03)
+
+
+def test_a_pipe_with_its_design_section_keeps_the_design_radius(rng):
+    """A 0.1 m pipe whose scanned arc comes out 3 mm wider (noise and a scan's bias): a
+    template that carries the design section keeps the design's radius, one without it
+    the fitted radius."""
+    from dataclasses import replace
+
+    axis = straight_axis()
+    points = pipe_points(rng, axis, radius=0.103)
+    ring = circle_profile(np.array([0.45, -0.45]), 0.1, 64).outer  # (right, up) from the top-left corner
+    designed = replace(pipe_template(), section=((ring,),))
+    exact = mesh_instance(points, "drain_pipe", 1, "sweep", axis, SweepHint(template=designed))
+    fitted = mesh_instance(points, "drain_pipe", 1, "sweep", axis, SweepHint(template=pipe_template()))
+    assert "design's radius" in exact.params["profile"]
+    assert mesh_volume(exact.mesh) == pytest.approx(np.pi * 0.01 * 20.0, rel=0.01)
+    assert mesh_volume(fitted.mesh) == pytest.approx(np.pi * 0.103**2 * 20.0, rel=0.01)

@@ -445,6 +445,9 @@ class CircleConfig:
         multiples of the template disk's radius (masks are drawn grown)
     circle_vertices : corners of the polygon swept for a circle (of the circle's area);
         such a mesh is not simplified afterwards
+    design_radius_share : a template with the design section of a pipe keeps the
+        design's radius when the fitted one lies within this share of it: scanner noise
+        moves a fitted 0.1 m radius by 2 mm, its section's area by 4 %
     """
 
     disk_min_pixels: int = _low(4)
@@ -457,6 +460,7 @@ class CircleConfig:
     circle_min_scale: float = _low(0.2)
     circle_max_scale: float = _low(1.5)
     circle_vertices: int = _low(32, 3)
+    design_radius_share: float = _share(0.1)
 
 
 @dataclass(frozen=True)

@@ -150,7 +150,15 @@ def _circle_profiles(sth: np.ndarray, template: Template, anchor, config: MeshCo
         f"circle fitted to {int(circle.inliers.sum())} points near template {template.name} "
         f"(radius {circle.radius:.3f} m, rms {circle.rms:.4f} m)"
     )
-    return [circle_profile(circle.centre, circle.radius, config.circle.circle_vertices)], circle.inliers, source
+    radius = circle.radius
+    if template.section is not None:  # the exact section: its radius, unless the points show another
+        import shapely
+
+        design = float(np.sqrt(sum(shapely.Polygon(rings[0], rings[1:]).area for rings in template.section) / np.pi))
+        if abs(radius - design) <= config.circle.design_radius_share * design:
+            radius = design
+            source += f"; the design's radius {design:.3f} m"
+    return [circle_profile(circle.centre, radius, config.circle.circle_vertices)], circle.inliers, source
 
 
 def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, float], config: MeshConfig):
