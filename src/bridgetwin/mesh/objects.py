@@ -182,7 +182,7 @@ def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, 
             fit = fit_circle(sth[piece_of == k, 1:], centre, radius, config)
         except MeshError:
             continue
-        if np.hypot(*(fit.centre - centre)) > 2 * config.design.completion_resolution:
+        if np.hypot(*(fit.centre - centre)) > config.design.completion_resolution:
             moves[k] = fit.centre - centre
     if not moves.any():
         return None
@@ -320,7 +320,7 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
             lo, hi = np.quantile(sth[inliers, 0], [0.0, 1.0])
             # the design says it is round: the unseen back is the fitted circle's
             completion = {"template": template.name, "status": "design", "shape": "circle fitted to the points"}
-            shifts = _circle_moves(sth[inliers], profiles[0], (lo, hi), config)
+            shifts = _circle_moves(sth, profiles[0], (lo, hi), config)  # the inliers of one circle miss where it wanders
         else:
             completion = {"template": template.name, "status": "points only", "reason": source}
     elif template is not None and class_name not in POINT_PROFILE_CLASSES:
@@ -378,7 +378,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
             piece = register_anchor(template, sub, whole.anchor, config, sample=config.design.completion_piece_sample)
             # a piece moves only where that fits its points clearly better: a piece seen
             # on one face alone fits many places about as well
-            if piece.shift > 2 * config.design.completion_resolution and \
+            if piece.shift > config.design.completion_resolution and \
                     piece.score < (1 - config.design.completion_piece_gain) * piece.unmoved:
                 moves[k] = np.subtract(piece.anchor, whole.anchor)
     except MeshError:
