@@ -109,6 +109,19 @@ def test_a_wall_standing_lowest_in_its_slice_is_matched_at_its_own_station():
     assert got[cloud.label == 5].mean() > 0.5
 
 
+def test_a_thin_wall_standing_lowest_in_its_slice_is_matched_along_its_length():
+    """The wing walls are thin (a face a pixel wide in every section) and scanned down
+    to h = -3, the slice's lowest point. Their templates end a blank row below them, so
+    matching does not ask for points going on below a wall that stands in the ground."""
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _abutment()
+    walls = [t for t in derive_templates(cloud, axis, 17.0, DeriveConfig()) if t.class_name == "wing_wall"]
+    assert walls and all(not w.mask[-1].any() and w.mask[-2].any() for w in walls)
+    result = segment_cloud(cloud, walls, axis, SegmentConfig(match=MatchConfig(uncertain="accept")))
+    got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "wing_wall"
+    assert got[cloud.label == 3].mean() > 0.8
 
 
 def test_a_wall_lowest_in_the_whole_cloud_fits_its_sections_though_its_window_reaches_below_it():

@@ -354,15 +354,17 @@ def _element_templates(sth: np.ndarray, label: np.ndarray, class_id: int, name: 
         c_lo = max(cols.min() - margin, int(np.floor((t.min() - t0) / px)))
         c_hi = min(cols.max() + margin, int(np.floor((t.max() - t0) / px)))
         r_lo = max(rows.min() - margin, int(np.floor((h0 - h.max()) / px)))
-        r_hi = min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + (config.below if standing else 0))
+        # one blank row below the element even where it is the slice's lowest point: an
+        # element running out of its window's bottom is matched only where points go on
+        # below it (a pier head into its shaft), which a wall standing in the ground,
+        # scanned down to the ground line, never has (a wing wall's outer face)
+        r_hi = max(min(rows.max() + margin, int(np.floor((h0 - h.min()) / px)) + (config.below if standing else 0)),
+                   rows.max() + 1)
         large = not is_small(_in_window(group, r_lo, c_lo, r_hi, c_hi))
         if large:
             # its context below is dropped (:func:`_context_above`): blank rows there would
             # tell matching that nothing lies below the element (the abutment under a back
-            # wall, the pier under a deck). One blank row stays, even under the slice's
-            # lowest point: an element running out of its window's bottom is matched only
-            # where points go on below it (a pier head into its shaft), and a wall standing
-            # in the ground, the lowest thing in its slice, would match nowhere
+            # wall, the pier under a deck); the one blank row stays
             r_hi = rows.max() + 1 + (config.below if standing else 0)
         wt0 = t0 + c_lo * px
         wh0 = h0 - r_lo * px
