@@ -173,9 +173,8 @@ def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, 
         return None
     centre = circle.outer.mean(axis=0)
     radius = float(np.mean(np.linalg.norm(circle.outer - centre, axis=1)))
-    count = int(np.ceil((hi - lo) / config.design.completion_piece))
-    edges = np.linspace(lo, hi, count + 1)
-    piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
+    edges, piece_of = _pieces(sth[:, 0], lo, hi, config)
+    count = len(edges) - 1
     moves = np.zeros((count, 2))
     for k in range(count):
         try:
@@ -187,6 +186,14 @@ def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, 
     if not moves.any():
         return None
     return _moves_along(edges, moves)
+
+
+def _pieces(s: np.ndarray, lo: float, hi: float, config: MeshConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Pieces of about ``completion_piece`` metres from station ``lo`` to ``hi``: their
+    (K + 1,) edges, and the piece (N,) of each station ``s`` (clipped to the first and last)."""
+    count = int(np.ceil((hi - lo) / config.design.completion_piece))
+    edges = np.linspace(lo, hi, count + 1)
+    return edges, np.clip(np.searchsorted(edges, s) - 1, 0, count - 1)
 
 
 def _moves_along(edges: np.ndarray, moves: np.ndarray):
@@ -365,9 +372,8 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     Returns the mesh and its parameters, or None and what :func:`_template_profiles`
     gives for the whole element when no piece moves."""
     name = f"{class_name}_{instance}"
-    count = int(np.ceil((stations[-1] - stations[0]) / config.design.completion_piece))
-    edges = np.linspace(stations[0], stations[-1], count + 1)
-    piece_of = np.clip(np.searchsorted(edges, sth[:, 0]) - 1, 0, count - 1)
+    edges, piece_of = _pieces(sth[:, 0], stations[0], stations[-1], config)
+    count = len(edges) - 1
     try:
         whole = register_anchor(template, sth[:, 1:], hint.anchor, config)
         moves = np.zeros((count, 2))

@@ -138,6 +138,11 @@ class _Window:
     h0: float
     shape: tuple[int, int]
 
+    def centres(self, pixel: float) -> tuple[np.ndarray, np.ndarray]:
+        """(t, h) metres of every pixel's centre, each (H * W,), row by row."""
+        rows, cols = np.indices(self.shape)
+        return self.t0 + (cols.ravel() + 0.5) * pixel, self.h0 - (rows.ravel() + 0.5) * pixel
+
 
 def _window(t_min, t_max, h_min, h_max, pixel: float) -> _Window:
     eps = 1e-6  # window edges snap to whole pixels despite rounding of the margins
@@ -175,9 +180,7 @@ def _filled_mask(frame, section, element: ElementMesh, window: _Window, pixel, c
     """Pixels whose centre lies inside ``element`` or on its outline, dilated."""
     import trimesh
 
-    rows, cols = np.indices(window.shape)
-    t = window.t0 + (cols.ravel() + 0.5) * pixel
-    h = window.h0 - (rows.ravel() + 0.5) * pixel
+    t, h = window.centres(pixel)
     xyz = frame.from_sth(np.column_stack([np.full(t.size, section.station), t, h]))
     origin = element.vertices.mean(axis=0)
     local = trimesh.Trimesh(element.vertices - origin, element.faces, process=False)
@@ -617,10 +620,7 @@ def _area_mask(area, window: _Window, pixel: float) -> np.ndarray:
     """(H, W) bool: where a pixel's centre lies inside ``area`` (a shapely polygon in (t, h))."""
     import shapely
 
-    rows, cols = np.indices(window.shape)
-    t = window.t0 + (cols.ravel() + 0.5) * pixel
-    h = window.h0 - (rows.ravel() + 0.5) * pixel
-    return shapely.contains_xy(area, t, h).reshape(window.shape)
+    return shapely.contains_xy(area, *window.centres(pixel)).reshape(window.shape)
 
 
 def design_templates(
