@@ -223,6 +223,30 @@ def test_a_ctrl_c_inside_an_import_is_raised_once_the_import_is_done(tmp_path):
     assert done.stdout.splitlines() == ["interrupted after the import True"], done.stderr
 
 
+WHILE_A_THREAD_IS_JOINED = """
+import os, signal, threading, time
+from bridgetwin.cli import _watch_interrupts
+_watch_interrupts()
+done = []
+worker = threading.Thread(target=lambda: (time.sleep(1.0), done.append(True)), daemon=True)
+worker.start()
+threading.Timer(0.2, os.kill, (os.getpid(), signal.SIGINT)).start()
+try:  # as scipy's KD-tree query waits for its worker threads
+    worker.join()
+    time.sleep(5)
+except KeyboardInterrupt:
+    print("interrupted after the worker ended", bool(done))
+"""
+
+
+def test_a_ctrl_c_while_a_worker_thread_is_joined_is_raised_once_it_has_ended():
+    # unwinding while scipy's query threads still ran freed their arrays under them: a
+    # segmentation fault instead of exit code 130
+    done = subprocess.run([sys.executable, "-c", WHILE_A_THREAD_IS_JOINED], capture_output=True, text=True,
+                          env={**ENV, "PYTHONPATH": str(SRC)}, timeout=60)
+    assert done.stdout.splitlines() == ["interrupted after the worker ended True"], done.stderr
+
+
 def test_an_error_after_ctrl_c_still_exits_130(monkeypatch, capsys):
     # a library that catches the KeyboardInterrupt and then fails otherwise (a module left
     # half imported): the run was interrupted, and says so in one line

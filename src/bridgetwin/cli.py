@@ -975,6 +975,18 @@ def _inside_import(frame) -> bool:
     return False
 
 
+def _starting_or_joining_a_thread(frame) -> bool:
+    """Whether ``frame`` runs inside ``threading.Thread.start`` or ``join``."""
+    import threading
+
+    codes = (threading.Thread.start.__code__, threading.Thread.join.__code__)
+    while frame is not None:
+        if frame.f_code in codes:
+            return True
+        frame = frame.f_back
+    return False
+
+
 def _watch_interrupts() -> list[int]:
     """Install a Ctrl-C handler that raises KeyboardInterrupt as Python's does and also
     records the press in the returned list (left empty outside the main thread).
@@ -982,7 +994,11 @@ def _watch_interrupts() -> list[int]:
     A press that lands inside an import is raised 50 ms later, once the import is done: an
     import cut short leaves half-initialised extension modules behind, and libraries that
     import optional modules under ``except BaseException`` (trimesh) went on with them, to
-    a traceback or a segmentation fault instead of exit code 130."""
+    a traceback or a segmentation fault instead of exit code 130. So is a press that lands
+    while the main thread starts another thread or waits for one to end: scipy's KD-tree
+    queries with ``workers`` start and join their threads so, and unwinding before they
+    ended freed the query's arrays under them (a segmentation fault in 1 of 50 runs of the
+    Ctrl-C test under load)."""
     import signal
     import threading
 
@@ -990,7 +1006,7 @@ def _watch_interrupts() -> list[int]:
 
     def on_interrupt(signum, frame):
         pressed.append(signum)
-        if _inside_import(frame):
+        if _inside_import(frame) or _starting_or_joining_a_thread(frame):
             again = threading.Timer(0.05, os.kill, (os.getpid(), signum))
             again.daemon = True
             again.start()
