@@ -70,6 +70,26 @@ def test_a_wall_continues_down_to_the_ground_below_every_mask():
     assert (won.label[9:11, 3] == 2).all()  # a mask there, of a lower score, wins
 
 
+
+def test_a_pier_drawn_at_a_shorter_pier_goes_on_down_from_its_foot_to_the_ground():
+    """The template ends at a 4 m pier's foot, two blank rows above its window's edge; on a
+    taller pier the shaft (two faces) goes on down to the ground line at row 30."""
+    image = np.zeros((32, 12), np.uint8)
+    image[2:30, 3] = image[2:30, 8] = 255
+    image[2, 3:9] = image[30, :] = 255
+    image[18:20, 3] = 0  # a strip hidden from the scanners, two pixels: bridged
+    mask = np.zeros((12, 8), bool)
+    mask[0:10, 1:7] = True  # rows 10-11 of the window are blank below the foot
+    pier = _claim("pier", 0.9, 2, 2, mask)
+    standing = claim_image(image.shape, [pier], IDS, 0, image, standing=frozenset({"pier"}))
+    shaft = standing.part == PARTS.index(Part.CONTINUATION)
+    faces = image[12:30] > 0
+    assert (standing.label[12:30][faces] == 2).all() and faces.sum() == 34
+    assert shaft[12:30, 8].all() and not shaft[12:, 4:8].any()  # only down the faces
+    assert standing.label[31, 3] == 0  # nothing below the ground line
+    alone = claim_image(image.shape, [pier], IDS, 0, image)
+    assert (alone.label[12:30, 3] == 0).all()  # without: the template's foot ends it
+
 def test_matches_are_lent_to_neighbours_without_their_template_and_not_at_reach_zero():
     mask = _square(6)
     pier = Match("cross", 1, "pier", "pier", 0.7, 0, 0, mask, 0.0, 1.0, "accepted")

@@ -291,6 +291,11 @@ class ClaimConfig:
         (its own size) took the pier top under it. Not every template that is small in
         its window: a wing wall is a thin strip in each section, and its face between two
         sections' masks is what growing is for
+    standing_classes : classes that stand on the ground, the ontology's bt:onGround
+        "vertical" ones by default (piers): in a cross-section, a match of one goes on down
+        from its mask's foot through the occupied pixels below it, not only from its
+        window's bottom edge: a pier template drawn at a pier 4 m tall ends at that pier's
+        foot, and on a 9 m pier it labeled the top 5 m only
     """
 
     mask_dilation: float = _length(0.10)
@@ -301,6 +306,7 @@ class ClaimConfig:
     grow_reach: float | None = _length(0.25, above=0.0)
     grow_steps: int = bounded(4, low=1, high=100)
     still_classes: tuple[str, ...] = _classes(lambda kinds: kinds.small)
+    standing_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground & kinds.vertical)
 
 
 @dataclass(frozen=True)

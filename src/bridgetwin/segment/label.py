@@ -149,7 +149,7 @@ def lend(by_section: dict[int, list[Match]], count: int, reach: int, small: bool
     return out
 
 
-def continuation(image: np.ndarray, match: Match, gap: int = 2) -> np.ndarray:
+def continuation(image: np.ndarray, match: Match, gap: int = 2, from_foot: bool = False) -> np.ndarray:
     """(H, W) bool: occupied pixels straight below a match's window that continue its
     element down to the ground (a pier shaft below a pier-head template).
 
@@ -157,30 +157,34 @@ def continuation(image: np.ndarray, match: Match, gap: int = 2) -> np.ndarray:
     the section is occupied there, the run of occupied pixels (gaps up to ``gap`` pixels
     bridged) leading away from the window is taken; growth is vertical only, so it never
     spreads along the ground. image : (H, W) uint8 section image.
+
+    from_foot : the run starts at the mask's lowest pixel in every column, wherever that
+    lies in the window: an element that stands on the ground (a pier) goes on down where
+    its template ended at a shorter one's foot.
     """
     out = np.zeros(image.shape, dtype=bool)
-    h, _ = match.mask.shape
+    h, w = match.mask.shape
     occupied = image > 0
     height, width = image.shape
-    for edge in (h - 1,):  # downwards only: piers and walls stand on the ground
-        seed_row = match.row + edge
-        if not 0 <= seed_row < height:
-            continue
-        cols = np.flatnonzero(match.mask[edge]) + match.col
-        cols = cols[(cols >= 0) & (cols < width)]
-        cols = cols[occupied[seed_row, cols]]
-        if len(cols) == 0:
-            continue
-        band = occupied[seed_row + 1 :, cols] if edge == h - 1 else occupied[:seed_row, cols][::-1]
-        if band.shape[0] == 0:
-            continue
+    if from_foot:
+        inside = match.mask.any(axis=0)
+        foot = h - 1 - np.argmax(match.mask[::-1], axis=0)
+    else:
+        inside = match.mask[h - 1]
+        foot = np.full(w, h - 1)
+    cols = np.flatnonzero(inside)
+    rows = foot[cols] + match.row
+    cols = cols + match.col
+    keep = (cols >= 0) & (cols < width) & (rows >= 0) & (rows < height - 1)
+    cols, rows = cols[keep], rows[keep]
+    keep = occupied[rows, cols]
+    cols, rows = cols[keep], rows[keep]
+    for start in np.unique(rows):  # the columns whose foot lies in one row, together
+        at = cols[rows == start]
+        band = occupied[start + 1 :, at]
         bridged = cv2.morphologyEx(band.astype(np.uint8), cv2.MORPH_CLOSE, np.ones((gap + 1, 1), np.uint8)) > 0
         bridged[0] |= band[0]
-        run = np.cumprod(bridged, axis=0).astype(bool) & band
-        if edge == h - 1:
-            out[seed_row + 1 :, cols] = run
-        else:
-            out[:seed_row, cols] = run[::-1]
+        out[start + 1 :, at] = np.cumprod(bridged, axis=0).astype(bool) & band
     return out
 
 
@@ -239,7 +243,7 @@ def _wins(tier: int, score: float, area: float, held_tier: np.ndarray, held_scor
 
 def claim_image(
     shape: tuple[int, int], claims: list[Claim], class_ids: dict[str, int], dilation: int,
-    image: np.ndarray | None = None, tie_margin: float = 0.0,
+    image: np.ndarray | None = None, tie_margin: float = 0.0, standing: frozenset[str] = frozenset(),
 ) -> PixelClaims:
     """Per-pixel winner of one section's claims, by :data:`PIXEL_PRECEDENCE`: each claim
     claims its match's mask (:attr:`Part.MASK`), that mask grown by ``dilation`` pixels
@@ -251,6 +255,8 @@ def claim_image(
     tie_margin : where two masks of one tier claim a pixel, the smaller mask gets this much
     added to its score against the larger one, whatever else the section holds; 0 = the
     higher score wins.
+    standing : classes whose continuation starts at their mask's foot
+    (``continuation(from_foot=True)``), wherever it lies in the window.
     """
     none = len(PIXEL_PRECEDENCE)
     tier = np.full(shape, none, dtype=np.int8)
@@ -287,7 +293,8 @@ def claim_image(
             take(layer[lr0 - r0 : lr1 - r0, lc0 - c0 : lc1 - c0], (slice(lr0, lr1), slice(lc0, lc1)),
                  index, claim, kind, size)
         if image is not None:
-            take(continuation(image, match), (slice(None), slice(None)), index, claim, Part.CONTINUATION, 0.0)
+            below = continuation(image, match, from_foot=match.class_name in standing)
+            take(below, (slice(None), slice(None)), index, claim, Part.CONTINUATION, 0.0)
     label = np.zeros(shape, dtype=np.uint8)
     score = np.full(shape, -1.0, dtype=np.float32)
     claimed = owner >= 0
@@ -332,14 +339,14 @@ class PointClaims:
 
 
 def claim_view(slicing: Slicing, claims: dict[int, list[Claim]], class_ids: dict[str, int], dilation: int,
-               tie_margin: float) -> ViewClaims:
+               tie_margin: float, standing: frozenset[str] = frozenset()) -> ViewClaims:
     """Pass 2: :func:`claim_image` in every section of ``slicing`` that ``claims`` (section
     -> claims, :func:`lend`) reach."""
     size = slicing.stack.shape
     out = ViewClaims(np.zeros(size, dtype=np.uint8), np.full(size, -1.0, dtype=np.float32),
                      np.full(size, -1, dtype=np.int8), np.zeros(size, dtype=bool), np.zeros(size, dtype=bool))
     for k, section_claims in claims.items():
-        won = claim_image(slicing.shape, section_claims, class_ids, dilation, slicing.stack[k], tie_margin)
+        won = claim_image(slicing.shape, section_claims, class_ids, dilation, slicing.stack[k], tie_margin, standing)
         out.label[k], out.score[k], out.source[k], out.large[k] = won.label, won.score, won.source, won.large
         out.ring[k] = won.part == PARTS.index(Part.RING)
     return out
@@ -429,7 +436,8 @@ def label_view(
     # an elevation mask is an element's side face: grown, it would only reach into the
     # faces around it (a pier head, a girder web) that the cross-sections label
     dilation = config.pixels(config.claim.mask_dilation) if slicing.view == "cross" else 0
-    view = claim_view(slicing, claims, class_ids, dilation, config.claim.tie_margin)
+    standing = frozenset(config.claim.standing_classes) if slicing.view == "cross" else frozenset()
+    view = claim_view(slicing, claims, class_ids, dilation, config.claim.tie_margin, standing)
     flat = slicing.flat_index()
     points = point_claims(view, flat)
     label = points.label.copy()
