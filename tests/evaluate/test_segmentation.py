@@ -37,6 +37,20 @@ def test_a_perfect_labeling_scores_a_full_success_and_an_miou_of_one(rng):
     assert "mIoU" in format_report(report)
 
 
+def test_a_searched_class_the_scan_hardly_holds_and_the_labels_leave_out_has_no_iou(rng):
+    """An approach slab buried under the road: its template is searched, one truth point
+    of it lies in the cloud, and no point is labeled so; that is right, and no IoU of 0."""
+    section, true, instance = planted(rng)
+    true[0] = 3  # one point of the buried slab
+    truth_classes = {**TRUTH_CLASSES, 3: "approach_slab"}
+    searched = ["box_girder", "pier", "approach_slab"]
+    report = evaluate_segmentation(section, to_pred(true), PRED_CLASSES, instance, true, truth_classes, instance, searched)
+    assert "approach_slab" not in report.iou and report.miou == 1.0
+    true[:40] = 3  # seen: 40 points of it, none labeled
+    report = evaluate_segmentation(section, to_pred(true), PRED_CLASSES, instance, true, truth_classes, instance, searched)
+    assert report.iou["approach_slab"] == 0.0 and report.miou < 0.7
+
+
 def test_a_missed_pier_is_a_false_negative_and_ground_called_pier_a_false_positive(rng):
     section, true, instance = planted(rng)
     pred = to_pred(true)

@@ -18,7 +18,10 @@ number their classes differently):
   matched). **FN**: present but not found.
 - **Success rate** = (TP + TN) / operations; failure = (FP + FN) / operations.
 - **IoU** of class ``c`` = |labeled c and truly c| / |labeled c or truly c| over all
-  points; **mIoU** = mean IoU over the searched classes.
+  points; **mIoU** = mean IoU over the searched classes. A class that neither the truth
+  nor the labels hold ``min_points`` times (the two together) has no IoU and is not in
+  the mean: a template of an approach slab buried under the road, with one true point
+  and none labeled, counted as 0 (and with no true point as 1).
 - **Instances** of class ``c``: found = distinct instance numbers > 0 among points
   labeled ``c``; true = distinct truth instances of ``c`` with at least ``min_points``
   points.
@@ -131,7 +134,8 @@ def evaluate_segmentation(
     for j, name in enumerate(names):
         p, t = pred == j, true == j
         union = int((p | t).sum())
-        iou[name] = float((p & t).sum() / union) if union else 1.0
+        if union >= config.min_points:
+            iou[name] = float((p & t).sum() / union)
         per_class[name] = {
             "tp": int(tp[:, j].sum()), "tn": int(tn[:, j].sum()),
             "fp": int(fp[:, j].sum()), "fn": int(fn[:, j].sum()),
@@ -153,7 +157,7 @@ def evaluate_segmentation(
         fn=total_fn,
         success_rate=(total_tp + total_tn) / operations if operations else 0.0,
         iou=iou,
-        miou=float(np.mean(list(iou.values()))),
+        miou=float(np.mean(list(iou.values()))) if iou else 0.0,
         instances=instances,
         per_class=per_class,
     )
