@@ -52,17 +52,32 @@ def shell_is_closed(vertices: np.ndarray, faces: np.ndarray) -> bool:
 
     vertices : (V, 3) float64; faces : (F, 3) int64, zero-based
     """
-    _, points = np.unique(vertices, axis=0, return_inverse=True)
-    tri = points.reshape(-1)[faces]
+    points, count = _coordinate_ids(vertices)
+    tri = points[faces]
     if ((tri[:, 0] == tri[:, 1]) | (tri[:, 1] == tri[:, 2]) | (tri[:, 2] == tri[:, 0])).any():
         return False
-    directed = np.concatenate([tri[:, [0, 1]], tri[:, [1, 2]], tri[:, [2, 0]]])
-    _, directed_counts = np.unique(directed, axis=0, return_counts=True)
-    if (directed_counts != 1).any():
+    start = np.concatenate([tri[:, 0], tri[:, 1], tri[:, 2]])
+    end = np.concatenate([tri[:, 1], tri[:, 2], tri[:, 0]])
+    directed = np.sort(start * count + end)
+    if (directed[1:] == directed[:-1]).any():
         return False
-    _, counts = np.unique(np.sort(directed, axis=1), axis=0, return_counts=True)
+    _, counts = np.unique(np.minimum(start, end) * count + np.maximum(start, end), return_counts=True)
     return bool((counts == 2).all())
 
+
+def _coordinate_ids(vertices: np.ndarray) -> tuple[np.ndarray, int]:
+    """(V,) int64 one id per distinct coordinate triple, and how many there are. One
+    lexicographic sort: ``np.unique(axis=0)`` on the rows took 4 of curved-350's 30 s of
+    meshing."""
+    if len(vertices) == 0:
+        return np.zeros(0, dtype=np.int64), 0
+    order = np.lexsort(vertices.T[::-1])
+    ordered = vertices[order]
+    new = np.ones(len(vertices), dtype=bool)
+    new[1:] = (ordered[1:] != ordered[:-1]).any(axis=1)
+    ids = np.empty(len(vertices), dtype=np.int64)
+    ids[order] = np.cumsum(new) - 1
+    return ids, int(new.sum())
 
 
 def mesh_volume(mesh: ElementMesh) -> float | None:
