@@ -139,3 +139,46 @@ def test_a_wall_lowest_in_the_whole_cloud_fits_its_sections_though_its_window_re
     half = Template(seat.image, seat.mask, "abutment", 2 * seat.pixel_size)  # at twice the pixel size
     assert fits_somewhere(variants(half, seat.pixel_size, config), (2 * h - 2, 2 * w))
     assert not fits_somewhere(variants(half, seat.pixel_size, config), (2 * h - 4, 2 * w))
+
+
+def _skewed_abutment(degrees: float) -> tuple[PointCloud, Alignment]:
+    """:func:`_abutment` square to its axis, then sheared as a skewed bridge is (s += t
+    tan skew), on an axis that starts 10 m behind it."""
+    square, _ = _abutment(skew=0.0)
+    sth = np.column_stack([square.xyz[:, 0], -square.xyz[:, 1], square.xyz[:, 2]])
+    sth[:, 0] += np.tan(np.radians(degrees)) * sth[:, 1]
+    cloud = PointCloud(np.column_stack([sth[:, 0], -sth[:, 1], sth[:, 2]]), label=square.label,
+                       classes=square.classes, source="skewed.laz")
+    return cloud, Alignment(np.array([[-10.0, 0.0, 0.0], [60.0, 0.0, 0.0]]))
+
+
+def test_the_skew_of_a_bridge_end_is_found_from_its_faces_across_the_axis():
+    from bridgetwin.axis.frame import axis_frame
+    from bridgetwin.segment.sections import estimate_skew
+
+    for degrees in (0.0, 15.0, -25.0):
+        cloud, axis = _skewed_abutment(degrees)
+        frame = axis_frame(axis)
+        skew = estimate_skew(frame.to_sth(cloud.xyz), (0.0, frame.length), SegmentConfig())
+        assert abs(skew.degrees[0] - degrees) <= 1.0, (degrees, skew)
+        assert skew.degrees[1] == 0.0  # nothing stands across the axis at the far end
+
+
+def test_a_skewed_abutment_is_cut_along_its_face_and_matched_whole():
+    """Cut square, the seat's front face (20 degrees off square, 9.6 m wide) lies in four
+    slices, a piece in each, and the template derived from one of them fits the others
+    only as uncertain; cut along the face, the template holds all of it and is accepted
+    where it stands."""
+    from bridgetwin.segment.config import MatchConfig, SectionConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _skewed_abutment(20.0)
+    recall = {}
+    for name, skew in (("skewed", None), ("square", (0.0, 0.0))):
+        seat = _template(derive_templates(cloud, axis, 12.2, DeriveConfig(skew_deg=skew)), "abutment")
+        config = SegmentConfig(section=SectionConfig(skew_deg=skew), match=MatchConfig(uncertain="reject"))
+        result = segment_cloud(cloud, [seat], axis, config)
+        got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "abutment"
+        recall[name] = got[cloud.label == 5].mean()
+        assert result.skew.degrees[0] == (20.0 if skew is None else 0.0)
+    assert recall["skewed"] > 0.8 and recall["square"] < 0.1, recall

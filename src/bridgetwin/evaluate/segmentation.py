@@ -205,7 +205,8 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
         matching = json.loads(matching_path.read_text())
         sections = matching["cross_sections"]
         searched = list(matching["classes"])
-    except (json.JSONDecodeError, KeyError, TypeError) as error:
+        skew = _skew_of(sections or {})
+    except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise InputFileError(f"{matching_path}: broken matching table ({error}); re-run `bridgetwin segment`") from None
     if not sections:
         raise InputFileError(f"{matching_path}: no cross-sections were matched; nothing to evaluate")
@@ -221,7 +222,7 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
             "give the cloud that was segmented"
         )
     frame = axis_frame(output.read_axis())
-    s = frame.to_sth(labeled.xyz)[:, 0]
+    s = skew.shear(frame.to_sth(labeled.xyz))[:, 0]
     section = np.clip(
         np.floor((s - sections["start"]) / sections["thickness"]).astype(np.int64), 0, sections["count"] - 1
     )
@@ -229,6 +230,16 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
         section, labeled.label, labeled.classes, labeled.instance,
         truth.label, truth.classes, truth.instance, searched + bridge_classes_of(truth, config), config,
     )
+
+
+def _skew_of(sections: dict):
+    """The sections' skew as ``matching.json`` records it (square in folders before it)."""
+    from bridgetwin.segment.sections import NO_SKEW, SectionSkew
+
+    skew = sections.get("skew")
+    if not skew:
+        return NO_SKEW
+    return SectionSkew(tuple(map(float, skew["stations"])), tuple(map(float, skew["degrees"])))
 
 
 def bridge_classes_of(truth, config: SegmentationEvalConfig = SegmentationEvalConfig()) -> list[str]:

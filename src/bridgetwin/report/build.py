@@ -124,10 +124,13 @@ def counts(matching: dict, evaluation: dict | None) -> dict[str, dict[str, Any]]
     matches = matching.get("matches", [])
     status = Counter((m["status"], m["kept"]) for m in matches)
     sections = matching.get("cross_sections", {}) or {}
+    skew = (sections.get("skew") or {}).get("degrees") or [0.0, 0.0]
+    turned = "" if not any(skew) else f", turned {skew[0]:g} and {skew[1]:g} degrees off square at the two ends"
     out = {
         "cross-sections cut": {
             "value": sections.get("count", 0),
-            "meaning": f"slices across the axis, {sections.get('thickness', 0)} m thick, from the first point to the last",
+            "meaning": f"slices across the axis, {sections.get('thickness', 0)} m thick, from the first point to the "
+                       f"last{turned}",
         },
         "template searches": {
             "value": matching.get("operations", 0),

@@ -65,6 +65,14 @@ class SectionConfig:
         bridge); None = every section
     deck_band : (half offset width, half height) in metres of the band around the axis
         whose points mark where the deck exists
+    skew_deg : (start, end) angle of the cross-sections to the axis normal at the two
+        ends of the axis, degrees (positive: the right side further along); None = each
+        end's estimated from its faces within ``skew_reach`` metres
+        (:func:`bridgetwin.segment.sections.estimate_skew`, which ``skew_levels``,
+        ``skew_max_deg``, ``skew_min_deg`` and ``skew_min_gain`` steer). A skewed
+        abutment cut square shows a piece of its face in each of several sections, and
+        its template, cut where the face was whole, matched none of them (box-column's
+        first abutment: best score 0.47)
     """
 
     pixel_size: float = _length(0.10, above=0.0)
@@ -78,6 +86,12 @@ class SectionConfig:
     max_template_pixels: int = bounded(1_000_000, low=1, high=2**40)
     extent_margin: float | None = _length(2.0)
     deck_band: tuple[float, float] = _length((3.0, 0.5))
+    skew_deg: tuple[float, float] | None = bounded(None, low=-60.0, high=60.0)
+    skew_reach: float = _length(25.0, above=0.0)
+    skew_levels: int = bounded(10, low=2, high=10_000)
+    skew_max_deg: float = bounded(45.0, low=0.0, high=60.0)
+    skew_min_deg: float = bounded(1.5, low=0.0, high=60.0)
+    skew_min_gain: float = bounded(1.5, low=1.0, high=1000.0)
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,9 @@ from bridgetwin.segment.match import (
     Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
 )
 from bridgetwin.segment.refine import drop_ground, ground_points, grow_labels, off_the_ground, span_ends, terrain_of
-from bridgetwin.segment.sections import Slicing, auto_thickness, cross_sections, longitudinal_sections
+from bridgetwin.segment.sections import (
+    NO_SKEW, SectionSkew, Slicing, auto_thickness, cross_sections, estimate_skew, longitudinal_sections,
+)
 
 
 @dataclass(frozen=True, eq=False)
@@ -33,7 +35,8 @@ class SegmentationResult:
 
     cloud : the input points with ``label`` (class id), ``instance`` and the class table
     alignment : the axis used (estimated or given)
-    sth : (N, 3) float64 station, offset, height of every point, metres
+    sth : (N, 3) float64 station, offset, height of every point, metres; the station is
+        where the point's cross-section meets the axis (``skew``)
     slicings : view -> :class:`Slicing` ("cross", and "longitudinal" when used)
     matches : every match with score >= t2, in section order
     kept : (len(matches),) bool, whether the match labels points (accepted, or uncertain
@@ -47,6 +50,7 @@ class SegmentationResult:
     templates : the templates used, in matching order
     operations : number of (section, template) matchings run
     timings : step -> seconds
+    skew : the angle of the cross-sections at the bridge's ends
     """
 
     cloud: PointCloud
@@ -62,6 +66,7 @@ class SegmentationResult:
     templates: tuple[Template, ...]
     operations: int
     timings: dict[str, float] = field(default_factory=dict)
+    skew: SectionSkew = NO_SKEW
 
     def mapping_image(self, view: str, section: int) -> np.ndarray:
         """(H, W, 3) uint8 BGR mapping image of one section (matched pixels in red)."""
@@ -312,6 +317,8 @@ def segment_cloud(
         check_axis_overlap(alignment, cloud.xyz, cloud.source)
     frame = axis_frame(alignment)
     sth = frame.to_sth(cloud.xyz)
+    skew = estimate_skew(sth, (float(frame.stations[0]), float(frame.stations[-1])), config)
+    sth = skew.shear(sth)
     templates = [anchored_in(template, frame) for template in templates]
     lap("axis")
 
@@ -400,5 +407,5 @@ def segment_cloud(
     labeled = cloud.with_labels(point_label, instance, classes)
     return SegmentationResult(
         labeled, alignment, sth, slicings, tuple(matches), kept, labels, point_score, point_source, infos,
-        tuple(templates), operations, timings,
+        tuple(templates), operations, timings, skew,
     )

@@ -1,7 +1,8 @@
 """Slice a cloud into sections along the axis and flatten each slice to an image.
 
 Cross-sections are contiguous slabs of station ``s`` (perpendicular to the local tangent,
-because ``s`` comes from the curved axis frame); together they hold every point exactly
+because ``s`` comes from the curved axis frame), turned at a skewed bridge's ends to the
+angle of its abutments (:func:`estimate_skew`); together they hold every point exactly
 once. Longitudinal sections are slabs of offset ``t`` around given offsets, unrolled along
 the axis: columns are stations. All images of one view share one pixel grid, so a point's
 pixel is (section, row, col) and ``flat = (section * H + row) * W + col``.
@@ -10,7 +11,7 @@ pixel is (section, row, col) and ``flat = (section * H + row) * W + col``.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Literal
+from typing import Literal, NamedTuple
 
 import numpy as np
 
@@ -56,6 +57,85 @@ class Slicing:
     def points_of(self, index: int) -> np.ndarray:
         """(M,) int64 indices of the points in slice ``index``."""
         return np.flatnonzero(self.section == index)
+
+
+class SectionSkew(NamedTuple):
+    """The angle of the cross-sections to the axis normal, degrees (positive: the right
+    side, offset t > 0, further along), ``degrees[0]`` up to ``stations[0]`` and
+    ``degrees[1]`` from ``stations[1]`` on, linear in between."""
+
+    stations: tuple[float, float]
+    degrees: tuple[float, float]
+
+    def shear(self, sth: np.ndarray) -> np.ndarray:
+        """(N, 3) ``sth`` with each station moved to where its skewed section meets the
+        axis: s - tan(angle) t. A section of one sheared station is a skewed plane."""
+        angle = np.interp(sth[:, 0], self.stations, self.degrees)
+        out = np.array(sth, dtype=np.float64, copy=True)
+        out[:, 0] -= np.tan(np.radians(angle)) * sth[:, 1]
+        return out
+
+
+NO_SKEW = SectionSkew((0.0, 1.0), (0.0, 0.0))
+
+
+def estimate_skew(sth: np.ndarray, span: tuple[float, float], config: SegmentConfig) -> SectionSkew:
+    """The skew of the bridge's ends: at each end of ``span`` (the axis's first and last
+    station), the angle that lines up the vertical faces within ``skew_reach`` of it.
+
+    A plan cell whose points stand on at least ``skew_levels`` levels of a pixel's height
+    is a face (an abutment's front, a back wall, a wing wall, a pier); a deck, seen on
+    top and below, stands on two or three. The angle whose sections gather those cells
+    into the fewest stations wins (the sum of squared cells per pixel of sheared
+    station, against the square sections), if it gathers them ``skew_min_gain`` times as
+    well and is ``skew_min_deg`` or more; else the end is square. Faces along the axis
+    (walls, parapets) are as spread at every angle and do not vote.
+    """
+    section = config.section
+    if section.skew_deg is not None:
+        return SectionSkew(span, (float(section.skew_deg[0]), float(section.skew_deg[1])))
+    reach = min(section.skew_reach, (span[1] - span[0]) / 2)
+    ends = (span[0] + reach, span[1] - reach)
+    degrees = tuple(
+        _end_skew(sth[near], config)
+        for near in (sth[:, 0] <= ends[0], sth[:, 0] >= ends[1])
+    )
+    return SectionSkew(ends if ends[1] > ends[0] else (ends[0], ends[0] + 1.0), degrees)
+
+
+def _end_skew(sth: np.ndarray, config: SegmentConfig) -> float:
+    section = config.section
+    cells = _face_cells(sth, section.pixel_size, section.skew_levels)
+    if len(cells) < section.skew_levels:
+        return 0.0
+    angles = np.arange(-section.skew_max_deg, section.skew_max_deg + 0.25, 0.5)
+    gathered = np.array([_gathered(cells, angle, section.pixel_size) for angle in angles])
+    best = int(np.argmax(gathered))
+    square = _gathered(cells, 0.0, section.pixel_size)
+    if abs(angles[best]) < section.skew_min_deg or gathered[best] < section.skew_min_gain * square:
+        return 0.0
+    return float(angles[best])
+
+
+def _face_cells(sth: np.ndarray, pixel: float, levels: int) -> np.ndarray:
+    """(M, 2) float64 (s, t) centres of the plan cells whose points stand on at least
+    ``levels`` distinct heights of one ``pixel``."""
+    if len(sth) == 0:
+        return np.zeros((0, 2))
+    cell = np.floor(sth / pixel).astype(np.int64)
+    cell -= cell.min(axis=0)
+    size = cell.max(axis=0) + 1
+    column = cell[:, 0] * size[1] + cell[:, 1]
+    stacked = np.unique(column * size[2] + cell[:, 2]) // size[2]
+    columns, counts = np.unique(stacked, return_counts=True)
+    faces = columns[counts >= levels]
+    return np.column_stack([faces // size[1], faces % size[1]]).astype(np.float64) * pixel
+
+
+def _gathered(cells: np.ndarray, angle: float, pixel: float) -> float:
+    station = cells[:, 0] - np.tan(np.radians(angle)) * cells[:, 1]
+    counts = np.bincount(np.floor((station - station.min()) / pixel).astype(np.int64)).astype(np.float64)
+    return float(np.square(counts).sum())
 
 
 def auto_thickness(frame: AxisFrame, config: SegmentConfig) -> float:

@@ -17,6 +17,7 @@ from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.match import blur, is_small, window_side
 from bridgetwin.segment.raster import occupancy_image, point_counts
+from bridgetwin.segment.sections import SectionSkew, estimate_skew
 
 
 @dataclass(frozen=True)
@@ -51,7 +52,11 @@ class DeriveConfig:
     ``reach`` either side of the station (one slice misses what stands on it or shadows
     it);
     mirror : a class whose templates all lie on one side of the axis stands on both sides
-    (:func:`_both_sides`)."""
+    (:func:`_both_sides`);
+    skew_deg : the angle of the sections at the two ends of the axis, degrees, as
+    segment's ``section.skew_deg``; None = estimated from the cloud as segment estimates
+    it (:func:`~bridgetwin.segment.sections.estimate_skew`), so that a template is cut as
+    the sections it is matched in."""
 
     pixel_size: float = bounded(0.10, above=0.0, high=10.0)
     thickness: float = bounded(1.0, above=0.0, high=100.0)
@@ -63,6 +68,7 @@ class DeriveConfig:
     variant_similarity: float = bounded(0.75, low=0.0, high=1.0)
     variant_share: float = bounded(0.5, low=0.0, high=1.0)
     mirror: bool = True
+    skew_deg: tuple[float, float] | None = bounded(None, low=-60.0, high=60.0)
     variant_classes: tuple[str, ...] = field(
         default_factory=lambda: tuple(sorted(class_kinds().vertical | class_kinds().small)))
     along_classes: tuple[str, ...] = field(default_factory=lambda: tuple(sorted(class_kinds().along)))
@@ -133,6 +139,7 @@ def derive_templates(
     station: float,
     config: DeriveConfig = DeriveConfig(),
     skip: frozenset[str] = frozenset(),
+    skew: SectionSkew | None = None,
 ) -> list[Template]:
     """One template per labeled element (connected part of a class) in the slice at
     ``station``: the occupancy of every point in a window around it (its context), the
@@ -141,6 +148,7 @@ def derive_templates(
 
     skip : classes that get no template (ground, vegetation: what the ontology marks as no
         part of the bridge); their points still are context
+    skew : the angle of the slices (:func:`derive_skew` of the cloud when None)
     Raises :class:`ParameterError` naming the station when it holds no labeled point, or
     labeled points of skipped classes only.
     """
@@ -148,6 +156,7 @@ def derive_templates(
         raise ParameterError(f"{cloud.source}: the cloud has no labels; derive templates from a labeled cloud")
     frame = axis_frame(alignment)
     sth = frame.to_sth(cloud.xyz)
+    sth = (derive_skew(sth, frame, config) if skew is None else skew).shear(sth)
     inside = np.abs(sth[:, 0] - station) <= config.thickness / 2
     if inside.sum() < config.min_points:
         raise ParameterError(
@@ -191,6 +200,14 @@ def derive_templates(
     if not templates:
         raise ParameterError(f"template derive: no labeled class owns {config.min_points} section pixels at station {station} m")
     return templates
+
+
+def derive_skew(sth: np.ndarray, frame, config: DeriveConfig) -> SectionSkew:
+    """The skew of the sections of a cloud's (N, 3) ``sth``, as segment finds it."""
+    from bridgetwin.segment.config import SectionConfig, SegmentConfig
+
+    section = SectionConfig(pixel_size=config.pixel_size, skew_deg=config.skew_deg)
+    return estimate_skew(sth, (float(frame.stations[0]), float(frame.stations[-1])), SegmentConfig(section=section))
 
 
 def _both_sides(templates: list[Template], config: DeriveConfig) -> list[Template]:
@@ -448,13 +465,14 @@ def derive_at_stations(
     frame = axis_frame(alignment)
     for cloud in clouds:
         _check_overlap(cloud, frame)
+    skews = [derive_skew(frame.to_sth(cloud.xyz), frame, config) for cloud in clouds]
     templates: list[Template] = []
     taken: set[str] = set()
     for station in stations:
         found, reasons = [], []
-        for cloud in clouds:
+        for cloud, skew in zip(clouds, skews):
             try:
-                found.extend(derive_templates(cloud, alignment, station, config, skip))
+                found.extend(derive_templates(cloud, alignment, station, config, skip, skew))
             except ParameterError as error:
                 reasons.append(str(error))
         if not found:
