@@ -75,6 +75,6 @@ def synthesize(
     if pixel_size <= 0:
         raise ParameterError(f"pixel_size: must be > 0 metres, got {pixel_size}")
     bridge = build_bridge(params, np.random.default_rng(seed))
-    templates = design_templates(bridge, pixel_size)
+    templates = design_templates(bridge, pixel_size, survey=scan_config)
     cloud = simulate_scan(bridge, scan_config) if scan else None
     return Synthetic(bridge, cloud, templates, scan_config)

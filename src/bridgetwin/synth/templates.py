@@ -484,11 +484,12 @@ def _elevation(bridge: SynthBridge, frame: AxisFrame, element: ElementMesh, name
 
 
 def _design_cloud(bridge: SynthBridge, frame: AxisFrame, stations: list[float], reach: float,
-                  spacing: float, viewers: int) -> tuple[PointCloud, PointCloud]:
+                  spacing: float, viewers: int, survey=None) -> tuple[PointCloud, PointCloud]:
     """Two labeled clouds of the design, as a survey sees it and whole: every element's and
     the ground's surfaces within ``reach`` metres of the stations, sampled every
     ``spacing`` metres; the first keeps the points one of the ``viewers`` nearest stations
-    of the standard survey (:func:`bridgetwin.synth.scan.scan_stations`) sees. That
+    of the survey (:func:`bridgetwin.synth.scan.scan_stations` of ``survey``, a
+    :class:`~bridgetwin.synth.scan.ScanConfig`; None = the standard one) sees. That
     leaves out what the ground buries (a pier's foot, a back wall's rear face in the
     embankment), the ground under what rests on it and the faces the elements hide (a
     back wall behind the girders' ends)."""
@@ -515,7 +516,7 @@ def _design_cloud(bridge: SynthBridge, frame: AxisFrame, stations: list[float], 
         label.append(np.full(len(points), key, dtype=np.uint8))
     points, label = np.vstack(xyz), np.concatenate(label)
     scene = _scene_of([*bridge.elements, bridge.terrain], origin, workers=2)
-    seen = _seen(points, scan_stations(bridge) - origin, scene, viewers)
+    seen = _seen(points, scan_stations(bridge, survey) - origin, scene, viewers)
     return (PointCloud(points[seen] + origin, label=label[seen], classes=classes, source="design"),
             PointCloud(points + origin, label=label, classes=classes, source="design"))
 
@@ -539,7 +540,7 @@ def _seen(points: np.ndarray, stations: np.ndarray, scene, count: int) -> np.nda
 
 
 def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: float,
-                              config: TemplateConfig) -> list[Template]:
+                              config: TemplateConfig, survey=None) -> list[Template]:
     """The templates of a family bridge as ``template derive`` cuts them from sections
     labeled at its design stations, on a cloud of its design (:func:`_design_cloud`), named
     ``<station kind>_<class>[_<part>]``, each with the exact design section of its element."""
@@ -548,7 +549,8 @@ def _sampled_family_templates(bridge: SynthBridge, frame: AxisFrame, pixel: floa
     derive = DeriveConfig(pixel_size=pixel)
     stations = dict(bridge.design_stations)
     reach = derive.thickness / 2 + derive.reach + 0.5
-    seen, whole = _design_cloud(bridge, frame, list(stations.values()), reach, config.sample_spacing, config.viewers)
+    seen, whole = _design_cloud(bridge, frame, list(stations.values()), reach, config.sample_spacing, config.viewers,
+                                survey)
     every = set(whole.classes.values())
     station_roles = _station_roles(bridge.params)
     templates: list[Template] = []
@@ -624,7 +626,7 @@ def _area_mask(area, window: _Window, pixel: float) -> np.ndarray:
 
 
 def design_templates(
-    bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig()
+    bridge: SynthBridge, pixel_size: float = 0.10, config: TemplateConfig = TemplateConfig(), survey=None,
 ) -> list[Template]:
     """One cross-section template per element class (guardrails: left and right;
     abutment: its seat and its back wall; bearing: on a pier and on an abutment), and an
@@ -636,7 +638,10 @@ def design_templates(
     ``anchor`` is the (t, h) of the window's top-left corner at the template's station;
     ``section`` is the element's exact section within the window (the mesh stage
     completes hidden faces from it). A family bridge's templates are drawn as its scan
-    shows the design (``family_drawing``, :func:`_sampled_family_templates`).
+    shows the design (``family_drawing``, :func:`_sampled_family_templates`), seen from
+    the stations of ``survey`` (its :class:`~bridgetwin.synth.scan.ScanConfig`; None = the
+    standard survey): a survey of few stations sees no approach slab under the road, and
+    a wing wall's template drawn with one in its context matched none of its sections.
     """
     if config.family_drawing not in ("sampled", "outline"):
         raise ParameterError(
@@ -654,7 +659,7 @@ def design_templates(
     sections: dict[float, _Section] = {}
     templates = []
     if bridge.design_stations and config.family_drawing == "sampled":
-        return _sampled_family_templates(bridge, frame, pixel_size, config)
+        return _sampled_family_templates(bridge, frame, pixel_size, config, survey)
     specs = _family_specs(bridge, frame, config) if bridge.design_stations else _specs(bridge, frame, config)
     for spec in specs:
         if spec.station not in sections:
