@@ -304,10 +304,12 @@ def segment_command(
         result = segment_files(cloud, templates, output, axis, config)
     kept = int(result.kept.sum())
     sections = len(result.slicings["cross"].images) if "cross" in result.slicings else 0
-    summary = {"sections": sections, "template_searches": result.operations, "matches": len(result.matches),
-               "kept": kept, "uncertain": len(result.uncertain()), "output": output}
-    line = (f"{sections} sections, {result.operations} template searches, {len(result.matches)} matches of which "
-            f"{kept} kept, {len(result.uncertain())} uncertain; wrote {output}")
+    skew = list(result.skew.degrees)
+    summary = {"sections": sections, "skew_deg": skew, "template_searches": result.operations,
+               "matches": len(result.matches), "kept": kept, "uncertain": len(result.uncertain()), "output": output}
+    turned = f" (turned {skew[0]:g} and {skew[1]:g} degrees at the ends)" if any(skew) else ""
+    line = (f"{sections} sections{turned}, {result.operations} template searches, {len(result.matches)} matches of "
+            f"which {kept} kept, {len(result.uncertain())} uncertain; wrote {output}")
     if not as_json:
         _said(line)
     if config.match.uncertain == "ask" and result.uncertain():

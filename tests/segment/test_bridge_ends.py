@@ -182,3 +182,43 @@ def test_a_skewed_abutment_is_cut_along_its_face_and_matched_whole():
         recall[name] = got[cloud.label == 5].mean()
         assert result.skew.degrees[0] == (20.0 if skew is None else 0.0)
     assert recall["skewed"] > 0.8 and recall["square"] < 0.1, recall
+
+
+def _bent_piers() -> tuple[PointCloud, Alignment]:
+    """A deck over two bents of two square columns (t = -4 and +4, 1 m wide, standing from
+    h = -8 to the soffit) at s = 20 and 40; at s = 40 the right column shows only its
+    outer and back faces, the rest of it hidden from the scanners."""
+    def column(s, t, faces=("front", "back", "inner", "outer")):
+        sides = {"front": plane(s - 0.5, (t - 0.5, t + 0.5), (-8.0, -0.5)),
+                 "back": plane(s + 0.5, (t - 0.5, t + 0.5), (-8.0, -0.5)),
+                 "inner": plane((s - 0.5, s + 0.5), t - np.sign(t) * 0.5, (-8.0, -0.5)),
+                 "outer": plane((s - 0.5, s + 0.5), t + np.sign(t) * 0.5, (-8.0, -0.5))}
+        return [sides[f] for f in faces]
+
+    def plane(s, t, h):
+        return _plane(s, t, h, step=0.08)
+
+    sth, label = _cloud({
+        1: [plane((0.0, 60.0), (-6.0, 6.0), 0.0), plane((0.0, 60.0), (-6.0, 6.0), -0.5)],
+        6: [*column(20.0, -4.0), *column(20.0, 4.0), *column(40.0, -4.0), *column(40.0, 4.0, ("outer", "back"))],
+    })
+    cloud = PointCloud(np.column_stack([sth[:, 0], -sth[:, 1], sth[:, 2]]), label=label,
+                       classes={1: "deck_slab", 6: "pier"}, source="bents.laz")
+    return cloud, Alignment(np.array([[0.0, 0.0, 0.0], [60.0, 0.0, 0.0]]))
+
+
+def test_each_column_of_a_bent_keeps_its_own_template_side():
+    """Derived at the first bent, each column gets a template. At the second bent the
+    right column is mostly hidden: the right template, also looked for at its mirror
+    place, scored best on the whole left column, and left the right one unlabeled."""
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _bent_piers()
+    columns = [t for t in derive_templates(cloud, axis, 20.0, DeriveConfig()) if t.class_name == "pier"]
+    assert len(columns) == 2
+    result = segment_cloud(cloud, columns, axis, SegmentConfig(match=MatchConfig(uncertain="accept")))
+    got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "pier"
+    s, t = cloud.xyz[:, 0], -cloud.xyz[:, 1]
+    hidden = (cloud.label == 6) & (np.abs(s - 40.0) < 1.0) & (t > 0)
+    assert got[hidden].mean() > 0.8

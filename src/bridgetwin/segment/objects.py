@@ -166,6 +166,19 @@ def longitudinal_offsets(templates: list[Template], config: SegmentConfig) -> tu
     return tuple(sorted(offsets)) or (0.0,)
 
 
+def _mirror_taken(template: Template, templates: list[Template], config: SegmentConfig) -> bool:
+    """Whether another cross-section template of ``template``'s class is anchored where
+    its mirror across the axis would be looked for (within ``offset_reach``): the two
+    columns of a bent, cut at one station, each keep to their own side; else both went
+    for the column that scored best and left the other unlabeled."""
+    reach = config.match.offset_reach
+    if template.anchor is None or reach is None or template.view != "cross":
+        return False
+    mirror = -(template.anchor[0] + template.image.shape[1] * template.pixel_size)
+    return any(other is not template and other.class_name == template.class_name and other.view == "cross"
+               and other.anchor is not None and abs(other.anchor[0] - mirror) <= reach for other in templates)
+
+
 def _match_view(
     slicing: Slicing, templates: list[Template], config: SegmentConfig,
     extent: tuple[float, float] | None = None, deck: tuple[float, float] | None = None,
@@ -176,8 +189,9 @@ def _match_view(
     (section, template variant) pairs tried."""
     groups = [(t, sided_templates(t) if config.match.mirror else [t]) for t in templates]
     prepared = [
-        [replace(v, sided=len(sides) > 1) for v in variants(side, config.section.pixel_size, config)]
-        for _, sides in groups for side in sides
+        [replace(v, sided=len(sides) > 1 or _mirror_taken(template, templates, config))
+         for v in variants(side, config.section.pixel_size, config)]
+        for template, sides in groups for side in sides
     ]
     owners = [t for t, sides in groups for _ in sides]
     shape = slicing.shape
