@@ -69,7 +69,10 @@ class SectionSkew(NamedTuple):
 
     def shear(self, sth: np.ndarray) -> np.ndarray:
         """(N, 3) ``sth`` with each station moved to where its skewed section meets the
-        axis: s - tan(angle) t. A section of one sheared station is a skewed plane."""
+        axis: s - tan(angle) t. A section of one sheared station is a skewed plane.
+        Square sections: ``sth`` itself."""
+        if not any(self.degrees):
+            return sth
         angle = np.interp(sth[:, 0], self.stations, self.degrees)
         out = np.array(sth, dtype=np.float64, copy=True)
         out[:, 0] -= np.tan(np.radians(angle)) * sth[:, 1]
