@@ -99,17 +99,26 @@ def estimate_skew(sth: np.ndarray, span: tuple[float, float], config: SegmentCon
         return SectionSkew(span, (float(section.skew_deg[0]), float(section.skew_deg[1])))
     reach = min(section.skew_reach, (span[1] - span[0]) / 2)
     ends = (span[0] + reach, span[1] - reach)
+    s = sth[:, 0]
     degrees = tuple(
         _end_skew(sth[near], config)
-        for near in (sth[:, 0] <= ends[0], sth[:, 0] >= ends[1])
+        for near in ((s <= ends[0]) & (s >= span[0] - reach), (s >= ends[1]) & (s <= span[1] + reach))
     )
     return SectionSkew(ends if ends[1] > ends[0] else (ends[0], ends[0] + 1.0), degrees)
 
 
+#: metres of offset and height from the axis within which faces are looked for (a wide
+#: deck, a tall pier; not a far-off stray point, whose cell index would overflow)
+_FACE_BAND = (50.0, 150.0)
+#: fewer face cells than this (two metres of a face) tell no angle
+_MIN_FACE_CELLS = 20
+
+
 def _end_skew(sth: np.ndarray, config: SegmentConfig) -> float:
     section = config.section
-    cells = _face_cells(sth, section.pixel_size, section.skew_levels)
-    if len(cells) < section.skew_levels:
+    band = (np.abs(sth[:, 1]) <= _FACE_BAND[0]) & (np.abs(sth[:, 2]) <= _FACE_BAND[1])
+    cells = _face_cells(sth[band], section.pixel_size, section.skew_levels)
+    if len(cells) < _MIN_FACE_CELLS:
         return 0.0
     angles = np.arange(-section.skew_max_deg, section.skew_max_deg + 0.25, 0.5)
     gathered = np.array([_gathered(cells, angle, section.pixel_size) for angle in angles])
