@@ -386,14 +386,20 @@ def template_derive_command(
     output: Path = typer.Option(..., "-o", "--output", help="Templates folder (existing templates are never overwritten)."),
     axis: Path | None = typer.Option(None, "--axis", help="Axis CSV/IFC (default: axis.csv beside the first cloud, else estimated)."),
     thickness: float = typer.Option(1.0, "--thickness", help="Slice thickness, metres."),
+    skew: str | None = typer.Option(
+        None, "--skew", help="START,END angles of the sections at the axis ends, degrees, as segment's "
+                             "section.skew_deg (default: estimated from the cloud, as segment does)."),
     as_json: bool = _JSON,
 ) -> None:
     """Make a template for every element labeled at each station, uniquely named."""
+    from bridgetwin.core.config import override_config
     from bridgetwin.segment.templates import DeriveConfig
     from bridgetwin.segment.workflow import derive_files
 
+    table = {"thickness": thickness} if skew is None else {"thickness": thickness, "skew_deg": skew}
+    config = override_config(DeriveConfig(), table, "template derive")
     with terminal.progress("deriving templates"):
-        written = derive_files(labeled, stations, output, axis, DeriveConfig(thickness=thickness))
+        written = derive_files(labeled, stations, output, axis, config)
     _emit(as_json, {"folder": output, "templates": [t.name for t in written]}, _said,
            f"wrote {len(written)} templates to {output}: {', '.join(t.name for t in written)}")
 

@@ -250,6 +250,10 @@ def test_derive_refuses_stations_and_files_it_cannot_use(inputs, straight_bridge
     _bad(run("template", "derive", hostile, "--station", "20.0", "-o", tmp_path / "t4", "--axis", axis),
          "cannot be used as a file name")
     assert not list(tmp_path.parent.glob("evil*")) and not any((tmp_path / f"t{k}").exists() for k in range(1, 5))
+    for skew in ("100,0", "nan,0", "5"):
+        _bad(run("template", "derive", inputs / "scan.laz", "--station", "20.0", "-o", tmp_path / "t5", "--axis", axis,
+                 "--skew", skew), "skew_deg")
+    assert not (tmp_path / "t5").exists()
 
 
 def test_segment_refuses_a_template_class_the_ontology_lacks_and_sizes_it_cannot_hold(inputs, tmp_path):
