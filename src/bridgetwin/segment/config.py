@@ -91,7 +91,7 @@ class SectionConfig:
     skew_levels: int = bounded(10, low=2, high=10_000)
     skew_max_deg: float = bounded(45.0, low=0.0, high=60.0)
     skew_min_deg: float = bounded(1.5, low=0.0, high=60.0)
-    skew_min_gain: float = bounded(1.5, low=1.0, high=1000.0)
+    skew_min_gain: float = bounded(1.3, low=1.0, high=1000.0)
 
 
 @dataclass(frozen=True)
