@@ -193,6 +193,7 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
     from bridgetwin.core.errors import InputFileError
     from bridgetwin.io import read_cloud
     from bridgetwin.segment.folder import SegmentOutput
+    from bridgetwin.segment.sections import SectionSkew
 
     labeled_path, truth_path = Path(labeled_path), Path(truth_path)
     output = SegmentOutput(labeled_path.parent)
@@ -205,7 +206,7 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
         matching = json.loads(matching_path.read_text())
         sections = matching["cross_sections"]
         searched = list(matching["classes"])
-        skew = _skew_of(sections or {})
+        skew = SectionSkew.from_record((sections or {}).get("skew"))
     except (json.JSONDecodeError, KeyError, TypeError, ValueError, AttributeError) as error:
         raise InputFileError(f"{matching_path}: broken matching table ({error}); re-run `bridgetwin segment`") from None
     if not sections:
@@ -230,16 +231,6 @@ def evaluate_files(labeled_path, truth_path, config: SegmentationEvalConfig = Se
         section, labeled.label, labeled.classes, labeled.instance,
         truth.label, truth.classes, truth.instance, searched + bridge_classes_of(truth, config), config,
     )
-
-
-def _skew_of(sections: dict):
-    """The sections' skew as ``matching.json`` records it (square in folders before it)."""
-    from bridgetwin.segment.sections import NO_SKEW, SectionSkew
-
-    skew = sections.get("skew")
-    if not skew:
-        return NO_SKEW
-    return SectionSkew(tuple(map(float, skew["stations"])), tuple(map(float, skew["degrees"])))
 
 
 def bridge_classes_of(truth, config: SegmentationEvalConfig = SegmentationEvalConfig()) -> list[str]:

@@ -250,7 +250,7 @@ def _write_folder(result: SegmentationResult, out: Path, inputs: dict, decisions
             "start": float(cross.centres[0] - cross.thickness / 2),
             "thickness": cross.thickness,
             "count": len(cross.centres),
-            "skew": {"stations": list(result.skew.stations), "degrees": list(result.skew.degrees)},
+            "skew": result.skew.record(),
         },
         "matches": [_match_record(result, m, k) for m, k in zip(result.matches, result.kept)],
         "instances": [

@@ -188,10 +188,10 @@ def _match_view(
     structure goes on beyond the deck: wing walls, approach slabs); and the count of
     (section, template variant) pairs tried."""
     groups = [(t, sided_templates(t) if config.match.mirror else [t]) for t in templates]
+    sided = [len(sides) > 1 or _mirror_taken(template, templates, config) for template, sides in groups]
     prepared = [
-        [replace(v, sided=len(sides) > 1 or _mirror_taken(template, templates, config))
-         for v in variants(side, config.section.pixel_size, config)]
-        for template, sides in groups for side in sides
+        [replace(v, sided=one_side) for v in variants(side, config.section.pixel_size, config)]
+        for (_, sides), one_side in zip(groups, sided) for side in sides
     ]
     owners = [t for t, sides in groups for _ in sides]
     shape = slicing.shape

@@ -79,6 +79,18 @@ class SectionSkew(NamedTuple):
         return out
 
 
+    def record(self) -> dict:
+        """The skew as ``matching.json`` keeps it."""
+        return {"stations": list(self.stations), "degrees": list(self.degrees)}
+
+    @classmethod
+    def from_record(cls, record: dict | None) -> SectionSkew:
+        """The skew of a :meth:`record`; square for a folder written before skews were."""
+        if not record:
+            return NO_SKEW
+        return cls(tuple(map(float, record["stations"])), tuple(map(float, record["degrees"])))
+
+
 NO_SKEW = SectionSkew((0.0, 1.0), (0.0, 0.0))
 
 
