@@ -222,3 +222,46 @@ def test_each_column_of_a_bent_keeps_its_own_template_side():
     s, t = cloud.xyz[:, 0], -cloud.xyz[:, 1]
     hidden = (cloud.label == 6) & (np.abs(s - 40.0) < 1.0) & (t > 0)
     assert got[hidden].mean() > 0.8
+
+
+def _flared_wing_walls() -> tuple[PointCloud, Alignment]:
+    """:func:`_abutment`'s deck, seat and back wall, with wing walls flared outwards at
+    27 degrees (t = +-(5 - s / 2) from s = 0 back to s = -12, where they stand 11 m off the
+    axis) and the road between them."""
+    def plane(s, t, h):
+        return _plane(s, t, h, step=0.08)
+
+    square, _ = _abutment(skew=0.0)
+    sth = np.column_stack([square.xyz[:, 0], -square.xyz[:, 1], square.xyz[:, 2]])
+    keep = square.label != 3
+    walls = []
+    for side in (-1.0, 1.0):
+        wall = plane((-12.0, 0.0), 0.0, (-3.0, 0.5))
+        wall[:, 1] = side * (5.0 - 0.5 * wall[:, 0])
+        walls.append(wall)
+    sth = np.vstack([sth[keep], *walls])
+    label = np.concatenate([square.label[keep], np.full(sum(len(w) for w in walls), 3, np.uint8)])
+    cloud = PointCloud(np.column_stack([sth[:, 0], -sth[:, 1], sth[:, 2]]), label=label,
+                       classes=square.classes, source="flared.laz")
+    return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [20.0, 0.0, 0.0]]))
+
+
+def test_a_flared_wing_wall_is_followed_out_of_its_templates_reach():
+    """The wing-wall template derived next to the back wall is looked for within
+    ``offset_reach`` (2 m) of its place there; 4 m farther back the wall stands 2 m
+    farther out. Its matches are followed section by section as the wall drifts."""
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _flared_wing_walls()
+    walls = [t for t in derive_templates(cloud, axis, 19.0, DeriveConfig()) if t.class_name == "wing_wall"]
+    assert walls
+    s = cloud.xyz[:, 0]
+    far = (cloud.label == 3) & (s < -6.0)  # more than 3 m out of the template's place
+    recall = {}
+    for track in (True, False):
+        config = SegmentConfig(match=MatchConfig(uncertain="accept", track=track))
+        result = segment_cloud(cloud, walls, axis, config)
+        got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "wing_wall"
+        recall[track] = (got[far].mean(), got[cloud.label == 3].mean())
+    assert recall[True][0] > 0.8 and recall[False][0] < 0.2, recall

@@ -149,6 +149,9 @@ class MatchConfig:
         stands for elements on both sides (expected count unknown or >= 2) is also looked
         for mirrored across the axis, each copy on its own side with half the expected
         count (the bearing right of the axis is the mirror image of the left one)
+    track : a cross-section template's matches are followed into the next sections where
+        its element drifts out of reach of the design anchor (a flared wing wall;
+        :func:`~bridgetwin.segment.match.track_drift`); not those of ``along_classes``
     nms_overlap : a second match of a template must lie at least this fraction of the
         template size away from a better one
     max_matches : cap of matches per template and section when expected_count is unknown
@@ -248,6 +251,7 @@ class MatchConfig:
     refine_reach: float = _length(0.20)
     refine_drop: float = _share(0.1)
     mirror: bool = True
+    track: bool = True
     nms_overlap: float = bounded(0.5, low=0.0, high=100.0)
     max_matches: int = bounded(8, low=1, high=100_000)
     search: bool = False

@@ -794,6 +794,79 @@ def match_section(
     ]
 
 
+def _overlap(a: Match, b: Match, share: float) -> bool:
+    """Whether two matches' windows lie closer than ``share`` of their size (centre to
+    centre, both axes): the rule that keeps one of two in :func:`match_section`."""
+    centre_a = np.array([a.row, a.col]) + np.array(a.shape) / 2.0
+    centre_b = np.array([b.row, b.col]) + np.array(b.shape) / 2.0
+    return bool(np.all(np.abs(centre_a - centre_b) < share * np.maximum(a.shape, b.shape)))
+
+
+def window_anchor(match: Match, image: SectionImage) -> np.ndarray:
+    """(t, h) metres of a match's window's top-left corner: where its template's design
+    anchor would have to lie to find it there (the anchor's convention,
+    :func:`search_region`, :func:`offset_allowed`)."""
+    return np.array([image.t0 + match.col * image.pixel_size, image.h0 - match.row * image.pixel_size])
+
+
+def track_drift(template_variants: list[Variant], found: dict[int, list[Match]], slicing, searchable: np.ndarray,
+                prepare, config: SegmentConfig) -> int:
+    """Follow a cross-section template's matches into the next sections while its element
+    drifts away from the design anchor: a flared wing wall moves outwards half a metre in
+    each metre-thick section and leaves the ``offset_reach`` window after a few
+    (random-9's outer three metres of each wall went unlabeled). Not a class that runs
+    along the axis (``along_classes``): it keeps its place, and a road's flat line fits
+    anywhere along itself, a drift of nothing.
+
+    From each end of a row of sections where a match was found, the next section is
+    searched around that match's window moved on by the drift since the section before
+    (each coordinate by at most half its reach), only near that place (no mirror), and as
+    long as the place is more than half a reach from the design anchor: nearer, the first
+    search has looked already. Each step needs a match of its own (score >= t2), the
+    nearest to the place is kept. ``found``: section -> matches, extended in place;
+    ``searchable``: (K,) bool sections that may be searched. Returns the count of
+    (section, template) matchings run.
+    """
+    template = template_variants[0].template
+    height_reach, offset_reach = config.match.anchor_reach, config.match.offset_reach
+    if template.anchor is None or height_reach is None or offset_reach is None \
+            or template.class_name in config.match.along_classes:
+        return 0
+    reach = np.array([offset_reach, height_reach])
+    width = template.image.shape[1] * template.pixel_size
+    designs = [np.array(template.anchor, dtype=float)]
+    if not template_variants[0].sided:
+        designs.append(np.array([-(template.anchor[0] + width), template.anchor[1]]))
+    runs = 0
+
+    def near(matches: list[Match], k: int, place: np.ndarray) -> Match | None:
+        inside = [m for m in matches if np.all(np.abs(window_anchor(m, slicing.images[k]) - place) <= reach)]
+        return min(inside, key=lambda m: float(np.abs(window_anchor(m, slicing.images[k]) - place).sum()), default=None)
+
+    for step in (-1, 1):
+        for k in sorted(found):
+            for start in found[k]:
+                last = window_anchor(start, slicing.images[k])
+                before = near(found.get(k - step, []), k - step, last) if k - step in found else None
+                drift = np.zeros(2) if before is None else last - window_anchor(before, slicing.images[k - step])
+                j = k + step
+                while 0 <= j < len(searchable) and searchable[j]:
+                    place = last + np.clip(drift, -reach / 2, reach / 2)
+                    searched = any(np.all(np.abs(place - design) <= reach / 2) for design in designs)
+                    if searched or near(found.get(j, []), j, place) is not None:
+                        break
+                    moved = [replace(v, sided=True, template=replace(v.template, anchor=(float(place[0]), float(place[1]))))
+                             for v in template_variants]
+                    runs += 1
+                    match = near(match_section(prepare(j), slicing.images[j], j, moved, config), j, place)
+                    if match is None or any(_overlap(match, other, config.match.nms_overlap) for other in found.get(j, [])):
+                        break
+                    found.setdefault(j, []).append(match)
+                    drift, last = window_anchor(match, slicing.images[j]) - last, window_anchor(match, slicing.images[j])
+                    j += step
+    return runs
+
+
 def section_pad(prepared: list[list[Variant]]) -> int:
     """Padding (pixels) that lets every variant reach half its size beyond the image."""
     return max(max(v.image.shape) // 2 for variants_ in prepared for v in variants_)

@@ -21,7 +21,8 @@ from bridgetwin.segment.deck import (
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
 from bridgetwin.segment.match import (
-    Match, fits_somewhere, is_small, match_section, prepare_section, section_pad, sided_templates, variants,
+    Match, PreparedSection, fits_somewhere, is_small, match_section, prepare_section, section_pad,
+    sided_templates, track_drift, variants,
 )
 from bridgetwin.segment.refine import drop_ground, ground_points, grow_labels, off_the_ground, span_ends, terrain_of
 from bridgetwin.segment.sections import (
@@ -203,23 +204,35 @@ def _match_view(
                 f"({shape[0]}x{shape[1]} px); crop it or check its pixel_size"
             )
     pad = section_pad(prepared)
-    matches: list[Match] = []
     operations = 0
     occupied = slicing.stack.reshape(len(slicing.stack), -1).any(axis=1) & _in_extent(slicing, extent, config)
     on_deck = _in_extent(slicing, deck, config)
     of_deck = [t.class_name in config.match.deck_classes for t in owners]
+    reach = config.pixels(config.match.support_reach)
+
+    def prepare(k: int, close: bool) -> PreparedSection:
+        return prepare_section(slicing.stack[k], pad, config.blur_pixels, reach, close)
+
+    found: list[dict[int, list[Match]]] = [{} for _ in prepared]
     for k in range(len(slicing.stack)):
         if not occupied[k]:
             continue
-        reach = config.pixels(config.match.support_reach)
-        sections = {close: prepare_section(slicing.stack[k], pad, config.blur_pixels, reach, close)
-                    for close in {v[0].closed for v in prepared}}
-        for template_variants, deck_class in zip(prepared, of_deck):
+        sections = {close: prepare(k, close) for close in {v[0].closed for v in prepared}}
+        for group, (template_variants, deck_class) in enumerate(zip(prepared, of_deck)):
             if deck_class and not on_deck[k]:
                 continue
             operations += 1
             section = sections[template_variants[0].closed]
-            matches.extend(match_section(section, slicing.images[k], k, template_variants, config))
+            in_section = match_section(section, slicing.images[k], k, template_variants, config)
+            if in_section:
+                found[group][k] = in_section
+    if config.match.track and slicing.view == "cross":
+        for group, (template_variants, deck_class) in enumerate(zip(prepared, of_deck)):
+            searchable = occupied & on_deck if deck_class else occupied
+            operations += track_drift(template_variants, found[group], slicing, searchable,
+                                      lambda k, close=template_variants[0].closed: prepare(k, close), config)
+    matches = [m for group in found for k in sorted(group) for m in group[k]]
+    matches.sort(key=lambda m: m.section)
     return matches, operations
 
 
