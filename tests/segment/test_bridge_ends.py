@@ -265,3 +265,67 @@ def test_a_flared_wing_wall_is_followed_out_of_its_templates_reach():
         got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "wing_wall"
         recall[track] = (got[far].mean(), got[cloud.label == 3].mean())
     assert recall[True][0] > 0.8 and recall[False][0] < 0.2, recall
+
+
+def test_a_wall_whose_context_the_scan_does_not_show_is_matched_still():
+    """The wing-wall template derived beside the approach slab holds the slab's line as
+    context. Farther back the road between the walls is not scanned: the context is
+    hidden there, not contradicted, and the walls are labeled all along."""
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    full, axis = _abutment()
+    s = full.xyz[:, 0]
+    keep = ~((full.label == 4) & (s < -3.0))  # no road scanned behind s = -3
+    cloud = PointCloud(full.xyz[keep], label=full.label[keep], classes=full.classes, source="unseen.laz")
+    walls = [t for t in derive_templates(full, axis, 18.5, DeriveConfig()) if t.class_name == "wing_wall"]
+    assert walls and all(((t.image > 0) & ~t.mask).any() for t in walls)  # with context
+    back = (cloud.label == 3) & (cloud.xyz[:, 0] < -3.5)
+    recall = {}
+    for seen in (0.2, 0.0):  # 0: the context is always compared, seen or not
+        config = SegmentConfig(match=MatchConfig(uncertain="accept", min_context_seen=seen))
+        result = segment_cloud(cloud, walls, axis, config)
+        got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "wing_wall"
+        recall[seen] = got[back].mean()
+    assert recall[0.2] > 0.9 and recall[0.0] < 0.7, recall  # 0.95 and 0.57
+
+
+def _abutment_and_wall_pier() -> tuple[PointCloud, Alignment]:
+    """:func:`_abutment` with its span: the valley floor at h = -3 in front of the seat
+    from s = 1.5 to 30, and a wall pier (6 m wide, 1 m thick) standing on it at s = 15,
+    its faces seen from h = -3 up to the deck soffit."""
+    def plane(s, t, h):
+        return _plane(s, t, h, step=0.08)
+
+    square, _ = _abutment(skew=0.0)
+    sth = np.column_stack([square.xyz[:, 0], -square.xyz[:, 1], square.xyz[:, 2]])
+    deck = plane((10.0, 30.0), (-5.0, 5.0), 0.5), plane((10.0, 30.0), (-5.0, 5.0), -0.3)
+    pier = [plane(s, (-3.0, 3.0), (-3.0, -0.3)) for s in (14.5, 15.5)] + \
+        [plane((14.5, 15.5), t, (-3.0, -0.3)) for t in (-3.0, 3.0)]
+    floor = plane((1.6, 30.0), (-12.0, 12.0), -3.0)
+    floor = floor[~((np.abs(floor[:, 0] - 15.0) < 0.5) & (np.abs(floor[:, 1]) < 3.0))]
+    parts = [(sth, square.label), (np.vstack(deck), 1), (np.vstack(pier), 6), (floor, 0)]
+    sth = np.vstack([p for p, _ in parts])
+    label = np.concatenate([np.broadcast_to(np.asarray(k, np.uint8), len(p)) for p, k in parts])
+    cloud = PointCloud(np.column_stack([sth[:, 0], -sth[:, 1], sth[:, 2]]), label=label,
+                       classes=dict(CLASSES), source="span.laz")
+    return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [50.0, 0.0, 0.0]]))
+
+
+def test_a_wall_pier_template_does_not_take_the_abutment_face_at_the_span_end():
+    """No pier stands against an abutment: a pier's match counts only 2 m or more inside
+    the span's ends (where the terrain drops away in front of the seat)."""
+    from bridgetwin.segment.config import MatchConfig
+    from bridgetwin.segment.objects import segment_cloud
+
+    cloud, axis = _abutment_and_wall_pier()
+    pier = _template(derive_templates(cloud, axis, 35.0, DeriveConfig()), "pier")
+    seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
+    taken = {}
+    for margin in (2.0, None):
+        config = SegmentConfig(match=MatchConfig(uncertain="accept", inner_margin=margin))
+        result = segment_cloud(cloud, [pier, seat], axis, config)
+        got = np.array([result.cloud.classes.get(int(k), "") for k in result.cloud.label])
+        taken[margin] = ((got == "pier")[cloud.label == 5].mean(), (got == "pier")[cloud.label == 6].mean())
+    assert taken[None][0] > 0.1, taken  # the pier's template fits the seat's face (0.15)
+    assert taken[2.0][0] < 0.05 and taken[2.0][1] > 0.8, taken

@@ -141,6 +141,10 @@ class MatchConfig:
         in its window is no pier head); None = no such check
     min_context : the context alone (template without the element) must score at least
         this where a contextual template matches
+    min_context_seen : ... unless points lie near fewer than this share of the context's
+        pixels there: a context the scan does not show is hidden, not contradicted (the
+        road inside a wing wall on an embankment no scanner looks at); not for
+        ``along_classes``, whose flat slab fits anywhere without its context
     refine_reach : metres a small element's match may move to where its own outline fits
         best (0 = keep the place the whole template scored best)
     refine_drop : that move goes only to places where the whole template scores at most
@@ -212,6 +216,12 @@ class MatchConfig:
         than ``end_clearance`` below it, :func:`~bridgetwin.segment.refine.span_ends`):
         a hammerhead pier's head looks like an abutment wall; end_reach None = no such
         rule, and none without a span over the terrain
+    inner_classes, inner_margin : a cross-section match of a class that stands on the
+        ground between the ends (the ontology's bt:onGround classes that are not bt:atEnds:
+        piers) stands only in sections at least ``inner_margin`` metres inside the span's
+        ends: an abutment's front face is a wall pier's look-alike, and no pier stands
+        against an abutment (random-1: the design wall-pier template took 2142 of the
+        abutment's 5782 points); None = no such rule
     end_run_classes, end_run_gap : a class of those that stands across the axis (the
         ontology's bt:atEnds classes of shape "across": an abutment, its walls) keeps at
         each end of the span only its matches in the row of sections, none more than
@@ -248,6 +258,7 @@ class MatchConfig:
     element_reach: float = _length(0.20)
     continue_reach: float | None = _length(0.5, above=0.0)
     min_context: float = _share(0.3)
+    min_context_seen: float = _share(0.2)
     refine_reach: float = _length(0.20)
     refine_drop: float = _share(0.1)
     mirror: bool = True
@@ -274,6 +285,8 @@ class MatchConfig:
     end_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends)
     end_reach: float | None = _length(15.0)
     end_clearance: float = _length(2.5)
+    inner_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground - kinds.at_ends)
+    inner_margin: float | None = _length(2.0)
     end_run_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
     end_run_gap: float | None = _length(4.0)
     end_tail_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.along)

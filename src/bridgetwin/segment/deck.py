@@ -134,6 +134,23 @@ def away_from_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
     return out
 
 
+def at_the_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
+                ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class standing on the ground
+    between the bridge's ends (``match.inner_classes``: a pier) in a section less than
+    ``match.inner_margin`` metres inside the span (:func:`~bridgetwin.segment.refine.span_ends`),
+    or outside it. All False without ends or with the rule off."""
+    out = np.zeros(len(matches), dtype=bool)
+    classes = set(config.match.inner_classes)
+    if ends is None or config.match.inner_margin is None or not classes:
+        return out
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        if keep and match.view == "cross" and match.class_name in classes:
+            station = float(stations[match.section])
+            out[i] = min(station - ends[0], ends[1] - station) < config.match.inner_margin
+    return out
+
+
 def _at_each_end(matches: list[Match], kept: np.ndarray, stations: np.ndarray, ends: tuple[float, float],
                  name: str):
     """For the first and the last end of the span: (its station, the sign of outwards

@@ -60,6 +60,7 @@ class Variant:
         and the section's: the element is seen face-on (:func:`seen_face_on`)
     telling_context : whether the context holds enough points to be checked alone
         (:data:`_TELLING_CONTEXT`)
+    context_pixels : (h, w) bool, the context's occupied pixels (off the mask), or None
     """
 
     template: Template
@@ -80,6 +81,7 @@ class Variant:
     compared: np.ndarray | None = None
     closed: bool = False
     telling_context: bool = True
+    context_pixels: np.ndarray | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -301,6 +303,7 @@ def _variant(template: Template, image: np.ndarray, mask: np.ndarray, rotation: 
         squeezed, faces=side_faces(own), foot=foot_columns(element, mask, context_image is not None),
         compared=~mask & context_rows(occupied & ~mask, mask), closed=close,
         telling_context=bool((occupied & ~mask).sum() >= _TELLING_CONTEXT * max(int(element.sum()), 1)),
+        context_pixels=(occupied & ~mask) if context_image is not None else None,
     )
 
 
@@ -607,8 +610,9 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     the element's own outline, compared with the section near its mask, scores at least
     ``min_shape``, and the context alone, compared with the section outside the element's
     mask, scores at least ``min_context`` (an element's look-alike out of its place is not
-    the element) unless the mask fills most of the window or the context is only a few
-    pixels (:data:`_TELLING_CONTEXT`)."""
+    the element) unless the mask fills most of the window, the context is only a few
+    pixels (:data:`_TELLING_CONTEXT`) or the section shows next to nothing where the
+    context lies (:func:`_context_seen`: hidden there, not contradicted)."""
     h, w = variant.element.shape
     near = section.near[row : row + h, col : col + w]
     if near.shape != variant.element.shape:
@@ -630,9 +634,30 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
             return False
         if variant.mask.mean() > _ALL_ELEMENT or not variant.telling_context:
             return True  # the window is the element and a margin, or a few context pixels: nothing to check
+        if not _context_seen(section, variant, row, col, config):
+            return True  # the scan shows next to nothing where the context lies: hidden, not contradicted
         compared = ~variant.mask if variant.compared is None else variant.compared
         return _ncc_at(section, variant.context, row, col, compared) >= config.match.min_context
     return True
+
+
+def _context_seen(section: PreparedSection, variant: Variant, row: int, col: int, config: SegmentConfig) -> bool:
+    """Whether points lie near at least ``min_context_seen`` of the context's occupied
+    pixels at padded (row, col): a design wing wall drawn with the road inside it, where
+    the survey sees the road from the deck, stands on the embankment where no scanner sees
+    the road (box-2cell-check: its walls scored 0.84 there and were refused for a context
+    of nothing). Always True for a class along the axis (``along_classes``): an approach
+    slab's flat line without the embankment seen beside it fits the deck over the span
+    (composite-curved's design approach slab lost 0.42 of its IoU there)."""
+    if variant.template.class_name in config.match.along_classes:
+        return True  # a slab's flat line is anything's look-alike: its context must be seen
+    if variant.context_pixels is None or not variant.context_pixels.any():
+        return True
+    h, w = variant.context_pixels.shape
+    near = section.near[row : row + h, col : col + w]
+    if near.shape != variant.context_pixels.shape:
+        return True
+    return float(near[variant.context_pixels].mean()) >= config.match.min_context_seen
 
 
 def _continues(section: PreparedSection, variant: Variant, row: int, col: int,

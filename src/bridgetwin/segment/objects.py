@@ -16,7 +16,7 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import (
-    away_from_ends, bearers, behind_the_end_run, past_the_accepted, uncarried, unsupported,
+    at_the_ends, away_from_ends, bearers, behind_the_end_run, past_the_accepted, uncarried, unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
@@ -388,6 +388,7 @@ def segment_cloud(
         kept &= ~(off_the_ground(matches, kept, sections.images, terrain, config) & ~reviewed)
         ends = span_ends(terrain, config.match.end_clearance)
         kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
+        kept &= ~(at_the_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(past_the_accepted(matches, kept, sections.centres, ends, config) & ~reviewed)
     # a match refused by a person, or by a rule on where along the bridge its class
