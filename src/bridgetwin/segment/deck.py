@@ -123,14 +123,20 @@ def away_from_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
     metres from both ``ends`` (the first and last station of the span,
     :func:`~bridgetwin.segment.refine.span_ends`). stations : (K,) the cross-sections'
     stations. All False without ends or with the rule off."""
+    if ends is None or config.match.end_reach is None:
+        return np.zeros(len(matches), dtype=bool)
+    return _refused_at(matches, kept, stations, set(config.match.end_classes),
+                       lambda station: min(abs(station - ends[0]), abs(station - ends[1])) > config.match.end_reach)
+
+
+def _refused_at(matches: list[Match], kept: np.ndarray, stations: np.ndarray, classes: set[str],
+                refused) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of ``classes`` whose section's
+    station is ``refused`` (a callable on the station, metres)."""
     out = np.zeros(len(matches), dtype=bool)
-    classes = set(config.match.end_classes)
-    if ends is None or config.match.end_reach is None or not classes:
-        return out
     for i, (match, keep) in enumerate(zip(matches, kept)):
         if keep and match.view == "cross" and match.class_name in classes:
-            station = float(stations[match.section])
-            out[i] = min(abs(station - ends[0]), abs(station - ends[1])) > config.match.end_reach
+            out[i] = refused(float(stations[match.section]))
     return out
 
 
@@ -140,15 +146,10 @@ def at_the_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
     between the bridge's ends (``match.inner_classes``: a pier) in a section less than
     ``match.inner_margin`` metres inside the span (:func:`~bridgetwin.segment.refine.span_ends`),
     or outside it. All False without ends or with the rule off."""
-    out = np.zeros(len(matches), dtype=bool)
-    classes = set(config.match.inner_classes)
-    if ends is None or config.match.inner_margin is None or not classes:
-        return out
-    for i, (match, keep) in enumerate(zip(matches, kept)):
-        if keep and match.view == "cross" and match.class_name in classes:
-            station = float(stations[match.section])
-            out[i] = min(station - ends[0], ends[1] - station) < config.match.inner_margin
-    return out
+    if ends is None or config.match.inner_margin is None:
+        return np.zeros(len(matches), dtype=bool)
+    return _refused_at(matches, kept, stations, set(config.match.inner_classes),
+                       lambda station: min(station - ends[0], ends[1] - station) < config.match.inner_margin)
 
 
 def _at_each_end(matches: list[Match], kept: np.ndarray, stations: np.ndarray, ends: tuple[float, float],
