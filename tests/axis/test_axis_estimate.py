@@ -118,3 +118,21 @@ def test_where_the_pavement_went_unscanned_the_axis_keeps_the_road_level():
     assert np.abs(points[on_deck, 2] - road).max() < 0.05
     assert np.abs(points[:, 1]).max() < 0.3
 
+
+
+def test_a_flat_fill_beside_the_deck_end_does_not_pull_the_axis_down():
+    """A 10 m wide deck 8 m above the valley from x = 0 to 50, on a 5 % grade. Beside its
+    last 4 m, on both sides and 10 m out, the fill's flat top lies 1.5 m below the road:
+    as smooth and as clear of the valley as the deck, joined to it, and more of those bins'
+    cells than the deck. The axis keeps to the road, to the top of its grade."""
+    deck = _grid(0.0, 50.0, -5.0, 5.0, 8.0)
+    fills = [_grid(46.0, 50.0, y0, y0 + 10.0, 6.5) for y0 in (-15.2, 5.2)]
+    valley = _grid(-20.0, 70.0, -25.0, 25.0, 0.0, step=0.5)
+    valley = valley[~((valley[:, 0] >= 46.0) & (valley[:, 0] < 50.0) & (np.abs(valley[:, 1]) < 15.2))]
+    xyz = np.vstack([deck, *fills, valley])
+    xyz[:, 2] += 0.05 * xyz[:, 0]
+    points = estimate_axis(PointCloud(xyz), AxisConfig(max_extension=0.0)).points
+    road = 8.0 + 0.05 * points[:, 0]
+    assert points[:, 0].max() > 45.0
+    assert np.abs(points[:, 2] - road).max() < 0.15  # 1.2 m low when the fill counted
+    assert np.abs(points[:, 1]).max() < 0.3

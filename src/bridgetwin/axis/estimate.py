@@ -44,6 +44,9 @@ class AxisConfig:
     min_width_share : a bin whose deck cells span less than this share of the median
         deck width is skipped: it saw one side only (where the deck meets the embankment,
         a scan shadow), and its centre would pull the axis aside
+    band_margin : the re-measurements take a bin's deck level from its cells within half
+        the deck width (twice their median distance from the earlier estimate) plus this
+        of it: the fill's top beside the deck's ends is not the deck
     min_level_cover : a bin whose cells at its level (within ``max_roughness`` of its
         median height) cover less than this share of its area (bin length times the
         median deck width) has lost the deck's top surface (a pavement unscanned for tens
@@ -76,6 +79,7 @@ class AxisConfig:
     edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
     min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
     min_width_share: float = bounded(0.9, low=0.0, high=1.0)
+    band_margin: float = bounded(1.0, low=0.0)
     min_level_cover: float = bounded(0.5, low=0.0, high=1.0)
     max_extension: float = bounded(15.0, low=0.0, high=1000.0)
     extension_height: float = bounded(0.5, above=0.0)
@@ -151,8 +155,16 @@ def _median3(grid: np.ndarray) -> np.ndarray:
         return np.nanmedian(stack, axis=0)
 
 
-def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConfig):
-    """Per station bin: (station, offset of the deck centre, deck-top height)."""
+def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConfig,
+                   band: float | None = None):
+    """Per station bin: (station, offset of the deck centre, deck-top height).
+
+    band : a bin's level is the median height of its cells within this many metres of
+        the offset 0 (the frame of an earlier estimate), and its centre and width are
+        measured on the cells at that level: where the deck meets the embankment, the
+        fill's top beside it stands as clear of the terrain model as the deck, and its
+        cells pulled random-3's last bins 0.8 m down; None = the median of all its cells
+    """
     edges = np.arange(s.min(), s.max() + config.bin_length, config.bin_length)
     index = np.clip(np.digitize(s, edges) - 1, 0, len(edges) - 2)
     order = np.argsort(index, kind="stable")
@@ -165,7 +177,8 @@ def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConf
     for ss, tt, zz in zip(np.split(s, splits), np.split(t, splits), np.split(z, splits)):
         if len(tt) < enough:  # partial bins at the deck ends bias the centre
             continue
-        level = np.median(zz)
+        inside = np.abs(tt) <= band if band is not None else np.ones(len(tt), dtype=bool)
+        level = np.median(zz[inside]) if inside.any() else np.median(zz)
         flat = np.abs(zz - level) < config.max_roughness  # drop parapets, crowns
         if flat.sum() < 3:
             continue
@@ -180,9 +193,8 @@ def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConf
         raise AxisError("axis: the deck is too short to fit an axis; give the axis with --axis")
     out[:, 2] = _level_where_covered(out, config)
     out = out[:, :3]
-    sigma = config.smooth_bins
-    out[:, 1] = ndimage.gaussian_filter1d(out[:, 1], sigma, mode="nearest")
-    out[:, 2] = ndimage.gaussian_filter1d(out[:, 2], sigma, mode="nearest")
+    out[:, 1] = ndimage.gaussian_filter1d(out[:, 1], config.smooth_bins, mode="nearest")
+    out[:, 2] = ndimage.gaussian_filter1d(out[:, 2], config.smooth_bins, mode="nearest")
     return out
 
 
@@ -229,7 +241,8 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
     for _ in range(config.iterations):
         frame = axis_frame(alignment)
         sth = frame.to_sth(cells)
-        samples = _binned_centre(sth[:, 0], sth[:, 1], cells[:, 2], config)
+        band = 2.0 * float(np.median(np.abs(sth[:, 1]))) + config.band_margin  # a deck's |t| spreads evenly to its half width
+        samples = _binned_centre(sth[:, 0], sth[:, 1], cells[:, 2], config, band)
         points = frame.from_sth(np.column_stack([samples[:, 0], samples[:, 1], np.zeros(len(samples))]))
         alignment = Alignment(np.column_stack([points[:, :2], samples[:, 2]]))
     half_width = _half_width(cells, alignment, config)

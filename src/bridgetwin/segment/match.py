@@ -18,7 +18,7 @@ sides is also looked for mirrored (:func:`sided_templates`).
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import Literal
+from typing import TYPE_CHECKING, Callable, Literal
 
 import cv2
 import numpy as np
@@ -26,6 +26,9 @@ import numpy as np
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import SectionImage, Template
 from bridgetwin.segment.config import SegmentConfig
+
+if TYPE_CHECKING:
+    from bridgetwin.segment.sections import Slicing
 
 Status = Literal["accepted", "uncertain"]
 
@@ -834,8 +837,8 @@ def window_anchor(match: Match, image: SectionImage) -> np.ndarray:
     return np.array([image.t0 + match.col * image.pixel_size, image.h0 - match.row * image.pixel_size])
 
 
-def track_drift(template_variants: list[Variant], found: dict[int, list[Match]], slicing, searchable: np.ndarray,
-                prepare, config: SegmentConfig) -> int:
+def track_drift(template_variants: list[Variant], found: dict[int, list[Match]], slicing: Slicing,
+                searchable: np.ndarray, prepare: Callable[[int], PreparedSection], config: SegmentConfig) -> int:
     """Follow a cross-section template's matches into the next sections while its element
     drifts away from the design anchor: a flared wing wall moves outwards half a metre in
     each metre-thick section and leaves the ``offset_reach`` window after a few
