@@ -263,8 +263,8 @@ def test_a_flared_wing_wall_is_followed_out_of_its_templates_reach():
         config = SegmentConfig(match=MatchConfig(uncertain="accept", track=track))
         result = segment_cloud(cloud, walls, axis, config)
         got = np.array([result.cloud.classes.get(int(k)) for k in result.cloud.label]) == "wing_wall"
-        recall[track] = (got[far].mean(), got[cloud.label == 3].mean())
-    assert recall[True][0] > 0.8 and recall[False][0] < 0.2, recall
+        recall[track] = got[far].mean()
+    assert recall[True] > 0.8 and recall[False] < 0.2, recall  # 0.95 and 0
 
 
 def test_a_wall_whose_context_the_scan_does_not_show_is_matched_still():
