@@ -141,10 +141,11 @@ class MatchConfig:
         in its window is no pier head); None = no such check
     min_context : the context alone (template without the element) must score at least
         this where a contextual template matches
-    min_context_seen : ... unless points lie near fewer than this share of the context's
-        pixels there: a context the scan does not show is hidden, not contradicted (the
-        road inside a wing wall on an embankment no scanner looks at); not for
-        ``along_classes``, whose flat slab fits anywhere without its context
+    min_context_seen : ... unless the match is accepted (score > t1) and points lie near
+        fewer than this share of the context's pixels there: a context the scan does not
+        show is hidden, not contradicted (the road inside a wing wall on an embankment no
+        scanner looks at); not for ``along_classes``, whose flat slab fits anywhere
+        without its context
     refine_reach : metres a small element's match may move to where its own outline fits
         best (0 = keep the place the whole template scored best)
     refine_drop : that move goes only to places where the whole template scores at most

@@ -614,8 +614,11 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
     ``min_shape``, and the context alone, compared with the section outside the element's
     mask, scores at least ``min_context`` (an element's look-alike out of its place is not
     the element) unless the mask fills most of the window, the context is only a few
-    pixels (:data:`_TELLING_CONTEXT`) or the section shows next to nothing where the
-    context lies (:func:`_context_seen`: hidden there, not contradicted)."""
+    pixels (:data:`_TELLING_CONTEXT`) or, for a match accepted on its score (> t1), the
+    section shows next to nothing where the context lies (:func:`_context_seen`: hidden
+    there, not contradicted; an uncertain one still needs its context: with 70 % of every
+    element gone, random-0's derived back wall and abutment templates passed on look-alikes
+    and lost 0.30 and 0.13)."""
     h, w = variant.element.shape
     near = section.near[row : row + h, col : col + w]
     if near.shape != variant.element.shape:
@@ -637,7 +640,7 @@ def element_present(section: PreparedSection, variant: Variant, score: float, ro
             return False
         if variant.mask.mean() > _ALL_ELEMENT or not variant.telling_context:
             return True  # the window is the element and a margin, or a few context pixels: nothing to check
-        if not _context_seen(section, variant, row, col, config):
+        if score > config.match.t1 and not _context_seen(section, variant, row, col, config):
             return True  # the scan shows next to nothing where the context lies: hidden, not contradicted
         compared = ~variant.mask if variant.compared is None else variant.compared
         return _ncc_at(section, variant.context, row, col, compared) >= config.match.min_context
