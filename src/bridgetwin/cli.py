@@ -974,13 +974,18 @@ def serve_command(
     serve(project, db, host, port)
 
 
-def _inside_import(frame) -> bool:
-    """Whether ``frame`` runs inside an ``import`` statement."""
+def _called_from(frame, test) -> bool:
+    """Whether ``test`` holds for the code of ``frame`` or of any frame that called it."""
     while frame is not None:
-        if frame.f_code.co_filename.startswith("<frozen importlib"):
+        if test(frame.f_code):
             return True
         frame = frame.f_back
     return False
+
+
+def _inside_import(frame) -> bool:
+    """Whether ``frame`` runs inside an ``import`` statement."""
+    return _called_from(frame, lambda code: code.co_filename.startswith("<frozen importlib"))
 
 
 def _starting_or_joining_a_thread(frame) -> bool:
@@ -988,11 +993,7 @@ def _starting_or_joining_a_thread(frame) -> bool:
     import threading
 
     codes = (threading.Thread.start.__code__, threading.Thread.join.__code__)
-    while frame is not None:
-        if frame.f_code in codes:
-            return True
-        frame = frame.f_back
-    return False
+    return _called_from(frame, lambda code: code in codes)
 
 
 def _watch_interrupts() -> list[int]:

@@ -801,18 +801,9 @@ def match_section(
     candidates.sort(key=lambda item: -item[0])
     kept: list[tuple[float, int, int, Variant]] = []
     for score, row, col, variant in candidates:
-        h, w = variant.image.shape
-        centre = (row + h / 2.0, col + w / 2.0)
-        clash = False
-        for _, krow, kcol, kvariant in kept:
-            kh, kw = kvariant.image.shape
-            if (
-                abs(centre[0] - (krow + kh / 2.0)) < config.match.nms_overlap * max(h, kh)
-                and abs(centre[1] - (kcol + kw / 2.0)) < config.match.nms_overlap * max(w, kw)
-            ):
-                clash = True
-                break
-        if not clash:
+        window = (row, col, variant.image.shape)
+        if not any(_windows_overlap(window, (krow, kcol, kvariant.image.shape), config.match.nms_overlap)
+                   for _, krow, kcol, kvariant in kept):
             kept.append((score, row, col, variant))
         if len(kept) >= cap:
             break
@@ -825,19 +816,13 @@ def match_section(
     ]
 
 
-def _overlap(a: Match, b: Match, share: float) -> bool:
-    """Whether two matches' windows lie closer than ``share`` of their size (centre to
-    centre, both axes): the rule that keeps one of two in :func:`match_section`."""
-    centre_a = np.array([a.row, a.col]) + np.array(a.shape) / 2.0
-    centre_b = np.array([b.row, b.col]) + np.array(b.shape) / 2.0
-    return bool(np.all(np.abs(centre_a - centre_b) < share * np.maximum(a.shape, b.shape)))
-
-
-def window_anchor(match: Match, image: SectionImage) -> np.ndarray:
-    """(t, h) metres of a match's window's top-left corner: where its template's design
-    anchor would have to lie to find it there (the anchor's convention,
-    :func:`search_region`, :func:`offset_allowed`)."""
-    return np.array([image.t0 + match.col * image.pixel_size, image.h0 - match.row * image.pixel_size])
+def _windows_overlap(a: tuple[int, int, tuple[int, int]], b: tuple[int, int, tuple[int, int]], share: float) -> bool:
+    """Whether two windows, each (row, col, (h, w)), lie closer than ``share`` of their
+    size, centre to centre on both axes: of two such matches of a template only the
+    better is kept."""
+    (row_a, col_a, (h_a, w_a)), (row_b, col_b, (h_b, w_b)) = a, b
+    return (abs(row_a + h_a / 2.0 - row_b - h_b / 2.0) < share * max(h_a, h_b)
+            and abs(col_a + w_a / 2.0 - col_b - w_b / 2.0) < share * max(w_a, w_b))
 
 
 def track_drift(template_variants: list[Variant], found: dict[int, list[Match]], slicing: Slicing,
@@ -852,11 +837,11 @@ def track_drift(template_variants: list[Variant], found: dict[int, list[Match]],
     From each end of a row of sections where a match was found, the next section is
     searched around that match's window moved on by the drift since the section before
     (each coordinate by at most half its reach), only near that place (no mirror), and as
-    long as the place is more than half a reach from the design anchor: nearer, the first
-    search has looked already. Each step needs a match of its own (score >= t2), the
-    nearest to the place is kept. ``found``: section -> matches, extended in place;
-    ``searchable``: (K,) bool sections that may be searched. Returns the count of
-    (section, template) matchings run.
+    long as the place is more than half a reach from the design anchor (or its mirror):
+    nearer, the first search has looked already. Each step needs a match of its own
+    (score >= t2) that overlaps none there, the nearest to the place. ``found``: section
+    -> matches, extended in place; ``searchable``: (K,) bool sections that may be
+    searched. Returns the count of (section, template) matchings run.
     """
     template = template_variants[0].template
     height_reach, offset_reach = config.match.anchor_reach, config.match.offset_reach
@@ -868,34 +853,41 @@ def track_drift(template_variants: list[Variant], found: dict[int, list[Match]],
     designs = [np.array(template.anchor, dtype=float)]
     if not template_variants[0].sided:
         designs.append(np.array([-(template.anchor[0] + width), template.anchor[1]]))
-    runs = 0
 
-    def near(matches: list[Match], k: int, place: np.ndarray) -> Match | None:
-        inside = [m for m in matches if np.all(np.abs(window_anchor(m, slicing.images[k]) - place) <= reach)]
-        return min(inside, key=lambda m: float(np.abs(window_anchor(m, slicing.images[k]) - place).sum()), default=None)
+    def corner(match: Match) -> np.ndarray:
+        """(t, h) of the match's window's top-left corner, where the anchor would lie."""
+        u_min, _, _, h_max = match.bbox(slicing.images[match.section])
+        return np.array([u_min, h_max])
 
-    for step in (-1, 1):
-        for k in sorted(found):
-            for start in found[k]:
-                last = window_anchor(start, slicing.images[k])
-                before = near(found.get(k - step, []), k - step, last) if k - step in found else None
-                drift = np.zeros(2) if before is None else last - window_anchor(before, slicing.images[k - step])
-                j = k + step
-                while 0 <= j < len(searchable) and searchable[j]:
-                    place = last + np.clip(drift, -reach / 2, reach / 2)
-                    searched = any(np.all(np.abs(place - design) <= reach / 2) for design in designs)
-                    if searched or near(found.get(j, []), j, place) is not None:
-                        break
-                    moved = [replace(v, sided=True, template=replace(v.template, anchor=(float(place[0]), float(place[1]))))
-                             for v in template_variants]
-                    runs += 1
-                    match = near(match_section(prepare(j), slicing.images[j], j, moved, config), j, place)
-                    if match is None or any(_overlap(match, other, config.match.nms_overlap) for other in found.get(j, [])):
-                        break
-                    found.setdefault(j, []).append(match)
-                    drift, last = window_anchor(match, slicing.images[j]) - last, window_anchor(match, slicing.images[j])
-                    j += step
-    return runs
+    def nearest(matches: list[Match], place: np.ndarray) -> Match | None:
+        inside = [m for m in matches if np.all(np.abs(corner(m) - place) <= reach)]
+        return min(inside, key=lambda m: float(np.abs(corner(m) - place).sum()), default=None)
+
+    def follow(start: Match, step: int) -> int:
+        """Matchings run following ``start`` section by section in direction ``step``."""
+        last = corner(start)
+        before = nearest(found.get(start.section - step, []), last)
+        drift = np.zeros(2) if before is None else last - corner(before)
+        runs, j = 0, start.section + step
+        while 0 <= j < len(searchable) and searchable[j]:
+            place = last + np.clip(drift, -reach / 2, reach / 2)
+            if any(np.all(np.abs(place - design) <= reach / 2) for design in designs) \
+                    or nearest(found.get(j, []), place) is not None:
+                break
+            moved = [replace(v, sided=True, template=replace(v.template, anchor=(float(place[0]), float(place[1]))))
+                     for v in template_variants]
+            runs += 1
+            match = nearest(match_section(prepare(j), slicing.images[j], j, moved, config), place)
+            if match is None or any(_windows_overlap((match.row, match.col, match.shape),
+                                                     (other.row, other.col, other.shape), config.match.nms_overlap)
+                                    for other in found.get(j, [])):
+                break
+            found.setdefault(j, []).append(match)
+            drift, last = corner(match) - last, corner(match)
+            j += step
+        return runs
+
+    return sum(follow(start, step) for step in (-1, 1) for k in sorted(found) for start in list(found[k]))
 
 
 def section_pad(prepared: list[list[Variant]]) -> int:

@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from functools import partial
 
 import numpy as np
 
@@ -230,7 +231,7 @@ def _match_view(
         for group, (template_variants, deck_class) in enumerate(zip(prepared, of_deck)):
             searchable = occupied & on_deck if deck_class else occupied
             operations += track_drift(template_variants, found[group], slicing, searchable,
-                                      lambda k, close=template_variants[0].closed: prepare(k, close), config)
+                                      partial(prepare, close=template_variants[0].closed), config)
     matches = [m for group in found for k in sorted(group) for m in group[k]]
     matches.sort(key=lambda m: m.section)
     return matches, operations
@@ -344,7 +345,8 @@ def segment_cloud(
         check_axis_overlap(alignment, cloud.xyz, cloud.source)
     frame = axis_frame(alignment)
     sth = frame.to_sth(cloud.xyz)
-    skew = estimate_skew(sth, (float(frame.stations[0]), float(frame.stations[-1])), config)
+    span = (float(frame.stations[0]), float(frame.stations[-1]))
+    skew = estimate_skew(sth, span, config)
     sth = skew.shear(sth)
     templates = [anchored_in(template, frame) for template in templates]
     lap("axis")
@@ -355,7 +357,6 @@ def segment_cloud(
     if cross:
         slicings["cross"] = cross_sections(sth, auto_thickness(frame, config), config)
     if longitudinal:
-        span = (float(frame.stations[0]), float(frame.stations[-1]))
         slicings["longitudinal"] = longitudinal_sections(
             sth, longitudinal_offsets(longitudinal, config), config, span
         )
@@ -363,7 +364,7 @@ def segment_cloud(
 
     matches: list[Match] = []
     operations = 0
-    extent = deck_extent(sth, config, (float(frame.stations[0]), float(frame.stations[-1])))
+    extent = deck_extent(sth, config, span)
     deck = deck_extent(sth, config)
     for view, view_templates in (("cross", cross), ("longitudinal", longitudinal)):
         if view_templates:

@@ -78,7 +78,6 @@ class SectionSkew(NamedTuple):
         out[:, 0] -= np.tan(np.radians(angle)) * sth[:, 1]
         return out
 
-
     def record(self) -> dict:
         """The skew as ``matching.json`` keeps it."""
         return {"stations": list(self.stations), "degrees": list(self.degrees)}

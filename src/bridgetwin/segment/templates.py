@@ -9,12 +9,13 @@ import cv2
 import numpy as np
 from scipy import ndimage
 
-from bridgetwin.axis.frame import axis_frame
+from bridgetwin.axis.frame import AxisFrame, axis_frame
 from bridgetwin.core.config import bounded, check_fields
 from bridgetwin.core.errors import ParameterError, TemplateError
 from bridgetwin.core.names import check_name
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.model.ontology import class_kinds
+from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.match import blur, is_small, window_side
 from bridgetwin.segment.raster import occupancy_image, point_counts
 from bridgetwin.segment.sections import SectionSkew, estimate_skew
@@ -202,10 +203,8 @@ def derive_templates(
     return templates
 
 
-def derive_skew(sth: np.ndarray, frame, config: DeriveConfig) -> SectionSkew:
+def derive_skew(sth: np.ndarray, frame: AxisFrame, config: DeriveConfig) -> SectionSkew:
     """The skew of the sections of a cloud's (N, 3) ``sth``, as segment finds it."""
-    from bridgetwin.segment.config import SectionConfig, SegmentConfig
-
     section = SectionConfig(pixel_size=config.pixel_size, skew_deg=config.skew_deg)
     return estimate_skew(sth, (float(frame.stations[0]), float(frame.stations[-1])), SegmentConfig(section=section))
 
