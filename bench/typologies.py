@@ -2,7 +2,7 @@
 derived from three labeled sections (the protocol of the third-party check).
 
     .venv/bin/python bench/typologies.py [--presets beam-slab box-2cell ...] [--random 10]
-        [--seed 0] [--spacing 0.1] [--incomplete 0.7] [--work DIR]
+        [--seed 0] [--spacing 0.1] [--incomplete 0.7] [--origins 0 0.5] [--work DIR]
 
 For every type preset (default: every family type of ``bridgetwin.synth.family``) and
 ``--random`` bridges drawn from the whole family (``bridgetwin synth random --seed N`` for
@@ -22,6 +22,12 @@ N = seed .. seed + random - 1), the bench
    drops ground and vegetation templates; writes the rest into one folder under unique
    names (``<station kind>_<template name>``);
 4. segments and evaluates again with the derived templates.
+
+With ``--origins 0 0.25 0.5 0.75`` each segmentation runs once per origin of the
+cross-sections (``section.origin``: where their boundaries fall along the axis; a user's
+axis starts wherever it starts). The table shows the first origin's figures; the JSON
+keeps every origin's mIoU, Table 1 success and IoU per class under ``origins``, and the
+summary the mIoU mean over origins and the spread (largest minus smallest) per bridge.
 
 Each segmentation runs in a fresh process (its time and memory are its own). A crash is
 recorded with the last line of its traceback and the bench goes on. Prints one table
@@ -64,12 +70,13 @@ SPAN_CLEARANCE = 3.0  # metres: no pier or abutment point this near the span sta
 
 RUN = r"""
 import json, resource, sys, time
-from bridgetwin.segment.config import MatchConfig, SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.workflow import segment_files
 from bridgetwin.evaluate.segmentation import evaluate_files
-scan, templates, out = sys.argv[1], sys.argv[2], sys.argv[3]
+scan, templates, out, origin = sys.argv[1], sys.argv[2], sys.argv[3], float(sys.argv[4])
 start = time.perf_counter()
-result = segment_files(scan, templates, out, None, SegmentConfig(match=MatchConfig(uncertain="accept")))
+config = SegmentConfig(section=SectionConfig(origin=origin), match=MatchConfig(uncertain="accept"))
+result = segment_files(scan, templates, out, None, config)
 total = time.perf_counter() - start
 peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
 report = evaluate_files(f"{out}/labeled.laz", scan).to_dict()
@@ -101,13 +108,14 @@ def synth(name: str, seed: int, spacing: float, folder: Path, incomplete: float 
             "types": {k: truth["params"][k]["type"] for k in ("deck", "pier", "barrier") if isinstance(truth["params"].get(k), dict)}}
 
 
-def segment(scan: Path, templates: Path, out: Path) -> dict:
-    """Segment and evaluate in a fresh process; {"error": ...} if it fails. The figures
-    are kept in ``out/figures.json`` and reused by a later run (delete the folder to redo)."""
+def segment(scan: Path, templates: Path, out: Path, origin: float = 0.0) -> dict:
+    """Segment (sections from ``origin``) and evaluate in a fresh process; {"error": ...}
+    if it fails. The figures are kept in ``out/figures.json`` and reused by a later run
+    (delete the folder to redo)."""
     kept = out / "figures.json"
     if kept.is_file():
         return json.loads(kept.read_text())
-    done = subprocess.run([sys.executable, "-c", RUN, str(scan), str(templates), str(out)],
+    done = subprocess.run([sys.executable, "-c", RUN, str(scan), str(templates), str(out), repr(origin)],
                           capture_output=True, text=True)
     if done.returncode != 0:
         lines = done.stderr.strip().splitlines()
@@ -201,13 +209,28 @@ def derive(scan: Path, axis_csv: Path, folder: Path) -> dict:
             "axis_length_m": frame.length}
 
 
-def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console, incomplete: float = 0.0) -> dict:
+def segment_at(scan: Path, templates: Path, out: Path, origins: tuple[float, ...]) -> dict:
+    """:func:`segment` at the first origin, with every origin's figures under "origins"
+    when there are more (the others in ``out-o<origin>``)."""
+    first = segment(scan, templates, out, origins[0])
+    if len(origins) < 2 or "error" in first:
+        return first
+    runs = {origins[0]: first}
+    for origin in origins[1:]:
+        runs[origin] = segment(scan, templates, out.with_name(f"{out.name}-o{origin:g}"), origin)
+    first["origins"] = {f"{o:g}": {k: run["report"][k] for k in ("miou", "success_rate", "iou")}
+                        if "report" in run else {"error": run.get("error")} for o, run in runs.items()}
+    return first
+
+
+def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Console, incomplete: float = 0.0,
+               origins: tuple[float, ...] = (0.0,)) -> dict:
     label = name if name != "random" else f"random-{seed}"
     folder = work / (label if incomplete == 0 else f"{label}-inc{100 * incomplete:.0f}")
     console.log(f"{label}: synth")
     result: dict = {"bridge": label, "seed": seed, **synth(name, seed, spacing, folder, incomplete)}
     console.log(f"{label}: segment with design templates")
-    result["design"] = segment(folder / "scan.laz", folder / "templates", folder / "segment-design")
+    result["design"] = segment_at(folder / "scan.laz", folder / "templates", folder / "segment-design", origins)
     console.log(f"{label}: derive templates from three labeled sections")
     derived, record_path = folder / "templates-derived", folder / "derive.json"
     if not record_path.is_file():
@@ -222,7 +245,7 @@ def run_bridge(name: str, seed: int, spacing: float, work: Path, console: Consol
         result["derived"] = {"error": record["error"]}
     else:
         console.log(f"{label}: segment with derived templates")
-        result["derived"] = segment(folder / "scan.laz", derived, folder / "segment-derived")
+        result["derived"] = segment_at(folder / "scan.laz", derived, folder / "segment-derived", origins)
     return result
 
 
@@ -267,6 +290,12 @@ def summary(results: list[dict]) -> dict:
                          "miou_mean": float(np.mean([r["miou"] for r in ok])),
                          "miou_min": float(np.min([r["miou"] for r in ok])),
                          "success_mean": float(np.mean([r["success_rate"] for r in ok]))}
+        runs = [[o["miou"] for o in r[mode]["origins"].values() if "miou" in o]
+                for r in results if "origins" in r.get(mode, {})]
+        if runs:
+            out[mode] |= {"miou_origins_mean": float(np.mean([np.mean(m) for m in runs])),
+                          "miou_origins_spread_mean": float(np.mean([np.ptp(m) for m in runs])),
+                          "miou_origins_spread_max": float(np.max([np.ptp(m) for m in runs]))}
     return out
 
 
@@ -295,6 +324,8 @@ def main() -> None:
     parser.add_argument("--spacing", type=float, default=0.1, help="scan point spacing, metres")
     parser.add_argument("--incomplete", type=float, default=0.0,
                         help="share of every element's points removed in one run, 0..1 (e.g. 0.7)")
+    parser.add_argument("--origins", type=float, nargs="+", default=[0.0],
+                        help="section origins (section.origin, metres) to segment at, the first one in the table")
     parser.add_argument("--work", type=Path, default=Path("/tmp/bridgetwin-bench-typologies"))
     args = parser.parse_args()
     if not 0.0 <= args.incomplete < 1.0:
@@ -307,7 +338,7 @@ def main() -> None:
     out = RESULTS / ("typologies.json" if args.incomplete == 0 else f"typologies-inc{100 * args.incomplete:.0f}.json")
     for name, seed in bridges:
         start = time.perf_counter()
-        result = run_bridge(name, seed, args.spacing, args.work, console, args.incomplete)
+        result = run_bridge(name, seed, args.spacing, args.work, console, args.incomplete, tuple(args.origins))
         result["wall_s"] = time.perf_counter() - start
         results.append(result)
         with atomic_path(out) as tmp:  # after every bridge, so a stopped run keeps its figures
@@ -320,6 +351,10 @@ def main() -> None:
     for mode, f in summary(results).items():
         console.print(f"{mode}: mIoU mean {f['miou_mean']:.3f} (min {f['miou_min']:.3f}), Table 1 success "
                       f"{100 * f['success_mean']:.1f} %, {f['bridges']} bridges, {f['crashed']} crashed")
+        if "miou_origins_mean" in f:
+            console.print(f"{mode}: over {len(args.origins)} section origins, mIoU mean {f['miou_origins_mean']:.3f}, "
+                          f"spread per bridge mean {f['miou_origins_spread_mean']:.3f} "
+                          f"(max {f['miou_origins_spread_max']:.3f})")
     console.print(f"wrote {out}")
 
 

@@ -4,6 +4,7 @@ runs on alone (not from the back-wall slice) and an abutment seat from the slice
 its whole face."""
 
 import numpy as np
+import pytest
 
 from bridgetwin.core.types import Alignment, PointCloud
 from bridgetwin.segment.config import GroundConfig, SegmentConfig
@@ -312,20 +313,24 @@ def _abutment_and_wall_pier() -> tuple[PointCloud, Alignment]:
     return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [50.0, 0.0, 0.0]]))
 
 
-def test_a_wall_pier_template_does_not_take_the_abutment_face_at_the_span_end():
-    """No pier stands against an abutment: a pier's match counts only 2 m or more inside
-    the span's ends (where the terrain drops away in front of the seat)."""
+@pytest.mark.parametrize("inner", ["pier", "pier_cap"])
+def test_a_pier_or_pier_cap_template_does_not_take_the_abutment_face_at_the_span_end(inner):
+    """No pier stands against an abutment, and no pier cap rests on one: a match of
+    either counts only 2 m or more inside the span's ends (where the terrain drops away
+    in front of the seat). The block between the valley floor and the deck is a wall
+    pier, or a pier cap as deep as the seat."""
     from bridgetwin.segment.config import MatchConfig
     from bridgetwin.segment.objects import segment_cloud
 
     cloud, axis = _abutment_and_wall_pier()
-    pier = _template(derive_templates(cloud, axis, 35.0, DeriveConfig()), "pier")
+    cloud = PointCloud(cloud.xyz, label=cloud.label, classes=CLASSES | {6: inner}, source=cloud.source)
+    pier = _template(derive_templates(cloud, axis, 35.0, DeriveConfig()), inner)
     seat = _template(derive_templates(cloud, axis, 22.2, DeriveConfig()), "abutment")
     taken = {}
     for margin in (2.0, None):
         config = SegmentConfig(match=MatchConfig(uncertain="accept", inner_margin=margin))
         result = segment_cloud(cloud, [pier, seat], axis, config)
         got = np.array([result.cloud.classes.get(int(k), "") for k in result.cloud.label])
-        taken[margin] = ((got == "pier")[cloud.label == 5].mean(), (got == "pier")[cloud.label == 6].mean())
+        taken[margin] = ((got == inner)[cloud.label == 5].mean(), (got == inner)[cloud.label == 6].mean())
     assert taken[None][0] > 0.1, taken  # the pier's template fits the seat's face (0.15)
     assert taken[2.0][0] < 0.05 and taken[2.0][1] > 0.8, taken

@@ -1,7 +1,8 @@
 import numpy as np
+import pytest
 
 from bridgetwin.axis import axis_frame
-from bridgetwin.segment.config import MatchConfig, SegmentConfig
+from bridgetwin.segment.config import MatchConfig, SectionConfig, SegmentConfig
 from bridgetwin.segment.objects import segment_cloud
 from bridgetwin.segment.sections import cross_sections
 
@@ -21,6 +22,18 @@ def test_sections_cover_every_point_exactly_once(straight_bridge):
     start = slicing.centres - slicing.thickness / 2
     inside = (sth[:, 0] >= start[slicing.section]) & (sth[:, 0] < start[slicing.section] + 0.7)
     assert inside.all()
+
+
+@pytest.mark.parametrize("origin", [0.25, -3.6])
+def test_sections_are_cut_from_their_origin(straight_bridge, origin):
+    cloud, axis = straight_bridge
+    sth = axis_frame(axis).to_sth(cloud.xyz)
+    slicing = cross_sections(sth, 0.7, SegmentConfig(section=SectionConfig(origin=origin)))
+    boundaries = slicing.centres - 0.35
+    steps = (boundaries - origin) / 0.7
+    assert np.allclose(steps, np.round(steps)), steps
+    inside = (sth[:, 0] >= boundaries[slicing.section]) & (sth[:, 0] < boundaries[slicing.section] + 0.7)
+    assert inside.all() and (slicing.section >= 0).all()
 
 
 def test_every_pixel_maps_back_to_its_points(straight_bridge):

@@ -859,7 +859,9 @@ class ClassKinds:
     """Element classes grouped by what segment and mesh need to know (from the ontology,
     so a class added there alone is handled): names of classes per property. ``deck``:
     structural role "deck"; ``carried``: role "load", what a deck carries (railings,
-    pavements, pipes); ``terrain``: the ground itself (an IfcGeographicElement TERRAIN)."""
+    pavements, pipes); ``terrain``: the ground itself (an IfcGeographicElement TERRAIN);
+    ``substructure``: contained in a bridge part of type SUBSTRUCTURE (abutments, piers,
+    pier caps, bearings)."""
 
     along: frozenset[str]
     across: frozenset[str]
@@ -874,11 +876,14 @@ class ClassKinds:
     posted: frozenset[str] = frozenset()
     terrain: frozenset[str] = frozenset()
     at_ends: frozenset[str] = frozenset()
+    substructure: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, ontology: "Ontology") -> "ClassKinds":
         def where(test) -> frozenset[str]:
             return frozenset(e.key for e in ontology.elements if test(e))
+
+        below = {n.key for n in ontology.nodes if n.predefined_type == "SUBSTRUCTURE"}
 
         return cls(
             along=where(lambda e: e.shape == "along"),
@@ -894,6 +899,7 @@ class ClassKinds:
             posted=where(lambda e: e.posted),
             terrain=where(lambda e: e.ifc_class == "IfcGeographicElement" and e.predefined_type == "TERRAIN"),
             at_ends=where(lambda e: e.at_ends),
+            substructure=where(lambda e: e.container in below),
         )
 
 

@@ -51,6 +51,10 @@ class SectionConfig:
     thickness : cross-section slice thickness along the axis, metres; None = automatic
         (:func:`bridgetwin.segment.sections.auto_thickness`)
     min_thickness, max_thickness : bounds of the automatic thickness, metres
+    origin : station, metres, of one boundary between cross-sections: they lie at
+        ``origin`` + k ``thickness``. Where the boundaries fall on the elements changes
+        what each section shows (a pier cap whole in one, or half in two); ``bench/
+        typologies.py --origins`` measures how much the labels depend on it
     longitudinal_offsets : offsets t (metres) of longitudinal sections (unrolled
         elevations); empty = none. Used by templates whose view is "longitudinal"
     longitudinal_thickness : width of a longitudinal slab across the axis, metres
@@ -79,6 +83,7 @@ class SectionConfig:
     thickness: float | None = _length(None, above=0.0)
     min_thickness: float = _length(0.5, above=0.0)
     max_thickness: float = _length(1.0, above=0.0)
+    origin: float = _length(0.0, low=-MAX_LENGTH)
     longitudinal_offsets: tuple[float, ...] = bounded((), low=-MAX_LENGTH, high=MAX_LENGTH)
     longitudinal_thickness: float = _length(2.0, above=0.0)
     max_image_side: int = bounded(2000, low=1, high=2**40)
@@ -217,12 +222,15 @@ class MatchConfig:
         than ``end_clearance`` below it, :func:`~bridgetwin.segment.refine.span_ends`):
         a hammerhead pier's head looks like an abutment wall; end_reach None = no such
         rule, and none without a span over the terrain
-    inner_classes, inner_margin : a cross-section match of a class that stands on the
-        ground between the ends (the ontology's bt:onGround classes that are not bt:atEnds:
-        piers) stands only in sections at least ``inner_margin`` metres inside the span's
-        ends: an abutment's front face is a wall pier's look-alike, and no pier stands
-        against an abutment (random-1: the design wall-pier template took 2142 of the
-        abutment's 5782 points); None = no such rule
+    inner_classes, inner_margin : a cross-section match of a class that stands between
+        the ends (the ontology's substructure and bt:onGround classes that are neither
+        bt:atEnds nor small: piers and pier caps) stands only in sections at least
+        ``inner_margin`` metres inside the span's ends: an abutment's front face is a wall
+        pier's look-alike, and no pier stands against an abutment (random-1: the design
+        wall-pier template took 2142 of the abutment's 5782 points); an abutment's seat
+        under the girders is a pier cap's (beam-slab with its sections cut 0.5 m further
+        on: the derived pier-cap template took 2165 of the seats' 6014 points); None = no
+        such rule
     end_run_classes, end_run_gap : a class of those that stands across the axis (the
         ontology's bt:atEnds classes of shape "across": an abutment, its walls) keeps at
         each end of the span only its matches in the row of sections, none more than
@@ -286,7 +294,8 @@ class MatchConfig:
     end_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends)
     end_reach: float | None = _length(15.0)
     end_clearance: float = _length(2.5)
-    inner_classes: tuple[str, ...] = _classes(lambda kinds: kinds.on_ground - kinds.at_ends)
+    inner_classes: tuple[str, ...] = _classes(
+        lambda kinds: (kinds.on_ground | kinds.substructure) - kinds.at_ends - kinds.small)
     inner_margin: float | None = _length(2.0)
     end_run_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
     end_run_gap: float | None = _length(4.0)

@@ -245,7 +245,8 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     thickness : slab thickness along the axis, metres
     """
     s = sth[:, 0]
-    start = np.floor(s.min() / thickness) * thickness
+    origin = config.section.origin
+    start = origin + np.floor((s.min() - origin) / thickness) * thickness
     count = int(np.floor((s.max() - start) / thickness)) + 1
     check_stack_size(count, 1, 1, config)
     section = np.floor((s - start) / thickness).astype(np.int64)
