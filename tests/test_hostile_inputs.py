@@ -177,3 +177,74 @@ def test_an_output_folder_that_would_overwrite_the_inputs_is_refused(tmp_path):
     with pytest.raises(ProjectError, match="would write over the cloud"):
         load_project(_project(tmp_path, cloud="out/segment/scan.laz"))
     assert load_project(_project(tmp_path, output=".")).output == tmp_path.resolve()
+
+
+def _las_with_offset(path, offset):
+    import laspy
+
+    header = laspy.LasHeader(point_format=3, version="1.4")
+    header.offsets, header.scales = [offset, 0.0, 0.0], [0.01, 0.01, 0.01]
+    las = laspy.LasData(header)
+    las.X, las.Y, las.Z = (np.arange(100, dtype=np.int32) * k for k in (1, 2, 3))
+    las.write(path)
+
+
+@pytest.mark.parametrize("kind", ["xyz", "las-offset"])
+def test_a_coordinate_that_is_no_place_on_earth_is_refused_and_nothing_is_written(tmp_path, kind):
+    if kind == "xyz":
+        source = tmp_path / "in.xyz"
+        source.write_text("".join(f"{i} {i % 7} 1\n" for i in range(50)) + "1e300 2 3\n")
+    else:  # a corrupt header offset puts every point 1e300 m away
+        source = tmp_path / "in.las"
+        _las_with_offset(source, 1e300)
+    code, err = run("prepare", source, "-o", tmp_path / "out.laz", "--spacing", "0.1")
+    one_line(code, err, "from the CRS's origin")
+    assert "RuntimeWarning" not in err and not (tmp_path / "out.laz").exists()
+
+
+@pytest.mark.parametrize(
+    "xyz",
+    [np.array([[2_600_000.0, 1_200_000.0, 450.0]]),  # one point
+     np.full((200, 3), 5.0),  # all points identical
+     np.array([[0.0, 0.0, 0.0], [1e7, 1e7, 1.0]])],  # a stray point 14,000 km away
+    ids=["one-point", "identical-points", "far-outlier"],
+)
+def test_an_axis_cannot_be_estimated_from_a_cloud_without_extent_or_with_a_far_outlier(tmp_path, xyz):
+    write_cloud(PointCloud(xyz), tmp_path / "in.xyz")  # LAS cannot span 14,000 km at 1 mm
+    (tmp_path / "templates").mkdir()
+    write_template_box(tmp_path / "templates")
+    code, err = run("segment", tmp_path / "in.xyz", "--templates", tmp_path / "templates", "-o", tmp_path / "out")
+    one_line(code, err, "axis:")
+    assert not (tmp_path / "out").exists()
+
+
+def write_template_box(folder):
+    from bridgetwin.core.types import Template
+    from bridgetwin.io.templates import write_template
+
+    mask = np.zeros((10, 10), bool)
+    mask[2:8, 2:8] = True
+    write_template(Template(mask.astype(np.uint8) * 255, mask, "pier", 0.1, name="pier"), folder)
+
+
+@pytest.mark.parametrize("row", ["1e300,0,450", "nan,0,450"])
+def test_an_axis_file_with_absurd_coordinates_is_one_line_for_every_stage(tmp_path, row):
+    axis = tmp_path / "axis.csv"
+    axis.write_text(f"x,y,z\n0,0,450\n{row}\n")
+    write_cloud(PointCloud(np.random.default_rng(0).uniform(0, 10, (100, 3))), tmp_path / "in.laz")
+    (tmp_path / "templates").mkdir()
+    write_template_box(tmp_path / "templates")
+    code, err = run("segment", tmp_path / "in.laz", "--templates", tmp_path / "templates", "-o", tmp_path / "out",
+                    "--axis", axis)
+    one_line(code, err, "axis.csv")
+    assert not (tmp_path / "out").exists()
+
+
+def test_an_axis_thousands_of_kilometres_long_is_refused_before_its_frame_is_built(tmp_path):
+    from bridgetwin.core.errors import AxisError
+    from bridgetwin.io.axis import read_axis_csv
+
+    axis = tmp_path / "axis.csv"
+    axis.write_text("x,y,z\n2600000,1200000,450\n2600000,900000000,450\n")  # 899,000 km
+    with pytest.raises(AxisError, match="axis.csv: the axis is 898,800 km long"):
+        read_axis_csv(axis)

@@ -92,6 +92,9 @@ class AxisConfig:
         check_fields(self, "axis")
 
 
+#: plan cells the deck search may allocate, a dozen arrays of them: 10 x 1 km at 0.5 m
+_MAX_PLAN_CELLS = 40_000_000
+
 #: a rise per metre of the deck-top surface above this is a step (a kerb, a railing, the
 #: rim of a scan gap), not a slope; a constant, since it only tells the two apart
 _STEP_SLOPE = 2.5
@@ -103,8 +106,21 @@ def deck_top_cells(xyz: np.ndarray, config: AxisConfig = AxisConfig()) -> np.nda
     xyz : (N, 3) float64, metres. Raises :class:`AxisError` when no deck is found.
     """
     lo = xyz[:, :2].min(axis=0)
+    extent = xyz[:, :2].max(axis=0) - lo
+    shape = tuple(int(v) for v in np.floor(extent / config.cell) + 1)
+    if shape[0] * shape[1] > _MAX_PLAN_CELLS:
+        raise AxisError(
+            f"axis: the cloud spans {extent[0]:,.0f} x {extent[1]:,.0f} m in plan, "
+            f"{shape[0] * shape[1]:,} cells of {config.cell:g} m, more than {_MAX_PLAN_CELLS:,}; "
+            "remove its far outliers or crop it to the bridge (bridgetwin prepare, --crop-box), "
+            "or give the axis with --axis"
+        )
+    if min(shape) < 2:
+        raise AxisError(
+            f"axis: no deck found (the cloud spans only {extent[0]:.1f} x {extent[1]:.1f} m in plan); "
+            "give the axis with --axis"
+        )
     ij = np.floor((xyz[:, :2] - lo) / config.cell).astype(np.int64)
-    shape = tuple(ij.max(axis=0) + 1)
     flat = ij[:, 0] * shape[1] + ij[:, 1]
     top = np.full(shape[0] * shape[1], -np.inf)
     low = np.full(shape[0] * shape[1], np.inf)

@@ -16,6 +16,14 @@ from bridgetwin.core.classes import DEFAULT_CLASSES
 from bridgetwin.core.errors import EmptyCloudError, InvalidCloudError, ParameterError
 
 
+#: metres from the CRS's origin; a coordinate beyond it is no place on Earth but a corrupt
+#: scale, offset or export, and grids over such a cloud would take terabytes
+MAX_COORDINATE = 1e9
+
+#: metres; an axis longer in plan is a stray or mistyped row, not a bridge
+MAX_AXIS_LENGTH = 1e6
+
+
 def _optional(array, dtype, shape_tail: tuple[int, ...], n: int, name: str):
     if array is None:
         return None
@@ -63,6 +71,12 @@ class PointCloud:
             raise InvalidCloudError(
                 f"{self.source}: {bad} point(s) have NaN or infinite coordinates; "
                 "remove them before loading (e.g. filter the export)"
+            )
+        if len(xyz) and np.abs(xyz).max() > MAX_COORDINATE:
+            bad = int((np.abs(xyz) > MAX_COORDINATE).any(axis=1).sum())
+            raise InvalidCloudError(
+                f"{self.source}: {bad} point(s) lie more than {MAX_COORDINATE:g} m from the CRS's "
+                "origin (a corrupt scale or offset); remove them or export the cloud again"
             )
         n = len(xyz)
         object.__setattr__(self, "xyz", xyz)
@@ -169,6 +183,20 @@ class ElementMesh:
         return trimesh.Trimesh(self.vertices, self.faces, process=False)
 
 
+def axis_problem(points: np.ndarray) -> str | None:
+    """What makes the (M, 3) axis polyline ``points`` unusable, or None: NaN or infinite
+    coordinates, coordinates beyond :data:`MAX_COORDINATE`, a plan length beyond
+    :data:`MAX_AXIS_LENGTH` (its frame would take that length over half a metre nodes)."""
+    if not np.isfinite(points).all():
+        return "the axis has NaN or infinite coordinates"
+    if np.abs(points).max() > MAX_COORDINATE:
+        return f"the axis has coordinates more than {MAX_COORDINATE:g} m from the CRS's origin"
+    length = float(np.linalg.norm(np.diff(points[:, :2], axis=0), axis=1).sum())
+    if length > MAX_AXIS_LENGTH:
+        return f"the axis is {length / 1000:,.0f} km long in plan, more than {MAX_AXIS_LENGTH / 1000:g} km"
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class Alignment:
     """The bridge axis: a 3D polyline in the project CRS, stations increasing along it.
@@ -185,8 +213,9 @@ class Alignment:
             raise ParameterError(
                 f"alignment: needs at least 2 points of (x, y, z), got shape {points.shape}"
             )
-        if not np.isfinite(points).all():
-            raise ParameterError("alignment: NaN or infinite coordinates in the axis polyline")
+        problem = axis_problem(points)
+        if problem is not None:
+            raise ParameterError(f"alignment: {problem}")
         object.__setattr__(self, "points", points)
 
     @property

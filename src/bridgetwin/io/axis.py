@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from bridgetwin.core.errors import AxisError, InputFileError
-from bridgetwin.core.types import Alignment
+from bridgetwin.core.types import Alignment, axis_problem
 from bridgetwin.io.atomic import atomic_path
 
 
@@ -22,8 +22,9 @@ def read_axis_csv(path: str | Path) -> Alignment:
         raise InputFileError(f"{path}: not an axis CSV with columns x,y,z ({error})") from None
     if points.shape[1] != 3 or len(points) < 2:
         raise AxisError(f"{path}: the axis needs at least 2 rows of x,y,z, got shape {points.shape}")
-    if not np.isfinite(points).all():
-        raise AxisError(f"{path}: the axis has NaN or infinite coordinates; fix those rows")
+    problem = axis_problem(points)
+    if problem is not None:
+        raise AxisError(f"{path}: {problem}; fix those rows")
     return Alignment(points)
 
 
