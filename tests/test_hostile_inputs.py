@@ -248,3 +248,35 @@ def test_an_axis_thousands_of_kilometres_long_is_refused_before_its_frame_is_bui
     axis.write_text("x,y,z\n2600000,1200000,450\n2600000,900000000,450\n")  # 899,000 km
     with pytest.raises(AxisError, match="axis.csv: the axis is 898,800 km long"):
         read_axis_csv(axis)
+
+
+@pytest.fixture
+def section_image(tmp_path):
+    import cv2
+
+    image = np.zeros((40, 50), np.uint8)
+    image[10:20, 10:20] = 255
+    cv2.imwrite(str(tmp_path / "cross.png"), image)
+    cv2.imwrite(str(tmp_path / "mask.png"), image)
+    return tmp_path / "cross.png"
+
+
+@pytest.mark.parametrize(
+    "options, word",
+    [(["--pixel-size", "nan"], "pixel_size"), (["--pixel-size", "0"], "pixel_size"),
+     (["--expected-count", "0"], "expected_count"), (["--expected-count", "1000000000"], "expected_count")],
+)
+def test_template_cut_never_writes_a_template_that_segment_would_refuse(tmp_path, section_image, options, word):
+    code, err = run("template", "cut", section_image, "--rect", "5,5,20,20", "--class", "pier",
+                    "--mask", tmp_path / "mask.png", "-o", tmp_path / "templates", *options)
+    one_line(code, err, word)
+    assert not (tmp_path / "templates").exists()
+
+
+def test_template_cut_into_a_file_or_from_a_missing_image_is_one_line(tmp_path, section_image):
+    (tmp_path / "file").write_text("not a folder")
+    cut = ("--rect", "5,5,20,20", "--class", "pier", "--mask", tmp_path / "mask.png")
+    one_line(*run("template", "cut", section_image, *cut, "-o", tmp_path / "file"), "not a templates folder")
+    code, err = run("template", "cut", tmp_path / "missing.png", *cut, "-o", tmp_path / "templates")
+    one_line(code, err, "missing.png: image not found")
+    assert len(err.strip().splitlines()) == 1  # no warning of the image library before it

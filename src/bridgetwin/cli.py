@@ -350,6 +350,8 @@ def template_cut_command(
     from bridgetwin.segment.templates import cut_template
 
     def load(path: Path):
+        if not path.is_file():
+            raise TemplateError(f"{path}: image not found; check the path")
         picture = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if picture is None:
             raise TemplateError(f"{path}: not a readable image")
@@ -368,10 +370,10 @@ def template_cut_command(
     if (image.parent / SECTION_INDEX).is_file():
         for entry in read_section_index(image.parent):
             if entry["file"] == image.name:
-                origin, size = (entry["t0"], entry["h0"]), size or entry["pixel_size"]
+                origin, size = (entry["t0"], entry["h0"]), entry["pixel_size"] if size is None else size
                 view, offset = entry.get("view", "cross"), entry.get("station")
     template = cut_template(
-        load(image), box, class_name, size or 0.10, name or class_name,
+        load(image), box, class_name, 0.10 if size is None else size, name or class_name,
         mask_image=None if mask is None else load(mask), colour=rgb, origin=origin,
         expected_count=expected_count, view=view, offset=offset,
     )

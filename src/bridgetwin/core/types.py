@@ -280,6 +280,10 @@ def _checked_section(section, name: str) -> tuple[tuple[np.ndarray, ...], ...]:
     return tuple(polygons)
 
 
+#: most times a template's element may appear in one section
+MAX_EXPECTED_COUNT = 10_000
+
+
 @dataclass(frozen=True, eq=False)
 class Template:
     """An element template: its expected look in a section image.
@@ -339,8 +343,15 @@ class Template:
             raise TemplateError(
                 f"template {self.name}: the element mask is empty; mark the element's pixels"
             )
-        if self.pixel_size <= 0:
-            raise TemplateError(f"template {self.name}: pixel_size must be > 0 metres")
+        if not (np.isfinite(self.pixel_size) and self.pixel_size > 0):
+            raise TemplateError(
+                f"template {self.name}: pixel_size must be a finite number > 0 metres, got {self.pixel_size}"
+            )
+        if self.expected_count is not None and not 1 <= self.expected_count <= MAX_EXPECTED_COUNT:
+            raise TemplateError(
+                f"template {self.name}: expected_count must be a whole number from 1 to "
+                f"{MAX_EXPECTED_COUNT:,} (times the element appears per section), got {self.expected_count}"
+            )
         if self.view not in ("cross", "longitudinal"):
             raise TemplateError(
                 f"template {self.name}: view must be 'cross' or 'longitudinal', got {self.view!r}"

@@ -23,7 +23,7 @@ import numpy as np
 
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.names import check_name
-from bridgetwin.core.types import Template
+from bridgetwin.core.types import MAX_EXPECTED_COUNT, Template
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.schema import (
     Spec,
@@ -85,7 +85,7 @@ SIDECAR: Spec = {
     "view": choice("cross", "longitudinal"),
     "image": file_name,
     "mask": file_name,
-    "expected_count": optional(integer(low=1, high=10_000)),
+    "expected_count": optional(integer(low=1, high=MAX_EXPECTED_COUNT)),
     "rotation_deg": numbers(2, ordered=True, low=-180.0, high=180.0),
     "scale": numbers(2, ordered=True, above=0.0, high=10.0),
     "anchor": optional(numbers(2)),
@@ -165,6 +165,8 @@ def write_template(template: Template, folder: str | Path, overwrite: bool = Tru
     :class:`TemplateError` and nothing is written.
     """
     folder = Path(folder)
+    if folder.exists() and not folder.is_dir():
+        raise TemplateError(f"{folder}: is a file, not a templates folder; give a folder")
     existing = [path for path in template_paths(folder, template.name) if path.exists()]
     if existing and not overwrite:
         raise TemplateError(f"{existing[0]}: a template of this name exists; remove it or write to another folder")
