@@ -280,3 +280,40 @@ def test_template_cut_into_a_file_or_from_a_missing_image_is_one_line(tmp_path, 
     code, err = run("template", "cut", tmp_path / "missing.png", *cut, "-o", tmp_path / "templates")
     one_line(code, err, "missing.png: image not found")
     assert len(err.strip().splitlines()) == 1  # no warning of the image library before it
+
+
+def _one_mesh_folder(tmp_path):
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    box = trimesh.creation.box((2.0, 2.0, 2.0))
+    mesh = ElementMesh(np.asarray(box.vertices) + [2_600_000.0, 1_200_000.0, 450.0], np.asarray(box.faces), "pier", 1)
+    write_mesh(mesh, meshes / "pier_1.ply")
+    record = {"class": "pier", "instance": 1, "status": "ok", "file": "pier_1.ply"}
+    (meshes / "meshes.json").write_text(json.dumps([record]))
+    cloud = tmp_path / "labeled.xyz"
+    cloud.write_text("2600000 1200000 450\n")
+    return cloud, meshes, mesh
+
+
+@pytest.mark.parametrize(
+    "damage, word",
+    [("comment bridgetwin junk", "does not name"), ("comment bridgetwin class=pier", "does not name"),
+     ("comment bridgetwin class=pier instance=one", "does not name"), ("nan", "NaN"), ("1e300", "NaN"),
+     ("face", "a face refers to a vertex")],
+)
+def test_a_damaged_mesh_file_is_one_line_naming_it(tmp_path, damage, word):
+    cloud, meshes, mesh = _one_mesh_folder(tmp_path)
+    ply = meshes / "pier_1.ply"
+    if damage.startswith("comment"):
+        ply.write_bytes(ply.read_bytes().replace(b"comment bridgetwin class=pier instance=1", damage.encode()))
+    elif damage == "face":
+        faces = mesh.faces.copy()
+        faces[0, 0] = 1000
+        write_mesh(ElementMesh(mesh.vertices, faces, "pier", 1), ply)
+    else:
+        vertices = mesh.vertices.copy()
+        vertices[0, 0] = float(damage)
+        write_mesh(ElementMesh(vertices, mesh.faces, "pier", 1), ply)
+    code, err = run("build", cloud, meshes, "-o", tmp_path / "bridge.ifc", "--epsg", "2056")
+    one_line(code, err, word)
+    assert "pier_1.ply" in err and not (tmp_path / "bridge.ifc").exists()

@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 
 from bridgetwin.core.errors import InputFileError
-from bridgetwin.core.types import ElementMesh
+from bridgetwin.core.types import MAX_COORDINATE, ElementMesh
 from bridgetwin.io.atomic import atomic_path
 
 
@@ -46,14 +46,27 @@ def read_mesh(path: str | Path) -> ElementMesh:
     except Exception as error:  # trimesh raises many types for broken files
         raise InputFileError(f"{path}: not a readable mesh ({error})") from None
     class_name, instance = _identity(path)
-    return ElementMesh(np.asarray(tm.vertices), np.asarray(tm.faces), class_name, instance)
+    vertices, faces = np.asarray(tm.vertices, dtype=np.float64), np.asarray(tm.faces)
+    if len(vertices) and not np.abs(vertices).max() <= MAX_COORDINATE:
+        raise InputFileError(
+            f"{path}: vertices with NaN, infinite or absurd coordinates (beyond {MAX_COORDINATE:g} m); "
+            "mesh the element again"
+        )
+    if faces.size and (faces.min() < 0 or faces.max() >= len(vertices)):
+        raise InputFileError(f"{path}: a face refers to a vertex that does not exist; mesh the element again")
+    return ElementMesh(vertices, faces, class_name, instance)
 
 
 def _identity(path: Path) -> tuple[str, int]:
     head = path.read_bytes()[:4096]
     for line in head.split(b"\n"):
         if line.startswith(b"comment bridgetwin "):
-            fields = dict(item.split("=", 1) for item in line.decode().split()[2:])
+            fields = dict(item.partition("=")[::2] for item in line.decode(errors="replace").split()[2:])
+            if not fields.get("class") or not fields.get("instance", "").isdigit():
+                raise InputFileError(
+                    f"{path}: the comment {line.decode(errors='replace').strip()!r} does not name the "
+                    "mesh's class=NAME instance=N; fix it or mesh the element again"
+                )
             return fields["class"], int(fields["instance"])
         if line.strip() == b"end_header":
             break
