@@ -317,3 +317,12 @@ def test_a_damaged_mesh_file_is_one_line_naming_it(tmp_path, damage, word):
     code, err = run("build", cloud, meshes, "-o", tmp_path / "bridge.ifc", "--epsg", "2056")
     one_line(code, err, word)
     assert "pier_1.ply" in err and not (tmp_path / "bridge.ifc").exists()
+
+
+@pytest.mark.parametrize(
+    "options, word",
+    [(["--seed", "-1"], "seed"), (["--pixel-size", "1e-6"], "pixel_size"), (["--spacing", "50"], "spacing")],
+)
+def test_synth_refuses_values_that_would_fail_or_make_an_empty_scan(tmp_path, options, word):
+    one_line(*run("synth", "demo", "-o", tmp_path / "out", *options), word)
+    assert not (tmp_path / "out").exists()

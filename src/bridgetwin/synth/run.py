@@ -8,7 +8,7 @@ import numpy as np
 
 from bridgetwin.core.classes import DEFAULT_CLASSES
 from bridgetwin.core.config import override_config
-from bridgetwin.core.errors import ParameterError
+from bridgetwin.core.errors import EmptyCloudError, ParameterError
 from bridgetwin.core.types import PointCloud, Template
 from bridgetwin.synth.bridge import SynthBridge, build_bridge
 from bridgetwin.synth.params import apply_overrides, preset
@@ -57,6 +57,10 @@ def scan_config_for(preset_name: str, options: dict[str, object], seed: int) -> 
     return override_config(ScanConfig(), table, "scan")
 
 
+#: metres; a template pixel finer than this rasterises the bridge into terabytes
+MIN_PIXEL_SIZE, MAX_PIXEL_SIZE = 0.01, 1.0
+
+
 def synthesize(
     preset_name: str,
     overrides: list[str] | dict[str, str] = (),
@@ -70,11 +74,20 @@ def synthesize(
     ``random`` draws the bridge from the whole family with ``seed`` (which also seeds the
     terrain and the scan). All options are checked before anything is built.
     """
+    if seed < 0:
+        raise ParameterError(f"seed: must be a whole number >= 0, got {seed}")
     params = apply_overrides(preset(preset_name, seed), overrides)
     scan_config = scan_config_for(preset_name, dict(scan_options or {}), seed)
-    if pixel_size <= 0:
-        raise ParameterError(f"pixel_size: must be > 0 metres, got {pixel_size}")
+    if not MIN_PIXEL_SIZE <= pixel_size <= MAX_PIXEL_SIZE:
+        raise ParameterError(
+            f"pixel_size: must be from {MIN_PIXEL_SIZE:g} to {MAX_PIXEL_SIZE:g} metres, got {pixel_size}"
+        )
     bridge = build_bridge(params, np.random.default_rng(seed))
     templates = design_templates(bridge, pixel_size, survey=scan_config)
     cloud = simulate_scan(bridge, scan_config) if scan else None
+    if cloud is not None and len(cloud) == 0:
+        raise EmptyCloudError(
+            f"synth: the scan of {preset_name} holds no point (spacing {scan_config.spacing:g} m); "
+            "give a finer --spacing"
+        )
     return Synthetic(bridge, cloud, templates, scan_config)

@@ -53,6 +53,10 @@ DEFAULT_REFLECTANCE: tuple[tuple[str, float], ...] = (
 )
 
 
+#: metres; the scan's point spacing, from millions of points per span to a few per element
+MIN_SPACING, MAX_SPACING = 0.01, 1.0
+
+
 @dataclass(frozen=True)
 class ScanConfig:
     """Everything a simulated scan depends on; all lengths in metres.
@@ -134,7 +138,12 @@ class ScanConfig:
     chunk: int = 400_000
 
     def __post_init__(self) -> None:
-        positive = ("spacing", "scanner_height", "max_range", "occlusion_tolerance",
+        if not MIN_SPACING <= self.spacing <= MAX_SPACING:
+            raise ParameterError(
+                f"scan config: spacing must be from {MIN_SPACING:g} to {MAX_SPACING:g} m, got {self.spacing} "
+                "(finer would take more points than memory holds, coarser leaves no point on the bridge)"
+            )
+        positive = ("scanner_height", "max_range", "occlusion_tolerance",
                     "intensity_range_scale")
         for name in positive:
             if not getattr(self, name) > 0:
