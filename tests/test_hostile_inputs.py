@@ -326,3 +326,11 @@ def test_a_damaged_mesh_file_is_one_line_naming_it(tmp_path, damage, word):
 def test_synth_refuses_values_that_would_fail_or_make_an_empty_scan(tmp_path, options, word):
     one_line(*run("synth", "demo", "-o", tmp_path / "out", *options), word)
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("command", [("export", "ifc4"), ("analyse",)])
+def test_a_corrupt_ifc_file_is_one_line(tmp_path, command):
+    (tmp_path / "bridge.ifc").write_text("ISO-10303-21;\nnot an IFC file\n")
+    extra = ("-o", tmp_path / "ifc4.ifc") if command[0] == "export" else ()
+    one_line(*run(*command, tmp_path / "bridge.ifc", *extra), "not a readable IFC file")
+    assert not (tmp_path / "ifc4.ifc").exists()

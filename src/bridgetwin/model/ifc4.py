@@ -34,7 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError, ModelError
+from bridgetwin.core.errors import InputFileError, ModelError, describe_error
 
 ORIGIN_PSET = "BridgeTwin_IFC4X3"
 TARGET = "IFC4"
@@ -191,8 +191,10 @@ def export_ifc4_file(source: str | Path, output: str | Path, analytical: bool = 
         raise InputFileError(f"{source}: IFC model not found; give the bridge.ifc of `bridgetwin build`")
     try:
         model = ifcopenshell.open(str(source))
-    except (RuntimeError, OSError) as error:
-        raise InputFileError(f"{source}: not a readable IFC file ({error})") from None
+    except (ifcopenshell.Error, RuntimeError, OSError) as error:
+        raise InputFileError(
+            f"{source}: not a readable IFC file ({describe_error(error)}); give the bridge.ifc of `bridgetwin build`"
+        ) from None
     built = None
     if analytical and not model.by_type("IfcStructuralAnalysisModel"):
         from bridgetwin.structural.objects import derive_from_ifc

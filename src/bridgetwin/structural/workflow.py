@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bridgetwin.core.errors import InputFileError
+from bridgetwin.core.errors import InputFileError, describe_error
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.structural.config import StructuralOptions
 from bridgetwin.structural.folder import StructuralOutput, report_parts
@@ -117,8 +117,10 @@ def analyse_ifc(ifc_path: str | Path, folder: str | Path, axis: str | Path | Non
         raise InputFileError(f"{ifc_path}: IFC model not found")
     try:
         model_file = ifcopenshell.open(str(ifc_path))
-    except (RuntimeError, OSError) as error:
-        raise InputFileError(f"{ifc_path}: not a readable IFC file ({error})") from None
+    except (ifcopenshell.Error, RuntimeError, OSError) as error:
+        raise InputFileError(
+            f"{ifc_path}: not a readable IFC file ({describe_error(error)}); give the bridge.ifc of `bridgetwin build`"
+        ) from None
     if not model_file.schema_identifier.startswith("IFC4X3"):
         raise InputFileError(f"{ifc_path}: is {model_file.schema_identifier}; analyse reads the IFC 4.3 model of `bridgetwin build`")
     ontology = load_ontology(ontology_path)
