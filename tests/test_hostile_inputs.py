@@ -334,3 +334,10 @@ def test_a_corrupt_ifc_file_is_one_line(tmp_path, command):
     extra = ("-o", tmp_path / "ifc4.ifc") if command[0] == "export" else ()
     one_line(*run(*command, tmp_path / "bridge.ifc", *extra), "not a readable IFC file")
     assert not (tmp_path / "ifc4.ifc").exists()
+
+
+def test_a_name_the_file_system_refuses_is_one_line(tmp_path):
+    write_cloud(PointCloud(np.random.default_rng(0).uniform(0, 10, (100, 3))), tmp_path / "in.laz")
+    code, err = run("prepare", tmp_path / "in.laz", "-o", tmp_path / ("a" * 300 + ".laz"))
+    one_line(code, err, "File name too long")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["in.laz"]

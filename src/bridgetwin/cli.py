@@ -1033,7 +1033,8 @@ def _watch_interrupts() -> list[int]:
 
 def _run_app() -> int | None:
     """Run the app and return its exit code: a bridgetwin error becomes one line and its
-    code (2, or 3 for a partial result), a usage error one line and 64, Ctrl-C 130."""
+    code (2, or 3 for a partial result), as does a file system error (2), a usage error one
+    line and 64, Ctrl-C 130."""
     import logging
 
     try:
@@ -1051,6 +1052,14 @@ def _run_app() -> int | None:
             where = f" (see '{error.ctx.command_path} --help')" if error.ctx is not None else ""
             print(f"bridgetwin: error: {error.format_message()}{where}", file=sys.stderr)
         sys.exit(EXIT_USAGE)
+    except OSError as error:
+        # a path the system refuses (a name too long, no permission, a full disk) that no
+        # stage checked first: the data cannot work, so one line as for a bridgetwin error
+        logging.getLogger("bridgetwin").debug("traceback of the error below", exc_info=True)
+        where = f"{error.filename}: " if error.filename is not None else ""
+        print(f"bridgetwin: error: {where}{error.strerror or error}; check the path, its permissions "
+              "and the free space", file=sys.stderr)
+        sys.exit(BridgetwinError.exit_code)
     except Exception as error:
         # click (bundled by typer) signals Ctrl-C in a prompt with Abort
         if type(error).__name__ == "Abort":

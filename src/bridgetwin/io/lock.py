@@ -37,7 +37,10 @@ def output_lock(target: str | Path, folder: bool) -> Iterator[None]:
     except OSError as error:
         raise ParameterError(f"{where}: cannot create the output folder ({error.strerror}); choose another") from None
     lock_path = where / (FOLDER_LOCK if folder else f".{target.name}.lock")
-    descriptor = _acquire(lock_path, target, "folder" if folder else "file")
+    try:
+        descriptor = _acquire(lock_path, target, "folder" if folder else "file")
+    except OSError as error:
+        raise ParameterError(f"{target}: cannot write here ({error.strerror}); choose another output") from None
     try:
         remove_leftovers(where, None if folder else target.stem)
         yield
