@@ -51,7 +51,8 @@ def test_add_attach_list_and_docs_as_json(cli_project, small_bridge, tmp_path):
     assert [(h["who"], h["action"]) for h in history] == [("carla", "create")]
 
 
-@pytest.mark.parametrize("case", ["unknown element", "off the surface", "unknown type", "missing columns", "stale version"])
+@pytest.mark.parametrize("case", ["unknown element", "off the surface", "unknown type", "missing columns", "stale version",
+                                  "NaN position", "absurd position", "absurd radius", "zero normal"])
 def test_bad_input_is_one_line_exit_2_and_changes_nothing(cli_project, small_bridge, tmp_path, case):
     pier = small_bridge.guids["pier"]
     x, y, z = small_bridge.on_pier(2.0)
@@ -69,8 +70,12 @@ def test_bad_input_is_one_line_exit_2_and_changes_nothing(cli_project, small_bri
     else:
         element = "1234567890123456789012" if case == "unknown element" else pier
         kind = "mould" if case == "unknown type" else "crack"
-        at = f"{x},{y},{z + 30}" if case == "off the surface" else f"{x},{y},{z}"
-        args = ["defects", "add", "--element", element, "--type", kind, "--at", at, "--radius", "0.3", "--grade", "2"]
+        at = {"off the surface": f"{x},{y},{z + 30}", "NaN position": f"nan,{y},{z}",
+              "absurd position": f"1e300,{y},{z}"}.get(case, f"{x},{y},{z}")
+        radius = "1e300" if case == "absurd radius" else "0.3"
+        args = ["defects", "add", "--element", element, "--type", kind, "--at", at, "--radius", radius, "--grade", "2"]
+        if case == "zero normal":
+            args += ["--normal", "0,0,0"]
     result = run(*args, "-p", str(cli_project))
     assert result.returncode == 2
     lines = result.stderr.strip().splitlines()

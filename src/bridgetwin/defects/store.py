@@ -19,6 +19,7 @@ from sqlalchemy import select
 from sqlalchemy.orm import Session, joinedload, selectinload
 
 from bridgetwin.core.errors import DefectError, StaleVersionError
+from bridgetwin.core.types import MAX_COORDINATE
 from bridgetwin.defects.catalogue import GRADE_SEVERITY, SEVERITY_GRADE, defect_type
 from bridgetwin.defects.files import DocumentStore, IfcElement
 from bridgetwin.defects.schema import (
@@ -215,10 +216,21 @@ def inspection_end(session: Session, inspection_id: int) -> dt.datetime:
 # --- defects -----------------------------------------------------------------------------
 
 
+#: metres; a defect's radius of influence beyond this covers more than any bridge
+MAX_RADIUS = 1000.0
+
+
 def _checked(item: DefectInput, where: str) -> DefectInput:
     kind = defect_type(item.type)
-    if not (item.radius > 0 and math.isfinite(item.radius)):
-        raise DefectError(f"{where}: radius must be a positive number of metres, got {item.radius}")
+    if not all(math.isfinite(v) and abs(v) <= MAX_COORDINATE for v in item.position):
+        raise DefectError(
+            f"{where}: position {item.position} must be three finite coordinates within {MAX_COORDINATE:g} m "
+            "(project CRS, metres)"
+        )
+    if item.normal is not None and not (all(math.isfinite(v) for v in item.normal) and any(item.normal)):
+        raise DefectError(f"{where}: normal {item.normal} must be a finite vector other than 0,0,0")
+    if not (0 < item.radius <= MAX_RADIUS):
+        raise DefectError(f"{where}: radius must be a number of metres > 0 and <= {MAX_RADIUS:g}, got {item.radius}")
     severity, grade = item.severity, item.grade
     if severity is not None and severity not in SEVERITIES:
         raise DefectError(f"{where}: severity {severity!r} is not one of {', '.join(SEVERITIES)}")
