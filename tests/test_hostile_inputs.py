@@ -179,11 +179,11 @@ def test_an_output_folder_that_would_overwrite_the_inputs_is_refused(tmp_path):
     assert load_project(_project(tmp_path, output=".")).output == tmp_path.resolve()
 
 
-def _las_with_offset(path, offset):
+def _las_with_offset(path, offset, scale=0.01):
     import laspy
 
     header = laspy.LasHeader(point_format=3, version="1.4")
-    header.offsets, header.scales = [offset, 0.0, 0.0], [0.01, 0.01, 0.01]
+    header.offsets, header.scales = [offset, 0.0, 0.0], [scale, 0.01, 0.01]
     las = laspy.LasData(header)
     las.X, las.Y, las.Z = (np.arange(100, dtype=np.int32) * k for k in (1, 2, 3))
     las.write(path)
@@ -341,3 +341,10 @@ def test_a_name_the_file_system_refuses_is_one_line(tmp_path):
     code, err = run("prepare", tmp_path / "in.laz", "-o", tmp_path / ("a" * 300 + ".laz"))
     one_line(code, err, "File name too long")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["in.laz"]
+
+
+def test_a_las_header_with_a_scale_of_zero_is_refused_as_corrupt(tmp_path):
+    _las_with_offset(tmp_path / "in.las", 0.0, scale=0.0)  # every x would read as the offset
+    code, err = run("prepare", tmp_path / "in.las", "-o", tmp_path / "out.laz", "--spacing", "0.1")
+    one_line(code, err, "scale of 0")
+    assert not (tmp_path / "out.laz").exists()

@@ -414,6 +414,9 @@ _HEADER_FIELDS = {
     "evlr_start": (235, "Q"),
     "evlr_count": (243, "I"),
     "count": (247, "Q"),
+    "scale_x": (131, "d"),
+    "scale_y": (139, "d"),
+    "scale_z": (147, "d"),
 }
 _VLR_HEADER_BYTES = 54
 _EVLR_HEADER_BYTES = 60
@@ -424,7 +427,8 @@ _LAZ_POINTS_PER_BYTE = 256
 
 def _check_header_sizes(path: Path) -> None:
     """Refuse a LAS/LAZ file whose header announces more VLRs, EVLRs or points than the
-    file can hold, before laspy loops over or allocates for them (a flipped count)."""
+    file can hold, before laspy loops over or allocates for them (a flipped count), or a
+    scale factor of 0 (every point would be read at the offset)."""
     import struct
 
     size = path.stat().st_size
@@ -439,7 +443,10 @@ def _check_header_sizes(path: Path) -> None:
     fourteen = field["version_minor"] >= 4 and field["header_size"] >= 375
     count = field["count"] if fourteen else field["legacy_count"]
     problem = None
-    if not field["header_size"] <= field["point_offset"] <= size:
+    scales = (field["scale_x"], field["scale_y"], field["scale_z"])
+    if 0.0 in scales:
+        problem = f"the header's scale factors are {scales}; a scale of 0 puts every point at the offset"
+    elif not field["header_size"] <= field["point_offset"] <= size:
         problem = f"the point data starts at byte {field['point_offset']} of a {size}-byte file"
     elif field["vlr_count"] * _VLR_HEADER_BYTES > field["point_offset"] - field["header_size"]:
         problem = f"{field['vlr_count']} VLRs do not fit before the point data"
