@@ -166,3 +166,45 @@ def test_a_pipe_top_in_the_soffit_row_its_labeling_mask_leaves_out_comes_back_to
     split_lines(context, label, element_match(mask, origin), 8).apply(label)
     assert (label[top] == 8).mean() > 0.95  # the pipe's top came back to it
     assert (label[:n] == 1).all()  # the soffit stayed girder
+
+
+def _runs_row_by_row(occupied, mask, bridge=False):
+    """line_runs spelled out pixel row by pixel row: the definition it must keep."""
+    from bridgetwin.segment.match import _LINE_OUTSIDE, _inner
+
+    out = []
+    for axis, (grid, grid_mask) in enumerate(((occupied, mask), (occupied.T, mask.T))):
+        inner = _inner(grid)
+        for r in range(grid.shape[0]):
+            if not (grid[r] & grid_mask[r]).any():
+                continue
+            line = grid[r].copy()
+            if bridge:
+                line[1:-1] |= grid[r, :-2] & grid[r, 2:]
+            c = 0
+            while c < len(line):
+                if not line[c]:
+                    c += 1
+                    continue
+                start = c
+                while c < len(line) and line[c]:
+                    c += 1
+                inside = grid_mask[r, start:c]
+                outside = ~inside
+                if inside.any() and outside.sum() >= max(_LINE_OUTSIDE, inside.sum()):
+                    out.append((axis, r, start, c, bool(inner[r, start:c][outside].mean() < 0.5)))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_line_runs_are_the_runs_of_every_row_and_column(seed):
+    rng = np.random.default_rng(seed)
+    for _ in range(200):
+        h, w = rng.integers(1, 30, 2)
+        occupied = rng.random((h, w)) < rng.uniform(0.1, 0.9)
+        mask = np.zeros((h, w), dtype=bool)
+        r, c = rng.integers(0, h), rng.integers(0, w)
+        mask[r : r + rng.integers(1, 8), c : c + rng.integers(1, 8)] = True
+        occupied[rng.integers(0, h)] = True  # a line through or beside it
+        for bridge in (False, True):
+            assert line_runs(occupied, mask, bridge) == _runs_row_by_row(occupied, mask, bridge)

@@ -240,19 +240,28 @@ def line_runs(occupied: np.ndarray, mask: np.ndarray, bridge: bool = False) -> l
     (a scanned soffit on a pixel edge, its points split over two rows with holes)."""
     out = []
     for axis, (grid, grid_mask) in enumerate(((occupied, mask), (occupied.T, mask.T))):
-        inner = _inner(grid)
-        for r in np.flatnonzero((grid & grid_mask).any(axis=1)):
-            line = grid[r].copy()
-            if bridge:
-                line[1:-1] |= grid[r, :-2] & grid[r, 2:]
-            edges = np.flatnonzero(np.diff(np.concatenate([[0], line.astype(np.int8), [0]])))
-            for start, stop in zip(edges[::2].tolist(), edges[1::2].tolist()):
-                run_mask = grid_mask[r, start:stop]
-                outside = ~run_mask
-                if not run_mask.any() or int(outside.sum()) < max(_LINE_OUTSIDE, int(run_mask.sum())):
-                    continue
-                thin = bool(inner[r, start:stop][outside].mean() < 0.5)
-                out.append((axis, int(r), start, stop, thin))
+        rows = np.flatnonzero((grid & grid_mask).any(axis=1))
+        if len(rows) == 0:
+            continue
+        line = grid[rows]
+        if bridge:
+            line[:, 1:-1] |= grid[rows, :-2] & grid[rows, 2:]
+        padded = np.zeros((len(rows), line.shape[1] + 2), dtype=np.int8)
+        padded[:, 1:-1] = line
+        steps = np.diff(padded, axis=1)
+        which, start = np.nonzero(steps == 1)
+        stop = np.nonzero(steps == -1)[1]  # row by row, in the order of the starts
+        # per row, running counts of the mask's pixels and of the filled (not thin) ones
+        # outside it, so that a run's counts are two lookups
+        counts = np.zeros((2, len(rows), line.shape[1] + 1), dtype=np.int32)
+        np.cumsum(grid_mask[rows], axis=1, out=counts[0, :, 1:])
+        np.cumsum(_inner(grid)[rows] & ~grid_mask[rows], axis=1, out=counts[1, :, 1:])
+        inside, thin_pixels = counts[:, which, stop] - counts[:, which, start]
+        outside = (stop - start) - inside
+        keep = (inside > 0) & (outside >= np.maximum(_LINE_OUTSIDE, inside))
+        for r, a, b, n, t in zip(rows[which[keep]].tolist(), start[keep].tolist(), stop[keep].tolist(),
+                                 outside[keep].tolist(), thin_pixels[keep].tolist()):
+            out.append((axis, r, a, b, t < 0.5 * n))
     return out
 
 
