@@ -36,6 +36,16 @@ def test_sections_are_cut_from_their_origin(straight_bridge, origin):
     assert inside.all() and (slicing.section >= 0).all()
 
 
+def test_a_stray_point_far_along_the_axis_is_named_before_the_sections_are_allocated(straight_bridge):
+    from bridgetwin.core.errors import ParameterError
+
+    cloud, axis = straight_bridge
+    sth = axis_frame(axis).to_sth(cloud.xyz)
+    stray = np.vstack([sth, [[2.0e6, 0.0, 0.0]]])  # 2,000 km down the axis: a corrupt point
+    with pytest.raises(ParameterError, match=r"span 2,000,\d{3} m along the axis.*crop it to the bridge"):
+        cross_sections(stray, 1.0, SegmentConfig())
+
+
 def test_every_pixel_maps_back_to_its_points(straight_bridge):
     cloud, axis = straight_bridge
     sth = axis_frame(axis).to_sth(cloud.xyz)

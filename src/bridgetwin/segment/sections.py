@@ -192,15 +192,21 @@ def _extent(values: np.ndarray, pixel_size: float, max_side: int) -> tuple[float
     return lo, hi
 
 
-def check_stack_size(count: int, height: int, width: int, config: SegmentConfig) -> None:
+def check_stack_size(count: int, height: int, width: int, config: SegmentConfig,
+                     length: float | None = None) -> None:
     """Refuse ``count`` section images of ``height`` x ``width`` pixels before they are
-    allocated when they would take more than ``config.section.max_stack_bytes``."""
+    allocated when they would take more than ``config.section.max_stack_bytes``. length :
+    metres along the axis the cross-sections span, named in the message (a stray point
+    far beyond the bridge makes them many)."""
     size = float(count) * float(height) * float(width)
     if size > config.section.max_stack_bytes:
+        stretch = "" if length is None else (
+            f"; they span {length:,.0f} m along the axis: if a stray point stretches the cloud, crop it "
+            "to the bridge (bridgetwin prepare --crop-box), else")
         raise ParameterError(
             f"segment: {count:,} sections of {height:,} x {width:,} px would take {size / 2**30:,.1f} GiB, "
-            f"more than max_stack_bytes ({config.section.max_stack_bytes / 2**30:g} GiB); raise pixel_size "
-            f"(now {config.section.pixel_size:g} m) or the section thickness"
+            f"more than max_stack_bytes ({config.section.max_stack_bytes / 2**30:g} GiB){stretch or ';'} raise "
+            f"pixel_size (now {config.section.pixel_size:g} m) or the section thickness"
         )
 
 
@@ -211,10 +217,12 @@ def _rasterize(
     count: int,
     config: SegmentConfig,
     u_range: tuple[float, float] | None = None,
+    length: float | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, float, float]:
     """Pixels of (u, h) on a grid shared by ``count`` slices; returns row, col, stack, u0, h0.
     u_range : (min, max) of u the images cover, metres; None = the points' extent, within
-    ``max_image_side``."""
+    ``max_image_side``; length : metres along the axis that cross-sections span (for the
+    message of :func:`check_stack_size`)."""
     px = config.section.pixel_size
     chosen = section >= 0
     if not chosen.any():
@@ -230,7 +238,7 @@ def _rasterize(
     col = np.floor((u - u0) / px).astype(np.int64)
     row = np.floor((h0 - h) / px).astype(np.int64)
     inside = chosen & (row >= 0) & (row < height) & (col >= 0) & (col < width)
-    check_stack_size(count, height, width, config)
+    check_stack_size(count, height, width, config, length)
     stack = np.zeros((count, height, width), dtype=np.uint8)
     stack[section[inside], row[inside], col[inside]] = 255
     row = np.where(inside, row, -1).astype(np.int32)
@@ -248,10 +256,10 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     origin = config.section.origin
     start = origin + np.floor((s.min() - origin) / thickness) * thickness
     count = int(np.floor((s.max() - start) / thickness)) + 1
-    check_stack_size(count, 1, 1, config)
+    check_stack_size(count, 1, 1, config, count * thickness)
     section = np.floor((s - start) / thickness).astype(np.int64)
     centres = start + (np.arange(count) + 0.5) * thickness
-    row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config)
+    row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config, length=count * thickness)
     images = tuple(
         SectionImage(stack[k], config.section.pixel_size, t0, h0, float(centres[k]), thickness, "cross")
         for k in range(count)
