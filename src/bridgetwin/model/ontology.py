@@ -883,7 +883,7 @@ class ClassKinds:
         def where(test) -> frozenset[str]:
             return frozenset(e.key for e in ontology.elements if test(e))
 
-        below = {n.key for n in ontology.nodes if n.predefined_type == "SUBSTRUCTURE"}
+        substructure_nodes = {n.key for n in ontology.nodes if n.predefined_type == "SUBSTRUCTURE"}
 
         return cls(
             along=where(lambda e: e.shape == "along"),
@@ -899,7 +899,7 @@ class ClassKinds:
             posted=where(lambda e: e.posted),
             terrain=where(lambda e: e.ifc_class == "IfcGeographicElement" and e.predefined_type == "TERRAIN"),
             at_ends=where(lambda e: e.at_ends),
-            substructure=where(lambda e: e.container in below),
+            substructure=where(lambda e: e.container in substructure_nodes),
         )
 
 
