@@ -23,7 +23,7 @@ import numpy as np
 
 from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.names import check_name
-from bridgetwin.core.types import MAX_EXPECTED_COUNT, Template
+from bridgetwin.core.types import MAX_COORDINATE, MAX_EXPECTED_COUNT, Template
 from bridgetwin.io.atomic import atomic_path
 from bridgetwin.io.schema import (
     Spec,
@@ -79,6 +79,10 @@ def _read_png(path: Path, sidecar: Path) -> np.ndarray:
 
 
 #: What each sidecar key may hold (see the module docstring); checked before use.
+#: metres from the axis: a template's window lies this near it at most (no bridge's
+#: element stands kilometres off its axis; a corrupt sidecar's 1e300 would)
+MAX_ANCHOR = 10_000.0
+
 SIDECAR: Spec = {
     "class": text,
     "pixel_size": number(above=0.0),
@@ -88,9 +92,9 @@ SIDECAR: Spec = {
     "expected_count": optional(integer(low=1, high=MAX_EXPECTED_COUNT)),
     "rotation_deg": numbers(2, ordered=True, low=-180.0, high=180.0),
     "scale": numbers(2, ordered=True, above=0.0, high=10.0),
-    "anchor": optional(numbers(2)),
-    "offset": optional(number()),
-    "anchor_xyz": optional(numbers(3)),
+    "anchor": optional(numbers(2, low=-MAX_ANCHOR, high=MAX_ANCHOR)),
+    "offset": optional(number(low=-MAX_ANCHOR, high=MAX_ANCHOR)),
+    "anchor_xyz": optional(numbers(3, low=-MAX_COORDINATE, high=MAX_COORDINATE)),
     "section": optional(polygons()),
 }
 
