@@ -256,12 +256,12 @@ def line_runs(occupied: np.ndarray, mask: np.ndarray, bridge: bool = False) -> l
         counts = np.zeros((2, len(rows), line.shape[1] + 1), dtype=np.int32)
         np.cumsum(grid_mask[rows], axis=1, out=counts[0, :, 1:])
         np.cumsum(_inner(grid)[rows] & ~grid_mask[rows], axis=1, out=counts[1, :, 1:])
-        inside, thin_pixels = counts[:, which, stop] - counts[:, which, start]
+        inside, filled = counts[:, which, stop] - counts[:, which, start]
         outside = (stop - start) - inside
         keep = (inside > 0) & (outside >= np.maximum(_LINE_OUTSIDE, inside))
-        for r, a, b, n, t in zip(rows[which[keep]].tolist(), start[keep].tolist(), stop[keep].tolist(),
-                                 outside[keep].tolist(), thin_pixels[keep].tolist()):
-            out.append((axis, r, a, b, t < 0.5 * n))
+        for r, a, b, n, f in zip(rows[which[keep]].tolist(), start[keep].tolist(), stop[keep].tolist(),
+                                 outside[keep].tolist(), filled[keep].tolist()):
+            out.append((axis, r, a, b, f < 0.5 * n))
     return out
 
 
