@@ -142,8 +142,8 @@ def _refused_at(matches: list[Match], kept: np.ndarray, stations: np.ndarray, cl
 
 def at_the_ends(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
                 ends: tuple[float, float] | None, config: SegmentConfig) -> np.ndarray:
-    """(len(matches),) bool: kept cross-section matches of a class standing on the ground
-    between the bridge's ends (``match.inner_classes``: a pier) in a section less than
+    """(len(matches),) bool: kept cross-section matches of a class standing between the
+    bridge's ends (``match.inner_classes``: a pier, a pier cap) in a section less than
     ``match.inner_margin`` metres inside the span (:func:`~bridgetwin.segment.refine.span_ends`),
     or outside it. All False without ends or with the rule off."""
     if ends is None or config.match.inner_margin is None:

@@ -256,10 +256,11 @@ def cross_sections(sth: np.ndarray, thickness: float, config: SegmentConfig) -> 
     origin = config.section.origin
     start = origin + np.floor((s.min() - origin) / thickness) * thickness
     count = int(np.floor((s.max() - start) / thickness)) + 1
-    check_stack_size(count, 1, 1, config, count * thickness)
+    length = count * thickness
+    check_stack_size(count, 1, 1, config, length)
     section = np.floor((s - start) / thickness).astype(np.int64)
     centres = start + (np.arange(count) + 0.5) * thickness
-    row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config, length=count * thickness)
+    row, col, stack, t0, h0 = _rasterize(section, sth[:, 1], sth[:, 2], count, config, length=length)
     images = tuple(
         SectionImage(stack[k], config.section.pixel_size, t0, h0, float(centres[k]), thickness, "cross")
         for k in range(count)
