@@ -130,3 +130,53 @@ def test_an_elevation_finds_the_bearings_of_every_pier_not_only_the_first_eight(
     matches = match_section(section, elevation, 0, found, config)
     assert len(matches) == piers > config.match.max_matches
     assert sorted(m.col for m in matches) == [30 + 100 * k for k in range(piers)]
+
+
+def _slicing(view: str, centres: list[float], thickness: float, t0: float, width: int):
+    from bridgetwin.core.types import SectionImage
+    from bridgetwin.segment.sections import Slicing
+
+    stack = np.zeros((len(centres), 40, width), np.uint8)
+    images = tuple(SectionImage(stack[k], PX, t0, 0.0, c, thickness, view) for k, c in enumerate(centres))
+    none = np.zeros(0, np.int32)
+    return Slicing(view, np.asarray(centres, float), thickness, none, none, none, stack, images)
+
+
+def test_an_elevation_that_places_a_bearing_along_the_axis_refuses_its_cross_section_matches_beside_it():
+    """A bearing's cross-section template, drawn between the pier top and the soffit,
+    also fits the slices through the pier's end faces, a metre or two from the bearing;
+    the elevation's mask says where along the axis the bearing is."""
+    from bridgetwin.segment.deck import beside_the_elevation
+    from bridgetwin.segment.match import Match
+
+    cross = _slicing("cross", [50.5 + k for k in range(52)], 1.0, -8.0, 160)
+    side = _slicing("longitudinal", [-3.0, 3.0], 2.0, 0.0, 1100)
+    window = np.zeros((34, 40), bool)
+    window[20:23, 16:24] = True  # the bearing, 0.8 m along the axis, in a 4 m window
+    pier_side = np.zeros((34, 40), bool)
+    pier_side[23:, :] = True  # a pier's side face: not small in its window
+
+    def elevation(offset_index, col, mask=window):
+        return Match("longitudinal", offset_index, "bearing_elevation", "bearing", 0.7, 0, col, mask, 0.0, 1.0,
+                     "uncertain")
+
+    bearing = np.zeros((34, 39), bool)
+    bearing[20:23, 15:23] = True
+
+    def across(section, t_left):
+        return Match("cross", section, "bearing", "bearing", 0.8, 0, int(round((t_left - (-8.0)) / PX)) - 15,
+                     bearing, 0.0, 1.0, "accepted")
+
+    matches = [
+        elevation(1, 513),  # right offset: window 51.3-55.3 m, mask 52.9-53.7 m
+        across(1, 2.6), across(3, 2.6), across(5, 2.6),  # sections at 51.5, 53.5 and 55.5 m, on the right
+        across(1, -3.4),  # on the left, where no elevation matched
+        across(50, 2.6),  # at 100.5 m, far from any elevation match
+        elevation(0, 13, pier_side),  # a larger element's side face places nothing
+    ]
+    kept = np.ones(len(matches), bool)
+    refused = beside_the_elevation(matches, kept, {"cross": cross, "longitudinal": side})
+    assert refused.tolist() == [False, True, False, True, False, False, False]
+    assert not beside_the_elevation(matches, kept, {"cross": cross}).any()  # no elevations: no rule
+    kept[0] = False  # a refused elevation match places nothing
+    assert not beside_the_elevation(matches, kept, {"cross": cross, "longitudinal": side}).any()

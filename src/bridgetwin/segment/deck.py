@@ -13,7 +13,7 @@ import numpy as np
 
 from bridgetwin.core.types import Template
 from bridgetwin.segment.config import SegmentConfig
-from bridgetwin.segment.match import Match
+from bridgetwin.segment.match import Match, is_small
 
 
 def mask_span(template: Template) -> tuple[float, float] | None:
@@ -217,4 +217,44 @@ def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarr
             accepted = [outward[i] for i in mine if matches[i].status == "accepted"]
             for i in mine if len(accepted) >= 2 else []:
                 out[i] = matches[i].status != "accepted" and outward[i] > max(accepted) + 1e-9
+    return out
+
+
+def _matched_columns(match: Match, image) -> tuple[float, float]:
+    """(u_min, u_max), metres: the columns ``match``'s mask fills, in its image's frame."""
+    cols = np.flatnonzero(match.mask.any(axis=0))
+    u0 = image.t0 + match.col * image.pixel_size
+    return u0 + cols[0] * image.pixel_size, u0 + (cols[-1] + 1) * image.pixel_size
+
+
+def beside_the_elevation(matches: list[Match], kept: np.ndarray, slicings: dict) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a small element (its
+    elevation template's mask is small in its window, :func:`is_small`) in a section that
+    a kept elevation match of the class spans with its window but not with its mask. The
+    elevation puts the element along the axis; a cross-section template of it, whose
+    context is what lies under and over it, also fits the slice through the end face of
+    the pier it stands on, a metre or two from it, and there labels the top of that face.
+    The elevation must lie across where the cross-section match's mask does. All False
+    without both views."""
+    out = np.zeros(len(matches), dtype=bool)
+    if "cross" not in slicings or "longitudinal" not in slicings:
+        return out
+    cross, side = slicings["cross"], slicings["longitudinal"]
+    placed: dict[str, list[tuple[tuple[float, float], tuple[float, float], float]]] = {}
+    for match, keep in zip(matches, kept):
+        if keep and match.view == "longitudinal" and is_small(match.mask):
+            image = side.images[match.section]
+            u_min, _, u_max, _ = match.bbox(image)
+            placed.setdefault(match.class_name, []).append(
+                ((u_min, u_max), _matched_columns(match, image), float(side.centres[match.section])))
+    half, reach = 0.5 * cross.thickness, 0.5 * side.thickness
+    for i, (match, keep) in enumerate(zip(matches, kept)):
+        if not keep or match.view != "cross" or match.class_name not in placed:
+            continue
+        s = float(cross.centres[match.section])
+        t0, t1 = _matched_columns(match, cross.images[match.section])
+        across = [(window, mask) for window, mask, offset in placed[match.class_name]
+                  if t0 - reach <= offset <= t1 + reach]
+        near = [mask for window, mask in across if window[0] < s + half and window[1] > s - half]
+        out[i] = bool(near) and not any(mask[0] < s + half and mask[1] > s - half for mask in near)
     return out

@@ -17,7 +17,7 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import (
-    at_the_ends, away_from_ends, bearers, behind_the_end_run, past_the_accepted, uncarried, unsupported,
+    at_the_ends, away_from_ends, bearers, behind_the_end_run, beside_the_elevation, past_the_accepted, uncarried, unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
@@ -392,6 +392,7 @@ def segment_cloud(
         kept &= ~(at_the_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(past_the_accepted(matches, kept, sections.centres, ends, config) & ~reviewed)
+    kept &= ~(beside_the_elevation(matches, kept, slicings) & ~reviewed)
     # a match refused by a person, or by a rule on where along the bridge its class
     # stands, says its section holds no such element: no neighbour lends its template
     # there (a deck layer refused for want of its bearer in a slice the deck end cuts
