@@ -11,9 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from bridgetwin.core.types import Template
+from bridgetwin.core.types import SectionImage, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small
+from bridgetwin.segment.sections import Slicing
 
 
 def mask_span(template: Template) -> tuple[float, float] | None:
@@ -220,27 +221,26 @@ def past_the_accepted(matches: list[Match], kept: np.ndarray, stations: np.ndarr
     return out
 
 
-def _matched_columns(match: Match, image) -> tuple[float, float]:
+def _matched_columns(match: Match, image: SectionImage) -> tuple[float, float]:
     """(u_min, u_max), metres: the columns ``match``'s mask fills, in its image's frame."""
     cols = np.flatnonzero(match.mask.any(axis=0))
     u0 = image.t0 + match.col * image.pixel_size
     return u0 + cols[0] * image.pixel_size, u0 + (cols[-1] + 1) * image.pixel_size
 
 
-def beside_the_elevation(matches: list[Match], kept: np.ndarray, slicings: dict) -> np.ndarray:
-    """(len(matches),) bool: kept cross-section matches of a small element (its
-    elevation template's mask is small in its window, :func:`is_small`) in a section that
-    a kept elevation match of the class spans with its window but not with its mask. The
-    elevation puts the element along the axis; a cross-section template of it, whose
-    context is what lies under and over it, also fits the slice through the end face of
-    the pier it stands on, a metre or two from it, and there labels the top of that face.
-    The elevation must lie across where the cross-section match's mask does. All False
-    without both views."""
+def beside_the_elevation(matches: list[Match], kept: np.ndarray, slicings: dict[str, Slicing]) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a class in a section that a
+    kept elevation match of the class, small in its window (:func:`is_small`: a bearing's
+    side face), spans with its window but not with its mask. The elevation puts the
+    element along the axis; a cross-section template of it, whose context is what lies
+    under and over it, also fits the slice through the end face of the pier it stands on,
+    a metre or two from it, and there labels the top of that face. The elevation must lie
+    across where the cross-section match's mask does. All False without both views."""
     out = np.zeros(len(matches), dtype=bool)
     if "cross" not in slicings or "longitudinal" not in slicings:
         return out
     cross, side = slicings["cross"], slicings["longitudinal"]
-    placed: dict[str, list[tuple[tuple[float, float], tuple[float, float], float]]] = {}
+    placed: dict[str, list[tuple[tuple[float, float], tuple[float, float], float]]] = {}  # window, mask, offset
     for match, keep in zip(matches, kept):
         if keep and match.view == "longitudinal" and is_small(match.mask):
             image = side.images[match.section]

@@ -17,7 +17,8 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import (
-    at_the_ends, away_from_ends, bearers, behind_the_end_run, beside_the_elevation, past_the_accepted, uncarried, unsupported,
+    at_the_ends, away_from_ends, bearers, behind_the_end_run, beside_the_elevation, past_the_accepted, uncarried,
+    unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
