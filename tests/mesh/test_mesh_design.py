@@ -96,12 +96,26 @@ def test_a_design_solid_its_points_do_not_fit_is_refused_and_the_points_meshed(r
     section, side = _templates()
     frame = axis_frame(curved)
     xyz = _seen_points(rng, curved)
-    s, t, h = CENTRE  # a sheet of the pier top below, labeled bearing by mistake
-    sheet = np.column_stack([rng.uniform(s - 1, s + 1, 60), rng.uniform(t - 1, t + 1, 60), np.full(60, h - 0.4)])
+    s, t, h = CENTRE  # a sheet of the pier top under it, labeled bearing by mistake
+    sheet = np.column_stack([rng.uniform(s - LENGTH / 2, s + LENGTH / 2, 90), rng.uniform(t - 1, t + 1, 90),
+                             np.full(90, h - 0.4)])
     stray = np.vstack([xyz, frame.from_sth(sheet)])
-    refused = mesh_instance(stray, "bearing", 1, "auto", frame, SweepHint(section, source="segment", elevation=side), DESIGN)
+    hint = SweepHint(section, source="segment", elevation=side)
+    refused = mesh_instance(stray, "bearing", 1, "auto", frame, hint, DESIGN)
     assert refused.method == "partition" and "more than design_misfit" in refused.params["design"]
     assert refused.ok
+
+
+def test_a_bearing_whose_middle_the_scan_missed_is_placed_on_both_its_ends(rng, curved):
+    section, side = _templates()
+    frame = axis_frame(curved)
+    s = CENTRE[0]
+    sth = frame.to_sth(_seen_points(rng, curved, n=120))
+    ends = sth[np.abs(sth[:, 0] - s) > 0.25]  # 0.5 m of its 0.6 m unseen: the two ends of its side face
+    placed = mesh_instance(frame.from_sth(ends), "bearing", 1, "auto", frame,
+                           SweepHint(section, source="segment", elevation=side), DESIGN)
+    assert placed.method == "design" and placed.params["stray_points"] == 0
+    assert frame.to_sth(placed.mesh.vertices).mean(axis=0) == pytest.approx(CENTRE, abs=0.05)
 
 
 def test_the_top_edge_of_a_pier_face_two_metres_off_is_left_out_of_a_bearings_place(rng, curved):

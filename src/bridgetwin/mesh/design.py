@@ -143,19 +143,20 @@ def _design_place(outline: _Outline, anchor: tuple[float, float] | None, centre:
 
 
 def _along_group(stations: np.ndarray, length: float) -> np.ndarray:
-    """(N,) bool: the points of the group along the axis that is the element's. Groups
-    are runs of ``stations`` (N,) with no gap of half the design ``length`` or more; the
-    element's holds the most points, and of two as large the one spanning more of the
-    axis (a face seen along its length, against a pier face's top edge at one station
-    that labeling lent to the bearing two metres away)."""
+    """(N,) bool: the points, by their ``stations`` (N,), that are the element's: the most
+    that lie within one stretch of its design ``length`` along the axis, and a quarter
+    more (scan noise, the axis frame's curvature), and of two stretches as full the one
+    whose points span more of it (a face seen along its length, against a pier face's top
+    edge at one station that labeling lent to the bearing two metres away). A stretch, not
+    groups split at gaps: a bearing whose middle the scan missed keeps both its ends."""
     order = np.argsort(stations)
     ordered = stations[order]
-    group = np.concatenate([[0], np.cumsum(np.diff(ordered) >= 0.5 * length)])
-    count = np.bincount(group)
-    spread = np.array([np.ptp(ordered[group == g]) for g in range(len(count))])
-    best = max(range(len(count)), key=lambda g: (count[g], spread[g]))
+    stop = np.searchsorted(ordered, ordered + 1.25 * length, side="right")
+    count = stop - np.arange(len(ordered))
+    spread = ordered[stop - 1] - ordered
+    best = int(np.lexsort((spread, count))[-1])
     out = np.zeros(len(stations), dtype=bool)
-    out[order[group == best]] = True
+    out[order[best : stop[best]]] = True
     return out
 
 
