@@ -120,6 +120,25 @@ def test_a_long_element_wandering_off_the_axis_is_swept_along_its_points(rng):
     assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * np.ptp(sth[:, 0]), rel=0.02)
 
 
+def test_an_axis_drifting_farther_than_one_search_reaches_is_followed_piece_by_piece(rng):
+    # where a long stretch of the deck top was not scanned, the estimated axis height is
+    # carried on at one grade and drifts off the design's: here 0.6 m up over 100 m, twice
+    # the ``completion_search`` one registration tries from the whole element's place
+    axis = axis_frame(Alignment(np.column_stack([np.linspace(0, 100, 21), np.zeros(21), np.zeros(21)])))
+    sth = _outer_faces(rng, length=100.0, count=60000)
+    sth[:, 2] += 0.6 * sth[:, 0] / 100.0
+    xyz = axis.from_sth(sth)
+    result = mesh_instance(xyz, "box_girder", 1, "sweep", axis, SweepHint(template=_box_template()))
+    assert result.ok and is_watertight(result.mesh)
+    moves = np.array([p["move"] for p in result.params["completion"]["pieces"]])
+    assert moves[-1, 1] - moves[0, 1] == pytest.approx(0.6 * 0.95, abs=0.04)  # first and last middles 95 m apart
+    from bridgetwin.evaluate.mesh import point_mesh_distance
+
+    pick = xyz[rng.choice(len(xyz), 5000, replace=False)]
+    assert point_mesh_distance(pick, result.mesh.vertices, result.mesh.faces).mean() < 0.01
+    assert mesh_volume(result.mesh) == pytest.approx(TRUE_AREA * np.ptp(sth[:, 0]), rel=0.02)
+
+
 def test_a_layer_thinner_than_a_pixel_keeps_its_design_thickness_from_the_exact_section(rng):
     """A pavement 8 cm thick seen only from above: its mask (one 10 cm row, grown for
     matching) cannot say how thick it is; the template's exact design section can."""

@@ -377,16 +377,19 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     try:
         whole = register_anchor(template, sth[:, 1:], hint.anchor, config)
         moves = np.zeros((count, 2))
+        # each piece is searched from where the one before it fits: an estimated axis
+        # drifts smoothly, over a long stretch farther off than one search reaches
+        start = whole.anchor
         for k in range(count):
             sub = sth[piece_of == k, 1:]
-            if len(sub) < config.fit.fit_min_points:
-                continue  # too few points to move it: it stays with the whole
-            piece = register_anchor(template, sub, whole.anchor, config, sample=config.design.completion_piece_sample)
-            # a piece moves only where that fits its points clearly better: a piece seen
-            # on one face alone fits many places about as well
-            if piece.shift > config.design.completion_resolution and \
-                    piece.score < (1 - config.design.completion_piece_gain) * piece.unmoved:
-                moves[k] = np.subtract(piece.anchor, whole.anchor)
+            if len(sub) >= config.fit.fit_min_points:  # too few points to move it: it stays with the one before
+                piece = register_anchor(template, sub, start, config, sample=config.design.completion_piece_sample)
+                # a piece moves only where that fits its points clearly better: a piece
+                # seen on one face alone fits many places about as well
+                if piece.shift > config.design.completion_resolution and \
+                        piece.score < (1 - config.design.completion_piece_gain) * piece.unmoved:
+                    start = piece.anchor
+            moves[k] = np.subtract(start, whole.anchor)
     except MeshError:
         moves = None
     if moves is None or not moves.any():
