@@ -352,7 +352,7 @@ class DesignConfig:
             of about this length, metres, each onto its own points, and swept moved by
             their moves, interpolated along the axis (an estimated axis wanders a few
             centimetres off the design's)
-        completion_piece_gain : a piece moves off the whole element's registration only
+        completion_piece_gain : a piece moves off the place of the piece before it only
             when that lowers its points' distance to the outline by this share
         completion_piece_sample : points (random subset) of a piece scored per shift
         surface_reach : a mesh surface point within this distance of a scanned point is

@@ -363,9 +363,11 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     """A long element registered in pieces of about ``completion_piece`` metres.
 
     An estimated axis wanders a few centimetres off the design axis, in plan and in
-    height, so one shift of the design section does not fit the whole element: it is
-    registered onto the whole element, then onto each piece's points (a piece moves only
-    where that fits its points better by ``completion_piece_gain``). The moves, taken at
+    height (tens of centimetres where a long stretch of deck top was not scanned), so one
+    shift of the design section does not fit the whole element: it is registered onto the
+    whole element, then onto each piece's points in turn, searched from the place of the
+    piece before it (a piece moves off that only where that fits its points better by
+    ``completion_piece_gain``). The moves, taken at
     the pieces' middles, are interpolated along the axis; the points are moved back by
     theirs (so all pieces line up), the section is fitted once to all of them, and swept
     moved by the move at each station: one closed solid that follows the element.
