@@ -7,7 +7,7 @@ import pytest
 from bridgetwin.core.errors import ParameterError
 from bridgetwin.segment.config import ClaimConfig, SectionConfig, SplitConfig, SegmentConfig
 from bridgetwin.segment.match import line_runs, through_lines
-from bridgetwin.segment.refine import nearest_core, split_context, split_lines
+from bridgetwin.segment.refine import nearest_core, split_context, split_lines, split_slopes
 from bridgetwin.segment.sections import cross_sections
 from synthetic import element_match
 
@@ -111,6 +111,45 @@ def test_a_face_behind_a_bearing_keeps_its_points_and_the_bearing_its_own(rng):
     split_lines(context, label, element_match(mask, origin), 3).apply(label)
     assert (label[:n][face_in_mask] == 2).mean() > 0.99  # the face's points went back to the pier
     assert (label[n:] == 3).mean() > 0.99  # the bearing in front of it kept its own
+
+
+def _web_and_bearing(rng, web_height):
+    """A box girder's inclined web rising from its soffit corner at (t, h) = (-1, 0), out
+    over a bearing whose outer face stands 2 cm inside that corner: (N, 3) points, and
+    (N,) bool which are the bearing's."""
+    n = 6000
+    up = rng.uniform(0.0, web_height, n)
+    web = np.column_stack([rng.uniform(0, 1, n), -1.0 - 0.3 * up, up + rng.normal(0, 0.002, n)])
+    soffit = np.column_stack([rng.uniform(0, 1, n), rng.uniform(-1.0, 1.0, n), rng.normal(0, 0.002, n)])
+    bearing = _box_faces(rng, 3000, (0.1, 0.9), (-0.98, -0.38), (-0.3, -0.02))
+    sth = np.concatenate([web, soffit, bearing])
+    return sth, np.arange(len(sth)) >= 2 * n
+
+
+@pytest.mark.parametrize("web_height", [2.0, 0.15])
+def test_a_sloped_web_running_out_of_a_bearings_mask_keeps_its_points(rng, web_height):
+    """The bearing's mask, drawn a pixel beyond its faces, takes the foot of the web: the
+    web's points in it go back to the girder, the bearing keeps its own. A sloped face that
+    ends near the mask (a piece of the bearing's own outline another claim took) is left."""
+    sth, is_bearing = _web_and_bearing(rng, web_height)
+    config = SegmentConfig(section=SectionConfig(pixel_size=PX, thickness=1.0))
+    slicing = cross_sections(sth, 1.0, config)
+    mask, origin = _mask_over(slicing, is_bearing)
+    grown = np.zeros((mask.shape[0] + 4, mask.shape[1] + 4), bool)  # two pixels beyond every face
+    grown[:-4, :-4] |= mask
+    grown = np.logical_or.reduce([np.roll(np.roll(grown, dr, 0), dc, 1) for dr in range(3) for dc in range(3)])
+    origin = (origin[0] - 2, origin[1] - 2)
+    inside = _in_mask(slicing, grown, origin)
+    web_in_mask = inside & ~is_bearing & (sth[:, 2] > 0.03)  # above the soffit: the web's foot
+    assert web_in_mask.sum() > 20
+    label = np.where(is_bearing | inside, 3, 1).astype(np.uint8)  # the bearing claimed its whole mask
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    split_slopes(context, label, element_match(grown, origin), 3).apply(label)
+    if web_height > 1.0:
+        assert (label[web_in_mask] == 1).mean() > 0.95  # the web's foot went back to the girder
+    else:
+        assert (label[web_in_mask] == 3).all()  # 15 cm of slope: no face running on out of the mask
+    assert (label[is_bearing] == 3).mean() > 0.99  # the bearing kept its own
 
 
 def test_a_grown_ring_gives_a_cantilever_tip_back_and_keeps_the_guardrails_noise(rng):

@@ -14,7 +14,7 @@ runs them in this order):
 5. :func:`slab_faces` -- a larger element's mask filling a slice face-on gives the points
    beyond its face to what the neighbouring slice holds there.
 6. :func:`small_splits` -- a small element's own claim shares its pixels point by point
-   with the lines it touches and the surface it stands on.
+   with the lines and sloped faces it touches and the surface it stands on.
 
 Passes 4-6 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
 :func:`label_view` applies. :func:`merge_view` then merges the views (order
@@ -39,7 +39,7 @@ import numpy as np
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small, through_lines
 from bridgetwin.segment.refine import (
-    Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines,
+    Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines, split_slopes,
 )
 from bridgetwin.segment.sections import Slicing
 
@@ -402,7 +402,8 @@ def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label:
 def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
                  label: np.ndarray) -> Change:
     """Pass 6: every small element's own claim splits the pixels it shares with a line of
-    its section (:func:`bridgetwin.segment.refine.split_lines`) and with the surface it
+    its section (:func:`bridgetwin.segment.refine.split_lines`), with a sloped face running
+    out of its mask (:func:`~bridgetwin.segment.refine.split_slopes`) and with the surface it
     stands on (:func:`bridgetwin.segment.refine.split_feet`), in turn; lent claims and
     larger elements keep their pixels. label : (N,) uint8 current labels, only read."""
     work = label.copy()
@@ -412,6 +413,7 @@ def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], cont
                 continue
             element = class_ids[claim.match.class_name]
             split_lines(context, work, claim.match, element).apply(work)
+            split_slopes(context, work, claim.match, element).apply(work)
             split_feet(context, work, claim.match, element).apply(work)
     return Change.between(label, work)
 

@@ -5,8 +5,9 @@ still takes the ground points in the pixel row where an abutment or a pier stand
 :func:`ground_points` finds the terrain from the lowest points of the cloud and
 :func:`drop_ground` gives those points back (unlabeled). Likewise a small element's mask
 shares pixels with the lines it touches; :func:`split_lines` gives the line back the
-points that lie on it, and :func:`split_feet` gives an element standing on a surface the
-points of its foot above that surface. :func:`split_depth` splits across the slab where a
+points that lie on it, :func:`split_slopes` does the same for a sloped face running out of
+the mask (a girder web's foot over a bearing), and :func:`split_feet` gives an element
+standing on a surface the points of its foot above that surface. :func:`split_depth` splits across the slab where a
 wall's mask fills the image of the slice in which the girder ends.
 
 The splits read one view's points and settings from a :class:`SplitContext` (built once
@@ -20,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 
+import cv2
 import numpy as np
 from scipy import ndimage
 from scipy.spatial import cKDTree
@@ -290,10 +292,12 @@ class PixelPoints:
 
     def of(self, pixels: np.ndarray) -> np.ndarray:
         lo = np.searchsorted(self.sorted, pixels, "left")
-        hi = np.searchsorted(self.sorted, pixels, "right")
-        if not (hi > lo).any():
+        counts = np.searchsorted(self.sorted, pixels, "right") - lo
+        if not counts.any():
             return np.zeros(0, dtype=np.int64)
-        return np.concatenate([self.order[a:b] for a, b in zip(lo, hi) if b > a])
+        # the runs lo[k] .. lo[k] + counts[k] of every pixel, end to end
+        starts = np.repeat(lo - np.cumsum(counts) + counts, counts)
+        return self.order[starts + np.arange(int(counts.sum()))]
 
 
 @dataclass(frozen=True, eq=False)
@@ -388,6 +392,7 @@ class SplitContext:
     line_tolerance, line_reclaim, foot_tolerance, depth_tolerance : from
         :class:`~bridgetwin.segment.config.SegmentConfig` (metres; None = that split off)
     foot_reach : metres (None = no foot split); foot_pixels : the same in whole pixels
+    pixel : the section images' pixel size, metres
     """
 
     uh: np.ndarray
@@ -401,6 +406,7 @@ class SplitContext:
     foot_pixels: int
     foot_tolerance: float
     depth_tolerance: float | None
+    pixel: float = 0.1
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -429,6 +435,7 @@ def split_context(slicing: Slicing, uh: np.ndarray, depth: np.ndarray | None, co
         line_tolerance=config.split.line_tolerance, line_reclaim=config.split.line_reclaim, foot_reach=config.split.foot_reach,
         foot_pixels=0 if config.split.foot_reach is None else config.pixels(config.split.foot_reach),
         foot_tolerance=config.split.foot_tolerance, depth_tolerance=config.split.depth_tolerance,
+        pixel=config.section.pixel_size,
     )
 
 
@@ -532,6 +539,137 @@ def split_lines(context: SplitContext, label: np.ndarray, match: Match, element:
         split = _split_run if thin else _split_face
         change = change.then(split(context, change.over(label), run))  # a run reads what the runs before it moved
     return change
+
+
+#: pixels around a small element's mask where a sloped face running out of it must have
+#: points, and how far out it must go on: a girder web rising out of a bearing's mask, not
+#: the element's own face that a larger claim took a pixel of
+_SLOPE_RING = 2
+_SLOPE_REACH = 5
+#: points of a face that make a line: a web's foot, not a few specks
+_SLOPE_POINTS = 8
+#: a line within this of the rows or columns is :func:`split_lines`'s (a soffit, a pier face)
+_SLOPE_TURN_DEG = 10.0
+
+
+def split_slopes(context: SplitContext, label: np.ndarray, match: Match, element: int) -> Change:
+    """Where a sloped face of a larger element runs out of a small element's mask (the foot
+    of a girder's inclined web over a bearing at its edge), the mask's points on it go to
+    that element. The face is a line of the section through at least :data:`_SLOPE_POINTS`
+    points of that element within :data:`_SLOPE_REACH` pixels of the mask, within
+    ``line_tolerance`` of it, some of them within :data:`_SLOPE_RING` pixels and some
+    farther, and turned more than :data:`_SLOPE_TURN_DEG` from the rows and columns
+    (those are :func:`split_lines`'s). Of the mask's points within ``line_tolerance`` of
+    the line, those that go on from the face's points without a gap of a pixel along it
+    are the face's. Returns the changes; ``label`` is only read.
+
+    label : (N,) uint8 class ids of the view's points; match : the small element's match;
+    element : its class id (only its points move).
+    """
+    if context.line_tolerance is None:
+        return Change.none()
+    height, width = context.shape
+    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
+    if clipped is None:
+        return Change.none()
+    rows, cols, window, mask = clipped
+    pixels = match.section * height * width + rows[:, None] * width + cols[None, :]
+    out = cv2.distanceTransform(np.where(mask, 0, 255).astype(np.uint8), cv2.DIST_L2, 3)
+    movable = context.points.of(pixels[mask & window])
+    movable = movable[label[movable] == element]
+    near = context.points.of(pixels[window & (out > 0) & (out <= _SLOPE_RING)])
+    if not len(movable) or not ((label[near] != element) & (label[near] != 0)).any():
+        return Change.none()
+    far = context.points.of(pixels[window & (out > _SLOPE_RING) & (out <= _SLOPE_REACH)])
+    around = np.concatenate([near, far])
+    is_near = np.arange(len(around)) < len(near)
+    theirs = (label[around] != element) & (label[around] != 0)
+    change = Change.none()
+    for owner in np.unique(label[around[theirs]]):
+        of_owner = theirs & (label[around] == owner)
+        face, face_near = around[of_owner], is_near[of_owner]
+        if face_near.all() or not face_near.any():
+            continue  # no face both touches the mask and runs on out of it
+        for centre, direction, on in _sloped_lines(context.uh[face], face_near, context.line_tolerance,
+                                                   _SLOPE_POINTS, np.sin(np.radians(_SLOPE_TURN_DEG))):
+            if not (on & face_near).any() or not (on & ~face_near).any():
+                continue
+            normal = np.array([-direction[1], direction[0]])
+            rel = context.uh[movable] - centre
+            off = rel @ normal
+            close = np.flatnonzero(np.abs(off) <= context.line_tolerance)
+            going_on = _chained(rel[close] @ direction, (context.uh[face[on]] - centre) @ direction, context.pixel)
+            close = close[going_on]
+            # the line drawn on through the element's own body (its front face, seen
+            # filled in the section) is not the face: there its points lie either side
+            rest = np.setdiff1d(np.arange(len(movable)), close)
+            close = close[~_between(rel[close], rel[rest], off[rest], context.line_tolerance, context.pixel)]
+            change = change.then(Change.to(movable[close], int(owner)))
+    return change
+
+
+def _between(points: np.ndarray, others: np.ndarray, side: np.ndarray, tolerance: float, reach: float) -> np.ndarray:
+    """(n,) bool: which of the ``points`` (n, 2) have ``others`` (m, 2) within ``reach``
+    on both sides of a line, by their signed distances ``side`` (m,) from it beyond
+    ``tolerance``."""
+    if len(points) == 0 or len(others) == 0:
+        return np.zeros(len(points), dtype=bool)
+    tree = cKDTree(others)
+    above, below = np.zeros(len(points), dtype=bool), np.zeros(len(points), dtype=bool)
+    for i, near in enumerate(tree.query_ball_point(points, reach)):
+        if near:
+            above[i] = bool((side[near] > tolerance).any())
+            below[i] = bool((side[near] < -tolerance).any())
+    return above & below
+
+
+def _sloped_lines(uh: np.ndarray, first: np.ndarray, tolerance: float, least: int, min_sin: float,
+                  count: int = 2, trials: int = 48):
+    """Up to ``count`` sloped lines through the points ``uh`` (n, 2), metres, each through
+    at least ``least`` of them within ``tolerance`` and through one of the ``first`` (n,)
+    bool and one of the others; sloped: its direction more than ``min_sin`` (a sine) off
+    the rows and the columns. Two-point samples, one of each kind, the best refitted by
+    total least squares; the points of one line are taken away before the next is looked
+    for. Yields (centre (2,), unit direction (2,), (n,) bool the points on it)."""
+    rng = np.random.default_rng(0)
+    left = np.ones(len(uh), dtype=bool)
+    for _ in range(count):
+        index, ones, others = np.flatnonzero(left), np.flatnonzero(left & first), np.flatnonzero(left & ~first)
+        if len(index) < least or not len(ones) or not len(others):
+            return
+        a, b = uh[rng.choice(ones, trials)], uh[rng.choice(others, trials)]
+        d = b - a
+        length = np.linalg.norm(d, axis=1)
+        keep = (length > 1e-9) & (np.minimum(np.abs(d[:, 0]), np.abs(d[:, 1])) >= min_sin * length)
+        if not keep.any():
+            return
+        nx, ny, a = -d[keep, 1] / length[keep], d[keep, 0] / length[keep], a[keep]
+        # elementwise, not a batched matmul: numpy's BLAS here is a slow, safe kernel
+        distance = np.abs((uh[index, 0][None, :] - a[:, :1]) * nx[:, None] + (uh[index, 1][None, :] - a[:, 1:]) * ny[:, None])
+        on = index[distance[int(np.argmax((distance <= tolerance).sum(axis=1)))] <= tolerance]
+        if len(on) < least:
+            return
+        centre = uh[on].mean(axis=0)
+        _, vectors = np.linalg.eigh(np.cov((uh[on] - centre).T))
+        mine = left & (np.abs((uh - centre) @ vectors[:, 0]) <= tolerance)
+        direction = vectors[:, 1]
+        if mine.sum() < least or min(abs(direction[0]), abs(direction[1])) < min_sin:
+            return
+        yield centre, direction, mine
+        left &= ~mine
+
+
+def _chained(along: np.ndarray, start: np.ndarray, gap: float) -> np.ndarray:
+    """(n,) bool: which of the positions ``along`` (n,) are reached from the positions
+    ``start`` (m,) through steps of at most ``gap`` along the line."""
+    if len(along) == 0 or len(start) == 0:
+        return np.zeros(len(along), dtype=bool)
+    every = np.concatenate([start, along])
+    order = np.argsort(every)
+    group = np.concatenate([[0], np.cumsum(np.diff(every[order]) > gap)])
+    of = np.empty(len(every), dtype=np.int64)
+    of[order] = group
+    return np.isin(of[len(start):], of[: len(start)])
 
 
 @dataclass(frozen=True, eq=False)
