@@ -247,3 +247,16 @@ def test_line_runs_are_the_runs_of_every_row_and_column(seed):
         occupied[rng.integers(0, h)] = True  # a line through or beside it
         for bridge in (False, True):
             assert line_runs(occupied, mask, bridge) == _runs_row_by_row(occupied, mask, bridge)
+
+
+@pytest.mark.parametrize("seed", range(5))
+def test_the_points_of_some_pixels_are_those_of_each_pixel_in_turn(seed):
+    from bridgetwin.segment.refine import PixelPoints
+
+    rng = np.random.default_rng(seed)
+    flat = rng.integers(-1, 300, 4000)  # -1: in no pixel
+    points = PixelPoints(flat)
+    pixels = rng.integers(-3, 320, 50)
+    each = [np.flatnonzero(flat == p) for p in pixels]
+    assert np.array_equal(np.sort(points.of(pixels)), np.sort(np.concatenate(each)))
+    assert len(points.of(np.array([400, 401]))) == 0
