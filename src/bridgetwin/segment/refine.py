@@ -498,6 +498,18 @@ def _clip_window(occupied: np.ndarray, match_mask: np.ndarray, origin: tuple[int
     return rows, cols, window, mask
 
 
+def _match_window(context: SplitContext, match: Match):
+    """A match's window in its section (:func:`_clip_window`): (rows, cols) of the section
+    it covers, its occupancy and its mask there, and the flat pixel index (in the view's
+    stack) of each of its cells; None when it lies outside its section."""
+    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
+    if clipped is None:
+        return None
+    rows, cols, window, mask = clipped
+    height, width = context.shape
+    return rows, cols, window, mask, match.section * height * width + rows[:, None] * width + cols[None, :]
+
+
 def split_lines(context: SplitContext, label: np.ndarray, match: Match, element: int) -> Change:
     """Where a straight line of the section (a girder soffit, a deck top, a pier top) runs
     through a small element's mask and on beyond it, split the shared pixels point by
@@ -513,13 +525,13 @@ def split_lines(context: SplitContext, label: np.ndarray, match: Match, element:
     (its mask at its row, col in its section); element : its class id (only its points,
     the line's and unlabeled ones move). With ``context.depth`` the line is a plane.
     """
-    height, width = context.shape
-    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
-    if clipped is None:
+    windowed = _match_window(context, match)
+    if windowed is None:
         return Change.none()
-    rows, cols, window, mask = clipped
-    base = match.section * height * width
-    mask_flat = base + (rows[:, None] * width + cols[None, :])[mask & window]
+    rows, cols, window, mask, pixels = windowed
+    width = context.shape[1]
+    base = match.section * context.shape[0] * width
+    mask_flat = pixels[mask & window]
     # a row line touching the mask's top or bottom is shared too: the labeling mask leaves
     # out the soffit row that a drain pipe's top reaches into
     tall = ndimage.binary_dilation(mask, structure=np.ones((3, 1), dtype=bool))
@@ -568,12 +580,10 @@ def split_slopes(context: SplitContext, label: np.ndarray, match: Match, element
     """
     if context.line_tolerance is None:
         return Change.none()
-    height, width = context.shape
-    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
-    if clipped is None:
+    windowed = _match_window(context, match)
+    if windowed is None:
         return Change.none()
-    rows, cols, window, mask = clipped
-    pixels = match.section * height * width + rows[:, None] * width + cols[None, :]
+    _, _, window, mask, pixels = windowed
     out = cv2.distanceTransform(np.where(mask, 0, 255).astype(np.uint8), cv2.DIST_L2, 3)
     movable = context.points.of(pixels[mask & window])
     movable = movable[label[movable] == element]
@@ -902,11 +912,10 @@ def split_feet(context: SplitContext, label: np.ndarray, match: Match, element: 
     """
     if context.foot_reach is None:
         return Change.none()
-    height, width = context.shape
-    clipped = _clip_window(context.occupied(match.section), match.mask, (match.row, match.col))
-    if clipped is None:
+    windowed = _match_window(context, match)
+    if windowed is None:
         return Change.none()
-    rows, cols, window, mask = clipped
+    rows, cols, window, mask, flat = windowed
     reach = context.foot_pixels
     band = foot_band(mask, reach)
     # runs through the band or ending within reach of it (the foot overhangs the run's end)
@@ -920,7 +929,6 @@ def split_feet(context: SplitContext, label: np.ndarray, match: Match, element: 
     for _, start, stop in (run for run in runs if run[0] == line):
         on_line[line, start:stop] = True
         over[max(start - reach, 0) : stop + reach] = True  # the foot may overhang the run's end
-    flat = match.section * height * width + (rows[:, None] * width + cols[None, :])
     points = context.points
     surface = points.of(flat[on_line & ~wide])
     shared = band & window
