@@ -7,8 +7,9 @@ still takes the ground points in the pixel row where an abutment or a pier stand
 shares pixels with the lines it touches; :func:`split_lines` gives the line back the
 points that lie on it, :func:`split_slopes` does the same for a sloped face running out of
 the mask (a girder web's foot over a bearing), and :func:`split_feet` gives an element
-standing on a surface the points of its foot above that surface. :func:`split_depth` splits across the slab where a
-wall's mask fills the image of the slice in which the girder ends.
+standing on a surface the points of its foot above that surface. :func:`split_depth`
+splits across the slab where a wall's mask fills the image of the slice in which the
+girder ends.
 
 The splits read one view's points and settings from a :class:`SplitContext` (built once
 per view by :func:`split_context`) and return the label changes they make as a
@@ -406,7 +407,7 @@ class SplitContext:
     foot_pixels: int
     foot_tolerance: float
     depth_tolerance: float | None
-    pixel: float = 0.1
+    pixel: float
 
     @property
     def shape(self) -> tuple[int, int]:
