@@ -530,8 +530,6 @@ def split_lines(context: SplitContext, label: np.ndarray, match: Match, element:
     if windowed is None:
         return Change.none()
     rows, cols, window, mask, pixels = windowed
-    width = context.shape[1]
-    base = match.section * context.shape[0] * width
     mask_flat = pixels[mask & window]
     # a row line touching the mask's top or bottom is shared too: the labeling mask leaves
     # out the soffit row that a drain pipe's top reaches into
@@ -547,7 +545,7 @@ def split_lines(context: SplitContext, label: np.ndarray, match: Match, element:
             r, c = np.full(len(cells), rows[line]), cols[cells]
         else:
             r, c = rows[cells], np.full(len(cells), cols[line])
-        flat = base + r * width + c
+        flat = pixels[r - rows[0], c - cols[0]]
         run = _Run(flat[~inside], flat[inside], mask_flat, axis, element)
         split = _split_run if thin else _split_face
         change = change.then(split(context, change.over(label), run))  # a run reads what the runs before it moved
@@ -599,8 +597,6 @@ def split_slopes(context: SplitContext, label: np.ndarray, match: Match, element
     for owner in np.unique(label[around[theirs]]):
         of_owner = theirs & (label[around] == owner)
         face, face_near = around[of_owner], is_near[of_owner]
-        if face_near.all() or not face_near.any():
-            continue  # no face both touches the mask and runs on out of it
         for centre, direction, on in _sloped_lines(context.uh[face], face_near, context.line_tolerance,
                                                    _SLOPE_POINTS, np.sin(np.radians(_SLOPE_TURN_DEG))):
             if not (on & face_near).any() or not (on & ~face_near).any():
