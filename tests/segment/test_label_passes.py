@@ -2,12 +2,14 @@
 of claims in a section, claims to points, rings back to their cores, the faces across the
 slab, the small elements' splits, and the label changes the splits return."""
 
+from dataclasses import replace
+
 import numpy as np
 
 from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.label import (
     PARTS, PIXEL_PRECEDENCE, SOURCES, Claim, Part, Source, ViewClaims, claim_image, claim_view, lend, point_claims,
-    rings_to_cores, slab_faces, small_splits,
+    rings_to_cores, slab_faces, small_splits, wall_ends,
 )
 from bridgetwin.segment.match import Match
 from bridgetwin.segment.refine import Change, split_context
@@ -213,3 +215,98 @@ def test_changes_keep_the_later_label_of_a_point_and_read_over_the_labels_they_c
     before, after = np.array([1, 2, 3], np.uint8), np.array([1, 4, 3], np.uint8)
     moved = Change.between(before, after)
     assert moved.index.tolist() == [1] and moved.label.tolist() == [4]
+
+
+END_IDS = {"deck_slab": 1, "back_wall": 4, "approach_slab": 5}
+
+
+def _bridge_end(rng, deck_behind_too=False):
+    """Three slices of a bridge end, 1 m each along the axis: the approach slab's top
+    (stations 0-1), a back wall 0.6 m thick whose top is level with the road (1.0-1.6,
+    its face at 1.6 down to -1.5 m) and the deck (1.6-3, top and soffit). The deck's mask
+    wins the road's row in the wall's slice, where the wall's mask, drawn where the road
+    ran over the wall's top, stops a row short of it."""
+    def plane(n, s, t, h):
+        return np.column_stack([rng.uniform(*s, n), rng.uniform(*t, n), rng.normal(h, 0.003, n)])
+
+    approach = plane(1500, (0.0, 1.0), (-3, 3), -0.05)
+    top = plane(900, (1.0, 1.6), (-3, 3), -0.05)
+    face = np.column_stack([rng.normal(1.6, 0.003, 3000), rng.uniform(-3, 3, 3000), rng.uniform(-1.5, -0.4, 3000)])
+    deck = np.concatenate([plane(2100, (1.6, 3.0), (-3, 3), -0.05), plane(2100, (1.6, 3.0), (-3, 3), -0.35)])
+    sth = np.concatenate([approach, top, face, deck])
+    truth = np.concatenate([np.full(1500, 5), np.full(3900, 4), np.full(4200, 1)]).astype(np.uint8)
+    config = SegmentConfig(section=SectionConfig(pixel_size=0.1, thickness=1.0))
+    slicing = cross_sections(sth, 1.0, config)
+    image = slicing.images[1]
+    row = lambda h: int(np.floor((image.h0 - h) / 0.1))  # noqa: E731
+    col = int(np.floor((-3.0 - image.t0) / 0.1))
+    road, soffit, wall_top, foot = row(-0.05), row(-0.35), row(-0.25), row(-1.5)
+    deck_mask = np.ones((soffit - road + 1, 60), bool)
+    wall_mask = np.ones((foot - wall_top + 1, 60), bool)
+    claims = {
+        0: [_claim("approach_slab", 0.9, road, col, np.ones((1, 60), bool), section=0)],
+        1: [_claim("back_wall", 0.8, wall_top, col, wall_mask, section=1),
+            _claim("deck_slab", 0.7, road, col, deck_mask, section=1)],
+        2: [_claim("deck_slab", 0.9, road, col, deck_mask, section=2)],
+    }
+    if deck_behind_too:
+        claims[0].append(_claim("deck_slab", 0.9, road, col, deck_mask, section=0))
+    return sth, truth, slicing, config, claims
+
+
+def test_the_deck_ending_at_a_wall_gives_the_wall_its_top_behind_the_face():
+    sth, truth, slicing, config, claims = _bridge_end(np.random.default_rng(4))
+    view = claim_view(slicing, claims, END_IDS, 0, 0.1)
+    label = point_claims(view, slicing.flat_index()).label
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    slab_faces(view, slicing, context, label).apply(label)  # the soffit in front of the face back to the deck
+    top = (truth == 4) & (sth[:, 2] > -0.1)
+    assert (label[top] == 1).all()  # the deck's mask won the road's row over the wall
+    change = wall_ends(view, claims, END_IDS, context, label, frozenset({"back_wall"}), frozenset({"deck_slab"}), 2)
+    after = label.copy()
+    change.apply(after)
+    assert (after[top] == 4).mean() > 0.9
+    deck_in_slice = (truth == 1) & (slicing.section == 1) & (label == 1)
+    assert deck_in_slice.sum() > 300 and (after[deck_in_slice] == 1).all()  # the deck in front of the face stays
+    assert (after[truth == 5] == label[truth == 5]).all()
+
+
+def _moved_at_the_end(sth, slicing, config, claims):
+    view = claim_view(slicing, claims, END_IDS, 0, 0.1)
+    label = point_claims(view, slicing.flat_index()).label
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    return wall_ends(view, claims, END_IDS, context, label, frozenset({"back_wall"}), frozenset({"deck_slab"}), 2)
+
+
+def test_a_deck_going_on_past_the_wall_keeps_its_points():
+    sth, _, slicing, config, claims = _bridge_end(np.random.default_rng(4), deck_behind_too=True)
+    assert len(_moved_at_the_end(sth, slicing, config, claims)) == 0
+
+
+def test_a_deck_resting_on_a_wall_below_the_road_keeps_its_points():
+    """A slab 0.6 m thick resting on a wall's top behind its face (an abutment's seat):
+    the slab's soffit lies at the wall's top, but the slab goes on up to the road."""
+    rng = np.random.default_rng(5)
+    n = 2000
+    deck = np.concatenate([
+        np.column_stack([rng.uniform(1.0, 3.0, n), rng.uniform(-3, 3, n), rng.normal(h, 0.003, n)]) for h in (-0.05, -0.65)
+    ])
+    face = np.column_stack([rng.normal(1.6, 0.003, n), rng.uniform(-3, 3, n), rng.uniform(-2.0, -0.7, n)])
+    approach = np.column_stack([rng.uniform(0.0, 1.0, n), rng.uniform(-3, 3, n), rng.normal(-0.05, 0.003, n)])
+    sth = np.concatenate([approach, deck, face])
+    config = SegmentConfig(section=SectionConfig(pixel_size=0.1, thickness=1.0))
+    slicing = cross_sections(sth, 1.0, config)
+    image = slicing.images[1]
+    row = lambda h: int(np.floor((image.h0 - h) / 0.1))  # noqa: E731
+    col = int(np.floor((-3.0 - image.t0) / 0.1))
+    deck_mask = np.ones((row(-0.65) - row(-0.05) + 1, 60), bool)
+    claims = {
+        0: [_claim("approach_slab", 0.9, row(-0.05), col, np.ones((1, 60), bool), section=0)],
+        1: [_claim("back_wall", 0.8, row(-0.75), col, np.ones((row(-2.0) - row(-0.75) + 1, 60), bool), section=1),
+            _claim("deck_slab", 0.7, row(-0.05), col, deck_mask, section=1)],
+        2: [_claim("deck_slab", 0.9, row(-0.05), col, deck_mask, section=2)],
+    }
+    behind = (sth[:, 0] < 1.55) & (np.abs(sth[:, 2] + 0.65) < 0.02)
+    assert behind.sum() > 200
+    assert not np.isin(_moved_at_the_end(sth, slicing, config, claims).index, np.flatnonzero(behind)).any()
+

@@ -380,7 +380,16 @@ class SplitConfig:
         face: its points farther than this beyond that face (fitted to its other points in
         the slice, which must lie within this of it) take the class the neighbouring slice
         on that side holds in their pixel (:func:`bridgetwin.segment.refine.split_depth`);
-        None = by pixel only
+        None = by pixel only (and no split at a wall's face either)
+    wall_classes, ending_classes, wall_reach : walls across the axis (the ontology's shape
+        "across") and the elements that end at their faces, coming from the span (those of
+        shape "along" that stand on no ground: the deck and what it carries, not an
+        approach slab, which goes on behind the wall). In a slice where an element of
+        ``ending_classes`` ends (the deck at its back wall), its points within the extent of
+        such a wall's own match, grown by ``wall_reach`` metres, that lie more than
+        ``depth_tolerance`` behind the wall's face are the wall's
+        (:func:`bridgetwin.segment.refine.split_behind`): a back wall's top is level with
+        the road, and the deck's mask wins that row
     """
 
     line_tolerance: float | None = _length(0.015)
@@ -388,6 +397,9 @@ class SplitConfig:
     foot_reach: float | None = _length(0.2, above=0.0)
     foot_tolerance: float = _length(0.01)
     depth_tolerance: float | None = _length(0.05)
+    wall_classes: tuple[str, ...] = _classes(lambda kinds: kinds.across - kinds.small)
+    ending_classes: tuple[str, ...] = _classes(lambda kinds: kinds.along - kinds.on_ground)
+    wall_reach: float = _length(0.2)
 
 
 @dataclass(frozen=True)

@@ -13,10 +13,12 @@ runs them in this order):
    point won by an own mask.
 5. :func:`slab_faces` -- a larger element's mask filling a slice face-on gives the points
    beyond its face to what the neighbouring slice holds there.
-6. :func:`small_splits` -- a small element's own claim shares its pixels point by point
+6. :func:`wall_ends` -- an element of the deck that ends at a wall across the axis gives
+   the wall the points behind its face at the wall's top (a back wall's top is the road).
+7. :func:`small_splits` -- a small element's own claim shares its pixels point by point
    with the lines and sloped faces it touches and the surface it stands on.
 
-Passes 4-6 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
+Passes 4-7 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
 :func:`label_view` applies. :func:`merge_view` then merges the views (order
 :data:`VIEW_PRECEDENCE`).
 
@@ -39,7 +41,7 @@ import numpy as np
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small, through_lines
 from bridgetwin.segment.refine import (
-    Change, SplitContext, nearest_core, split_context, split_depth, split_feet, split_lines, split_slopes,
+    Change, SplitContext, nearest_core, split_behind, split_context, split_depth, split_feet, split_lines, split_slopes,
 )
 from bridgetwin.segment.sections import Slicing
 
@@ -399,9 +401,72 @@ def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label:
     return Change.between(label, work)
 
 
+def _wall_top(match: Match, image: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
+    """(mask, top) flat pixel indices in the (H, W) section label ``image`` of ``match``'s
+    mask, and of its top: the rows within ``reach`` of its mask's highest one, over its
+    mask's columns (a mask derived where the road ran over a wall's top is ragged
+    there), less the columns where the class that holds the top pixel also holds one more
+    than ``reach`` above that band (a deck slab on an abutment's seat goes on up to the
+    road; the road's cross-fall over a back wall stays within it)."""
+    height, width = image.shape
+    rows, cols = np.nonzero(match.mask)
+    rows, cols = rows + match.row, cols + match.col
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    rows, cols = rows[inside], cols[inside]
+    if len(rows) == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
+    r0, c0, c1 = max(rows.min() - reach, 0), cols.min(), cols.max() + 1
+    band_rows, band_cols = np.mgrid[r0 : rows.min() + reach + 1, c0:c1]
+    band_rows, band_cols = band_rows.ravel(), band_cols.ravel()
+    above = image[: max(r0 - reach, 0), c0:c1].T  # (columns, rows above the band)
+    held = image[band_rows, band_cols]
+    higher = (above[band_cols - c0] == held[:, None]).any(axis=1)
+    keep = ~higher
+    return rows.astype(np.int64) * width + cols, band_rows[keep].astype(np.int64) * width + band_cols[keep]
+
+
+def wall_ends(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
+              label: np.ndarray, walls: frozenset[str], ending: frozenset[str], reach: int) -> Change:
+    """Pass 6 (cross-sections): in a slice where an element of ``ending`` ends (it holds
+    the pixel in the next slice and the previous one holds no match of its class of its
+    own, or the other way round), its points at the top of a wall of ``walls`` matched
+    there (:func:`_wall_top`, ``reach`` pixels) that lie behind the wall's face are the
+    wall's (:func:`bridgetwin.segment.refine.split_behind`): a back wall's top is level with
+    the road, and the deck's mask wins that row. label : (N,) uint8 current labels, only
+    read; walls, ending : class names."""
+    count, (height, width) = len(view.label), context.shape
+    ends_there = np.zeros(256, dtype=bool)
+    ends_there[[class_ids[name] for name in ending if name in class_ids]] = True
+    matched = {k: {class_ids[c.match.class_name] for c in v if c.source is Source.OWN} for k, v in claims.items()}
+    own = SOURCES.index(Source.OWN)
+    work = label.copy()
+    for k, section_claims in claims.items():
+        first = k * height * width
+        for claim in section_claims:
+            if claim.source is not Source.OWN or claim.match.class_name not in walls or is_small(claim.match.mask):
+                continue
+            mask, top = _wall_top(claim.match, view.label[k], reach)
+            wall = class_ids[claim.match.class_name]
+            face = context.points.of(first + mask)
+            face = face[work[face] == wall]
+            held = view.label[k].ravel()[top]
+            candidates = top[ends_there[held] & (view.source[k].ravel()[top] == own)]
+            for side in (1, -1):
+                if not (0 <= k + side < count and 0 <= k - side < count):
+                    continue
+                gone = np.ones(256, dtype=bool)
+                gone[list(matched.get(k - side, ()))] = False
+                there = view.label[k].ravel()[candidates]
+                pixels = candidates[(view.label[k + side].ravel()[candidates] == there) & gone[there]]
+                points = context.points.of(first + pixels)
+                points = points[work[points] == view.label.ravel()[context.points.flat[points]]]
+                split_behind(context, work, face, points, wall, side).apply(work)
+    return Change.between(label, work)
+
+
 def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
                  label: np.ndarray) -> Change:
-    """Pass 6: every small element's own claim splits the pixels it shares with a line of
+    """Pass 7: every small element's own claim splits the pixels it shares with a line of
     its section (:func:`bridgetwin.segment.refine.split_lines`), with a sloped face running
     out of its mask (:func:`~bridgetwin.segment.refine.split_slopes`) and with the surface it
     stands on (:func:`bridgetwin.segment.refine.split_feet`), in turn; lent claims and
@@ -448,6 +513,8 @@ def label_view(
     context = split_context(slicing, uh, depth, config)
     if config.split.depth_tolerance is not None and slicing.view == "cross":  # contiguous slabs
         slab_faces(view, slicing, context, label).apply(label)
+        wall_ends(view, claims, class_ids, context, label, frozenset(config.split.wall_classes),
+                  frozenset(config.split.ending_classes), config.pixels(config.split.wall_reach)).apply(label)
     if config.split.line_tolerance is not None:
         small_splits(claims, class_ids, context, label).apply(label)
     kept = (label > 0) & (points.source >= 0)

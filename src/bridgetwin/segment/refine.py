@@ -1017,6 +1017,30 @@ def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyon
     return Change.of(moved, label[moved])
 
 
+def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, ending: np.ndarray, wall: int,
+                 side: int) -> Change:
+    """An element running along the axis that ends in a slice ends at the face of the wall
+    across the axis there (a deck at its back wall): of the points ``ending`` (an element
+    present in the neighbouring slice on ``side`` and not in the one on the other side, in
+    pixels of the wall's outline), those more than ``depth_tolerance`` behind the wall's
+    face, away from ``side``, are the wall's (its top, level with the road). The face is
+    the plane depth = a + b u + c h fitted to the wall's points ``face``
+    (:func:`_face_plane`); none when they are not one face. Returns the changes; ``label``
+    is only read.
+
+    face, ending : (n,) int64 point indices; wall : the wall's class id; side : +1 the
+    element goes on into the next slice (higher depth), -1 into the previous one
+    """
+    if context.depth_tolerance is None or context.depth is None or len(ending) == 0:
+        return Change.none()
+    plane = _face_plane(context.uh, context.depth, face, context.depth_tolerance)
+    if plane is None:
+        return Change.none()
+    uh, depth = context.uh, context.depth
+    off = depth[ending] - (plane[0] + plane[1] * uh[ending, 0] + plane[2] * uh[ending, 1])
+    return Change.to(ending[(off * side < -context.depth_tolerance) & (label[ending] != wall)], wall)
+
+
 def _face_plane(uh: np.ndarray, depth: np.ndarray, index: np.ndarray, tolerance: float) -> np.ndarray | None:
     """(3,) coefficients (a, b, c) of depth = a + b u + c h fitted to the points ``index``,
     once more without those off the first fit; None when fewer than 3 points or when
