@@ -310,3 +310,27 @@ def test_a_deck_resting_on_a_wall_below_the_road_keeps_its_points():
     assert behind.sum() > 200
     assert not np.isin(_moved_at_the_end(sth, slicing, config, claims).index, np.flatnonzero(behind)).any()
 
+
+def test_a_line_taken_off_a_small_elements_mask_stays_its_own_where_no_mask_claims_it():
+    """A wing wall's top is level with the road: the road's line runs on through the
+    wall's top row, which is taken off its mask; where the approach slab's mask stops
+    short of the wall, that row is still the wall's, ring-wise."""
+    image = np.zeros((12, 30), np.uint8)
+    image[1, :] = 255  # the road, on through the wall's top
+    image[1:11, 3] = 255  # the wall's outer face
+    mask = np.zeros((12, 30), bool)
+    mask[1, 1:6] = True
+    mask[1:11, 3] = True
+    wall = _claim("wall", 0.9, 0, 0, mask)
+    road = np.zeros((1, 20), bool)
+    road[:] = True
+    slab = _claim("girder", 0.9, 1, 10, road)
+    won = claim_image(image.shape, [wall, slab], IDS, 1, image, walls=frozenset({"wall"}))
+    assert (won.label[1, 1:6] == 4).all() and (won.part[1, 1:6] == PARTS.index(Part.RING)).all()
+    assert (won.label[2:11, 3] == 4).all() and (won.part[2:11, 3] == PARTS.index(Part.MASK)).all()
+    assert (won.label[1, 10:30] == 1).all()
+    over = _claim("girder", 0.5, 1, 0, np.ones((1, 30), bool))  # a mask over the whole road: its row
+    won = claim_image(image.shape, [wall, over], IDS, 1, image, walls=frozenset({"wall"}))
+    assert (won.label[1, :] == 1).all()
+    small = claim_image(image.shape, [wall, slab], IDS, 1, image)  # a bearing's line is what it touches
+    assert small.label[1, 1] == 0 and small.label[1, 5] == 0

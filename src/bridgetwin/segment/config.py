@@ -382,9 +382,11 @@ class SplitConfig:
         on that side holds in their pixel (:func:`bridgetwin.segment.refine.split_depth`);
         None = by pixel only (and no split at a wall's face either)
     wall_classes, ending_classes, wall_reach : walls across the axis (the ontology's shape
-        "across") and the elements that end at their faces, coming from the span (those of
-        shape "along" that stand on no ground: the deck and what it carries, not an
-        approach slab, which goes on behind the wall). In a slice where an element of
+        "across"), whose top is level with the road, and the elements that end at their
+        faces, coming from the span (those of shape "along" that stand on no ground: the
+        deck and what it carries, not an approach slab, which goes on behind the wall). A
+        wall's ring keeps the lines through its mask that the mask gives up (the road over
+        a wing wall's top: :func:`bridgetwin.segment.label.claim_image`). In a slice where an element of
         ``ending_classes`` ends (the deck at its back wall), its points within the extent of
         such a wall's own match, grown by ``wall_reach`` metres, that lie more than
         ``depth_tolerance`` behind the wall's face are the wall's

@@ -246,6 +246,7 @@ def _wins(tier: int, score: float, area: float, held_tier: np.ndarray, held_scor
 def claim_image(
     shape: tuple[int, int], claims: list[Claim], class_ids: dict[str, int], dilation: int,
     image: np.ndarray | None = None, tie_margin: float = 0.0, standing: frozenset[str] = frozenset(),
+    walls: frozenset[str] = frozenset(),
 ) -> PixelClaims:
     """Per-pixel winner of one section's claims, by :data:`PIXEL_PRECEDENCE`: each claim
     claims its match's mask (:attr:`Part.MASK`), that mask grown by ``dilation`` pixels
@@ -259,6 +260,10 @@ def claim_image(
     higher score wins.
     standing : classes whose continuation starts at their mask's foot
     (``continuation(from_foot=True)``), wherever it lies in the window.
+    walls : classes whose ring grows their whole mask, the lines taken off it included
+    (:func:`_off_lines`): where no mask claims such a line (a wing wall's top, level with
+    the road beside it), it is still the wall's. Another small element's line is what it
+    touches, wherever (the soffit over a bearing is the girder's).
     """
     none = len(PIXEL_PRECEDENCE)
     tier = np.full(shape, none, dtype=np.int8)
@@ -284,8 +289,10 @@ def claim_image(
         match = claim.match
         core = np.pad(_off_lines(match, image), pad)
         layers = [(core, Part.MASK, float(match.mask.sum()))]
-        if pad > 0:
-            layers.append((cv2.dilate(core.astype(np.uint8), kernel) > 0, Part.RING, 0.0))
+        grown = np.pad(match.mask, pad) if match.class_name in walls else core
+        ring = cv2.dilate(grown.astype(np.uint8), kernel) > 0
+        if (ring & ~core).any():
+            layers.append((ring, Part.RING, 0.0))
         r0, c0 = match.row - pad, match.col - pad
         lr0, lc0 = max(r0, 0), max(c0, 0)
         lr1, lc1 = min(r0 + core.shape[0], shape[0]), min(c0 + core.shape[1], shape[1])
@@ -341,14 +348,15 @@ class PointClaims:
 
 
 def claim_view(slicing: Slicing, claims: dict[int, list[Claim]], class_ids: dict[str, int], dilation: int,
-               tie_margin: float, standing: frozenset[str] = frozenset()) -> ViewClaims:
+               tie_margin: float, standing: frozenset[str] = frozenset(), walls: frozenset[str] = frozenset()) -> ViewClaims:
     """Pass 2: :func:`claim_image` in every section of ``slicing`` that ``claims`` (section
     -> claims, :func:`lend`) reach."""
     size = slicing.stack.shape
     out = ViewClaims(np.zeros(size, dtype=np.uint8), np.full(size, -1.0, dtype=np.float32),
                      np.full(size, -1, dtype=np.int8), np.zeros(size, dtype=bool), np.zeros(size, dtype=bool))
     for k, section_claims in claims.items():
-        won = claim_image(slicing.shape, section_claims, class_ids, dilation, slicing.stack[k], tie_margin, standing)
+        won = claim_image(slicing.shape, section_claims, class_ids, dilation, slicing.stack[k], tie_margin, standing,
+                          walls)
         out.label[k], out.score[k], out.source[k], out.large[k] = won.label, won.score, won.source, won.large
         out.ring[k] = won.part == PARTS.index(Part.RING)
     return out
@@ -504,7 +512,8 @@ def label_view(
     # faces around it (a pier head, a girder web) that the cross-sections label
     dilation = config.pixels(config.claim.mask_dilation) if slicing.view == "cross" else 0
     standing = frozenset(config.claim.standing_classes) if slicing.view == "cross" else frozenset()
-    view = claim_view(slicing, claims, class_ids, dilation, config.claim.tie_margin, standing)
+    view = claim_view(slicing, claims, class_ids, dilation, config.claim.tie_margin, standing,
+                      frozenset(config.split.wall_classes))
     flat = slicing.flat_index()
     points = point_claims(view, flat)
     label = points.label.copy()
