@@ -384,14 +384,13 @@ class SplitConfig:
     wall_classes, ending_classes, wall_reach : walls across the axis (the ontology's shape
         "across"), whose top is level with the road, and the elements that end at their
         faces, coming from the span (those of shape "along" that stand on no ground: the
-        deck and what it carries, not an approach slab, which goes on behind the wall). A
-        wall's ring keeps the lines through its mask that the mask gives up (the road over
-        a wing wall's top: :func:`bridgetwin.segment.label.claim_image`). In a slice where an element of
-        ``ending_classes`` ends (the deck at its back wall), its points within the extent of
-        such a wall's own match, grown by ``wall_reach`` metres, that lie more than
-        ``depth_tolerance`` behind the wall's face are the wall's
-        (:func:`bridgetwin.segment.refine.split_behind`): a back wall's top is level with
-        the road, and the deck's mask wins that row
+        deck and what it carries, not an approach slab, which goes on behind the wall).
+        A wall's ring keeps the lines through its mask that the mask gives up (the road
+        over a wing wall's top: :func:`bridgetwin.segment.label.claim_image`). In a slice
+        where an element of ``ending_classes`` ends (the deck at its back wall), its points
+        at the top of such a wall's own match (within ``wall_reach`` metres of its mask's
+        top row) that lie more than ``depth_tolerance`` behind the wall's face are the
+        wall's (:func:`bridgetwin.segment.label.wall_ends`): the deck's mask wins that row
     """
 
     line_tolerance: float | None = _length(0.015)

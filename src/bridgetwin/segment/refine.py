@@ -1021,9 +1021,9 @@ def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, end
                  side: int) -> Change:
     """An element running along the axis that ends in a slice ends at the face of the wall
     across the axis there (a deck at its back wall): of the points ``ending`` (an element
-    present in the neighbouring slice on ``side`` and not in the one on the other side, in
-    pixels of the wall's outline), those more than ``depth_tolerance`` behind the wall's
-    face, away from ``side``, are the wall's (its top, level with the road). The face is
+    present in the neighbouring slice on ``side`` and not in the one on the other side, at
+    the wall's top), those more than ``depth_tolerance`` behind the wall's face, away
+    from ``side``, are the wall's (its top, level with the road). The face is
     the plane depth = a + b u + c h fitted to the wall's points ``face``
     (:func:`_face_plane`); none when they are not one face. Returns the changes; ``label``
     is only read.
