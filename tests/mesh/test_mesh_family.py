@@ -49,6 +49,23 @@ def test_a_railing_is_its_rails_and_posts_near_the_true_volume(beam_slab):
         assert mesh_volume(result.mesh) == pytest.approx(true, rel=0.12)
 
 
+def test_a_railing_along_an_axis_that_wanders_keeps_its_section(beam_slab):
+    """An estimated axis wanders a few centimetres off the design's in plan and height:
+    the railing's points, seen in its frame, wander with it, and its rails are followed
+    piece by piece rather than taken as one section smeared over the wander."""
+    cloud, axis = beam_slab.cloud, beam_slab.bridge.frame()
+    truth = {e.name: e for e in beam_slab.bridge.elements}
+    for name, number, members in instances(cloud):
+        if name != "railing":
+            continue
+        sth = axis.to_sth(cloud.xyz[members])
+        wander = np.column_stack([0.04 * np.sin(sth[:, 0] / 3.0), 0.02 * np.cos(sth[:, 0] / 4.0)])
+        sth[:, 1:] += wander
+        result = mesh_instance(axis.from_sth(sth), name, number, "auto", axis, None, MeshConfig())
+        assert result.ok and is_watertight(result.mesh) and result.params["rails"] == 2
+        assert mesh_volume(result.mesh) == pytest.approx(_true_volume(truth[f"{name}_{number}"]), rel=0.12)
+
+
 def test_without_posts_a_railing_is_one_section_and_misses_its_posts(beam_slab):
     """The same railing with post detection switched off (no post repeats at a spacing of
     at least 10 posts) is swept as one section all along, its design section between the

@@ -10,6 +10,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass, field, replace
 
+import cv2
 import numpy as np
 
 from bridgetwin.axis.frame import AxisFrame
@@ -43,7 +44,7 @@ from bridgetwin.mesh.fit import fit_profiles_to_points
 from bridgetwin.mesh.frames import element_frame
 from bridgetwin.mesh.geometry import convex_hull_mesh, is_watertight
 from bridgetwin.mesh.partition import check_instance_points, partition_mesh
-from bridgetwin.mesh.posts import posted_mesh, split_posts
+from bridgetwin.mesh.posts import posted_mesh, rails_between, split_posts
 from bridgetwin.mesh.profile import (
     Profile,
     fit_template_profiles,
@@ -61,6 +62,11 @@ SMALL_CLASSES: frozenset[str] = class_kinds().small
 
 #: Labeled classes that are not bridge elements and are never meshed.
 NOT_ELEMENTS: frozenset[str] = frozenset({DEFAULT_CLASSES[UNLABELED]}) | class_kinds().not_structural
+
+#: pixel (metres) of the section images that follow an element of points alone along
+#: the axis (:func:`_drift`), and how far (metres) a piece of it is searched off the rest
+_DRIFT_PIXEL = 0.01
+_DRIFT_REACH = 0.15
 
 
 @dataclass(frozen=True, eq=False)
@@ -203,6 +209,46 @@ def _moves_along(edges: np.ndarray, moves: np.ndarray):
     return lambda s: np.column_stack([np.interp(s, middles, moves[:, 0]), np.interp(s, middles, moves[:, 1])])
 
 
+def _drift(sth: np.ndarray, lo: float, hi: float, config: MeshConfig):
+    """How an element of points alone (no template to register) wanders off the axis
+    between stations ``lo`` and ``hi``: per piece of about ``completion_piece`` metres,
+    the (t, h) shift that lays the section image of its points ``sth`` (N, 3) (a
+    railing's rails between its posts) best onto that of all of them (twice, the second
+    time onto all of them moved back by the first), interpolated along the axis
+    (:func:`_moves_along`); None when it is too short for two pieces. An estimated axis
+    wanders a few centimetres in plan: a railing's section taken from all its points in
+    the axis frame grew by that (beam-slab's rails by 80 % in volume). Images, not
+    medians: which of two rails a piece's scan saw more of moved its median by their
+    distance."""
+    edges, piece_of = _pieces(sth[:, 0], lo, hi, config)
+    if len(edges) < 3:
+        return None
+    px, reach = _DRIFT_PIXEL, int(round(_DRIFT_REACH / _DRIFT_PIXEL))
+    origin = sth[:, 1:].min(axis=0) - (reach + 2) * px
+    shape = tuple(int(v) for v in np.ceil((sth[:, 1:].max(axis=0) - origin) / px) + reach + 3)
+
+    def image(th: np.ndarray) -> np.ndarray:
+        cells = np.floor((th - origin) / px).astype(np.int64)
+        inside = (cells >= 0).all(axis=1) & (cells[:, 0] < shape[0]) & (cells[:, 1] < shape[1])
+        out = np.zeros(shape, dtype=np.float32)
+        np.add.at(out, (cells[inside, 0], cells[inside, 1]), 1.0)
+        return cv2.GaussianBlur(np.minimum(out, 1.0), (0, 0), 1.0)
+
+    moves = np.zeros((len(edges) - 1, 2))
+    for _ in range(2):
+        move_at = _moves_along(edges, moves)
+        whole = image(sth[:, 1:] - move_at(sth[:, 0]))
+        for k in range(len(edges) - 1):
+            piece = sth[piece_of == k]
+            if len(piece) < config.fit.fit_min_points:
+                continue  # too few points to tell: it keeps the move it had
+            inner = image(piece[:, 1:])[reach:-reach, reach:-reach]
+            scores = cv2.matchTemplate(whole, inner, cv2.TM_CCORR_NORMED)
+            best = np.unravel_index(int(np.argmax(scores)), scores.shape)
+            moves[k] = (reach - np.asarray(best)) * px
+    return _moves_along(edges, moves)
+
+
 def _template_profiles(sth: np.ndarray, template: Template, anchor, config: MeshConfig, name: str):
     """The template's design section registered onto the points (``complete_from_design``),
     its outline moved inward to fit them, then (``fit_profile``) its seen edges fitted to
@@ -314,7 +360,12 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
     template = None if hint is None else hint.template
     split = split_posts(sth, config) if class_name in POSTED_CLASSES else None
     if split is not None:  # rails on posts: a swept section would be a wall as high as the posts
-        mesh, params = posted_mesh(sth, axis, split, config, class_name, instance)
+        # found once more on the points moved back by how the rails wander off the axis
+        drift = _drift(rails_between(sth, split, config), lo, hi, config)
+        straight = sth if drift is None else sth - np.column_stack([np.zeros(len(sth)), drift(sth[:, 0])])
+        split = split_posts(straight, config) or split
+        straight = straight if split is not None else sth
+        mesh, params = posted_mesh(straight, axis, split, config, class_name, instance, drift)
         if template is not None:
             params["template"] = {"name": template.name, "from": hint.source}
         params["completion"] = {"template": None, "status": "points only",

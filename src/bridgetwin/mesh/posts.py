@@ -190,30 +190,41 @@ def _rail_profiles(sth: np.ndarray, config: MeshConfig) -> tuple[list[Profile], 
     return profiles, float(np.median(moves)) if moves else 0.0
 
 
+def rails_between(sth: np.ndarray, split: PostSplit, config: MeshConfig) -> np.ndarray:
+    """(n, 3) the points of the continuous part between the posts (all of them when too
+    few lie there): a cell straddling a rail's face also holds the points of the posts
+    just beside it."""
+    rails = sth[split.rails]
+    reach = split.length / 2 + config.sweep.posts_cell
+    between = np.abs(rails[:, 0, None] - split.centres[None, :]).min(axis=1) > reach
+    return rails[between] if between.sum() >= config.sweep.posts_min_points else rails
+
+
 def posted_mesh(sth: np.ndarray, axis: AxisFrame, split: PostSplit, config: MeshConfig,
-                class_name: str, instance: int) -> tuple[ElementMesh, dict]:
+                class_name: str, instance: int, drift=None) -> tuple[ElementMesh, dict]:
     """The union of the swept rails and a box per post; closed. Returns the mesh and its
-    parameters (rails, posts, post size)."""
+    parameters (rails, posts, post size). drift : stations (S,) -> (S, 2) the (t, h) the
+    element's points were moved back by along the axis (its wander off it), given back
+    to the rails and posts; None = none."""
     import manifold3d
 
     from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 
-    rails = sth[split.rails]
-    # the rails' section from their points between the posts: a cell straddling a rail's
-    # face also holds the points of the posts just beside it
-    reach = split.length / 2 + config.sweep.posts_cell
-    between = np.abs(rails[:, 0, None] - split.centres[None, :]).min(axis=1) > reach
-    profiles, _ = _rail_profiles(rails[between] if between.sum() >= config.sweep.posts_min_points else rails, config)
+    rails = rails_between(sth, split, config)
+    profiles, _ = _rail_profiles(rails, config)
     if not profiles:
         raise MeshError(f"{class_name}_{instance}: no rail section in the points of its continuous part")
-    lo, hi = float(rails[:, 0].min()), float(rails[:, 0].max())
-    solids = [sweep_mesh(profiles, axis, sweep_stations((lo, hi), config.sweep.sweep_station_step), class_name, instance)]
+    lo, hi = float(sth[split.rails, 0].min()), float(sth[split.rails, 0].max())
+    def swept(profile_list: list[Profile], stations: np.ndarray) -> ElementMesh:
+        return sweep_mesh(profile_list, axis, stations, class_name, instance,
+                          shifts=None if drift is None else drift(stations))
+
+    solids = [swept(profiles, sweep_stations((lo, hi), config.sweep.sweep_station_step))]
     t0, t1, h0, h1 = split.section
     length = split.length
     box = Profile(np.array([[t0, h0], [t1, h0], [t1, h1], [t0, h1]]))
     for centre in split.centres:
-        solids.append(sweep_mesh([box], axis, np.array([centre - length / 2, centre + length / 2]),
-                                 class_name, instance))
+        solids.append(swept([box], np.array([centre - length / 2, centre + length / 2])))
     origin = solids[0].vertices.mean(axis=0)
     parts = [to_manifold(ElementMesh(m.vertices - origin, m.faces, class_name, instance)) for m in solids]
     union = manifold3d.Manifold.batch_boolean(parts, manifold3d.OpType.Add)
