@@ -267,6 +267,10 @@ class SweepConfig:
             element is swept whole
         posts_regularity : post distances may differ from a whole multiple of their
             median distance by this share of it (a post left unseen between two)
+        posts_drift_piece : the rails are followed along the axis in pieces this long,
+            metres (:func:`bridgetwin.mesh.objects._drift`): an estimated axis wanders
+            some 4 cm in plan over 10-20 m (beam-slab), which pieces of 5 m left as a
+            +12 % in the rails' volume; each piece still holds hundreds of rail points
     """
 
     sweep_pixel: float = _above(0.02)
@@ -286,6 +290,7 @@ class SweepConfig:
     posts_max_length: float = _low(0.6)
     posts_min_count: int = _low(5, 2)
     posts_regularity: float = _share(0.2)
+    posts_drift_piece: float = _above(2.5)
     # skewed ends (:mod:`bridgetwin.mesh.ends`)
     trim_skewed_ends: bool = True
     end_strips: int = _low(12, 2)

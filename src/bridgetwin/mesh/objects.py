@@ -179,7 +179,7 @@ def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, 
         return None
     centre = circle.outer.mean(axis=0)
     radius = float(np.mean(np.linalg.norm(circle.outer - centre, axis=1)))
-    edges, piece_of = _pieces(sth[:, 0], lo, hi, config)
+    edges, piece_of = _pieces(sth[:, 0], lo, hi, config.design.completion_piece)
     count = len(edges) - 1
     moves = np.zeros((count, 2))
     for k in range(count):
@@ -194,10 +194,10 @@ def _circle_moves(sth: np.ndarray, circle: Profile, station_range: tuple[float, 
     return _moves_along(edges, moves)
 
 
-def _pieces(s: np.ndarray, lo: float, hi: float, config: MeshConfig) -> tuple[np.ndarray, np.ndarray]:
-    """Pieces of about ``completion_piece`` metres from station ``lo`` to ``hi``: their
-    (K + 1,) edges, and the piece (N,) of each station ``s`` (clipped to the first and last)."""
-    count = int(np.ceil((hi - lo) / config.design.completion_piece))
+def _pieces(s: np.ndarray, lo: float, hi: float, piece: float) -> tuple[np.ndarray, np.ndarray]:
+    """Pieces of about ``piece`` metres from station ``lo`` to ``hi``: their (K + 1,)
+    edges, and the piece (N,) of each station ``s`` (clipped to the first and last)."""
+    count = int(np.ceil((hi - lo) / piece))
     edges = np.linspace(lo, hi, count + 1)
     return edges, np.clip(np.searchsorted(edges, s) - 1, 0, count - 1)
 
@@ -211,7 +211,7 @@ def _moves_along(edges: np.ndarray, moves: np.ndarray):
 
 def _drift(sth: np.ndarray, lo: float, hi: float, config: MeshConfig):
     """How an element of points alone (no template to register) wanders off the axis
-    between stations ``lo`` and ``hi``: per piece of about ``completion_piece`` metres,
+    between stations ``lo`` and ``hi``: per piece of about ``posts_drift_piece`` metres,
     the (t, h) shift that lays the section image of its points ``sth`` (N, 3) (a
     railing's rails between its posts) best onto that of all of them (twice, the second
     time onto all of them moved back by the first), interpolated along the axis
@@ -220,7 +220,7 @@ def _drift(sth: np.ndarray, lo: float, hi: float, config: MeshConfig):
     the axis frame grew by that (beam-slab's rails by 80 % in volume). Images, not
     medians: which of two rails a piece's scan saw more of moved its median by their
     distance."""
-    edges, piece_of = _pieces(sth[:, 0], lo, hi, config)
+    edges, piece_of = _pieces(sth[:, 0], lo, hi, config.sweep.posts_drift_piece)
     if len(edges) < 3:
         return None
     px, reach = _DRIFT_PIXEL, int(round(_DRIFT_REACH / _DRIFT_PIXEL))
@@ -425,7 +425,7 @@ def _sweep_in_pieces(sth, template: Template, hint: SweepHint, axis, stations: n
     Returns the mesh and its parameters, or None and what :func:`_template_profiles`
     gives for the whole element when no piece moves."""
     name = f"{class_name}_{instance}"
-    edges, piece_of = _pieces(sth[:, 0], stations[0], stations[-1], config)
+    edges, piece_of = _pieces(sth[:, 0], stations[0], stations[-1], config.design.completion_piece)
     count = len(edges) - 1
     try:
         whole = register_anchor(template, sth[:, 1:], hint.anchor, config)
