@@ -360,11 +360,10 @@ def _sweep_square(sth, class_name, instance, axis, hint: SweepHint | None, confi
     template = None if hint is None else hint.template
     split = split_posts(sth, config) if class_name in POSTED_CLASSES else None
     if split is not None:  # rails on posts: a swept section would be a wall as high as the posts
-        # found once more on the points moved back by how the rails wander off the axis
         drift = _drift(rails_between(sth, split, config), lo, hi, config)
         straight = sth if drift is None else sth - np.column_stack([np.zeros(len(sth)), drift(sth[:, 0])])
+        # the posts found once more on the points moved back by how the rails wander
         split = split_posts(straight, config) or split
-        straight = straight if split is not None else sth
         mesh, params = posted_mesh(straight, axis, split, config, class_name, instance, drift)
         if template is not None:
             params["template"] = {"name": template.name, "from": hint.source}

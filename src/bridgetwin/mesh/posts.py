@@ -215,6 +215,7 @@ def posted_mesh(sth: np.ndarray, axis: AxisFrame, split: PostSplit, config: Mesh
     if not profiles:
         raise MeshError(f"{class_name}_{instance}: no rail section in the points of its continuous part")
     lo, hi = float(sth[split.rails, 0].min()), float(sth[split.rails, 0].max())
+
     def swept(profile_list: list[Profile], stations: np.ndarray) -> ElementMesh:
         return sweep_mesh(profile_list, axis, stations, class_name, instance,
                           shifts=None if drift is None else drift(stations))
