@@ -72,3 +72,16 @@ def test_the_railing_mesh_is_closed_and_near_its_volume():
 def test_rails_without_posts_are_not_split():
     rng = np.random.default_rng(2)
     assert split_posts(_railing(rng, posts=False), MeshConfig()) is None
+
+
+def test_a_section_metres_across_is_not_followed_along_the_axis():
+    """The rails' wander is found on section images of 1 cm pixels: points spread over
+    metres are no rail section, and get no image of millions of pixels."""
+    from bridgetwin.mesh.objects import _drift
+
+    rng = np.random.default_rng(2)
+    rails = np.column_stack([rng.uniform(0, 20, 4000), rng.normal(5.0, 0.01, 4000), rng.normal(1.0, 0.01, 4000)])
+    assert _drift(rails, 0.0, 20.0, MeshConfig()) is not None
+    wide = rails.copy()
+    wide[:10, 1:] += 30.0  # a few points 30 m off, and 30 m up
+    assert _drift(wide, 0.0, 20.0, MeshConfig()) is None

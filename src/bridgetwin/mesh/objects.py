@@ -64,9 +64,11 @@ SMALL_CLASSES: frozenset[str] = class_kinds().small
 NOT_ELEMENTS: frozenset[str] = frozenset({DEFAULT_CLASSES[UNLABELED]}) | class_kinds().not_structural
 
 #: pixel (metres) of the section images that follow an element of points alone along
-#: the axis (:func:`_drift`), and how far (metres) a piece of it is searched off the rest
+#: the axis (:func:`_drift`), how far (metres) a piece of it is searched off the rest, and
+#: the largest such image (10 m by 10 m)
 _DRIFT_PIXEL = 0.01
 _DRIFT_REACH = 0.15
+_DRIFT_MAX_PIXELS = 1_000_000
 
 
 @dataclass(frozen=True, eq=False)
@@ -226,6 +228,8 @@ def _drift(sth: np.ndarray, lo: float, hi: float, config: MeshConfig):
     px, reach = _DRIFT_PIXEL, int(round(_DRIFT_REACH / _DRIFT_PIXEL))
     origin = sth[:, 1:].min(axis=0) - (reach + 2) * px
     shape = tuple(int(v) for v in np.ceil((sth[:, 1:].max(axis=0) - origin) / px) + reach + 3)
+    if shape[0] * shape[1] > _DRIFT_MAX_PIXELS:
+        return None  # no rail section: a section metres across is something else
 
     def image(th: np.ndarray) -> np.ndarray:
         cells = np.floor((th - origin) / px).astype(np.int64)
