@@ -235,8 +235,8 @@ def _drift(sth: np.ndarray, lo: float, hi: float, config: MeshConfig):
         cells = np.floor((th - origin) / px).astype(np.int64)
         inside = (cells >= 0).all(axis=1) & (cells[:, 0] < shape[0]) & (cells[:, 1] < shape[1])
         out = np.zeros(shape, dtype=np.float32)
-        np.add.at(out, (cells[inside, 0], cells[inside, 1]), 1.0)
-        return cv2.GaussianBlur(np.minimum(out, 1.0), (0, 0), 1.0)
+        out[cells[inside, 0], cells[inside, 1]] = 1.0
+        return cv2.GaussianBlur(out, (0, 0), 1.0)
 
     moves = np.zeros((len(edges) - 1, 2))
     for _ in range(2):

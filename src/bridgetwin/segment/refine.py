@@ -1009,7 +1009,7 @@ def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyon
         plane = _face_plane(uh, depth, rest, tolerance)
         if plane is None:
             continue
-        off = depth[mine] - (plane[0] + plane[1] * uh[mine, 0] + plane[2] * uh[mine, 1])
+        off = _beyond_plane(uh, depth, plane, mine)
         moved = mine[off * side > tolerance]
         label[moved] = beyond[moved]
         moves.append(moved)
@@ -1022,11 +1022,10 @@ def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, end
     """An element running along the axis that ends in a slice ends at the face of the wall
     across the axis there (a deck at its back wall): of the points ``ending`` (an element
     present in the neighbouring slice on ``side`` and not in the one on the other side, at
-    the wall's top), those more than ``depth_tolerance`` behind the wall's face, away
-    from ``side``, are the wall's (its top, level with the road). The face is
-    the plane depth = a + b u + c h fitted to the wall's points ``face``
-    (:func:`_face_plane`); none when they are not one face. Returns the changes; ``label``
-    is only read.
+    the wall's top), those more than ``depth_tolerance`` behind the wall's face, away from
+    ``side``, are the wall's (its top, level with the road). The face is the plane
+    depth = a + b u + c h fitted to the wall's points ``face`` (:func:`_face_plane`); none
+    when they are not one face. Returns the changes; ``label`` is only read.
 
     face, ending : (n,) int64 point indices; wall : the wall's class id; side : +1 the
     element goes on into the next slice (higher depth), -1 into the previous one
@@ -1036,9 +1035,14 @@ def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, end
     plane = _face_plane(context.uh, context.depth, face, context.depth_tolerance)
     if plane is None:
         return Change.none()
-    uh, depth = context.uh, context.depth
-    off = depth[ending] - (plane[0] + plane[1] * uh[ending, 0] + plane[2] * uh[ending, 1])
+    off = _beyond_plane(context.uh, context.depth, plane, ending)
     return Change.to(ending[(off * side < -context.depth_tolerance) & (label[ending] != wall)], wall)
+
+
+def _beyond_plane(uh: np.ndarray, depth: np.ndarray, plane: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """(n,) depth of the points ``index`` beyond the face depth = a + b u + c h of
+    ``plane`` (a, b, c) (:func:`_face_plane`), metres."""
+    return depth[index] - (plane[0] + plane[1] * uh[index, 0] + plane[2] * uh[index, 1])
 
 
 def _face_plane(uh: np.ndarray, depth: np.ndarray, index: np.ndarray, tolerance: float) -> np.ndarray | None:
