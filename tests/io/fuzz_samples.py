@@ -182,6 +182,7 @@ def sidecar_cases() -> list[object]:
         {"anchor": [1]}, {"anchor": 5}, {"anchor": [nan, 0]}, {"anchor": ["a", "b"]}, {"anchor": {"t": 1}},
         {"anchor": [1e300, 0]}, {"anchor_xyz": [0, 0, 1e300]},
         {"offset": "x"}, {"offset": nan}, {"offset": [1]}, {"offset": inf}, {"offset": -1e12},
+        {"depth": 0}, {"depth": -0.4}, {"depth": nan}, {"depth": "thick"}, {"depth": 1e300}, {"top_depth": -1},
         {"section": 5}, {"section": []}, {"section": [[]]}, {"section": [[[[0, 0], [1, 0]]]]},
         {"section": [[[[0, 0], [1, 0], [1, nan]]]]}, {"section": [[[[0, 0], [1, 0], [1, "a"]]]]},
         {"section": [[[0, 0], [1, 0], [1, 1]]]}, {"section": [[[[0, 0, 0], [1, 0, 0], [1, 1, 0]]]]},

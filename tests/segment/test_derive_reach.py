@@ -16,20 +16,24 @@ def _plane(s0, s1, t0, t1, h0, h1, step=0.05):
     return np.column_stack([g.ravel() for g in grid])
 
 
-def _abutment_cloud(deck_from=0.5):
+def _abutment_cloud(deck_from=0.5, wall_top=-0.3, approach=False):
     """Deck top at h = 0 from s = ``deck_from`` on, resting on a back wall s 0-1.5 across
-    t = -4.8..4.8 (its two faces and its top at h = -0.3); wing walls at t = +-5 from s = -6 to 0, h = -3.5..0. Axis along x."""
+    t = -4.8..4.8 (its two faces and its top at h = ``wall_top``); wing walls at t = +-5
+    from s = -6 to 0, h = -3.5..0; with ``approach`` an approach slab's top at h = 0
+    before the wall. Axis along x."""
     parts = {
         1: [_plane(deck_from, 12.0, -5.0, 5.0, 0.0, 0.0)],
-        2: [_plane(0.0, 0.0, -4.8, 4.8, -3.5, -0.3), _plane(1.5, 1.5, -4.8, 4.8, -3.5, -0.3),
-            _plane(0.0, 1.5, -4.8, 4.8, -0.3, -0.3)],
+        2: [_plane(0.0, 0.0, -4.8, 4.8, -3.5, wall_top), _plane(1.5, 1.5, -4.8, 4.8, -3.5, wall_top),
+            _plane(0.0, 1.5, -4.8, 4.8, wall_top, wall_top)],
         3: [_plane(-6.0, 0.0, t, t, -3.5, -0.3) for t in (-5.0, 5.0)],
+        4: [_plane(-6.0, -0.05, -4.8, 4.8, 0.0, 0.0)] if approach else [],
     }
+    parts = {k: v for k, v in parts.items() if v}
     xyz = np.vstack([np.vstack(p) for p in parts.values()])
     label = np.concatenate([np.full(sum(len(q) for q in p), k, np.uint8) for k, p in parts.items()])
     # (s, t, h) -> (x, y, z) for an axis along +x at z = 0: t is to the right, y = -t
     cloud = PointCloud(np.column_stack([xyz[:, 0], -xyz[:, 1], xyz[:, 2]]), label=label,
-                       classes={1: "deck_slab", 2: "back_wall", 3: "wing_wall"}, source="abutment.laz")
+                       classes={1: "deck_slab", 2: "back_wall", 3: "wing_wall", 4: "approach_slab"}, source="abutment.laz")
     return cloud, Alignment(np.array([[-20.0, 0.0, 0.0], [20.0, 0.0, 0.0]]))
 
 
@@ -46,6 +50,20 @@ def test_wing_walls_behind_the_back_wall_station_get_whole_templates():
         rows = np.flatnonzero(wall.mask.any(axis=1))
         assert (rows[-1] - rows[0] + 1) * wall.pixel_size > 0.8 * 3.2  # its whole height
     assert {t.class_name for t in templates} == {"deck_slab", "back_wall", "wing_wall"}
+
+
+def test_a_wall_across_the_axis_carries_how_deep_its_top_is_along_it_and_a_wall_along_it_does_not():
+    cloud, axis = _abutment_cloud(deck_from=1.5, wall_top=0.0, approach=True)  # the wall's top is the road's
+    templates = derive_templates(cloud, axis, 21.0, DeriveConfig())
+    for depth in ({t.class_name: t.depth for t in templates}, {t.class_name: t.top_depth for t in templates}):
+        assert abs(depth["back_wall"] - 1.5) < 0.1
+        assert depth["wing_wall"] is None and depth["deck_slab"] is None
+
+
+def test_a_wall_whose_top_lies_below_the_road_carries_no_depth():
+    cloud, axis = _abutment_cloud(deck_from=1.5, wall_top=-1.0, approach=True)  # a seat below the road
+    wall = next(t for t in derive_templates(cloud, axis, 21.0, DeriveConfig()) if t.class_name == "back_wall")
+    assert wall.top_depth is None and abs(wall.depth - 1.5) < 0.1
 
 
 def test_without_reach_only_the_slice_at_the_station_counts():

@@ -9,7 +9,7 @@ import numpy as np
 from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.label import (
     PARTS, PIXEL_PRECEDENCE, SOURCES, Claim, Part, Source, ViewClaims, claim_image, claim_view, lend, point_claims,
-    rings_to_cores, slab_faces, small_splits, wall_ends,
+    WallDepths, rings_to_cores, slab_faces, small_splits, wall_ends, wall_tops,
 )
 from bridgetwin.segment.match import Match
 from bridgetwin.segment.refine import Change, split_context
@@ -220,26 +220,33 @@ def test_changes_keep_the_later_label_of_a_point_and_read_over_the_labels_they_c
 END_IDS = {"deck_slab": 1, "back_wall": 4, "approach_slab": 5}
 
 
-def _bridge_end(rng, deck_behind_too=False):
-    """Three slices of a bridge end, 1 m each along the axis: the approach slab's top
-    (stations 0-1), a back wall 0.6 m thick whose top is level with the road (1.0-1.6,
-    its face at 1.6 down to -1.5 m) and the deck (1.6-3, top and soffit). The deck's mask
-    wins the road's row in the wall's slice, where the wall's mask, drawn where the road
-    ran over the wall's top, stops a row short of it."""
-    def plane(n, s, t, h):
-        return np.column_stack([rng.uniform(*s, n), rng.uniform(*t, n), rng.normal(h, 0.003, n)])
+def _end_points(rng, wall_from):
+    """A bridge end in three slices of 1 m along the axis: the approach slab's top from
+    station 0 to ``wall_from``, a back wall whose top is level with the road from there to
+    1.6 (its face at 1.6 down to -1.5 m) and the deck from 1.6 to 3 (top and soffit).
+    Returns sth, truth (5 approach slab, 4 wall, 1 deck), slicing, config, and the wall
+    slice's row of a height and column of the offset -3."""
+    def plane(n, s, h):
+        return np.column_stack([rng.uniform(*s, n), rng.uniform(-3, 3, n), rng.normal(h, 0.003, n)])
 
-    approach = plane(1500, (0.0, 1.0), (-3, 3), -0.05)
-    top = plane(900, (1.0, 1.6), (-3, 3), -0.05)
+    n_approach, n_top = int(round(1500 * wall_from)), int(round(1500 * (1.6 - wall_from)))
+    approach, top = plane(n_approach, (0.0, wall_from), -0.05), plane(n_top, (wall_from, 1.6), -0.05)
     face = np.column_stack([rng.normal(1.6, 0.003, 3000), rng.uniform(-3, 3, 3000), rng.uniform(-1.5, -0.4, 3000)])
-    deck = np.concatenate([plane(2100, (1.6, 3.0), (-3, 3), -0.05), plane(2100, (1.6, 3.0), (-3, 3), -0.35)])
+    deck = np.concatenate([plane(2100, (1.6, 3.0), -0.05), plane(2100, (1.6, 3.0), -0.35)])
     sth = np.concatenate([approach, top, face, deck])
-    truth = np.concatenate([np.full(1500, 5), np.full(3900, 4), np.full(4200, 1)]).astype(np.uint8)
+    truth = np.concatenate([np.full(n_approach, 5), np.full(n_top + 3000, 4), np.full(4200, 1)]).astype(np.uint8)
     config = SegmentConfig(section=SectionConfig(pixel_size=0.1, thickness=1.0))
     slicing = cross_sections(sth, 1.0, config)
     image = slicing.images[1]
     row = lambda h: int(np.floor((image.h0 - h) / 0.1))  # noqa: E731
-    col = int(np.floor((-3.0 - image.t0) / 0.1))
+    return sth, truth, slicing, config, row, int(np.floor((-3.0 - image.t0) / 0.1))
+
+
+def _bridge_end(rng, deck_behind_too=False):
+    """:func:`_end_points` with a back wall 0.6 m thick (1.0-1.6). The deck's mask wins
+    the road's row in the wall's slice, where the wall's mask, drawn where the road ran
+    over the wall's top, stops a row short of it."""
+    sth, truth, slicing, config, row, col = _end_points(rng, 1.0)
     road, soffit, wall_top, foot = row(-0.05), row(-0.35), row(-0.25), row(-1.5)
     deck_mask = np.ones((soffit - road + 1, 60), bool)
     wall_mask = np.ones((foot - wall_top + 1, 60), bool)
@@ -309,6 +316,88 @@ def test_a_deck_resting_on_a_wall_below_the_road_keeps_its_points():
     behind = (sth[:, 0] < 1.55) & (np.abs(sth[:, 2] + 0.65) < 0.02)
     assert behind.sum() > 200
     assert not np.isin(_moved_at_the_end(sth, slicing, config, claims).index, np.flatnonzero(behind)).any()
+
+
+def _wall_between(rng):
+    """:func:`_end_points` with a back wall 0.4 m deep (1.2-1.6). In the wall's slice
+    (1-2) the approach slab's mask wins the road, which there is the approach slab's, the
+    wall's top and the deck's."""
+    sth, truth, slicing, config, row, col = _end_points(rng, 1.2)
+    road = np.ones((1, 60), bool)
+    claims = {
+        0: [_claim("approach_slab", 0.9, row(-0.05), col, road, section=0)],
+        1: [_claim("back_wall", 0.8, row(-0.25), col, np.ones((row(-1.5) - row(-0.25) + 1, 60), bool), section=1),
+            _claim("approach_slab", 0.7, row(-0.05), col, road, section=1)],
+        2: [_claim("deck_slab", 0.9, row(-0.05), col, np.ones((row(-0.35) - row(-0.05) + 1, 60), bool), section=2)],
+    }
+    view = claim_view(slicing, claims, END_IDS, 0, 0.1)
+    label = point_claims(view, slicing.flat_index()).label
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    return sth, truth, view, claims, context, label
+
+
+def _tops(view, claims, context, label, depths):
+    walls = WallDepths.of({name: (name, depth, depth) for name, depth in depths.items()}, END_IDS, claims,
+                          frozenset({"back_wall"}), frozenset({"deck_slab"}))
+    return wall_tops(view, claims, END_IDS, context, label, walls, frozenset({"deck_slab", "approach_slab"}), 2)
+
+
+def test_the_road_over_a_wall_is_its_top_as_deep_behind_its_face_as_the_wall_is():
+    sth, truth, view, claims, context, label = _wall_between(np.random.default_rng(6))
+    top = (truth == 4) & (sth[:, 2] > -0.1)
+    in_slice = context.section == 1
+    assert (label[top] == 5).all() and (label[(truth == 1) & in_slice & (sth[:, 2] > -0.1)] == 5).all()
+    after = label.copy()
+    _tops(view, claims, context, label, {"back_wall": 0.4}).apply(after)
+    assert (after[top] == 4).mean() > 0.9
+    approach = (truth == 5) & in_slice
+    assert approach.sum() > 200 and (after[approach] == 4).mean() < 0.2  # beyond the wall's depth
+    deck = (truth == 1) & in_slice & (sth[:, 2] > -0.1)
+    assert deck.sum() > 300 and not (after[deck] == 4).any()  # in front of its face
+
+
+def test_a_wall_of_unknown_depth_keeps_the_road_over_it_as_it_was():
+    _, _, view, claims, context, label = _wall_between(np.random.default_rng(6))
+    assert len(_tops(view, claims, context, label, {})) == 0
+
+
+def test_a_walls_end_faces_stay_its_own_as_deep_as_the_wall_where_a_wing_wall_goes_on_from_them():
+    """The wall of :func:`_wall_between` with end faces at t = -3..-2.9 and 2.9..3 running
+    back from its face 0.4 m, and wing walls there going on from them to stations -2."""
+    rng = np.random.default_rng(7)
+    sth, truth, *_ = _wall_between(rng)
+    ends = [np.column_stack([rng.uniform(*s, 800), np.full(800, t), rng.uniform(-1.5, -0.1, 800)])
+            for s in ((1.2, 1.6), (-2.0, 1.2)) for t in (-2.95, 2.95)]
+    sth = np.concatenate([sth, *ends])
+    truth = np.concatenate([truth, np.full(1600, 4), np.full(1600, 6)]).astype(np.uint8)
+    ids = {**END_IDS, "wing_wall": 6}
+    config = SegmentConfig(section=SectionConfig(pixel_size=0.1, thickness=1.0))
+    slicing = cross_sections(sth, 1.0, config)
+    k = int(slicing.section[np.argmin(np.abs(sth[:, 0] - 1.5))])  # the wall's slice, 1-2
+    image = slicing.images[k]
+    row = lambda h: int(np.floor((image.h0 - h) / 0.1))  # noqa: E731
+    col = lambda t: int(np.floor((t - image.t0) / 0.1))  # noqa: E731
+    wing = np.ones((row(-1.5) - row(-0.1) + 1, 1), bool)
+    claims = {
+        k - 2: [_claim("wing_wall", 0.9, row(-0.1), col(c), wing, section=k - 2) for c in (-2.95, 2.95)],
+        k - 1: [_claim("wing_wall", 0.9, row(-0.1), col(c), wing, section=k - 1) for c in (-2.95, 2.95)],
+        k: [_claim("back_wall", 0.8, row(-0.1), col(-2.95), np.ones((row(-1.5) - row(-0.1) + 1, 60), bool), section=k)],
+        k + 1: [_claim("deck_slab", 0.9, row(-0.05), col(-2.95), np.ones((row(-0.35) - row(-0.05) + 1, 60), bool),
+                       section=k + 1)],
+    }
+    view = claim_view(slicing, claims, ids, 0, 0.1)
+    label = point_claims(view, slicing.flat_index()).label
+    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    end_faces = np.zeros(len(sth), bool)
+    end_faces[-3200:-1600] = True
+    assert (label[end_faces] == 4).mean() > 0.9
+    walls = WallDepths.of({"back_wall": ("back_wall", 0.4, None)}, ids, claims, frozenset({"back_wall"}),
+                          frozenset({"deck_slab"}))
+    for known, kept in ((None, 0.2), (walls, 0.9)):
+        after = label.copy()
+        slab_faces(view, slicing, context, label, known).apply(after)
+        share = (after[end_faces] == 4).mean()
+        assert share < kept if known is None else share > kept
 
 
 def test_a_line_taken_off_a_small_elements_mask_stays_its_own_where_no_mask_claims_it():

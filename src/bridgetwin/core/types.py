@@ -313,6 +313,11 @@ class Template:
         in (t, h), a longitudinal one in (station, h). The mesh stage builds hidden faces
         from it instead of from the mask, whose pixels are coarser than a pavement is
         thick. None = only the mask knows the section
+    depth, top_depth : how far an element across the axis reaches along it, metres, and
+        how far its top does where it is level with the road (a back wall's), when its
+        labeled points show it (``template derive`` measures both): the segmentation keeps
+        a wall's points that far behind its face its own, and gives it the road over it
+        that far. None = unknown, or no top at the road's level
     """
 
     image: np.ndarray
@@ -328,6 +333,8 @@ class Template:
     offset: float | None = None
     anchor_xyz: tuple[float, float, float] | None = None
     section: tuple[tuple[np.ndarray, ...], ...] | None = None
+    depth: float | None = None
+    top_depth: float | None = None
 
     def __post_init__(self) -> None:
         from bridgetwin.core.errors import TemplateError

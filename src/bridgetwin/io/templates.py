@@ -9,7 +9,8 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 ([x, y, z] of the anchor in the project CRS for a derived template, or null), ``section``
 (the exact design section: GeoJSON-style polygons, each [outer ring, hole rings ...], in
 metres from the top-left corner, right and up; a design template carries it, a cut or
-derived one does not). :data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
+derived one does not), ``depth`` and ``top_depth`` (how far the element, and its top at
+the road's level, reach along the axis in metres, or null). :data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
 """
 
 from __future__ import annotations
@@ -96,6 +97,8 @@ SIDECAR: Spec = {
     "offset": optional(number(low=-MAX_ANCHOR, high=MAX_ANCHOR)),
     "anchor_xyz": optional(numbers(3, low=-MAX_COORDINATE, high=MAX_COORDINATE)),
     "section": optional(polygons()),
+    "depth": optional(number(above=0.0, high=MAX_ANCHOR)),
+    "top_depth": optional(number(above=0.0, high=MAX_ANCHOR)),
 }
 
 
@@ -139,6 +142,8 @@ def read_template(sidecar: str | Path) -> Template:
         offset=meta.get("offset"),
         anchor_xyz=meta.get("anchor_xyz"),
         section=meta.get("section"),
+        depth=meta.get("depth"),
+        top_depth=meta.get("top_depth"),
     )
 
 
@@ -187,6 +192,8 @@ def write_template(template: Template, folder: str | Path, overwrite: bool = Tru
         "anchor": None if template.anchor is None else list(template.anchor),
         "offset": template.offset,
         "anchor_xyz": None if template.anchor_xyz is None else list(template.anchor_xyz),
+        "depth": template.depth,
+        "top_depth": template.top_depth,
     }
     if template.section is not None:
         meta["section"] = [[np.round(ring, 6).tolist() for ring in polygon] for polygon in template.section]

@@ -391,6 +391,13 @@ class SplitConfig:
         at the top of such a wall's own match (within ``wall_reach`` metres of its mask's
         top row) that lie more than ``depth_tolerance`` behind the wall's face are the
         wall's (:func:`bridgetwin.segment.label.wall_ends`): the deck's mask wins that row
+    end_wall_classes, over_wall_classes : walls at the bridge's ends (the ontology's
+        "atEnds" and shape "across": an abutment, its back wall) whose templates say how far
+        they reach along the axis, and the elements (shape "along": the deck, the approach
+        slab) whose points on the road over such a wall, behind its face and within the
+        depth of its top, are the wall's (:func:`bridgetwin.segment.label.wall_tops`); the
+        face split keeps such a wall's points within its depth behind its face
+        (:func:`bridgetwin.segment.label.slab_faces`)
     """
 
     line_tolerance: float | None = _length(0.015)
@@ -401,6 +408,8 @@ class SplitConfig:
     wall_classes: tuple[str, ...] = _classes(lambda kinds: kinds.across - kinds.small)
     ending_classes: tuple[str, ...] = _classes(lambda kinds: kinds.along - kinds.on_ground)
     wall_reach: float = _length(0.2)
+    end_wall_classes: tuple[str, ...] = _classes(lambda kinds: kinds.at_ends & kinds.across)
+    over_wall_classes: tuple[str, ...] = _classes(lambda kinds: kinds.along)
 
 
 @dataclass(frozen=True)

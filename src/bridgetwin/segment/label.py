@@ -15,10 +15,12 @@ runs them in this order):
    beyond its face to what the neighbouring slice holds there.
 6. :func:`wall_ends` -- an element of the deck that ends at a wall across the axis gives
    the wall the points behind its face at the wall's top (a back wall's top is the road).
-7. :func:`small_splits` -- a small element's own claim shares its pixels point by point
+7. :func:`wall_tops` -- the road over a wall at a bridge end, as deep behind the wall's
+   face as the wall is thick, is the wall's, whichever element along the axis holds it.
+8. :func:`small_splits` -- a small element's own claim shares its pixels point by point
    with the lines and sloped faces it touches and the surface it stands on.
 
-Passes 4-7 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
+Passes 4-8 return label changes (:class:`~bridgetwin.segment.refine.Change`) that
 :func:`label_view` applies. :func:`merge_view` then merges the views (order
 :data:`VIEW_PRECEDENCE`).
 
@@ -209,6 +211,54 @@ def _off_lines(match: Match, image: np.ndarray | None) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
+class WallDepths:
+    """How deep along the axis the walls at the bridge ends reach, and which way they
+    face, for the passes that split a wall's slice across the slab (walls of other
+    classes, a pier cap in a span, are left out: no side of theirs is behind).
+
+    by_template : template name -> the depth of its element's top at the road's level,
+        metres (``Template.top_depth``; templates without one are left out)
+    by_class : (256,) float64 the deepest of each class id's templates (``Template.depth``;
+        0 = unknown)
+    middle : the slice in the middle of those holding an own match of the deck (the
+        ``ending`` classes): a wall before it faces the next slices, one after it the
+        previous ones; None = no deck matched
+    """
+
+    by_template: dict[str, float]
+    by_class: np.ndarray
+    middle: float | None
+
+    @classmethod
+    def of(cls, templates: dict[str, tuple[str, float | None, float | None]], class_ids: dict[str, int],
+           claims: dict[int, list[Claim]], walls: frozenset[str], ending: frozenset[str]) -> WallDepths:
+        """From ``templates`` (name -> class, depth, top depth) of the classes ``walls``
+        and the view's claims."""
+        templates = {name: v for name, v in templates.items() if v[0] in walls and v[0] in class_ids}
+        by_class = np.zeros(256)
+        for class_name, depth, _ in templates.values():
+            if depth is not None:
+                by_class[class_ids[class_name]] = max(by_class[class_ids[class_name]], depth)
+        tops = {name: top for name, (_, _, top) in templates.items() if top is not None}
+        decked = [k for k, section_claims in claims.items()
+                  if any(c.source is Source.OWN and c.match.class_name in ending for c in section_claims)]
+        return cls(tops, by_class, None if not decked else (min(decked) + max(decked)) / 2)
+
+    def front(self, section: int) -> int:
+        """+1 when a wall in ``section`` faces the next slices (higher depth), else -1."""
+        return 1 if self.middle is not None and section < self.middle else -1
+
+    def behind(self, count: int, side: int) -> np.ndarray:
+        """(count, 256) float64: each class's depth in the slices whose neighbour on
+        ``side`` lies behind a wall there; 0 elsewhere."""
+        out = np.zeros((count, 256))
+        if self.middle is not None:
+            facing = np.array([self.front(k) for k in range(count)])
+            out[facing == -side] = self.by_class
+        return out
+
+
+@dataclass(frozen=True, eq=False)
 class PixelClaims:
     """The winning claim of every pixel of one section (:func:`claim_image`).
 
@@ -390,11 +440,13 @@ def rings_to_cores(view: ViewClaims, flat: np.ndarray, xyz: np.ndarray, label: n
     return nearest_core(xyz, label, _at_points(view.ring, flat), reach)
 
 
-def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label: np.ndarray) -> Change:
+def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label: np.ndarray,
+               walls: WallDepths | None = None) -> Change:
     """Pass 5 (cross-sections): the points a larger element's own claim won that lie
     beyond its face across the slab take what the next, then the previous slice holds
-    in their pixel (:func:`bridgetwin.segment.refine.split_depth`). label : (N,) uint8
-    current labels, only read."""
+    in their pixel (:func:`bridgetwin.segment.refine.split_depth`), those behind a wall
+    of known depth (``walls``) only beyond that depth. label : (N,) uint8 current labels,
+    only read."""
     flat = slicing.flat_index()
     inside = flat >= 0
     own = _at_points(view.large, flat) & (_at_points(view.source, flat) == SOURCES.index(Source.OWN)) & inside
@@ -405,8 +457,18 @@ def slab_faces(view: ViewClaims, slicing: Slicing, context: SplitContext, label:
         there = inside & (slicing.section + side >= 0) & (slicing.section + side < count)
         there[there] = _at_points(view.large, flat, side * step, there)[there]
         beyond = _at_points(view.label, flat, side * step, there)
-        split_depth(context, work, own, beyond, side).apply(work)
+        deep = None if walls is None else walls.behind(count, side)
+        split_depth(context, work, own, beyond, side, deep).apply(work)
     return Change.between(label, work)
+
+
+def _mask_pixels(match: Match, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, cols) of ``match``'s mask pixels that lie inside an image of ``shape``."""
+    height, width = shape
+    rows, cols = np.nonzero(match.mask)
+    rows, cols = rows + match.row, cols + match.col
+    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
+    return rows[inside], cols[inside]
 
 
 def _wall_top(match: Match, image: np.ndarray, reach: int) -> tuple[np.ndarray, np.ndarray]:
@@ -417,10 +479,7 @@ def _wall_top(match: Match, image: np.ndarray, reach: int) -> tuple[np.ndarray, 
     than ``reach`` above that band (a deck slab on an abutment's seat goes on up to the
     road; the road's cross-fall over a back wall stays within it)."""
     height, width = image.shape
-    rows, cols = np.nonzero(match.mask)
-    rows, cols = rows + match.row, cols + match.col
-    inside = (rows >= 0) & (rows < height) & (cols >= 0) & (cols < width)
-    rows, cols = rows[inside], cols[inside]
+    rows, cols = _mask_pixels(match, image.shape)
     if len(rows) == 0:
         return np.zeros(0, dtype=np.int64), np.zeros(0, dtype=np.int64)
     r0, c0, c1 = max(rows.min() - reach, 0), cols.min(), cols.max() + 1
@@ -472,9 +531,76 @@ def wall_ends(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[
     return Change.between(label, work)
 
 
+def _road_over(occupied: np.ndarray, match: Match, reach: int) -> np.ndarray:
+    """Flat pixel indices, in an (H, W) section of occupancy ``occupied``, of the road over
+    ``match``'s wall: over its mask's columns, each column's highest occupied pixel and
+    the ``reach`` pixels under it, in the columns where that top runs on, a pixel up or
+    down from one column to the next, from one whose top lies within ``reach`` of the
+    mask's highest row. A crowned road rises above a wall mask's top towards the axis;
+    a railing post breaks the run."""
+    height, width = occupied.shape
+    rows, cols = _mask_pixels(match, occupied.shape)
+    if len(rows) == 0:
+        return np.zeros(0, dtype=np.int64)
+    c0 = cols.min()
+    window = occupied[:, c0 : cols.max() + 1]
+    seen = window.any(axis=0)
+    top = np.where(seen, window.argmax(axis=0), -height)
+    runs_on = seen[1:] & seen[:-1] & (np.abs(np.diff(top)) <= 1)
+    run = np.concatenate([[0], np.cumsum(~runs_on)])
+    near_mask = seen & (np.abs(top - rows.min()) <= reach)
+    columns = np.flatnonzero(seen & np.isin(run, run[near_mask]))
+    band_rows = (top[columns, None] + np.arange(reach + 1)).ravel()
+    band_cols = np.repeat(columns + c0, reach + 1)
+    inside = band_rows < height
+    return band_rows[inside].astype(np.int64) * width + band_cols[inside]
+
+
+def wall_tops(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
+              label: np.ndarray, walls: WallDepths, over: frozenset[str], reach: int) -> Change:
+    """Pass 7 (cross-sections): the road over a wall at a bridge end is the wall's top as
+    far behind its face as the wall is deep along the axis. A back wall's top is level
+    with the road between the deck's end and the approach slab, in a slice that holds
+    both of them too, and either one's mask wins the road's pixels there.
+
+    For every own match of a template with a depth (``walls``: the depth of its
+    element's top along the axis, metres, measured where it was derived), the points
+    on the road over it (:func:`_road_over`, ``reach`` pixels) in its slice and in the one
+    behind, held by a class of ``over`` (the elements along the axis), that lie more than
+    ``depth_tolerance`` behind its face and less than the depth and that tolerance, go to
+    the wall (:func:`bridgetwin.segment.refine.split_behind`). The face is the plane fitted to the
+    wall's own points in its slice; it looks towards the middle of the deck
+    (:meth:`WallDepths.front`). label : (N,) uint8 current labels, only read."""
+    if walls.middle is None or not walls.by_template:
+        return Change.none()
+    count, (height, width) = len(view.label), context.shape
+    along = np.zeros(256, dtype=bool)
+    along[[class_ids[name] for name in over if name in class_ids]] = True
+    work = label.copy()
+    for k, section_claims in claims.items():
+        for claim in section_claims:
+            depth = walls.by_template.get(claim.match.template)
+            if claim.source is not Source.OWN or depth is None or is_small(claim.match.mask):
+                continue
+            wall = class_ids[claim.match.class_name]
+            rows, cols = _mask_pixels(claim.match, (height, width))
+            face = context.points.of(k * height * width + rows.astype(np.int64) * width + cols)
+            face = face[work[face] == wall]
+            side = walls.front(k)
+            for behind in (k, k - side):
+                if not 0 <= behind < count:
+                    continue
+                road = behind * height * width + _road_over(context.occupied(behind), claim.match, reach)
+                road = road[along[view.label.ravel()[road]]]
+                points = context.points.of(road)
+                points = points[work[points] == view.label.ravel()[context.points.flat[points]]]
+                split_behind(context, work, face, points, wall, side, depth).apply(work)
+    return Change.between(label, work)
+
+
 def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
                  label: np.ndarray) -> Change:
-    """Pass 7: every small element's own claim splits the pixels it shares with a line of
+    """Pass 8: every small element's own claim splits the pixels it shares with a line of
     its section (:func:`bridgetwin.segment.refine.split_lines`), with a sloped face running
     out of its mask (:func:`~bridgetwin.segment.refine.split_slopes`) and with the surface it
     stands on (:func:`bridgetwin.segment.refine.split_feet`), in turn; lent claims and
@@ -494,6 +620,7 @@ def small_splits(claims: dict[int, list[Claim]], class_ids: dict[str, int], cont
 def label_view(
     slicing: Slicing, matches: dict[int, list[Match]], class_ids: dict[str, int], config: SegmentConfig,
     uh: np.ndarray, depth: np.ndarray, xyz: np.ndarray, blocked: dict[int, set[str]] | None = None,
+    walls: dict[str, tuple[str, float | None, float | None]] | None = None,
 ) -> tuple[np.ndarray, PointClaims]:
     """The passes of one view (see the module docstring): ``matches`` (section -> the kept
     matches found there) -> the label of every pixel, (K, H, W) uint8 (for the mapping
@@ -504,7 +631,9 @@ def label_view(
     uh : (N, 2) float64 image coordinates of the points (offset or station, height),
     metres; depth : (N,) float64 coordinate across the slabs (station or offset), metres;
     xyz : (N, 3) float64 the points in 3D (station, offset, height), metres; blocked :
-    section -> templates not lent there (:func:`lend`).
+    section -> templates not lent there (:func:`lend`); walls : template name -> its
+    class, and how far its element and its top reach along the axis (metres or None:
+    :class:`WallDepths`).
     """
     claims = lend(matches, len(slicing.stack), int(round(config.claim.spread / slicing.thickness)), config.claim.spread_small,
                   blocked)
@@ -521,9 +650,13 @@ def label_view(
         rings_to_cores(view, flat, xyz, label, config.claim.ring_reach).apply(label)
     context = split_context(slicing, uh, depth, config)
     if config.split.depth_tolerance is not None and slicing.view == "cross":  # contiguous slabs
-        slab_faces(view, slicing, context, label).apply(label)
-        wall_ends(view, claims, class_ids, context, label, frozenset(config.split.wall_classes),
-                  frozenset(config.split.ending_classes), config.pixels(config.split.wall_reach)).apply(label)
+        ending = frozenset(config.split.ending_classes)
+        depths = WallDepths.of(walls or {}, class_ids, claims, frozenset(config.split.end_wall_classes), ending)
+        slab_faces(view, slicing, context, label, depths).apply(label)
+        wall_ends(view, claims, class_ids, context, label, frozenset(config.split.wall_classes), ending,
+                  config.pixels(config.split.wall_reach)).apply(label)
+        wall_tops(view, claims, class_ids, context, label, depths, frozenset(config.split.over_wall_classes),
+                  config.pixels(config.split.wall_reach)).apply(label)
     if config.split.line_tolerance is not None:
         small_splits(claims, class_ids, context, label).apply(label)
     kept = (label > 0) & (points.source >= 0)

@@ -400,6 +400,7 @@ def segment_cloud(
     # still gets its neighbour's mask)
     refused = (placed & ~kept) | (reviewed & ~decided)
     small = small_classes(templates, class_ids)
+    walls = {template.name: (template.class_name, template.depth, template.top_depth) for template in templates}
     points = PointClaims.empty(len(cloud))
     labels = {}
     for view, slicing in slicings.items():
@@ -413,7 +414,7 @@ def segment_cloud(
         cross = view == "cross"
         labels[view], view_points = label_view(
             slicing, by_section, class_ids, config, sth[:, 1:] if cross else sth[:, [0, 2]],
-            sth[:, 0] if cross else sth[:, 1], sth, blocked,
+            sth[:, 0] if cross else sth[:, 1], sth, blocked, walls,
         )
         points = merge_view(points, view_points, small)
     lap("labeling")

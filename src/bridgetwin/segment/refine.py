@@ -981,19 +981,24 @@ def _stand_on(context: SplitContext, label: np.ndarray, foot: _Foot) -> Change:
     return change
 
 
-def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyond: np.ndarray, side: int) -> Change:
+def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyond: np.ndarray, side: int,
+                deep: np.ndarray | None = None) -> Change:
     """A larger element whose mask fills a slice's image face-on (an abutment wall in the
     slice where the girder ends) ends at its face: when its other points in the slice lie
     on one face across the slab (within ``depth_tolerance``, rms, of a plane
     depth = a + b u + c h fitted to them), its points more than ``depth_tolerance``
     beyond that face towards the neighbouring slice on ``side`` take the class that
     slice holds in their pixel (the girder, the pavement, the guardrail beyond the wall).
-    Returns the changes; ``label`` is only read.
+    Towards a slice behind a wall, that is, beyond ``deep`` more: a back wall's end faces
+    run back from its face as deep as the wall, and the wing wall the slice behind holds
+    there goes on from them. Returns the changes; ``label`` is only read.
 
     label : (N,) uint8 class ids; own : (N,) bool point in a pixel won by a larger
     element's own match; beyond : (N,) uint8 class of the larger element (own match or
     lent) that wins the point's pixel in the neighbouring slice on ``side`` (+1 the next
     slice, higher depth; -1 the previous one); 0 = none. Needs ``context.depth``.
+    deep : (K, 256) float64, for each slice and class, how deep a wall of the class
+    reaches behind its face when ``side`` is behind it (0 = not at all, or not behind)
     """
     if context.depth_tolerance is None or context.depth is None:
         return Change.none()
@@ -1010,7 +1015,7 @@ def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyon
         if plane is None:
             continue
         off = _beyond_plane(uh, depth, plane, mine)
-        moved = mine[off * side > tolerance]
+        moved = mine[off * side > tolerance + (0.0 if deep is None else deep[k, winner])]
         label[moved] = beyond[moved]
         moves.append(moved)
     moved = np.concatenate(moves) if moves else np.zeros(0, dtype=np.int64)
@@ -1018,14 +1023,16 @@ def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyon
 
 
 def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, ending: np.ndarray, wall: int,
-                 side: int) -> Change:
+                 side: int, depth: float | None = None) -> Change:
     """An element running along the axis that ends in a slice ends at the face of the wall
     across the axis there (a deck at its back wall): of the points ``ending`` (an element
     present in the neighbouring slice on ``side`` and not in the one on the other side, at
     the wall's top), those more than ``depth_tolerance`` behind the wall's face, away from
-    ``side``, are the wall's (its top, level with the road). The face is the plane
-    depth = a + b u + c h fitted to the wall's points ``face`` (:func:`_face_plane`); none
-    when they are not one face. Returns the changes; ``label`` is only read.
+    ``side``, are the wall's (its top, level with the road); with ``depth`` (the wall's
+    depth along the axis, metres) only those less than that and ``depth_tolerance``
+    behind it. The face is the plane depth = a + b u + c h fitted to the wall's points
+    ``face`` (:func:`_face_plane`); none when they are not one face. Returns the changes;
+    ``label`` is only read.
 
     face, ending : (n,) int64 point indices; wall : the wall's class id; side : +1 the
     element goes on into the next slice (higher depth), -1 into the previous one
@@ -1035,8 +1042,11 @@ def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, end
     plane = _face_plane(context.uh, context.depth, face, context.depth_tolerance)
     if plane is None:
         return Change.none()
-    off = _beyond_plane(context.uh, context.depth, plane, ending)
-    return Change.to(ending[(off * side < -context.depth_tolerance) & (label[ending] != wall)], wall)
+    behind = -side * _beyond_plane(context.uh, context.depth, plane, ending)
+    taken = behind > context.depth_tolerance
+    if depth is not None:
+        taken &= behind < depth + context.depth_tolerance
+    return Change.to(ending[taken & (label[ending] != wall)], wall)
 
 
 def _beyond_plane(uh: np.ndarray, depth: np.ndarray, plane: np.ndarray, index: np.ndarray) -> np.ndarray:

@@ -8,6 +8,7 @@ from dataclasses import dataclass, field, replace
 import cv2
 import numpy as np
 from scipy import ndimage
+from scipy.spatial import cKDTree
 
 from bridgetwin.axis.frame import AxisFrame, axis_frame
 from bridgetwin.core.config import bounded, check_fields
@@ -18,6 +19,7 @@ from bridgetwin.model.ontology import class_kinds
 from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.match import blur, is_small, window_side
 from bridgetwin.segment.raster import occupancy_image, point_counts
+from bridgetwin.segment.refine import terrain_cells
 from bridgetwin.segment.sections import SectionSkew, estimate_skew
 
 
@@ -175,6 +177,8 @@ def derive_templates(
         )
     templates: list[Template] = []
     along = {key for key, name in cloud.classes.items() if name in config.along_classes}
+    window = np.abs(sth[:, 0] - station) <= config.thickness / 2 + config.reach
+    road = _road(sth, cloud.label, window, along, config)
     across = {key for key, name in cloud.classes.items() if name in config.across_classes}
     for class_id, centre in _class_slices(sth, cloud.label, station, config, along, across):
         name = cloud.classes.get(int(class_id), f"class_{class_id}")
@@ -182,7 +186,10 @@ def derive_templates(
             continue
         check_name(name, f"{cloud.source}: class", TemplateError)
         kept: list[Template] = []
-        near = (np.abs(sth[:, 0] - station) <= config.thickness / 2 + config.reach) & (cloud.label == class_id)
+        near = window & (cloud.label == class_id)
+        is_across = name in config.across_classes
+        depth = _depth_across(sth[near], station, config) if is_across else None
+        top_depth = _depth_across(sth[near & road], station, config) if is_across else None
         looks = _variant_slices(sth, cloud.label, station, centre, class_id, config) if name in config.variant_classes else []
         for number, at in enumerate([centre, *looks]):
             in_slice = np.abs(sth[:, 0] - at) <= config.thickness / 2
@@ -196,11 +203,71 @@ def derive_templates(
                     continue
                 place = frame.from_sth(np.array([[at, *template.anchor]]))[0]
                 kept.append(replace(template, name=template.name + (f"_v{number}" if number else ""),
-                                    anchor_xyz=tuple(float(v) for v in place)))
+                                    anchor_xyz=tuple(float(v) for v in place), depth=depth,
+                                    top_depth=top_depth))
         templates.extend(_both_sides(kept, config))
     if not templates:
         raise ParameterError(f"template derive: no labeled class owns {config.min_points} section pixels at station {station} m")
     return templates
+
+
+def _road(sth: np.ndarray, label: np.ndarray, window: np.ndarray, along: set[int], config: DeriveConfig) -> np.ndarray:
+    """(N,) bool: the points in ``window`` (N,) on the road's level, seen from above: the
+    highest of their plan cell (two pixels; within a pixel of it) and within two pixels
+    in height of the nearest such point of a class ``along`` the axis (the deck, the
+    approach slab) less than a metre away in plan. A back wall's top is level with the
+    road; a seat's ends beside the deck lie a storey lower."""
+    out = np.zeros(len(sth), dtype=bool)
+    index = np.flatnonzero(window)
+    if len(index) == 0:
+        return out
+    cells, lowest = terrain_cells(sth[index] * np.array([1.0, 1.0, -1.0]), 2 * config.pixel_size)
+    top = index[sth[index, 2] >= -lowest.ravel()[cells] - config.pixel_size]
+    on_road = np.isin(label[top], list(along))
+    if not on_road.any():
+        return out
+    road = top[on_road]
+    distance, nearest = cKDTree(sth[road, :2]).query(sth[top, :2], distance_upper_bound=1.0)
+    found = np.isfinite(distance)
+    level = np.zeros(len(top), dtype=bool)
+    level[found] = np.abs(sth[top[found], 2] - sth[road[nearest[found]], 2]) <= 2 * config.pixel_size
+    out[top[level]] = True
+    return out
+
+
+def _depth_across(sth: np.ndarray, station: float, config: DeriveConfig) -> float | None:
+    """How far along the axis an element across it reaches, metres: the spread (2 to 98 %)
+    of its labeled points ``sth`` (n, 3) near ``station`` (all, or those on the road's
+    level: :func:`_road`), of the largest part they form in plan, about the line
+    s = a + b t fitted to them (a wall skewed more than the sections are is as deep),
+    when they lie whole within ``reach`` of the station and spread less along the axis
+    than across it (a back wall; not a wing wall running back from it); None otherwise,
+    or for fewer than ``_DEPTH_POINTS`` points (a seat under the deck shows no top at the
+    road's level)."""
+    sth = _largest_part(sth, 2 * config.pixel_size)
+    if len(sth) < _DEPTH_POINTS:
+        return None
+    s, t = sth[:, 0], sth[:, 1]
+    edge = config.thickness / 2 + config.reach - config.pixel_size
+    (s0, t0), (s1, t1) = np.quantile(sth[:, :2], [0.02, 0.98], axis=0)
+    if s0 < station - edge or s1 > station + edge or t1 - t0 < config.pixel_size:
+        return None
+    slope, intercept = np.polyfit(t, s, 1)
+    r0, r1 = np.quantile(s - (intercept + slope * t), [0.02, 0.98])
+    return float(r1 - r0) if r1 - r0 < t1 - t0 else None
+
+
+def _largest_part(sth: np.ndarray, cell: float) -> np.ndarray:
+    """The points of ``sth`` (n, 3) in the largest 8-connected part of the plan cells
+    (``cell`` metres) they occupy: one wing wall of the two a class labels."""
+    if len(sth) == 0:
+        return sth
+    ij = np.floor((sth[:, :2] - sth[:, :2].min(axis=0)) / cell).astype(np.int64)
+    occupied = np.zeros(tuple(ij.max(axis=0) + 1), dtype=bool)
+    occupied[ij[:, 0], ij[:, 1]] = True
+    parts, _ = ndimage.label(occupied, structure=np.ones((3, 3), dtype=bool))
+    part = parts[ij[:, 0], ij[:, 1]]
+    return sth[part == np.bincount(part).argmax()]
 
 
 def derive_skew(sth: np.ndarray, frame: AxisFrame, config: DeriveConfig) -> SectionSkew:
@@ -310,6 +377,9 @@ def similarity(a: Template, b: Template, sigma: float = 1.0, shift: int = 2) -> 
 #: a class that stands across the axis is cut from the slice nearest the station where it
 #: owns at least this share of its most pixels in any slice within reach
 _WHOLE = 0.95
+#: an element's depth along the axis is measured from at least this many of its points;
+#: fewer (a wall seen by a few stray points) give none
+_DEPTH_POINTS = 20
 
 
 def _owned_pixels(pixel: np.ndarray, label: np.ndarray) -> np.ndarray:
