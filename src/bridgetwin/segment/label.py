@@ -584,8 +584,9 @@ def wall_tops(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[
                 continue
             wall = class_ids[claim.match.class_name]
             rows, cols = _mask_pixels(claim.match, (height, width))
-            face = context.points.of(k * height * width + rows.astype(np.int64) * width + cols)
-            face = face[work[face] == wall]
+            below = np.setdiff1d(rows.astype(np.int64) * width + cols, _road_over(context.occupied(k), claim.match, reach))
+            face = context.points.of(k * height * width + below)
+            face = face[work[face] == wall]  # under its top, which runs back across the slab
             side = walls.front(k)
             for behind in (k, k - side):
                 if not 0 <= behind < count:
