@@ -332,3 +332,25 @@ def test_a_class_along_the_axis_grows_only_where_its_section_lies():
     away = ~on_webs[len(webs):]
     assert (free[away] == 5).sum() > 50
     assert not (kept[away] == 5).any() and (kept[~away] == 5).all()
+
+
+def test_a_wall_of_known_depth_keeps_only_the_sections_within_its_depth_of_its_best_match():
+    from bridgetwin.segment.deck import deeper_than_the_wall
+    from bridgetwin.segment.match import Match
+
+    stations = np.arange(-12.0, 53.0, 1.0)  # sections a metre apart; the span from 0 to 40
+    at = {float(s): k for k, s in enumerate(stations)}
+    wall = np.ones((10, 10), bool)
+    # a back wall 0.6 m deep best matched at -1, its template on the road of the approach
+    # (-6..-2) and over the deck's first metres (0, 1); at the far end best at 41
+    scored = {-6.0: 0.6, -5.0: 0.6, -4.0: 0.62, -3.0: 0.6, -2.0: 0.7, -1.0: 0.9, 0.0: 0.65, 1.0: 0.6,
+              41.0: 0.8, 42.0: 0.7, 43.0: 0.6}
+    walls = [Match("cross", at[s], "back_wall_1", "back_wall", score, 0, 0, wall, 0.0, 1.0, "uncertain")
+             for s, score in scored.items()]
+    kept = np.ones(len(walls), bool)
+    config = SegmentConfig()
+    dropped = deeper_than_the_wall(walls, kept, stations, (0.0, 40.0), {"back_wall": 0.6}, 1.0, config)
+    assert [s for s, d in zip(scored, dropped) if not d] == [-2.0, -1.0, 0.0, 41.0, 42.0]
+    # a wall of unknown depth, or no span seen: no rule
+    assert not deeper_than_the_wall(walls, kept, stations, (0.0, 40.0), {}, 1.0, config).any()
+    assert not deeper_than_the_wall(walls, kept, stations, None, {"back_wall": 0.6}, 1.0, config).any()

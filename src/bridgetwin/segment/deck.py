@@ -187,6 +187,27 @@ def behind_the_end_run(matches: list[Match], kept: np.ndarray, stations: np.ndar
     return out
 
 
+def deeper_than_the_wall(matches: list[Match], kept: np.ndarray, stations: np.ndarray,
+                         ends: tuple[float, float] | None, depths: dict[str, float], thickness: float,
+                         config: SegmentConfig) -> np.ndarray:
+    """(len(matches),) bool: kept cross-section matches of a wall at the bridge's ends
+    (``match.end_run_classes``) whose class's templates say how far it reaches along the
+    axis (``depths``: class -> metres, ``Template.depth``) farther from its best-scoring
+    match at that end than that depth and a slice ``thickness``: a wall 0.6 m deep stands
+    in two sections of 1 m at most, and its template, little more than the road's top line
+    over the wall, also matches the road before and after it. All False without ends."""
+    out = np.zeros(len(matches), dtype=bool)
+    if ends is None:
+        return out
+    for name in set(config.match.end_run_classes) & set(depths):
+        for _, _, mine in _at_each_end(matches, kept, stations, ends, name):
+            if mine:
+                at = np.array([float(stations[matches[i].section]) for i in mine])
+                best = at[int(np.argmax([matches[i].score for i in mine]))]
+                out[np.array(mine)[np.abs(at - best) > depths[name] + thickness + 1e-9]] = True
+    return out
+
+
 def _off_the_nearest_run(at: np.ndarray, end: float, gap: float, index: np.ndarray) -> np.ndarray:
     """The entries of ``index`` whose station ``at`` lies outside the run (stations at
     most ``gap`` apart in turn) that comes nearest to ``end``."""

@@ -17,8 +17,8 @@ from bridgetwin.core.errors import TemplateError
 from bridgetwin.core.types import Alignment, PointCloud, Template
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.deck import (
-    at_the_ends, away_from_ends, bearers, behind_the_end_run, beside_the_elevation, past_the_accepted, uncarried,
-    unsupported,
+    at_the_ends, away_from_ends, bearers, behind_the_end_run, beside_the_elevation, deeper_than_the_wall,
+    past_the_accepted, uncarried, unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
 from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
@@ -245,6 +245,15 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
     )
 
 
+def _wall_depths(templates: list[Template]) -> dict[str, float]:
+    """Class -> the largest depth along the axis its templates give (``Template.depth``)."""
+    depths: dict[str, float] = {}
+    for template in templates:
+        if template.depth is not None:
+            depths[template.class_name] = max(depths.get(template.class_name, 0.0), template.depth)
+    return depths
+
+
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
     in context (:func:`bridgetwin.segment.match.is_small`), such as bearings.
@@ -392,6 +401,8 @@ def segment_cloud(
         kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(at_the_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
+        kept &= ~(deeper_than_the_wall(matches, kept, sections.centres, ends, _wall_depths(templates), sections.thickness,
+                                       config) & ~reviewed)
         kept &= ~(past_the_accepted(matches, kept, sections.centres, ends, config) & ~reviewed)
     kept &= ~(beside_the_elevation(matches, kept, slicings) & ~reviewed)
     # a match refused by a person, or by a rule on where along the bridge its class
