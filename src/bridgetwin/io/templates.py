@@ -10,7 +10,8 @@ Sidecar keys: ``class`` (str, required), ``pixel_size`` (metres, required), ``vi
 (the exact design section: GeoJSON-style polygons, each [outer ring, hole rings ...], in
 metres from the top-left corner, right and up; a design template carries it, a cut or
 derived one does not), ``depth`` and ``top_depth`` (how far the element, and its top at
-the road's level, reach along the axis in metres, or null). :data:`SIDECAR` checks each; a sidecar of another shape is a TemplateError naming the key.
+the road's level, reach along the axis in metres, or null). :data:`SIDECAR` checks each;
+a sidecar of another shape is a TemplateError naming the key.
 """
 
 from __future__ import annotations
