@@ -9,7 +9,7 @@ import numpy as np
 from bridgetwin.segment.config import SectionConfig, SegmentConfig
 from bridgetwin.segment.label import (
     PARTS, PIXEL_PRECEDENCE, SOURCES, Claim, Part, Source, ViewClaims, claim_image, claim_view, lend, point_claims,
-    WallDepths, rings_to_cores, slab_faces, small_splits, wall_ends, wall_tops,
+    WallDepths, rings_to_cores, slab_faces, small_splits, wall_ends, within_walls,
 )
 from bridgetwin.segment.match import Match
 from bridgetwin.segment.refine import Change, split_context
@@ -337,9 +337,9 @@ def _wall_between(rng):
 
 
 def _tops(view, claims, context, label, depths):
-    walls = WallDepths.of({name: (name, depth, depth) for name, depth in depths.items()}, END_IDS, claims,
+    walls = WallDepths.of({name: (name, None, depth) for name, depth in depths.items()}, END_IDS, claims,
                           frozenset({"back_wall"}), frozenset({"deck_slab"}))
-    return wall_tops(view, claims, END_IDS, context, label, walls, frozenset({"deck_slab", "approach_slab"}), 2)
+    return within_walls(view, claims, END_IDS, context, label, walls, frozenset({"deck_slab", "approach_slab"}), 2)
 
 
 def test_the_road_over_a_wall_is_its_top_as_deep_behind_its_face_as_the_wall_is():
@@ -361,13 +361,14 @@ def test_a_wall_of_unknown_depth_keeps_the_road_over_it_as_it_was():
     assert len(_tops(view, claims, context, label, {})) == 0
 
 
-def test_a_walls_end_faces_stay_its_own_as_deep_as_the_wall_where_a_wing_wall_goes_on_from_them():
-    """The wall of :func:`_wall_between` with end faces at t = -3..-2.9 and 2.9..3 running
-    back from its face 0.4 m, and wing walls there going on from them to stations -2."""
-    rng = np.random.default_rng(7)
-    sth, truth, *_ = _wall_between(rng)
+def _wall_and_wings(rng, wall_from):
+    """:func:`_end_points` with end faces at t = -2.95 and 2.95 running back from the
+    wall's face at 1.6 to ``wall_from``, and wing walls there going on from them to
+    station -2, matched in the slices behind the wall's. Returns sth, truth (6 wing
+    wall), ids, slicing, config, claims, view, label (after the claims), context."""
+    sth, truth, *_ = _end_points(rng, wall_from)
     ends = [np.column_stack([rng.uniform(*s, 800), np.full(800, t), rng.uniform(-1.5, -0.1, 800)])
-            for s in ((1.2, 1.6), (-2.0, 1.2)) for t in (-2.95, 2.95)]
+            for s in ((wall_from, 1.6), (-2.0, wall_from)) for t in (-2.95, 2.95)]
     sth = np.concatenate([sth, *ends])
     truth = np.concatenate([truth, np.full(1600, 4), np.full(1600, 6)]).astype(np.uint8)
     ids = {**END_IDS, "wing_wall": 6}
@@ -387,7 +388,11 @@ def test_a_walls_end_faces_stay_its_own_as_deep_as_the_wall_where_a_wing_wall_go
     }
     view = claim_view(slicing, claims, ids, 0, 0.1)
     label = point_claims(view, slicing.flat_index()).label
-    context = split_context(slicing, sth[:, 1:], sth[:, 0], config)
+    return sth, truth, ids, slicing, config, claims, view, label, split_context(slicing, sth[:, 1:], sth[:, 0], config)
+
+
+def test_a_walls_end_faces_stay_its_own_as_deep_as_the_wall_where_a_wing_wall_goes_on_from_them():
+    sth, _, ids, slicing, _, claims, view, label, context = _wall_and_wings(np.random.default_rng(7), 1.2)
     end_faces = np.zeros(len(sth), bool)
     end_faces[-3200:-1600] = True
     assert (label[end_faces] == 4).mean() > 0.9
@@ -398,6 +403,23 @@ def test_a_walls_end_faces_stay_its_own_as_deep_as_the_wall_where_a_wing_wall_go
         slab_faces(view, slicing, context, label, known).apply(after)
         share = (after[end_faces] == 4).mean()
         assert share < kept if known is None else share > kept
+
+
+def test_a_wall_deeper_than_its_slice_takes_back_from_the_wing_walls_what_lies_within_its_depth():
+    """A back wall 1.5 m deep: in the slice behind its own, the wing walls' masks win its
+    end faces; within its depth they are the wall's, beyond it the wing walls'."""
+    sth, truth, ids, slicing, config, claims, view, label, context = _wall_and_wings(np.random.default_rng(8), 0.1)
+    end_faces = np.zeros(len(sth), bool)
+    end_faces[-3200:-1600] = True
+    behind = end_faces & (sth[:, 0] < 1.0)  # in the slice before the wall's
+    assert behind.sum() > 600 and (label[behind] == 6).all()
+    wings = (truth == 6) & (sth[:, 0] < 0.0)  # beyond its depth and the tolerance
+    walls = WallDepths.of({"back_wall": ("back_wall", 1.5, None), "wing_wall": ("wing_wall", None, None)}, ids, claims,
+                          frozenset({"back_wall", "wing_wall"}), frozenset({"deck_slab"}))
+    after = label.copy()
+    within_walls(view, claims, ids, context, label, walls, frozenset({"deck_slab", "approach_slab"}), 2).apply(after)
+    assert (after[behind] == 4).mean() > 0.9
+    assert (after[wings] == label[wings]).all()
 
 
 def test_a_line_taken_off_a_small_elements_mask_stays_its_own_where_no_mask_claims_it():

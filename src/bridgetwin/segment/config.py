@@ -395,8 +395,10 @@ class SplitConfig:
         "atEnds" and shape "across": an abutment, its back wall) whose templates say how far
         they reach along the axis, and the elements (shape "along": the deck, the approach
         slab) whose points on the road over such a wall, behind its face and within the
-        depth of its top, are the wall's (:func:`bridgetwin.segment.label.wall_tops`); the
-        face split keeps such a wall's points within its depth behind its face
+        depth of its top, are the wall's, and so are those within its depth in its mask
+        that a wall running back from it (a wing wall) won
+        (:func:`bridgetwin.segment.label.within_walls`); the face split keeps such a
+        wall's points within its depth behind its face
         (:func:`bridgetwin.segment.label.slab_faces`)
     """
 

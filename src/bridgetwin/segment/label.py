@@ -15,8 +15,9 @@ runs them in this order):
    beyond its face to what the neighbouring slice holds there.
 6. :func:`wall_ends` -- an element of the deck that ends at a wall across the axis gives
    the wall the points behind its face at the wall's top (a back wall's top is the road).
-7. :func:`wall_tops` -- the road over a wall at a bridge end, as deep behind the wall's
-   face as the wall is thick, is the wall's, whichever element along the axis holds it.
+7. :func:`within_walls` -- a wall at a bridge end reaches as deep behind its face as its
+   templates say: there, what a wall running back from it won in its mask (a wing wall)
+   and the road over its top are the wall's.
 8. :func:`small_splits` -- a small element's own claim shares its pixels point by point
    with the lines and sloped faces it touches and the surface it stands on.
 
@@ -220,6 +221,8 @@ class WallDepths:
         metres (``Template.top_depth``; templates without one are left out)
     by_class : (256,) float64 the deepest of each class id's templates (``Template.depth``;
         0 = unknown)
+    running : (256,) bool the wall classes none of whose templates has a depth: walls
+        running back from the bridge's end (wing walls), not across it
     middle : the slice in the middle of those holding an own match of the deck (the
         ``ending`` classes): a wall before it faces the next slices, one after it the
         previous ones; None = no deck matched
@@ -227,6 +230,7 @@ class WallDepths:
 
     by_template: dict[str, float]
     by_class: np.ndarray
+    running: np.ndarray
     middle: float | None
 
     @classmethod
@@ -239,10 +243,13 @@ class WallDepths:
         for class_name, depth, _ in templates.values():
             if depth is not None:
                 by_class[class_ids[class_name]] = max(by_class[class_ids[class_name]], depth)
+        running = np.zeros(256, dtype=bool)
+        running[[class_ids[class_name] for class_name, _, _ in templates.values()]] = True
+        running &= by_class == 0
         tops = {name: top for name, (_, _, top) in templates.items() if top is not None}
         decked = [k for k, section_claims in claims.items()
                   if any(c.source is Source.OWN and c.match.class_name in ending for c in section_claims)]
-        return cls(tops, by_class, None if not decked else (min(decked) + max(decked)) / 2)
+        return cls(tops, by_class, running, None if not decked else (min(decked) + max(decked)) / 2)
 
     def front(self, section: int) -> int:
         """+1 when a wall in ``section`` faces the next slices (higher depth), else -1."""
@@ -556,46 +563,60 @@ def _road_over(occupied: np.ndarray, match: Match, reach: int) -> np.ndarray:
     return band_rows[inside].astype(np.int64) * width + band_cols[inside]
 
 
-def wall_tops(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[str, int], context: SplitContext,
-              label: np.ndarray, walls: WallDepths, over: frozenset[str], reach: int) -> Change:
-    """Pass 7 (cross-sections): the road over a wall at a bridge end is the wall's top as
-    far behind its face as the wall is deep along the axis. A back wall's top is level
-    with the road between the deck's end and the approach slab, in a slice that holds
-    both of them too, and either one's mask wins the road's pixels there.
+def within_walls(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[str, int],
+                 context: SplitContext, label: np.ndarray, walls: WallDepths, over: frozenset[str],
+                 reach: int) -> Change:
+    """Pass 7 (cross-sections): a wall at a bridge end reaches as far behind its face as
+    its templates say (``walls``), and what lies there is the wall's. A back wall 1.5 m
+    deep stands in two slices of 1 m, matched in one; in the other its end faces go on
+    into the wing walls' faces, and their masks win them. Its top is level with the road
+    between the deck's end and the approach slab, in a slice that holds them too, and
+    either one's mask wins the road's pixels there.
 
-    For every own match of a template with a depth (``walls``: the depth of its
-    element's top along the axis, metres, measured where it was derived), the points
-    on the road over it (:func:`_road_over`, ``reach`` pixels) in its slice and in the one
-    behind, held by a class of ``over`` (the elements along the axis), that lie more than
-    ``depth_tolerance`` behind its face and less than the depth and that tolerance, go to
-    the wall (:func:`bridgetwin.segment.refine.split_behind`). The face is the plane fitted to the
-    wall's own points in its slice; it looks towards the middle of the deck
-    (:meth:`WallDepths.front`). label : (N,) uint8 current labels, only read."""
-    if walls.middle is None or not walls.by_template:
+    For every own match of such a wall, in its slice and in the one behind it, of the
+    points more than ``depth_tolerance`` behind its face
+    (:func:`bridgetwin.segment.refine.split_behind`) these go to the wall:
+    - those within the element's depth in its mask's pixels, held by a wall running back
+      from it (:attr:`WallDepths.running`);
+    - those within the depth of its top on the road over it (:func:`_road_over`,
+      ``reach`` pixels), held by a class of ``over`` (the elements along the axis).
+    The face is the plane fitted to the wall's own points under its top in its slice; it
+    looks towards the middle of the deck (:meth:`WallDepths.front`). label : (N,) uint8
+    current labels, only read."""
+    if walls.middle is None:
         return Change.none()
     count, (height, width) = len(view.label), context.shape
     along = np.zeros(256, dtype=bool)
     along[[class_ids[name] for name in over if name in class_ids]] = True
     work = label.copy()
+
+    def held(pixels: np.ndarray, by: np.ndarray) -> np.ndarray:
+        """The points in ``pixels`` (flat in the view) that still carry the class, one of
+        ``by`` (256,) bool, that holds their pixel."""
+        points = context.points.of(pixels[by[view.label.ravel()[pixels]]])
+        return points[work[points] == view.label.ravel()[context.points.flat[points]]]
+
     for k, section_claims in claims.items():
         for claim in section_claims:
-            depth = walls.by_template.get(claim.match.template)
-            if claim.source is not Source.OWN or depth is None or is_small(claim.match.mask):
-                continue
             wall = class_ids[claim.match.class_name]
+            top, body = walls.by_template.get(claim.match.template), walls.by_class[wall]
+            if claim.source is not Source.OWN or (top is None and body == 0) or is_small(claim.match.mask):
+                continue
             rows, cols = _mask_pixels(claim.match, (height, width))
-            below = np.setdiff1d(rows.astype(np.int64) * width + cols, _road_over(context.occupied(k), claim.match, reach))
+            mask = rows.astype(np.int64) * width + cols
+            below = np.setdiff1d(mask, _road_over(context.occupied(k), claim.match, reach))
             face = context.points.of(k * height * width + below)
             face = face[work[face] == wall]  # under its top, which runs back across the slab
             side = walls.front(k)
             for behind in (k, k - side):
                 if not 0 <= behind < count:
                     continue
-                road = behind * height * width + _road_over(context.occupied(behind), claim.match, reach)
-                road = road[along[view.label.ravel()[road]]]
-                points = context.points.of(road)
-                points = points[work[points] == view.label.ravel()[context.points.flat[points]]]
-                split_behind(context, work, face, points, wall, side, depth).apply(work)
+                first = behind * height * width
+                if body > 0:
+                    split_behind(context, work, face, held(first + mask, walls.running), wall, side, body).apply(work)
+                if top is not None:
+                    road = first + _road_over(context.occupied(behind), claim.match, reach)
+                    split_behind(context, work, face, held(road, along), wall, side, top).apply(work)
     return Change.between(label, work)
 
 
@@ -656,8 +677,8 @@ def label_view(
         slab_faces(view, slicing, context, label, depths).apply(label)
         wall_ends(view, claims, class_ids, context, label, frozenset(config.split.wall_classes), ending,
                   config.pixels(config.split.wall_reach)).apply(label)
-        wall_tops(view, claims, class_ids, context, label, depths, frozenset(config.split.over_wall_classes),
-                  config.pixels(config.split.wall_reach)).apply(label)
+        within_walls(view, claims, class_ids, context, label, depths, frozenset(config.split.over_wall_classes),
+                     config.pixels(config.split.wall_reach)).apply(label)
     if config.split.line_tolerance is not None:
         small_splits(claims, class_ids, context, label).apply(label)
     kept = (label > 0) & (points.source >= 0)
