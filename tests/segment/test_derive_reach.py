@@ -60,6 +60,17 @@ def test_a_wall_across_the_axis_carries_how_deep_its_top_is_along_it_and_a_wall_
         assert depth["wing_wall"] is None and depth["deck_slab"] is None
 
 
+def test_a_wall_seen_only_from_the_front_carries_no_depth_and_its_template_reads_back(tmp_path):
+    from bridgetwin.io.templates import read_template, write_template
+
+    cloud, axis = _abutment_cloud(deck_from=1.5, wall_top=0.0, approach=True)
+    keep = (cloud.label != 2) | (cloud.xyz[:, 0] > 1.49)  # of the wall, only its face at s = 1.5
+    cloud = PointCloud(cloud.xyz[keep], label=cloud.label[keep], classes=cloud.classes, source=cloud.source)
+    wall = next(t for t in derive_templates(cloud, axis, 21.0, DeriveConfig()) if t.class_name == "back_wall")
+    assert wall.depth is None and wall.top_depth is None
+    assert read_template(write_template(wall, tmp_path)).depth is None
+
+
 def test_a_wall_whose_top_lies_below_the_road_carries_no_depth():
     cloud, axis = _abutment_cloud(deck_from=1.5, wall_top=-1.0, approach=True)  # a seat below the road
     wall = next(t for t in derive_templates(cloud, axis, 21.0, DeriveConfig()) if t.class_name == "back_wall")

@@ -241,9 +241,10 @@ def _depth_across(sth: np.ndarray, station: float, config: DeriveConfig) -> floa
     level: :func:`_road`), of the largest part they form in plan, about the line
     s = a + b t fitted to them (a wall skewed more than the sections are is as deep),
     when they lie whole within ``reach`` of the station and spread less along the axis
-    than across it (a back wall; not a wing wall running back from it); None otherwise,
-    or for fewer than ``_DEPTH_POINTS`` points (a seat under the deck shows no top at the
-    road's level)."""
+    than across it (a back wall; not a wing wall running back from it); None otherwise:
+    for fewer than ``_DEPTH_POINTS`` points (a seat under the deck shows no top at the
+    road's level), or a spread under a pixel (a face seen only from the front shows no
+    depth)."""
     sth = _largest_part(sth, 2 * config.pixel_size)
     if len(sth) < _DEPTH_POINTS:
         return None
@@ -254,7 +255,7 @@ def _depth_across(sth: np.ndarray, station: float, config: DeriveConfig) -> floa
         return None
     slope, intercept = np.polyfit(t, s, 1)
     r0, r1 = np.quantile(s - (intercept + slope * t), [0.02, 0.98])
-    return float(r1 - r0) if r1 - r0 < t1 - t0 else None
+    return float(r1 - r0) if config.pixel_size <= r1 - r0 < t1 - t0 else None
 
 
 def _largest_part(sth: np.ndarray, cell: float) -> np.ndarray:
