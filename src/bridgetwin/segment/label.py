@@ -604,8 +604,8 @@ def within_walls(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: di
                 continue
             rows, cols = _mask_pixels(claim.match, (height, width))
             mask = rows.astype(np.int64) * width + cols
-            below = np.setdiff1d(mask, _road_over(context.occupied(k), claim.match, reach))
-            face = context.points.of(k * height * width + below)
+            road_here = _road_over(context.occupied(k), claim.match, reach)
+            face = context.points.of(k * height * width + np.setdiff1d(mask, road_here))
             face = face[work[face] == wall]  # under its top, which runs back across the slab
             side = walls.front(k)
             for behind in (k, k - side):
@@ -615,8 +615,8 @@ def within_walls(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: di
                 if body > 0:
                     split_behind(context, work, face, held(first + mask, walls.running), wall, side, body).apply(work)
                 if top is not None:
-                    road = first + _road_over(context.occupied(behind), claim.match, reach)
-                    split_behind(context, work, face, held(road, along), wall, side, top).apply(work)
+                    road = road_here if behind == k else _road_over(context.occupied(behind), claim.match, reach)
+                    split_behind(context, work, face, held(first + road, along), wall, side, top).apply(work)
     return Change.between(label, work)
 
 
