@@ -44,7 +44,8 @@ import numpy as np
 from bridgetwin.segment.config import SegmentConfig
 from bridgetwin.segment.match import Match, is_small, through_lines
 from bridgetwin.segment.refine import (
-    Change, SplitContext, nearest_core, split_behind, split_context, split_depth, split_feet, split_lines, split_slopes,
+    Change, SplitContext, face_plane, nearest_core, split_behind, split_context, split_depth, split_feet, split_lines,
+    split_slopes,
 )
 from bridgetwin.segment.sections import Slicing
 
@@ -260,8 +261,7 @@ class WallDepths:
         ``side`` lies behind a wall there; 0 elsewhere."""
         out = np.zeros((count, 256))
         if self.middle is not None:
-            facing = np.array([self.front(k) for k in range(count)])
-            out[facing == -side] = self.by_class
+            out[np.where(np.arange(count) < self.middle, 1, -1) == -side] = self.by_class
         return out
 
 
@@ -405,7 +405,8 @@ class PointClaims:
 
 
 def claim_view(slicing: Slicing, claims: dict[int, list[Claim]], class_ids: dict[str, int], dilation: int,
-               tie_margin: float, standing: frozenset[str] = frozenset(), walls: frozenset[str] = frozenset()) -> ViewClaims:
+               tie_margin: float, standing: frozenset[str] = frozenset(),
+               walls: frozenset[str] = frozenset()) -> ViewClaims:
     """Pass 2: :func:`claim_image` in every section of ``slicing`` that ``claims`` (section
     -> claims, :func:`lend`) reach."""
     size = slicing.stack.shape
@@ -522,7 +523,7 @@ def wall_ends(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[
             mask, top = _wall_top(claim.match, view.label[k], reach)
             wall = class_ids[claim.match.class_name]
             face = context.points.of(first + mask)
-            face = face[work[face] == wall]
+            plane = face_plane(context, face[work[face] == wall])
             held = view.label[k].ravel()[top]
             candidates = top[ends_there[held] & (view.source[k].ravel()[top] == own)]
             for side in (1, -1):
@@ -534,7 +535,7 @@ def wall_ends(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: dict[
                 pixels = candidates[(view.label[k + side].ravel()[candidates] == there) & gone[there]]
                 points = context.points.of(first + pixels)
                 points = points[work[points] == view.label.ravel()[context.points.flat[points]]]
-                split_behind(context, work, face, points, wall, side).apply(work)
+                split_behind(context, work, plane, points, wall, side).apply(work)
     return Change.between(label, work)
 
 
@@ -606,17 +607,20 @@ def within_walls(view: ViewClaims, claims: dict[int, list[Claim]], class_ids: di
             mask = rows.astype(np.int64) * width + cols
             road_here = _road_over(context.occupied(k), claim.match, reach)
             face = context.points.of(k * height * width + np.setdiff1d(mask, road_here))
-            face = face[work[face] == wall]  # under its top, which runs back across the slab
+            # the face under its top, which runs back across the slab
+            plane = face_plane(context, face[work[face] == wall])
+            if plane is None:
+                continue
             side = walls.front(k)
             for behind in (k, k - side):
                 if not 0 <= behind < count:
                     continue
                 first = behind * height * width
                 if body > 0:
-                    split_behind(context, work, face, held(first + mask, walls.running), wall, side, body).apply(work)
+                    split_behind(context, work, plane, held(first + mask, walls.running), wall, side, body).apply(work)
                 if top is not None:
                     road = road_here if behind == k else _road_over(context.occupied(behind), claim.match, reach)
-                    split_behind(context, work, face, held(first + road, along), wall, side, top).apply(work)
+                    split_behind(context, work, plane, held(first + road, along), wall, side, top).apply(work)
     return Change.between(label, work)
 
 

@@ -1022,7 +1022,16 @@ def split_depth(context: SplitContext, label: np.ndarray, own: np.ndarray, beyon
     return Change.of(moved, label[moved])
 
 
-def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, ending: np.ndarray, wall: int,
+def face_plane(context: SplitContext, face: np.ndarray) -> np.ndarray | None:
+    """(3,) the plane depth = a + b u + c h of a wall's face, fitted to its points
+    ``face`` (n,) (:func:`_face_plane`); None without depths across the slab or when they
+    are not one face."""
+    if context.depth_tolerance is None or context.depth is None:
+        return None
+    return _face_plane(context.uh, context.depth, face, context.depth_tolerance)
+
+
+def split_behind(context: SplitContext, label: np.ndarray, plane: np.ndarray | None, ending: np.ndarray, wall: int,
                  side: int, depth: float | None = None) -> Change:
     """An element running along the axis that ends in a slice ends at the face of the wall
     across the axis there (a deck at its back wall): of the points ``ending`` (an element
@@ -1030,17 +1039,13 @@ def split_behind(context: SplitContext, label: np.ndarray, face: np.ndarray, end
     the wall's top), those more than ``depth_tolerance`` behind the wall's face, away from
     ``side``, are the wall's (its top, level with the road); with ``depth`` (the wall's
     depth along the axis, metres) only those less than that and ``depth_tolerance``
-    behind it. The face is the plane depth = a + b u + c h fitted to the wall's points
-    ``face`` (:func:`_face_plane`); none when they are not one face. Returns the changes;
-    ``label`` is only read.
+    behind it. ``plane`` is the wall's face (:func:`face_plane`); None moves nothing.
+    Returns the changes; ``label`` is only read.
 
-    face, ending : (n,) int64 point indices; wall : the wall's class id; side : +1 the
-    element goes on into the next slice (higher depth), -1 into the previous one
+    ending : (n,) int64 point indices; wall : the wall's class id; side : +1 the element
+    goes on into the next slice (higher depth), -1 into the previous one
     """
-    if context.depth_tolerance is None or context.depth is None or len(ending) == 0:
-        return Change.none()
-    plane = _face_plane(context.uh, context.depth, face, context.depth_tolerance)
-    if plane is None:
+    if plane is None or len(ending) == 0:
         return Change.none()
     behind = -side * _beyond_plane(context.uh, context.depth, plane, ending)
     taken = behind > context.depth_tolerance
