@@ -227,3 +227,29 @@ def test_a_context_of_a_few_pixels_is_not_checked_alone(rng):
     template.image[1, 2:4] = 255  # ... and two soffit pixels above it, not in the section
     (match,) = matches_of(image, template)
     assert match.score > 0.9 and (match.row, match.col) == (24, 44)
+
+
+def test_a_walls_top_level_with_the_road_is_claimed_by_the_wall_it_was_matched_with():
+    """The road's line runs on through a wing wall's top row, so the matcher takes that
+    row off the pixels the match labels (as it takes a girder soffit off a bearing). The
+    wall's ring still claims it where no mask does: the approach slab's mask stops short
+    of the wall."""
+    image = np.zeros((70, 120), np.uint8)
+    image[20, :] = 255  # the road, on over the wall's top
+    image[20:50, 40] = 255  # the wall's outer face
+    image[60, :] = 255  # the ground
+    window = image[17:55, 36:62].copy()
+    mask = np.zeros(window.shape, bool)
+    mask[3, 4:10] = True  # the wall's top
+    mask[3:33, 4] = True
+    wall = Template(window, mask, "wing_wall", 0.1, name="wing_wall", expected_count=1)
+    (match,) = matches_of(image, wall)
+    assert (match.row, match.col) == (17, 36)
+    assert not match.mask[3, 5:10].any()  # the road's line is taken off what it labels
+    road = np.ones((1, 60), bool)
+    slab = Claim(Match("cross", 0, "slab", "approach_slab", 0.9, 20, 60, road, 0.0, 1.0, "accepted"), Source.OWN)
+    ids = {"wing_wall": 1, "approach_slab": 2}
+    won = claim_image(image.shape, [Claim(match, Source.OWN), slab], ids, 1, image, walls=frozenset({"wing_wall"}))
+    assert (won.label[20, 40:46] == 1).all()
+    assert (won.label[20, 60:120] == 2).all()
+    assert (won.label[21:50, 40] == 1).all()

@@ -318,8 +318,8 @@ def claim_image(
     standing : classes whose continuation starts at their mask's foot
     (``continuation(from_foot=True)``), wherever it lies in the window.
     walls : classes whose ring grows their whole mask, the lines taken off it included
-    (:func:`_off_lines`): where no mask claims such a line (a wing wall's top, level with
-    the road beside it), it is still the wall's. Another small element's line is what it
+    (:attr:`Match.outline`, :func:`_off_lines`): where no mask claims such a line (a wing
+    wall's top, level with the road beside it), it is still the wall's. Another small element's line is what it
     touches, wherever (the soffit over a bearing is the girder's).
     """
     none = len(PIXEL_PRECEDENCE)
@@ -346,7 +346,8 @@ def claim_image(
         match = claim.match
         core = np.pad(_off_lines(match, image), pad)
         layers = [(core, Part.MASK, float(match.mask.sum()))]
-        grown = np.pad(match.mask, pad) if match.class_name in walls else core
+        whole = match.mask if match.outline is None else match.outline
+        grown = np.pad(whole, pad) if match.class_name in walls else core
         ring = cv2.dilate(grown.astype(np.uint8), kernel) > 0
         if (ring & ~core).any():
             layers.append((ring, Part.RING, 0.0))

@@ -92,7 +92,10 @@ class Match:
     """One accepted or uncertain match of a template in a section image.
 
     view, section : which image; row, col : top-left pixel of the (warped) template
-    mask : (h, w) bool, the element pixels at that place; score : in [0, 1]
+    mask : (h, w) bool, the element pixels at that place (:attr:`Variant.labels`: the
+    context lines running through it taken off); score : in [0, 1]
+    outline : (h, w) bool, the template's whole mask, those lines included (a wing wall's
+    top row, level with the road beside it); None = ``mask``
     """
 
     view: str
@@ -106,6 +109,7 @@ class Match:
     rotation: float
     scale: float
     status: Status
+    outline: np.ndarray | None = None
 
     @property
     def key(self) -> str:
@@ -819,7 +823,7 @@ def match_section(
     return [
         Match(
             image.view, index, template.name, template.class_name, score, row, col, variant.labels,
-            variant.rotation, variant.scale, "accepted" if score > config.match.t1 else "uncertain",
+            variant.rotation, variant.scale, "accepted" if score > config.match.t1 else "uncertain", variant.mask,
         )
         for score, row, col, variant in kept
     ]
