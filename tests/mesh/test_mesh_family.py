@@ -114,3 +114,28 @@ def test_a_skewed_slab_is_cut_at_its_skewed_ends(skewed_slab):
     assert mesh_volume(result.mesh) == pytest.approx(_true_volume(truth), rel=0.05)
     square = _meshed(skewed_slab, "deck_slab", MeshConfig(sweep=SweepConfig(trim_skewed_ends=False)))[0][0]
     assert mesh_volume(square.mesh) > mesh_volume(result.mesh) * 1.03
+
+
+@pytest.fixture(scope="module")
+def composite():
+    """The composite-curved preset (steel-concrete composite girders, 145 m in three spans,
+    piers of columns under a cap whose cantilevers taper to their tips), scanned at
+    0.1 m: its caps' side faces show 57-61 % of their section."""
+    return synthesize("composite-curved", scan_options={"spacing": 0.1})
+
+
+def test_a_pier_cap_is_cut_to_its_tapered_outline_across_the_bridge(composite):
+    """The cap's side faces show its section along the bridge only down to where the
+    girders and columns hide it, so that section is filled down to its lowest point; its
+    front face shows the cantilevers tapering. Filled down alone, the cap came out 23 %
+    too large."""
+    from dataclasses import replace
+
+    from bridgetwin.mesh.config import AcrossConfig
+
+    # this scan's side faces show 48-49 % of the section, the preset's bench scan 57-61 %
+    sides = MeshConfig(across=replace(AcrossConfig(), across_side_share=0.4))
+    for result, truth in _meshed(composite, "pier_cap", sides):
+        assert result.ok and is_watertight(result.mesh)
+        assert result.params["trimmed"].startswith("to its outline across the bridge")
+        assert abs(mesh_volume(result.mesh) / _true_volume(truth) - 1) < 0.05

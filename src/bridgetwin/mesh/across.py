@@ -20,7 +20,9 @@ end in front of the back wall, the pavement and guardrail above) lie elsewhere o
 deck top and are left out. It is filled down below the ground line the scanner saw to the
 lowest point, and its seen edges are fitted to the points (:mod:`bridgetwin.mesh.fit`).
 When no side face shows the section (both parts missing), an abutment's section is the
-region behind and below its front faces and top.
+region behind and below its front faces and top. An across element that stands on others
+(a pier cap on its columns) is then cut to its outline seen along the bridge
+(:func:`trimmed_across`): the filling down gives its tapering cantilevers a square foot.
 """
 
 from __future__ import annotations
@@ -32,8 +34,9 @@ import numpy as np
 from bridgetwin.axis.frame import AxisFrame, axis_frame
 from bridgetwin.core.errors import MeshError
 from bridgetwin.core.types import Alignment, ElementMesh
-from bridgetwin.mesh.config import STEPPED_CLASSES, MeshConfig
+from bridgetwin.mesh.config import GROUND_CUT_CLASSES, STEPPED_CLASSES, MeshConfig
 from bridgetwin.mesh.fit import fit_profiles_to_points
+from bridgetwin.mesh.geometry import manifold_to_arrays, to_manifold
 from bridgetwin.mesh.profile import (
     Profile,
     profiles_from_points,
@@ -237,4 +240,44 @@ def across_sweep(
         return None, params
     mesh = sweep_mesh(profiles, frame.axis, np.array([0.0, frame.width]), class_name, instance)
     params["profile_area"] = float(sum(p.area for p in profiles))
+    if class_name not in GROUND_CUT_CLASSES:
+        mesh, params["trimmed"] = trimmed_across(mesh, xyz, frame, class_name, instance, config)
     return mesh, params
+
+
+def _along_frame(xyz: np.ndarray, frame: AcrossFrame) -> AxisFrame:
+    """A straight, horizontal local axis through the element along the bridge (square to
+    ``frame``'s direction, at its height), over the points' extent that way."""
+    along = np.array([-frame.direction[1], frame.direction[0]])
+    centre = frame.origin[:2] + 0.5 * frame.width * frame.direction
+    u = (xyz[:, :2] - centre) @ along
+    lo, hi = float(u.min()), float(u.max())
+    ends = np.array([[*(centre + lo * along), frame.origin[2]], [*(centre + hi * along), frame.origin[2]]])
+    return axis_frame(Alignment(ends), step=max(hi - lo, 1e-3))
+
+
+def trimmed_across(mesh: ElementMesh, xyz: np.ndarray, frame: AcrossFrame, class_name: str, instance: int,
+                   config: MeshConfig) -> tuple[ElementMesh, str]:
+    """``mesh`` cut to the element's outline seen along the bridge, for an across element
+    that stands on others (a pier cap): its side faces show the section along the bridge
+    only down to where columns and girders hide it, so that section is filled down to
+    the lowest point, while its front and back faces show the outline across the bridge
+    (a cap's cantilevers tapering to their tips). The solid is the intersection of the two
+    sweeps. Returns the mesh and what was done (the mesh unchanged when the outline across
+    cannot be told or the intersection is empty)."""
+    import manifold3d
+
+    along = _along_frame(xyz, frame)
+    sth = along.to_sth(xyz)
+    pixel = section_pixel(sth, config)
+    outline = profiles_from_points(sth, replace(config, sweep=replace(config.sweep, sweep_pixel=pixel)))
+    if not outline:
+        return mesh, "no outline across the bridge"
+    across = sweep_mesh(outline, along, np.array([0.0, along.length]), class_name, instance)
+    centre = mesh.vertices.mean(axis=0)
+    shifted = [replace(m, vertices=m.vertices - centre) for m in (mesh, across)]
+    solid = manifold3d.Manifold.batch_boolean([to_manifold(m) for m in shifted], manifold3d.OpType.Intersect)
+    if solid.is_empty():
+        return mesh, "the outline across the bridge misses the section along it"
+    vertices, faces = manifold_to_arrays(solid)
+    return ElementMesh(vertices + centre, faces, class_name, instance), f"to its outline across the bridge ({pixel:.3f} m pixels)"
