@@ -319,8 +319,9 @@ def claim_image(
     (``continuation(from_foot=True)``), wherever it lies in the window.
     walls : classes whose ring grows their whole mask, the lines taken off it included
     (:attr:`Match.outline`, :func:`_off_lines`): where no mask claims such a line (a wing
-    wall's top, level with the road beside it), it is still the wall's. Another small element's line is what it
-    touches, wherever (the soffit over a bearing is the girder's).
+    wall's top, level with the road beside it), it is still the wall's. Another small
+    element's line is what it touches, wherever (the soffit over a bearing is the
+    girder's).
     """
     none = len(PIXEL_PRECEDENCE)
     tier = np.full(shape, none, dtype=np.int8)
