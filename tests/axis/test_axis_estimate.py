@@ -144,7 +144,7 @@ def test_the_fill_beside_a_skewed_deck_end_does_not_pull_the_axis_aside():
     the deck first on one side (left at one end, right at the other), 3 m wide. It is as
     clear of the valley as the deck and joined to it. Beyond the ends the road goes on
     over the embankment for 6 m. The axis keeps to the deck's centreline and covers the
-    road on the embankment; carried on from a bent end, it ran 1.3 m aside."""
+    road on the embankment; with the wide bins measured, it ran 2.9 m aside."""
     deck = _grid(0.0, 70.0, -5.0, 5.0, 8.0)
     fills = [_grid(0.0, 8.0, 5.0, 8.0, 8.0), _grid(62.0, 70.0, -8.0, -5.0, 8.0)]
     embankments = [_grid(-6.0, 0.0, -8.0, 8.0, 8.0), _grid(70.0, 76.0, -8.0, 8.0, 8.0)]
