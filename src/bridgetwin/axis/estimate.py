@@ -298,8 +298,9 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
     carried-on axis height over at least ``extension_cover`` of the deck width; at most
     ``max_extension`` metres beyond the deck, which reaches ``overhang`` metres (first
     end, last end) beyond the alignment. This is where the deck meets the embankment: the
-    abutment, its back and wing walls and the approach slab. The grade is that of the
-    last 20 m (over 10 m, a curved deck's carried-on end rose 5 cm above its road).
+    abutment, its back and wing walls and the approach slab. The direction is the end
+    tangent of the last 40 m (:func:`_end_tangent`) and the grade that of the last 20 m:
+    over 20 m and 10 m, one bent bin at the end tilted an extension of 15 m by a metre.
 
     xyz : (N, 3) float64, metres, project CRS; half_width : metres
     """
@@ -313,7 +314,7 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         norm = float(np.linalg.norm(chord[:2]))
         if norm < 1e-9:
             continue
-        plan = _end_tangent(end_points[:, :2], 20.0)
+        plan = _end_tangent(end_points[:, :2], 40.0)
         direction = np.array([plan[0], plan[1], chord[2] / norm])  # z: rise per metre
         length = _extension(end, direction, xyz, half_width, config, config.max_extension + beyond)
         if length <= 0:
