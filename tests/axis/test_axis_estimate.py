@@ -136,22 +136,3 @@ def test_a_flat_fill_beside_the_deck_end_does_not_pull_the_axis_down():
     assert points[:, 0].max() > 45.0
     assert np.abs(points[:, 2] - road).max() < 0.15  # 1.2 m low when the fill counted
     assert np.abs(points[:, 1]).max() < 0.3
-
-
-def test_the_fill_beside_a_skewed_deck_end_does_not_pull_the_axis_aside():
-    """A 10 m wide deck 8 m above the valley from x = 0 to 70, its ends skewed: over the
-    last 8 m of each end the fill between the wing walls, level with the road, reaches
-    the deck first on one side (left at one end, right at the other), 3 m wide. It is as
-    clear of the valley as the deck and joined to it. Beyond the ends the road goes on
-    over the embankment for 6 m. The axis keeps to the deck's centreline and covers the
-    road on the embankment; with the wide bins measured, it ran 2.9 m aside."""
-    deck = _grid(0.0, 70.0, -5.0, 5.0, 8.0)
-    fills = [_grid(0.0, 8.0, 5.0, 8.0, 8.0), _grid(62.0, 70.0, -8.0, -5.0, 8.0)]
-    embankments = [_grid(-6.0, 0.0, -8.0, 8.0, 8.0), _grid(70.0, 76.0, -8.0, 8.0, 8.0)]
-    valley = _grid(-30.0, 100.0, -25.0, 25.0, 0.0, step=0.5)
-    x, y = valley[:, 0], valley[:, 1]
-    under = (np.abs(y) < 8.0) & ((x < 0.0) | (x > 70.0)) | (x < 8.0) & (y > 5.0) | (x > 62.0) & (y < -5.0)
-    valley = valley[~(under & (x > -6.0) & (x < 76.0))]
-    points = estimate_axis(PointCloud(np.vstack([deck, *fills, *embankments, valley]))).points
-    assert np.abs(points[:, 1]).max() < 0.3
-    assert points[:, 0].min() < -3.0 and points[:, 0].max() > 73.0

@@ -44,12 +44,6 @@ class AxisConfig:
     min_width_share : a bin whose deck cells span less than this share of the median
         deck width is skipped: it saw one side only (where the deck meets the embankment,
         a scan shadow), and its centre would pull the axis aside
-    max_width_share : ... or, in the re-measurements, more than this share of it (about
-        a cell on a 10 m deck): the fill beside the deck's end (level with the road
-        between the wing walls, as clear of the terrain model as the deck) joins it,
-        first on one side on a skewed bridge (slab-wall's axis ran 0.9 m aside 9 m from
-        its end, and its carried-on end 3.8 m). Not in the first measurement, across the
-        principal direction, which cuts a curved deck aslant at its ends
     band_margin : the re-measurements take a bin's deck level from its cells within half
         the deck width (twice their median distance from the earlier estimate) plus this
         of it: the fill's top beside the deck's ends is not the deck
@@ -85,7 +79,6 @@ class AxisConfig:
     edge_quantile: float = bounded(0.02, low=0.0, high=0.5)
     min_bin_fill: float = bounded(0.6, low=0.0, high=1.0)
     min_width_share: float = bounded(0.9, low=0.0, high=1.0)
-    max_width_share: float = bounded(1.1, low=1.0)
     band_margin: float = bounded(1.0, low=0.0)
     min_level_cover: float = bounded(0.5, low=0.0, high=1.0)
     max_extension: float = bounded(15.0, low=0.0, high=1000.0)
@@ -209,12 +202,9 @@ def _binned_centre(s: np.ndarray, t: np.ndarray, z: np.ndarray, config: AxisConf
         rows.append((ss.mean(), 0.5 * (left + right), level, right - left, flat.sum()))
     out = np.array(rows).reshape(-1, 5)
     # a bin that does not see the whole deck width (where the deck meets the embankment,
-    # a scan shadow), or sees the fill beside it as well, has its centre off to one side:
-    # only bins of the deck's own width count
-    width = np.median(out[:, 3]) if len(out) else 0.0
-    narrow = out[:, 3] < config.min_width_share * width
-    wide = out[:, 3] > config.max_width_share * width
-    out = out[~narrow & ~(wide & (band is not None))]
+    # a scan shadow) has its centre off to the side it saw: only full-width bins count
+    full = out[:, 3] >= config.min_width_share * np.median(out[:, 3]) if len(out) else out[:, 3] > 0
+    out = out[full]
     if len(out) < 2:
         raise AxisError("axis: the deck is too short to fit an axis; give the axis with --axis")
     out[:, 2] = _level_where_covered(out, config)
@@ -272,16 +262,7 @@ def estimate_axis(cloud: PointCloud, config: AxisConfig = AxisConfig()) -> Align
         points = frame.from_sth(np.column_stack([samples[:, 0], samples[:, 1], np.zeros(len(samples))]))
         alignment = Alignment(np.column_stack([points[:, :2], samples[:, 2]]))
     half_width = _half_width(cells, alignment, config)
-    return extend_ends(alignment, cloud.xyz, half_width, config, _overhang(cells, alignment))
-
-
-def _overhang(cells: np.ndarray, alignment: Alignment) -> tuple[float, float]:
-    """Metres the deck cells reach beyond the first and the last point of ``alignment``
-    (0 where they do not): the bins at the deck's ends that were skipped (too narrow or
-    too wide) are still deck."""
-    frame = axis_frame(alignment)
-    s = frame.to_sth(cells)[:, 0]
-    return max(-float(s.min()), 0.0), max(float(s.max()) - frame.length, 0.0)
+    return extend_ends(alignment, cloud.xyz, half_width, config)
 
 
 def _half_width(cells: np.ndarray, alignment: Alignment, config: AxisConfig) -> float:
@@ -291,16 +272,12 @@ def _half_width(cells: np.ndarray, alignment: Alignment, config: AxisConfig) -> 
     return 0.5 * float(right - left)
 
 
-def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config: AxisConfig,
-                overhang: tuple[float, float] = (0.0, 0.0)) -> Alignment:
+def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config: AxisConfig) -> Alignment:
     """``alignment`` carried on straight at each end, at its end grade, bin by bin while
     the top surface of the points goes on there: within ``extension_height`` of the
     carried-on axis height over at least ``extension_cover`` of the deck width; at most
-    ``max_extension`` metres beyond the deck, which reaches ``overhang`` metres (first
-    end, last end) beyond the alignment. This is where the deck meets the embankment: the
-    abutment, its back and wing walls and the approach slab. The direction is the end
-    tangent of the last 40 m (:func:`_end_tangent`) and the grade that of the last 20 m:
-    over 20 m and 10 m, one bent bin at the end tilted an extension of 15 m by a metre.
+    ``max_extension`` metres. This is where the deck meets the embankment: the abutment,
+    its back and wing walls and the approach slab.
 
     xyz : (N, 3) float64, metres, project CRS; half_width : metres
     """
@@ -308,15 +285,15 @@ def extend_ends(alignment: Alignment, xyz: np.ndarray, half_width: float, config
         return alignment
     points = alignment.points
     pieces = [points]
-    for end_points, before, beyond in ((points, True, overhang[0]), (points[::-1], False, overhang[1])):
-        end, far = end_points[0], _back(end_points, 20.0)
+    for end_points, before in ((points, True), (points[::-1], False)):
+        end, far = end_points[0], _back(end_points, 10.0)
         chord = end - far
         norm = float(np.linalg.norm(chord[:2]))
         if norm < 1e-9:
             continue
-        plan = _end_tangent(end_points[:, :2], 40.0)
+        plan = _end_tangent(end_points[:, :2], 20.0)
         direction = np.array([plan[0], plan[1], chord[2] / norm])  # z: rise per metre
-        length = _extension(end, direction, xyz, half_width, config, config.max_extension + beyond)
+        length = _extension(end, direction, xyz, half_width, config)
         if length <= 0:
             continue
         steps = np.append(np.arange(config.bin_length, length, config.bin_length), length)
@@ -354,14 +331,14 @@ def _back(points: np.ndarray, length: float) -> np.ndarray:
 
 
 def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_width: float,
-               config: AxisConfig, limit: float) -> float:
-    """Metres, at most ``limit``, the structure goes on beyond ``end`` along unit
-    ``direction`` (x, y, dz per metre in plan)."""
+               config: AxisConfig) -> float:
+    """Metres the structure goes on beyond ``end`` along unit ``direction`` (x, y, dz per
+    metre in plan)."""
     plan = direction[:2]
     right = np.array([plan[1], -plan[0]])
     d = xyz[:, :2] - end[:2]
     along = d @ plan
-    near = (along > 0) & (along <= limit) & (np.abs(d @ right) <= half_width + config.wall_margin)
+    near = (along > 0) & (along <= config.max_extension) & (np.abs(d @ right) <= half_width + config.wall_margin)
     if not near.any():
         return 0.0
     along, across = along[near], (d @ right)[near]
@@ -371,7 +348,7 @@ def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_wid
     cells = max(int(np.ceil(2 * half_width / config.cell)), 1)
     reached = 0.0
     misses = 0
-    for start in np.arange(0.0, limit, config.bin_length):
+    for start in np.arange(0.0, config.max_extension, config.bin_length):
         in_bin = (along > start) & (along <= start + config.bin_length)
         columns = np.unique(np.floor((across[on_top & in_bin] + half_width) / config.cell))
         wall_count = np.count_nonzero((walls[:, 0] > start) & (walls[:, 0] <= start + config.bin_length))
@@ -381,7 +358,7 @@ def _extension(end: np.ndarray, direction: np.ndarray, xyz: np.ndarray, half_wid
             misses += 1
             if misses >= 2:  # one bin may be a gap in the scan; two are the end
                 break
-    return min(reached, limit)
+    return min(reached, config.max_extension)
 
 
 def _wall_cells(along: np.ndarray, across: np.ndarray, height: np.ndarray, config: AxisConfig) -> np.ndarray:
