@@ -437,7 +437,9 @@ def test_a_line_taken_off_a_small_elements_mask_stays_its_own_where_no_mask_clai
     road[:] = True
     slab = _claim("girder", 0.9, 1, 10, road)
     won = claim_image(image.shape, [wall, slab], IDS, 1, image, walls=frozenset({"wall"}))
-    assert (won.label[1, 1:6] == 4).all() and (won.part[1, 1:6] == PARTS.index(Part.RING)).all()
+    assert (won.label[1, 1:6] == 4).all()
+    assert (won.part[1, 1:6] == PARTS.index(Part.OUTLINE)).all()  # its own, not noise around it
+    assert won.part[1, 6] == PARTS.index(Part.RING)
     assert (won.label[2:11, 3] == 4).all() and (won.part[2:11, 3] == PARTS.index(Part.MASK)).all()
     assert (won.label[1, 10:30] == 1).all()
     over = _claim("girder", 0.5, 1, 0, np.ones((1, 30), bool))  # a mask over the whole road: its row

@@ -63,13 +63,16 @@ class Part(Enum):
 
     MASK = "mask"  #: the element's own mask (a small element's less the lines running through it)
     RING = "ring"  #: the mask grown by ``mask_dilation`` (scan noise around the outline)
+    #: a wall's lines taken off its mask (:attr:`~bridgetwin.segment.match.Match.outline`):
+    #: claimed like its ring, but its own, not noise around it
+    OUTLINE = "outline"
     #: occupied pixels straight below the window, down to the ground (:func:`continuation`)
     CONTINUATION = "continuation"
 
 
 #: the sources, strongest first (also the codes of ``PointClaims.source``)
 SOURCES: tuple[Source, ...] = (Source.OWN, Source.LENT, Source.LENT_SMALL)
-PARTS: tuple[Part, ...] = (Part.MASK, Part.RING, Part.CONTINUATION)
+PARTS: tuple[Part, ...] = (Part.MASK, Part.RING, Part.CONTINUATION, Part.OUTLINE)
 
 #: Which claim wins a pixel of a section: tiers of (source, part), strongest first. A
 #: claim of a stronger tier wins whatever the scores; within a tier the higher score wins,
@@ -82,9 +85,9 @@ PIXEL_PRECEDENCE: tuple[tuple[tuple[Source, Part], ...], ...] = (
     ((Source.OWN, Part.MASK),),
     ((Source.LENT, Part.MASK),),
     ((Source.LENT_SMALL, Part.MASK),),
-    ((Source.OWN, Part.RING), (Source.OWN, Part.CONTINUATION)),
-    ((Source.LENT, Part.RING), (Source.LENT, Part.CONTINUATION)),
-    ((Source.LENT_SMALL, Part.RING), (Source.LENT_SMALL, Part.CONTINUATION)),
+    ((Source.OWN, Part.RING), (Source.OWN, Part.OUTLINE), (Source.OWN, Part.CONTINUATION)),
+    ((Source.LENT, Part.RING), (Source.LENT, Part.OUTLINE), (Source.LENT, Part.CONTINUATION)),
+    ((Source.LENT_SMALL, Part.RING), (Source.LENT_SMALL, Part.OUTLINE), (Source.LENT_SMALL, Part.CONTINUATION)),
 )
 
 #: Which view's label a point keeps when several views label it: tiers of (source, only
@@ -317,11 +320,12 @@ def claim_image(
     higher score wins.
     standing : classes whose continuation starts at their mask's foot
     (``continuation(from_foot=True)``), wherever it lies in the window.
-    walls : classes whose ring grows their whole mask, the lines taken off it included
-    (:attr:`Match.outline`, :func:`_off_lines`): where no mask claims such a line (a wing
-    wall's top, level with the road beside it), it is still the wall's. Another small
-    element's line is what it touches, wherever (the soffit over a bearing is the
-    girder's).
+    walls : classes that also claim the lines taken off their mask (:attr:`Part.OUTLINE`,
+    :attr:`Match.outline`, :func:`_off_lines`) in the ring's tier, and whose ring grows
+    their whole mask: where no mask claims such a line (a wing wall's top, level with the
+    road beside it), it is still the wall's, and no noise around it (pass 4 leaves it).
+    Another small element's line is what it touches, wherever (the soffit over a bearing
+    is the girder's).
     """
     none = len(PIXEL_PRECEDENCE)
     tier = np.full(shape, none, dtype=np.int8)
@@ -347,10 +351,13 @@ def claim_image(
         match = claim.match
         core = np.pad(_off_lines(match, image), pad)
         layers = [(core, Part.MASK, float(match.mask.sum()))]
-        whole = match.mask if match.outline is None else match.outline
-        grown = np.pad(whole, pad) if match.class_name in walls else core
+        grown = core
+        if match.class_name in walls:
+            grown = np.pad(match.mask if match.outline is None else match.outline, pad)
+            if (grown & ~core).any():  # taken before the ring, which then leaves these pixels
+                layers.append((grown & ~core, Part.OUTLINE, 0.0))
         ring = cv2.dilate(grown.astype(np.uint8), kernel) > 0
-        if (ring & ~core).any():
+        if (ring & ~grown).any():
             layers.append((ring, Part.RING, 0.0))
         r0, c0 = match.row - pad, match.col - pad
         lr0, lc0 = max(r0, 0), max(c0, 0)
