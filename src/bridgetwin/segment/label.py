@@ -215,6 +215,17 @@ def _off_lines(match: Match, image: np.ndarray | None) -> np.ndarray:
     return kept if kept.any() else match.mask
 
 
+def class_depths(templates: dict[str, tuple[str, float | None, float | None]]) -> dict[str, float]:
+    """Class -> the largest depth along the axis of its ``templates`` (name -> class,
+    depth, top depth: ``Template.depth``); classes none of whose templates has one are
+    left out."""
+    out: dict[str, float] = {}
+    for class_name, depth, _ in templates.values():
+        if depth is not None:
+            out[class_name] = max(out.get(class_name, 0.0), depth)
+    return out
+
+
 @dataclass(frozen=True, eq=False)
 class WallDepths:
     """How deep along the axis the walls at the bridge ends reach, and which way they
@@ -244,9 +255,8 @@ class WallDepths:
         and the view's claims."""
         templates = {name: v for name, v in templates.items() if v[0] in walls and v[0] in class_ids}
         by_class = np.zeros(256)
-        for class_name, depth, _ in templates.values():
-            if depth is not None:
-                by_class[class_ids[class_name]] = max(by_class[class_ids[class_name]], depth)
+        for class_name, depth in class_depths(templates).items():
+            by_class[class_ids[class_name]] = depth
         running = np.zeros(256, dtype=bool)
         running[[class_ids[class_name] for class_name, _, _ in templates.values()]] = True
         running &= by_class == 0
@@ -354,8 +364,9 @@ def claim_image(
         grown = core
         if match.class_name in walls:
             grown = np.pad(match.mask if match.outline is None else match.outline, pad)
-            if (grown & ~core).any():  # taken before the ring, which then leaves these pixels
-                layers.append((grown & ~core, Part.OUTLINE, 0.0))
+            lines = grown & ~core
+            if lines.any():  # taken before the ring, which then leaves these pixels
+                layers.append((lines, Part.OUTLINE, 0.0))
         ring = cv2.dilate(grown.astype(np.uint8), kernel) > 0
         if (ring & ~grown).any():
             layers.append((ring, Part.RING, 0.0))

@@ -21,7 +21,7 @@ from bridgetwin.segment.deck import (
     past_the_accepted, uncarried, unsupported,
 )
 from bridgetwin.segment.instances import InstanceInfo, number_instances
-from bridgetwin.segment.label import PointClaims, label_view, mapping_image, merge_view
+from bridgetwin.segment.label import PointClaims, class_depths, label_view, mapping_image, merge_view
 from bridgetwin.segment.match import (
     Match, PreparedSection, fits_somewhere, is_small, match_section, prepare_section, section_pad,
     sided_templates, track_drift, variants,
@@ -245,15 +245,6 @@ def _decide(matches: list[Match], decisions: dict[str, bool], config: SegmentCon
     )
 
 
-def _wall_depths(templates: list[Template]) -> dict[str, float]:
-    """Class -> the largest depth along the axis its templates give (``Template.depth``)."""
-    depths: dict[str, float] = {}
-    for template in templates:
-        if template.depth is not None:
-            depths[template.class_name] = max(depths.get(template.class_name, 0.0), template.depth)
-    return depths
-
-
 def small_classes(templates: list[Template], class_ids: dict[str, int]) -> np.ndarray:
     """(256,) bool over class ids: the classes all of whose templates are small elements
     in context (:func:`bridgetwin.segment.match.is_small`), such as bearings.
@@ -393,6 +384,7 @@ def segment_cloud(
     kept &= ~(unsupported(matches, kept, bearers(templates, config)) & ~reviewed)
     kept &= ~(uncarried(matches, kept, {t.name: t.class_name for t in templates}, config) & ~reviewed)
     terrain = terrain_of(sth, config) if config.ground.ground_clearance is not None else None
+    walls = {template.name: (template.class_name, template.depth, template.top_depth) for template in templates}
     placed = kept.copy()
     if "cross" in slicings and terrain is not None:  # rules on where along the bridge a class stands
         sections = slicings["cross"]
@@ -401,7 +393,7 @@ def segment_cloud(
         kept &= ~(away_from_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(at_the_ends(matches, kept, sections.centres, ends, config) & ~reviewed)
         kept &= ~(behind_the_end_run(matches, kept, sections.centres, ends, config) & ~reviewed)
-        kept &= ~(deeper_than_the_wall(matches, kept, sections.centres, ends, _wall_depths(templates), sections.thickness,
+        kept &= ~(deeper_than_the_wall(matches, kept, sections.centres, ends, class_depths(walls), sections.thickness,
                                        config) & ~reviewed)
         kept &= ~(past_the_accepted(matches, kept, sections.centres, ends, config) & ~reviewed)
     kept &= ~(beside_the_elevation(matches, kept, slicings) & ~reviewed)
@@ -411,7 +403,6 @@ def segment_cloud(
     # still gets its neighbour's mask)
     refused = (placed & ~kept) | (reviewed & ~decided)
     small = small_classes(templates, class_ids)
-    walls = {template.name: (template.class_name, template.depth, template.top_depth) for template in templates}
     points = PointClaims.empty(len(cloud))
     labels = {}
     for view, slicing in slicings.items():
